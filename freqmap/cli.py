@@ -1,0 +1,52 @@
+"""freqmap command line. Thin: every command lives in ``freqmap.commands.<area>``.
+
+Conventions for every command: human-readable rich tables by default, ``--json`` for one JSON document
+on stdout; exit code 0 on success, 2 with a one-line ``error: ...`` on stderr for bad input.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import typer
+
+from freqmap.errors import FreqmapError
+
+_app = typer.Typer(
+    name="freqmap",
+    help="Lowest-natural-frequency maps of hydraulic log cranes and the adaptive command filter.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+# One module per area; each defines register(app). Add a line here for a new area.
+COMMAND_MODULES = [
+    "freqmap.commands.cranes",
+]
+
+for _name in COMMAND_MODULES:
+    importlib.import_module(_name).register(_app)
+
+
+def app() -> None:
+    """Console-script entry point: run the typer app, turning FreqmapError into a one-line error."""
+    try:
+        _app(standalone_mode=False)
+    except FreqmapError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        sys.exit(2)
+    except (typer.Exit, SystemExit) as exc:  # pragma: no cover - normal exits
+        code = getattr(exc, "exit_code", getattr(exc, "code", 0))
+        sys.exit(code or 0)
+    except Exception as exc:  # click usage errors
+        import click
+
+        if isinstance(exc, click.exceptions.ClickException):
+            exc.show()
+            sys.exit(exc.exit_code)
+        if isinstance(exc, click.exceptions.Abort):
+            sys.stderr.write("aborted\n")
+            sys.exit(130)
+        raise

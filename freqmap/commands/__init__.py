@@ -1,0 +1,1 @@
+"""CLI command groups. Each module defines ``register(app)``; ``freqmap.cli`` lists them."""
