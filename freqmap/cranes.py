@@ -295,11 +295,11 @@ def _parse_value(raw: Any, meta: dict, origin: str, path: str) -> Any:
         unit = meta["unit"]
         if lo is not None and (x < lo or (meta["lo_open"] and x == lo)):
             brk = "(" if meta["lo_open"] else "["
-            raise ValidationError(f"{where}{label} = {x!r} {unit} is outside the allowed range "
+            raise ValidationError(f"{where}{label} = {x:.6g} {unit} is outside the allowed range "
                                   f"{brk}{lo:g}, {hi:g}] {unit}")
         if hi is not None and x > hi:
             brk = "(" if meta["lo_open"] else "["
-            raise ValidationError(f"{where}{label} = {x!r} {unit} is outside the allowed range "
+            raise ValidationError(f"{where}{label} = {x:.6g} {unit} is outside the allowed range "
                                   f"{brk}{lo:g}, {hi:g}] {unit}")
 
     if shape == "scalar":

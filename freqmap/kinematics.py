@@ -336,9 +336,11 @@ def workspace_check(crane: CraneVariant, lift_stroke_m: ArrayLike, jib_stroke_m:
     reason : ndarray of str
         ``""`` where ok, else the first violated rule with values and the allowed range.
     """
-    x, y, s = np.broadcast_arrays(np.asarray(lift_stroke_m, float), np.asarray(jib_stroke_m, float),
-                                  np.asarray(extension_m, float))
-    m = np.broadcast_to(np.asarray(0.0 if tip_mass_kg is None else tip_mass_kg, float), x.shape)
+    x, y, s, m = np.broadcast_arrays(np.asarray(lift_stroke_m, float), np.asarray(jib_stroke_m, float),
+                                     np.asarray(extension_m, float),
+                                     np.asarray(0.0 if tip_mass_kg is None else tip_mass_kg, float))
+    out_shape = x.shape
+    x, y, s, m = (np.atleast_1d(a) for a in (x, y, s, m))
     reason = np.full(x.shape, "", dtype=object)
 
     def flag(bad: np.ndarray, text) -> None:
@@ -361,7 +363,7 @@ def workspace_check(crane: CraneVariant, lift_stroke_m: ArrayLike, jib_stroke_m:
     flag((s > tol_m) & ((th2 < a_lo - 1e-9) | (th2 > a_hi + 1e-9)),
          lambda i: f"extension_m={s[i]:.4g} > 0 needs a jib angle in [{a_lo:g}, {a_hi:g}] deg, "
                    f"got {th2[i]:.1f} deg (section 3.2.2)")
-    return reason == "", reason
+    return (reason == "").reshape(out_shape), reason.reshape(out_shape)
 
 
 def require_in_workspace(crane: CraneVariant, lift_stroke_m: float, jib_stroke_m: float,
