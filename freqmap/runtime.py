@@ -1,0 +1,304 @@
+"""Controller-side evaluation of a fitted frequency map: numpy and the standard library only.
+
+Loads a coefficient file (``coeffs-1``; see ``freqmap.coeffs``) with light validation (no jsonschema)
+and evaluates ``F(X, Y, m) = p(X, Y) . (M(m_e) a)`` (eq. 3.22) minus ``k_E s_E`` (eq. 3.23), with the
+bases read from the file as data. Inputs are clamped to the validity box (or rejected), and the result is
+floored at ``f_min_hz`` so that it is always a finite positive frequency [Hz].
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from operator import mul
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from freqmap.errors import ValidationError
+
+SCHEMA_MAJOR = 1
+INPUTS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m")
+_REQUIRED = (
+    "schema_version",
+    "crane",
+    "validity_box",
+    "stage1_basis",
+    "stage2_basis",
+    "coefficients",
+    "m_offset_kg",
+    "extension",
+    "f_min_hz",
+)
+
+
+def _finite(path: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ValidationError(f"{path}: expected a finite number, got {v!r}")
+    return float(v)
+
+
+def _pair(path: str, v: Any, strict: bool) -> tuple[float, float]:
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise ValidationError(f"{path}: expected [min, max], got {v!r}")
+    lo, hi = _finite(f"{path}[0]", v[0]), _finite(f"{path}[1]", v[1])
+    if (lo >= hi) if strict else (lo > hi):
+        raise ValidationError(f"{path}: min must be {'<' if strict else '<='} max, got [{lo}, {hi}]")
+    return lo, hi
+
+
+def _basis(path: str, d: Any, n_vars: int, integer: bool) -> tuple[tuple[float, ...], ...]:
+    try:
+        terms = d["terms"]
+        if len(d["variables"]) != n_vars or not terms:
+            raise ValidationError(f"{path}: expected {n_vars} variable(s) and at least one term")
+        out = []
+        for i, t in enumerate(terms):
+            exps = tuple(_finite(f"{path}.terms[{i}].exponents[{k}]", e) for k, e in enumerate(t["exponents"]))
+            if len(exps) != n_vars:
+                raise ValidationError(f"{path}.terms[{i}].exponents: expected {n_vars} exponent(s)")
+            if integer and any(e < 0 or e != int(e) for e in exps):
+                raise ValidationError(f"{path}.terms[{i}].exponents: must be non-negative integers, got {exps}")
+            out.append(exps)
+    except (KeyError, TypeError) as exc:
+        raise ValidationError(f"{path}: malformed basis ({exc!r} missing or wrong type)") from exc
+    return tuple(out)
+
+
+def _pow(x: np.ndarray, e: float) -> np.ndarray:
+    # ndarray ** python-scalar has fast paths for -1, 0, 0.5, 1, 2
+    return x**e
+
+
+class FrequencyMap:
+    """A fitted lowest-natural-frequency map f1(lift stroke, jib stroke, tip mass, extension) [Hz].
+
+    Use :meth:`load` or :meth:`from_dict`. After each call of :meth:`lowest_frequency_hz` or
+    :meth:`lowest_frequency_hz_scalar` the attributes ``last_clamped`` and ``last_floored`` tell whether an
+    input was clamped to the validity box and whether the result was floored at ``f_min_hz`` (a bool for
+    scalar calls, a bool array for array calls). Not thread-safe with respect to these attributes.
+    """
+
+    def __init__(self, d: Mapping[str, Any]):
+        missing = [k for k in _REQUIRED if k not in d]
+        if missing:
+            raise ValidationError(f"coefficient file lacks field(s): {', '.join(missing)}")
+        ver = d["schema_version"]
+        if not isinstance(ver, str) or not ver.split(".")[0].isdigit():
+            raise ValidationError(f"schema_version: expected 'MAJOR.MINOR', got {ver!r}")
+        if int(ver.split(".")[0]) != SCHEMA_MAJOR:
+            raise ValidationError(f"schema_version: unsupported major version {ver!r} (this freqmap reads 1.x)")
+        self.crane = str(d["crane"])
+        box = d["validity_box"]
+        if not isinstance(box, Mapping):
+            raise ValidationError("validity_box: expected an object")
+        try:
+            self.box = {k: _pair(f"validity_box.{k}", box[k], k != "extension_m") for k in INPUTS}
+        except KeyError as exc:
+            raise ValidationError(f"validity_box.{exc.args[0]}: missing") from exc
+        self.e1 = _basis("stage1_basis", d["stage1_basis"], 2, integer=True)
+        self.e2 = tuple(e[0] for e in _basis("stage2_basis", d["stage2_basis"], 1, integer=False))
+        a = d["coefficients"]
+        if not isinstance(a, list) or len(a) != len(self.e2):
+            raise ValidationError(f"coefficients: expected {len(self.e2)} rows (stage-2 terms)")
+        for i, row in enumerate(a):
+            if not isinstance(row, list) or len(row) != len(self.e1):
+                raise ValidationError(f"coefficients[{i}]: expected {len(self.e1)} values (stage-1 terms)")
+        self.a = np.array([[_finite(f"coefficients[{i}][{j}]", v) for j, v in enumerate(r)] for i, r in enumerate(a)])
+        self.m_offset_kg = _finite("m_offset_kg", d["m_offset_kg"])
+        if self.box["tip_mass_kg"][0] + self.m_offset_kg <= 0:
+            raise ValidationError("m_offset_kg: tip mass box minimum + m_offset_kg must be > 0 (1/m_e term)")
+        ext = d["extension"]
+        try:
+            self.k_e_hz_per_m = _finite("extension.k_e_hz_per_m", ext["k_e_hz_per_m"])
+            self.ext_y = _pair("extension.jib_stroke_range_m", ext["jib_stroke_range_m"], False)
+        except (KeyError, TypeError) as exc:
+            raise ValidationError(f"extension: missing field {exc}") from exc
+        self.f_min_hz = _finite("f_min_hz", d["f_min_hz"])
+        if self.f_min_hz <= 0:
+            raise ValidationError(f"f_min_hz: must be > 0, got {self.f_min_hz}")
+        self.last_clamped: Any = False
+        self.last_floored: Any = False
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """Precompute plain-Python tuples for the scalar path."""
+        self._deg_x = int(max(e[0] for e in self.e1))
+        self._deg_y = int(max(e[1] for e in self.e1))
+        self._ix = tuple(int(e[0]) for e in self.e1)
+        self._iy = tuple(int(e[1]) for e in self.e1)
+        self._rows = tuple(tuple(float(v) for v in r) for r in self.a)
+        self._ij = tuple(zip(self._ix, self._iy, strict=True))
+        e2i = tuple(int(e) if e == int(e) else e for e in self.e2)
+        self._e2rows = tuple(zip(e2i, self._rows, strict=True))
+        (self._xl, self._xh), (self._yl, self._yh), (self._ml, self._mh), (self._sl, self._sh) = (
+            self.box[k] for k in INPUTS
+        )
+        self._el, self._eh = self.ext_y
+
+    # ---------------------------------------------------------------------------------- construction
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> FrequencyMap:
+        """Build from a parsed coefficient-file dictionary (light validation, no jsonschema)."""
+        if not isinstance(d, Mapping):
+            raise ValidationError("coefficient file: expected a JSON object")
+        return cls(d)
+
+    @classmethod
+    def load(cls, path: str | Path) -> FrequencyMap:
+        """Load a ``coeffs-1`` JSON coefficient file [path]."""
+        try:
+            d = json.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise ValidationError(f"cannot read coefficient file {path}: {exc}") from exc
+        return cls.from_dict(d)
+
+    # ---------------------------------------------------------------------------------- evaluation
+    def lowest_frequency_hz_scalar(self, x: float, y: float, m: float, s_e: float = 0.0) -> float:
+        """Fast scalar f1 [Hz]: plain floats, clamping to the box, extension term, floor at f_min_hz.
+
+        Parameters
+        ----------
+        x, y : float
+            Lift and jib cylinder strokes [m].
+        m : float
+            Total tip mass (gripper + rotator + payload) [kg].
+        s_e : float
+            Extension stroke [m].
+        """
+        # x*0.0 is 0.0 for finite x and NaN for inf/NaN; no overflow for huge finite values
+        if x * 0.0 + y * 0.0 + m * 0.0 + s_e * 0.0 != 0.0:
+            raise ValueError(f"non-finite input: x={x!r}, y={y!r}, m={m!r}, s_e={s_e!r}")
+        c = False
+        if x < self._xl:
+            x, c = self._xl, True
+        elif x > self._xh:
+            x, c = self._xh, True
+        if y < self._yl:
+            y, c = self._yl, True
+        elif y > self._yh:
+            y, c = self._yh, True
+        if m < self._ml:
+            m, c = self._ml, True
+        elif m > self._mh:
+            m, c = self._mh, True
+        if s_e < self._sl:
+            s_e, c = self._sl, True
+        elif s_e > self._sh:
+            s_e, c = self._sh, True
+        px = [1.0]
+        for _ in range(self._deg_x):
+            px.append(px[-1] * x)
+        py = [1.0]
+        for _ in range(self._deg_y):
+            py.append(py[-1] * y)
+        p = [px[i] * py[j] for i, j in self._ij]  # eq. 3.16
+        me = m + self.m_offset_kg
+        f = 0.0
+        for e, row in self._e2rows:  # eq. 3.22: sum_k M_k(m_e) (a_k . p)
+            f += me**e * sum(map(mul, row, p))
+        if self._el <= y <= self._eh:
+            f -= self.k_e_hz_per_m * s_e  # eq. 3.23
+        fl = not f > self.f_min_hz
+        if fl:
+            f = self.f_min_hz
+        self.last_clamped, self.last_floored = c, fl
+        return f
+
+    def lowest_frequency_hz(
+        self,
+        lift_stroke_m,
+        jib_stroke_m,
+        mass_kg,
+        extension_m=0.0,
+        *,
+        out_of_box: str = "clamp",
+        return_mask: bool = False,
+    ):
+        """Lowest natural frequency f1 [Hz] for scalars or broadcastable numpy arrays.
+
+        Parameters
+        ----------
+        lift_stroke_m, jib_stroke_m : float or array_like
+            Lift and jib cylinder strokes [m].
+        mass_kg : float or array_like
+            Total tip mass (gripper + rotator + payload) [kg].
+        extension_m : float or array_like
+            Extension stroke [m]; eq. 3.23 applies only inside the stored jib-stroke interval.
+        out_of_box : {"clamp", "raise"}
+            Clamp inputs to the validity box (reported) or raise ValueError.
+        return_mask : bool
+            Also return the boolean mask of clamped points.
+
+        Returns
+        -------
+        float or ndarray, or (f, clamped_mask)
+            Frequency [Hz], finite and >= f_min_hz > 0.
+        """
+        if out_of_box not in ("clamp", "raise"):
+            raise ValueError(f"out_of_box must be 'clamp' or 'raise', got {out_of_box!r}")
+        arrs = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lift_stroke_m, jib_stroke_m, mass_kg, extension_m)))
+        scalar = arrs[0].ndim == 0
+        clamped = np.zeros(arrs[0].shape, dtype=bool)
+        vals = []
+        for name, v in zip(INPUTS, arrs, strict=True):
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"{name}: non-finite input (NaN or inf)")
+            lo, hi = self.box[name]
+            out = (v < lo) | (v > hi)
+            if out.any():
+                if out_of_box == "raise":
+                    bad = float(v[out].flat[0])
+                    raise ValueError(f"{name} = {bad!r} outside the validity box [{lo}, {hi}]")
+                clamped |= out
+                v = np.clip(v, lo, hi)
+            vals.append(v)
+        x, y, m, s = vals
+        f = self._surface(x.ravel(), y.ravel(), m.ravel()).reshape(x.shape)
+        lo, hi = self.ext_y
+        if self.k_e_hz_per_m != 0.0:
+            f -= np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
+        floored = ~(f > self.f_min_hz)
+        if floored.any():
+            f = np.where(floored, self.f_min_hz, f)
+        if scalar:
+            f, clamped, floored = float(f), bool(clamped), bool(floored)
+        self.last_clamped, self.last_floored = clamped, floored
+        return (f, clamped) if return_mask else f
+
+    def _surface(self, x: np.ndarray, y: np.ndarray, m: np.ndarray) -> np.ndarray:
+        """eq. 3.22 on 1-D arrays: ``sum_j p_j(x, y) * sum_k a_kj M_k(m_e)``."""
+        px = [None, x] + [None] * max(0, self._deg_x - 1)
+        py = [None, y] + [None] * max(0, self._deg_y - 1)
+        for i in range(2, self._deg_x + 1):
+            px[i] = px[i - 1] * x
+        for i in range(2, self._deg_y + 1):
+            py[i] = py[i - 1] * y
+        me = m + self.m_offset_kg
+        mk = [None if e == 0 else _pow(me, e) for e in self.e2]  # eq. 3.19
+        f = np.zeros_like(x)
+        for j, (ix, iy) in enumerate(self._ij):
+            cj = None  # c_j(m) = sum_k a_kj M_k  (eq. 3.22)
+            for k, mkv in enumerate(mk):
+                akj = self.a[k, j]
+                term = akj if mkv is None else akj * mkv
+                cj = term if cj is None else cj + term
+            if ix:
+                cj = cj * px[ix]
+            if iy:
+                cj = cj * py[iy]
+            f += cj
+        return f
+
+    def filter_frequency_rad_s(self, lift_stroke_m, jib_stroke_m, mass_kg, extension_m=0.0, *, tuning=0.25, **kw):
+        """Adaptive-filter frequency ``omega = tuning * 2 pi f1`` [rad/s] (section 3.2.3).
+
+        ``tuning`` is the fraction of the lowest natural frequency (thesis field tests: 25-30 %).
+        Keyword arguments are passed to :meth:`lowest_frequency_hz` (``return_mask`` is not supported).
+        """
+        if not 0.0 < tuning < 1.0:
+            raise ValueError(f"tuning must be in (0, 1), got {tuning!r}")
+        kw.pop("return_mask", None)
+        return tuning * 2.0 * math.pi * self.lowest_frequency_hz(lift_stroke_m, jib_stroke_m, mass_kg, extension_m, **kw)
