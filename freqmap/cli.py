@@ -24,6 +24,8 @@ _app = typer.Typer(
 # One module per area; each defines register(app). Add a line here for a new area.
 COMMAND_MODULES = [
     "freqmap.commands.cranes",
+    "freqmap.commands.fitting",
+    "freqmap.commands.bench",
 ]
 
 for _name in COMMAND_MODULES:

@@ -1,0 +1,72 @@
+"""CLI: the ``freqmap bench`` group. ``bench runtime`` lives here; other areas add commands to ``bench_app``."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from freqmap.commands._common import emit, print_table
+
+bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True)
+
+
+def _patu_map():
+    from freqmap.coeffs import coeffs_from_fit, sha256_file
+    from freqmap.fit import fit_surface, read_eigendata
+    from freqmap.paths import REFERENCE_DIR
+    from freqmap.runtime import FrequencyMap
+
+    path = REFERENCE_DIR / "thesis_appendix_a.csv"
+    res = fit_surface(read_eigendata(path), crane="patu655")
+    return FrequencyMap.from_dict(coeffs_from_fit(res, source_sha256=sha256_file(path), source_name=path.name))
+
+
+@bench_app.command("runtime")
+def runtime_cmd(
+    coeffs: Annotated[Path | None, typer.Option("--coeffs", help="Coefficient file; default: PATU 655 fit.")] = None,
+    n_scalar: Annotated[int, typer.Option("--n-scalar", min=1)] = 200_000,
+    n_vector: Annotated[int, typer.Option("--n-vector", min=1)] = 1_000_000,
+    repeat: Annotated[int, typer.Option("--repeat", min=1)] = 5,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Time the scalar and vectorised runtime evaluation of f1."""
+    import numpy as np
+
+    from freqmap.coeffs import load_coeffs
+    from freqmap.runtime import FrequencyMap
+
+    fm = FrequencyMap.from_dict(load_coeffs(coeffs)) if coeffs else _patu_map()
+    (xl, xh), (yl, yh), (ml, mh) = (fm.box[k] for k in ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg"))
+    rng = np.random.default_rng(0)
+    xs, ys, ms = rng.uniform(xl, xh, n_vector), rng.uniform(yl, yh, n_vector), rng.uniform(ml, mh, n_vector)
+    f = fm.lowest_frequency_hz_scalar
+    pts = list(zip(xs[:1000].tolist(), ys[:1000].tolist(), ms[:1000].tolist(), strict=True))
+    best_s = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for i in range(n_scalar):
+            x, y, m = pts[i % 1000]
+            f(x, y, m)
+        best_s = min(best_s, (time.perf_counter() - t0) / n_scalar)
+    fm.lowest_frequency_hz(xs, ys, ms)
+    best_v = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fm.lowest_frequency_hz(xs, ys, ms)
+        best_v = min(best_v, time.perf_counter() - t0)
+    out = {
+        "crane": fm.crane,
+        "scalar_us_per_call": best_s * 1e6,
+        "scalar_evals_per_s": 1.0 / best_s,
+        "vector_n": n_vector,
+        "vector_evals_per_s": n_vector / best_v,
+    }
+    emit(out, as_json, lambda: print_table("runtime benchmark (best of repeats)", list(out), [list(out.values())]))
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``bench`` group to the freqmap app."""
+    app.add_typer(bench_app, name="bench")

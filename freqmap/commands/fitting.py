@@ -1,0 +1,148 @@
+"""CLI: ``freqmap fit``, ``freqmap eval``, ``freqmap export`` (two-stage surface, eq. 3.14-3.23)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from freqmap.commands._common import emit, print_table
+from freqmap.errors import UnknownNameError, ValidationError
+
+EXPORT_FORMATS = ("c-header",)
+
+
+def _range(v) -> tuple[float, float] | None:
+    if v is None or any(x is None for x in v):
+        return None
+    return float(v[0]), float(v[1])
+
+
+def _print_fit(d: dict, out: Path | None) -> None:
+    e = d["fit_errors"]
+    rows = [
+        (p["tip_mass_kg"], p["count"], p["min_hz"], p["max_hz"], p["rms_hz"], "n/a" if p["cv_rms_hz"] is None else p["cv_rms_hz"])
+        for p in e["per_mass"]
+    ]
+    o = e["overall"]
+    rows.append(("all", o["count"], o["min_hz"], o["max_hz"], o["rms_hz"], "n/a" if e["cv_rms_hz"] is None else e["cv_rms_hz"]))
+    print_table(
+        f"{d['crane']}: fit error, residual = fitted - simulated [Hz] "
+        f"(stage 1 {d['stage1_basis']['name']}, stage 2 {d['stage2_basis']['name']}, m_offset {d['m_offset_kg']:g} kg)",
+        ["tip mass [kg]", "n", "min [Hz]", "max [Hz]", "RMS [Hz]", "CV RMS [Hz]"],
+        rows,
+    )
+    if e["cv_rms_hz"] is None:
+        typer.echo(f"cross validation {e['cv_note']}")
+    g = d["glitches"]
+    print_table(
+        f"glitches: {len(g)} flagged" + (" (excluded from the fit)" if e["excluded_glitch_points"] else ""),
+        ["tip mass [kg]", "lift stroke [m]", "jib stroke [m]", "f1 [Hz]", "LOO residual [Hz]", "robust z"],
+        [(x["tip_mass_kg"], x["lift_stroke_m"], x["jib_stroke_m"], x["f1_hz"], x["residual_hz"], x["robust_z"]) for x in g],
+    )
+    ext = d["extension"]
+    typer.echo(
+        f"k_E = {ext['k_e_hz_per_m']:g} Hz/m ({ext['source']}), applied for jib stroke in "
+        f"[{ext['jib_stroke_range_m'][0]:g}, {ext['jib_stroke_range_m'][1]:g}] m; "
+        f"excluded rows with status != ok: {e['excluded_status_rows']}"
+    )
+    if out is not None:
+        typer.echo(f"wrote {out}")
+
+
+def fit_cmd(
+    eigendata: Annotated[Path, typer.Argument(help="Tidy eigendata table (CSV or Parquet).")],
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Coefficient file to write.")] = None,
+    crane: Annotated[str | None, typer.Option("--crane", help="Crane to fit if the table holds several.")] = None,
+    stage1_basis: Annotated[str, typer.Option("--stage1-basis")] = "thesis-quadratic",
+    stage2_basis: Annotated[str, typer.Option("--stage2-basis")] = "thesis",
+    mass_offset_kg: Annotated[float | None, typer.Option("--mass-offset-kg", help="m_e = m + offset [kg].")] = None,
+    extension_slope: Annotated[
+        float | None, typer.Option("--extension-slope-hz-per-m", help="k_E if no extension data [Hz/m].")
+    ] = None,
+    extension_jib_stroke_range: Annotated[
+        tuple[float, float] | None,
+        typer.Option("--extension-jib-stroke-range", help="LO HI jib stroke [m] where eq. 3.23 applies."),
+    ] = None,
+    exclude_glitches: Annotated[bool, typer.Option("--exclude-glitches")] = False,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Fit the two-stage frequency surface and print its error table and glitch list."""
+    from freqmap import fit as F
+    from freqmap.coeffs import coeffs_from_fit, save_coeffs, sha256_file
+
+    table = F.read_eigendata(eigendata)
+    kw = {}
+    if mass_offset_kg is not None:
+        kw["m_offset_kg"] = mass_offset_kg
+    if extension_slope is not None:
+        kw["extension_slope_hz_per_m"] = extension_slope
+    res = F.fit_surface(
+        table,
+        crane=crane,
+        stage1_basis=stage1_basis,
+        stage2_basis=stage2_basis,
+        extension_jib_stroke_range_m=_range(extension_jib_stroke_range),
+        exclude_glitches=exclude_glitches,
+        **kw,
+    )
+    d = coeffs_from_fit(res, source_sha256=sha256_file(eigendata), source_name=eigendata.name)
+    if output is not None:
+        save_coeffs(d, output)
+    emit({"output_path": None if output is None else str(output), "coeffs": d}, as_json, lambda: _print_fit(d, output))
+
+
+def eval_cmd(
+    coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-1 JSON).")],
+    lift_stroke: Annotated[float, typer.Option("--lift-stroke", help="Lift cylinder stroke [m].")],
+    jib_stroke: Annotated[float, typer.Option("--jib-stroke", help="Jib cylinder stroke [m].")],
+    mass: Annotated[float, typer.Option("--mass", help="Total tip mass, gripper + rotator + payload [kg].")],
+    extension: Annotated[float, typer.Option("--extension", help="Extension stroke [m].")] = 0.0,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Evaluate f1 [Hz] at one operating point (inputs outside the validity box are clamped)."""
+    from freqmap.coeffs import load_coeffs
+    from freqmap.runtime import FrequencyMap
+
+    fm = FrequencyMap.from_dict(load_coeffs(coeffs))
+    try:
+        f = fm.lowest_frequency_hz(lift_stroke, jib_stroke, mass, extension)
+    except ValueError as exc:
+        raise ValidationError(str(exc)) from exc
+    out = {
+        "crane": fm.crane,
+        "lift_stroke_m": lift_stroke,
+        "jib_stroke_m": jib_stroke,
+        "tip_mass_kg": mass,
+        "extension_m": extension,
+        "f1_hz": f,
+        "clamped": fm.last_clamped,
+        "floored": fm.last_floored,
+    }
+    emit(out, as_json, lambda: print_table(f"{fm.crane}: lowest natural frequency", list(out), [list(out.values())]))
+
+
+def export_cmd(
+    coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-1 JSON).")],
+    fmt: Annotated[str, typer.Option("--format", help="Export format: c-header.")] = "c-header",
+    output: Annotated[Path | None, typer.Option("-o", "--output")] = None,
+) -> None:
+    """Export a coefficient file (C99 header); stdout without -o."""
+    from freqmap.coeffs import export_c_header, load_coeffs
+
+    if fmt not in EXPORT_FORMATS:
+        raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")
+    text = export_c_header(load_coeffs(coeffs))
+    if output is None:
+        typer.echo(text, nl=False)
+    else:
+        output.write_text(text, encoding="utf-8")
+        typer.echo(f"wrote {output}", err=True)
+
+
+def register(app: typer.Typer) -> None:
+    """Add fit/eval/export to the freqmap app."""
+    app.command("fit")(fit_cmd)
+    app.command("eval")(eval_cmd)
+    app.command("export")(export_cmd)
