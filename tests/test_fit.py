@@ -289,9 +289,15 @@ def test_cli_fit_json(tmp_path):
 
 def test_cli_fit_table_output(tmp_path):
     r = subprocess.run([str(FREQMAP), "fit", str(APPENDIX_A), "--crane", "tj71f100", "--exclude-glitches",
-                        "--extension-jib-stroke-range", "0.1", "0.6"], capture_output=True, text=True, check=False)
+                        "--extension-jib-stroke-range", "0.1", "0.6", "--extension-range", "0", "1.5", "--json"],
+                       capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr
-    assert "glitches: 1 flagged (excluded" in r.stdout and "[0.1, 0.6]" in r.stdout
+    import json
+
+    d = json.loads(r.stdout)["coeffs"]
+    assert d["validity_box"]["extension_m"] == [0.0, 1.5]
+    assert d["extension"]["jib_stroke_range_m"] == [0.1, 0.6]
+    assert d["fit_errors"]["excluded_glitch_points"] == 1 and d["fit_errors"]["before_glitch_exclusion"]
 
 
 @pytest.mark.parametrize(

@@ -65,6 +65,10 @@ def fit_cmd(
         tuple[float, float] | None,
         typer.Option("--extension-jib-stroke-range", help="LO HI jib stroke [m] where eq. 3.23 applies."),
     ] = None,
+    extension_range: Annotated[
+        tuple[float, float] | None,
+        typer.Option("--extension-range", help="LO HI validity range of the extension stroke [m]."),
+    ] = None,
     exclude_glitches: Annotated[bool, typer.Option("--exclude-glitches")] = False,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
@@ -84,6 +88,7 @@ def fit_cmd(
         stage1_basis=stage1_basis,
         stage2_basis=stage2_basis,
         extension_jib_stroke_range_m=_range(extension_jib_stroke_range),
+        extension_range_m=_range(extension_range),
         exclude_glitches=exclude_glitches,
         **kw,
     )
