@@ -322,3 +322,23 @@ def test_cli_fit_garbage_file(tmp_path):
     bad.write_text("a,b\n1,2\n")
     r = subprocess.run([str(FREQMAP), "fit", str(bad)], capture_output=True, text=True, check=False)
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "lacks column" in r.stderr
+
+
+def test_cli_fit_takes_extension_ranges_from_the_crane_variant(tmp_path):
+    """`freqmap fit --crane tj71f100` gets eq. 3.23's jib-stroke interval from the kinematics."""
+    import json
+    import subprocess
+    import sys
+
+    from freqmap.cranes import load_crane
+    from freqmap.kinematics import extension_jib_stroke_range_m
+
+    out = tmp_path / "c.json"
+    r = subprocess.run([sys.executable, "-c", "from freqmap.cli import app; app()", "fit",
+                        "data/reference/thesis_appendix_a.csv", "--crane", "tj71f100", "-o", str(out), "--json"],
+                       capture_output=True, text=True, timeout=120, cwd=Path(__file__).resolve().parent.parent)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    crane = load_crane("tj71f100")
+    np.testing.assert_allclose(d["extension"]["jib_stroke_range_m"], extension_jib_stroke_range_m(crane), rtol=1e-12)
+    assert d["validity_box"]["extension_m"] == list(crane.extension.extension_range_m)

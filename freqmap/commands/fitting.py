@@ -51,6 +51,25 @@ def _print_fit(d: dict, out: Path | None) -> None:
         typer.echo(f"wrote {out}")
 
 
+def _variant_ranges(variant, crane, table, jib_range, ext_range):
+    """Fill the extension ranges from the crane variant's kinematics where not given."""
+    from freqmap.cranes import available_cranes, load_crane
+    from freqmap.kinematics import extension_jib_stroke_range_m
+
+    if variant is None:
+        names = [crane] if crane else sorted(set(table["crane"])) if "crane" in table else []
+        if len(names) == 1 and names[0] in available_cranes():
+            variant = names[0]
+    if variant is None:
+        return jib_range, ext_range
+    c = load_crane(variant)
+    if jib_range is None:
+        jib_range = extension_jib_stroke_range_m(c)
+    if ext_range is None:
+        ext_range = tuple(c.extension.extension_range_m)
+    return jib_range, ext_range
+
+
 def fit_cmd(
     eigendata: Annotated[Path, typer.Argument(help="Tidy eigendata table (CSV or Parquet).")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Coefficient file to write.")] = None,
@@ -70,13 +89,24 @@ def fit_cmd(
         typer.Option("--extension-range", help="LO HI validity range of the extension stroke [m]."),
     ] = None,
     exclude_glitches: Annotated[bool, typer.Option("--exclude-glitches")] = False,
+    variant: Annotated[
+        str | None,
+        typer.Option("--variant", help="Crane variant (name or TOML) for the extension ranges; "
+                     "defaults to --crane when that is a registered variant."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
-    """Fit the two-stage frequency surface and print its error table and glitch list."""
+    """Fit the two-stage frequency surface and print its error table and glitch list.
+
+    The extension validity range and the jib-stroke interval where eq. 3.23 applies (jib angles
+    0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly.
+    """
     from freqmap import fit as F
     from freqmap.coeffs import coeffs_from_fit, save_coeffs, sha256_file
 
     table = F.read_eigendata(eigendata)
+    extension_jib_stroke_range, extension_range = _variant_ranges(
+        variant, crane, table, extension_jib_stroke_range, extension_range)
     kw = {}
     if mass_offset_kg is not None:
         kw["m_offset_kg"] = mass_offset_kg
