@@ -812,6 +812,9 @@ def bench_filter_step(n: int = 20000, repeats: int = 3, sample_time_s: float = 0
         the Python call and loop overhead (about 0.05-0.1 us). The argument tuples are built
         beforehand. The loop overhead is not subtracted.
     """
+    from freqmap.damping import HighPass2, SemiActiveDamper  # local: damping imports this module
+    from freqmap.payload import RunningAverage, VibrationHold
+
     if int(n) < 1:
         raise ValidationError(f"n must be >= 1, got {n!r}")
     n = int(n)
@@ -827,4 +830,17 @@ def bench_filter_step(n: int = 20000, repeats: int = 3, sample_time_s: float = 0
         res[f"adaptive_lowpass2_{name}_us"] = _time_us(flt.step, pairs, repeats)
     res["first_order_lowpass_us"] = _time_us(FirstOrderLowPass(h).step, pairs, repeats)
     res["ramp_limiter_us"] = _time_us(RampLimiter(h, RAMP_TIME_NORMAL_S).step, singles, repeats)
+    res["highpass2_us"] = _time_us(HighPass2(h, 0.5).step, singles, repeats)
+    damper = SemiActiveDamper(h, piston_area_m2=7.854e-3, rod_side_area_m2=5.391e-3)
+    stroke = (0.2 + 0.01 * np.sin(np.arange(n) * h * 2 * np.pi)).tolist()
+    pa = (8e6 + 1e6 * rng.standard_normal(n)).tolist()
+    pb = (1e6 + 1e5 * rng.standard_normal(n)).tolist()
+    dargs = [(c * 0.3, s, a, b) for c, s, a, b in zip(cmd, stroke, pa, pb, strict=True)]
+    res["semi_active_damper_us"] = _time_us(damper.step, dargs, repeats)
+    mass = (200.0 + 50.0 * rng.standard_normal(n)).tolist()
+    res["running_average_us"] = _time_us(RunningAverage(1000, 200.0).step, [(m,) for m in mass], repeats)
+    force = (5e4 + 3e4 * rng.standard_normal(n)).tolist()
+    res["vibration_hold_us"] = _time_us(
+        VibrationHold(h).step, list(zip(mass, force, strict=True)), repeats
+    )
     return res

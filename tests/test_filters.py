@@ -469,5 +469,5 @@ def test_bench_filter_step_returns_timings():
     res = bench_filter_step(n=200, repeats=1)
     assert res["n"] == 200
     keys = [k for k in res if k.endswith("_us")]
-    assert "adaptive_lowpass2_warped_us" in keys
+    assert "adaptive_lowpass2_warped_us" in keys and "semi_active_damper_us" in keys
     assert all(res[k] > 0 and math.isfinite(res[k]) for k in keys)

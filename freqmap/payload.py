@@ -1,0 +1,400 @@
+"""Payload estimation (Kovanen 2003, section 3.2.4) and vibration recognition (section 4.3).
+
+Layout
+------
+1. Kinematics-independent signal processing (this section):
+
+   * `cylinder_force_n`: lift-cylinder force with the linear viscous friction model, eq. 3.55-3.57.
+   * `RunningAverage`: the running-sum load average of eq. 4.1-4.2.
+   * `VibrationHold`: the Figure 4.9 logic. While the cylinder force vibrates more than a limit
+     (20 kN, section 4.3), the last good mass value is held.
+
+2. Static and Newton-Euler payload estimates (sections 3.2.4.1-3.2.4.3, eq. 3.29-3.54). They need
+   the crane kinematics and are added in their own section below.
+
+The per-sample classes import numpy and the standard library only. They use ``__slots__`` state and
+plain float arithmetic, with buffers preallocated at construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from freqmap.errors import ValidationError
+from freqmap.filters import _bad_input, _check_finite, _check_positive, _check_sample_time
+
+__all__ = [
+    "cylinder_force_n",
+    "RunningAverage",
+    "VibrationHold",
+    "DEFAULT_EFFICIENCY",
+    "DEFAULT_MAX_VELOCITY_M_S",
+    "VIBRATION_LIMIT_N",
+    "AVERAGE_FORMS",
+]
+
+_isfinite = math.isfinite
+
+# ==================================================================================================
+# 1. Kinematics-independent signal processing (eq. 3.55-3.57, eq. 4.1-4.2, Figure 4.9)
+# ==================================================================================================
+
+#: Cylinder efficiency eta used by default. The thesis gives no value. This placeholder is typical of
+#: hydraulic cylinders; calibrate it per crane.
+DEFAULT_EFFICIENCY = 0.95
+#: Maximum lift-cylinder velocity v_max of eq. 3.56 [m/s]. The thesis gives no value; placeholder.
+DEFAULT_MAX_VELOCITY_M_S = 0.3
+#: Force-vibration limit of section 4.3 [N] ("20 kN was observed to give the best result").
+VIBRATION_LIMIT_N = 20e3
+#: Forms of `RunningAverage`.
+AVERAGE_FORMS = ("window", "thesis")
+
+_SCALAR_TYPES = (float, int)
+
+
+def cylinder_force_n(
+    pressure_a_pa,
+    pressure_b_pa,
+    piston_area_m2: float,
+    rod_side_area_m2: float,
+    velocity_m_s=0.0,
+    efficiency: float = DEFAULT_EFFICIENCY,
+    max_velocity_m_s: float = DEFAULT_MAX_VELOCITY_M_S,
+):
+    """Cylinder force with efficiency and linear viscous friction, eq. 3.55-3.57.
+
+    ::
+
+        F_hyd = A1 p1 - A2 p2                                    (eq. 3.58)
+        F_mu  = F_hyd (1 - eta) v / v_max                        (eq. 3.56)
+        F_c   = F_hyd eta - F_mu                                 (eq. 3.55)
+              = F_hyd (1 - v / v_max (1 / eta - 1)) eta          (eq. 3.57)
+
+    ``v / v_max`` is clipped to [-1, 1], so that ``|F_mu| <= (1 - eta) |F_hyd|``. That is, the friction
+    never exceeds the total losses, which the thesis argues holds because v rarely reaches v_max.
+    The velocity is signed: extending (v > 0) reduces the force, retracting increases it. At rest,
+    ``F_c = eta F_hyd``.
+
+    Parameters
+    ----------
+    pressure_a_pa, pressure_b_pa : float or array_like
+        Piston-side p1 and rod-side p2 pressure [Pa].
+    piston_area_m2 : float
+        Piston-side area A1 [m^2], > 0.
+    rod_side_area_m2 : float
+        Rod-side (annulus) area A2 [m^2], in (0, A1].
+    velocity_m_s : float or array_like, default 0.0
+        Cylinder velocity v [m/s], positive when extending.
+    efficiency : float, default 0.95
+        Cylinder efficiency eta [-], in (0, 1]. The thesis gives no value (placeholder).
+    max_velocity_m_s : float, default 0.3
+        v_max [m/s], > 0. The thesis gives no value (placeholder).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        Cylinder force F_c [N]: a float for scalar inputs, otherwise an array of the broadcast shape.
+    """
+    a1 = _check_positive("piston_area_m2", piston_area_m2, "m^2")
+    a2 = _check_positive("rod_side_area_m2", rod_side_area_m2, "m^2")
+    if a2 > a1:
+        raise ValidationError(f"rod_side_area_m2 must be in (0, piston_area_m2={a1}], got {rod_side_area_m2!r}")
+    eta = _check_finite("efficiency", efficiency)
+    if not 0.0 < eta <= 1.0:
+        raise ValidationError(f"efficiency must be in (0, 1], got {efficiency!r}")
+    vmax = _check_positive("max_velocity_m_s", max_velocity_m_s, "m/s")
+    if (
+        isinstance(pressure_a_pa, _SCALAR_TYPES)
+        and isinstance(pressure_b_pa, _SCALAR_TYPES)
+        and isinstance(velocity_m_s, _SCALAR_TYPES)
+    ):
+        f_hyd = a1 * pressure_a_pa - a2 * pressure_b_pa  # eq. 3.58
+        r = velocity_m_s / vmax
+        r = 1.0 if r > 1.0 else (-1.0 if r < -1.0 else r)
+        return f_hyd * (1.0 - r * (1.0 / eta - 1.0)) * eta  # eq. 3.57
+    p1 = np.asarray(pressure_a_pa, dtype=float)
+    p2 = np.asarray(pressure_b_pa, dtype=float)
+    v = np.asarray(velocity_m_s, dtype=float)
+    f_hyd = a1 * p1 - a2 * p2  # eq. 3.58
+    r = np.clip(v / vmax, -1.0, 1.0)
+    return f_hyd * (1.0 - r * (1.0 / eta - 1.0)) * eta  # eq. 3.57
+
+
+class RunningAverage:
+    """Running-sum load average, eq. 4.1-4.2, O(1) per sample.
+
+    ``form="window"`` (default) is the true mean of the last ``n_samples`` values::
+
+        R_sum <- R_sum - m_oldest + m_new,   m_avg = R_sum / N
+
+    The last N values are kept in a preallocated ring buffer. The sum is compensated (Neumaier), so it
+    does not drift over long runs. It equals the mean of the window to a few ulp.
+
+    ``form="thesis"`` is eq. 4.1 as printed::
+
+        R_sum <- R_sum - m_avg + m_new,      m_avg = R_sum / N     (eq. 4.1, 4.2)
+
+    This subtracts the *average* rather than the oldest sample. That makes it a first-order
+    exponential average, ``m_avg <- m_avg + (m_new - m_avg) / N``, with a time constant of about N
+    samples. It is not an N-sample mean. After a step in the input it reaches
+    ``1 - (1 - 1/N)^N`` (about 63 %) of the step after N samples and never exactly arrives, while
+    the window mean arrives exactly after N samples.
+
+    Parameters
+    ----------
+    n_samples : int
+        Window length N [samples], >= 1. The thesis uses 1 s and 0.05 s (Figure 4.10); see
+        `from_duration`.
+    initial_kg : float
+        Value that fills the window at start [kg].
+    form : {"window", "thesis"}, default "window"
+        See above.
+    """
+
+    __slots__ = ("_n", "_inv_n", "_form_thesis", "_form", "_buf", "_pos", "_sum", "_comp", "_avg")
+
+    def __init__(self, n_samples: int, initial_kg: float, form: str = "window") -> None:
+        if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 1:
+            raise ValidationError(f"n_samples must be an integer >= 1, got {n_samples!r}")
+        if form not in AVERAGE_FORMS:
+            raise ValidationError(f"form must be one of {AVERAGE_FORMS}, got {form!r}")
+        self._n = int(n_samples)
+        self._inv_n = 1.0 / self._n
+        self._form = form
+        self._form_thesis = form == "thesis"
+        self._buf = [0.0] * (self._n if not self._form_thesis else 1)
+        self.reset(initial_kg)
+
+    @classmethod
+    def from_duration(cls, window_s: float, sample_time_s: float, initial_kg: float, form: str = "window") -> RunningAverage:
+        """Build with N = round(window_s / sample_time_s) samples (at least 1).
+
+        Parameters
+        ----------
+        window_s : float
+            Averaging time [s], > 0.
+        sample_time_s : float
+            Sample time [s], > 0.
+        initial_kg : float
+            Initial value [kg].
+        form : {"window", "thesis"}
+            See the class docstring.
+        """
+        w = _check_positive("window_s", window_s, "s")
+        h = _check_sample_time(sample_time_s)
+        return cls(max(1, round(w / h)), initial_kg, form)
+
+    @property
+    def n_samples(self) -> int:
+        """Window length N [samples]."""
+        return self._n
+
+    @property
+    def form(self) -> str:
+        """``"window"`` or ``"thesis"``."""
+        return self._form
+
+    @property
+    def value_kg(self) -> float:
+        """Latest average m_avg [kg]."""
+        return self._avg
+
+    def reset(self, value_kg: float) -> None:
+        """Fill the window (or the thesis sum) with ``value_kg`` [kg]."""
+        v = _check_finite("value_kg", value_kg)
+        buf = self._buf
+        for i in range(len(buf)):
+            buf[i] = v
+        self._pos = 0
+        self._sum = self._n * v  # R_sum
+        self._comp = 0.0
+        self._avg = v
+
+    def step(self, mass_kg: float) -> float:
+        """Add one load value m_4 [kg] and return the average m_avg [kg] (eq. 4.2)."""
+        if not _isfinite(mass_kg):
+            raise _bad_input("mass_kg", mass_kg)
+        m = float(mass_kg)
+        if self._form_thesis:
+            self._sum = self._sum - self._avg + m  # eq. 4.1 as printed
+            self._avg = self._sum * self._inv_n  # eq. 4.2
+            return self._avg
+        buf = self._buf
+        pos = self._pos
+        old = buf[pos]
+        buf[pos] = m
+        pos += 1
+        self._pos = 0 if pos == self._n else pos
+        # R_sum <- R_sum - m_oldest + m_new, two Neumaier-compensated additions
+        s = self._sum
+        c = self._comp
+        t = s + m
+        c += ((s - t) + m) if abs(s) >= abs(m) else ((m - t) + s)
+        s = t
+        t = s - old
+        c += ((s - t) - old) if abs(s) >= abs(old) else ((-old - t) + s)
+        self._sum = t
+        self._comp = c
+        self._avg = (t + c) * self._inv_n  # eq. 4.2
+        return self._avg
+
+
+class VibrationHold:
+    """Vibration recognition and hold of the load value, Figure 4.9 (section 4.3).
+
+    Vibration measure (the thesis does not define it exactly): the *amplitude* of the cylinder force
+    over a sliding window, i.e. ``(max F - min F) / 2`` over the last ``window_s`` seconds, the
+    current sample included. While it exceeds ``limit_n`` (20 kN in section 4.3), the last good mass
+    value is held. Otherwise the new estimate is passed and becomes the good value.
+
+    The window default is 1 s, one period of the lowest f1 of the cranes (1-4.7 Hz, Figure 4.16).
+    A force oscillation at f1 >= 1 Hz therefore reads its full amplitude at every sample. A measure
+    that compares ``|F - mean F|`` sample by sample would drop below the limit at each zero crossing
+    and let vibrating estimates through. The price is a release delay of at most ``window_s`` after
+    the vibration has decayed. A load step dF larger than 2 ``limit_n`` (pick-up or release) also
+    holds for one window, which covers the pick-up vibration the thesis reports (Figure 4.14).
+
+    The sliding max/min use monotonic queues in preallocated ring buffers: O(1) amortised per sample.
+
+    Parameters
+    ----------
+    sample_time_s : float
+        Sample time h [s], > 0.
+    limit_n : float, default 20e3
+        Vibration (force amplitude) limit [N], > 0.
+    window_s : float, default 1.0
+        Length of the sliding window [s], >= h (rounded to whole samples).
+    initial_kg : float or None, default None
+        Good value to hold if the very first samples already vibrate. If None, the first sample is
+        passed (a one-sample window has amplitude 0).
+    """
+
+    __slots__ = (
+        "_limit",
+        "_w",
+        "_cap",
+        "_k",
+        "_max_i",
+        "_max_v",
+        "_max_head",
+        "_max_len",
+        "_min_i",
+        "_min_v",
+        "_min_head",
+        "_min_len",
+        "_good",
+        "_initial",
+        "vibration_n",
+        "holding",
+    )
+
+    def __init__(
+        self,
+        sample_time_s: float,
+        limit_n: float = VIBRATION_LIMIT_N,
+        window_s: float = 1.0,
+        initial_kg: float | None = None,
+    ) -> None:
+        h = _check_sample_time(sample_time_s)
+        self._limit = _check_positive("limit_n", limit_n, "N")
+        w = _check_positive("window_s", window_s, "s")
+        if w < h * (1.0 - 1e-9):
+            raise ValidationError(f"window_s must be >= sample_time_s={h} s, got {window_s!r}")
+        self._w = max(1, round(w / h))
+        self._cap = self._w + 1
+        self._max_i = [0] * self._cap
+        self._max_v = [0.0] * self._cap
+        self._min_i = [0] * self._cap
+        self._min_v = [0.0] * self._cap
+        self._initial = None if initial_kg is None else _check_finite("initial_kg", initial_kg)
+        self.reset()
+
+    @property
+    def window_samples(self) -> int:
+        """Window length [samples]."""
+        return self._w
+
+    @property
+    def mass_kg(self) -> float | None:
+        """Last good (passed) mass value [kg], or None before the first."""
+        return self._good
+
+    def reset(self) -> None:
+        """Empty the force window and return to the initial good value."""
+        self._k = 0
+        self._max_head = 0
+        self._max_len = 0
+        self._min_head = 0
+        self._min_len = 0
+        self._good = self._initial
+        self.vibration_n = 0.0
+        self.holding = False
+
+    def step(self, mass_estimate_kg: float, force_n: float) -> tuple[float, bool]:
+        """One sample of the Figure 4.9 logic.
+
+        Parameters
+        ----------
+        mass_estimate_kg : float
+            New payload estimate for this sample [kg].
+        force_n : float
+            Cylinder force of this sample [N] (e.g. `cylinder_force_n`).
+
+        Returns
+        -------
+        mass_kg : float
+            The estimate if the force amplitude is within the limit, else the last good value [kg].
+        holding : bool
+            True while the last good value is held.
+        """
+        if not _isfinite(mass_estimate_kg):
+            raise _bad_input("mass_estimate_kg", mass_estimate_kg)
+        if not _isfinite(force_n):
+            raise _bad_input("force_n", force_n)
+        f = float(force_n)
+        k = self._k
+        cap = self._cap
+        expire = k - self._w  # indices <= expire have left the window
+        # --- sliding maximum (values strictly decreasing from head to tail)
+        vi, vv, head, n = self._max_i, self._max_v, self._max_head, self._max_len
+        while n and vv[(head + n - 1) % cap] <= f:
+            n -= 1
+        j = (head + n) % cap
+        vi[j] = k
+        vv[j] = f
+        n += 1
+        if vi[head] <= expire:
+            head = (head + 1) % cap
+            n -= 1
+        f_max = vv[head]
+        self._max_head, self._max_len = head, n
+        # --- sliding minimum
+        vi, vv, head, n = self._min_i, self._min_v, self._min_head, self._min_len
+        while n and vv[(head + n - 1) % cap] >= f:
+            n -= 1
+        j = (head + n) % cap
+        vi[j] = k
+        vv[j] = f
+        n += 1
+        if vi[head] <= expire:
+            head = (head + 1) % cap
+            n -= 1
+        f_min = vv[head]
+        self._min_head, self._min_len = head, n
+        self._k = k + 1
+
+        vib = 0.5 * (f_max - f_min)  # force amplitude over the window [N]
+        self.vibration_n = vib
+        holding = vib > self._limit and self._good is not None
+        if not holding:
+            self._good = float(mass_estimate_kg)
+        self.holding = holding
+        return self._good, holding
+
+
+# ==================================================================================================
+# 2. Static and Newton-Euler payload estimates (sections 3.2.4.1-3.2.4.3) -- kinematics-dependent,
+#    maintained separately.
+# ==================================================================================================
