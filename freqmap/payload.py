@@ -33,6 +33,10 @@ __all__ = [
     "DEFAULT_MAX_VELOCITY_M_S",
     "VIBRATION_LIMIT_N",
     "AVERAGE_FORMS",
+    "static_tip_mass_kg",
+    "dynamic_tip_mass_kg",
+    "StrokeDifferentiator",
+    "PayloadEstimator",
 ]
 
 _isfinite = math.isfinite
@@ -398,3 +402,174 @@ class VibrationHold:
 # 2. Static and Newton-Euler payload estimates (sections 3.2.4.1-3.2.4.3) -- kinematics-dependent,
 #    maintained separately.
 # ==================================================================================================
+# The estimates use freqmap.scalar_kinematics (plain floats) so that one sample costs microseconds.
+# The mass they return is the TOTAL tip mass (gripper + rotator + load), the variable of the frequency
+# map (see freqmap.fit).
+
+
+def static_tip_mass_kg(geom, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
+                       lift_force_n: float) -> float:
+    """Static tip-mass estimate from the lift-cylinder force, eq. 3.29-3.30.
+
+    m_4 = (F_c x_a - g sum_i m_i x_i) / (g x_4), with moment arms measured from J1 and the exact
+    lift-cylinder moment arm x_a = |J1 J7| sin(beta) (Figure 3.10).
+
+    Parameters
+    ----------
+    geom : freqmap.scalar_kinematics.ScalarGeometry
+    lift_stroke_m, jib_stroke_m, extension_m : float
+        Strokes X, Y and extension s_E [m].
+    lift_force_n : float
+        Lift-cylinder force F_c [N], positive pushing (eq. 3.55-3.57).
+
+    Returns
+    -------
+    float
+        Total tip mass [kg] (may be negative when the force is below the bare crane's).
+    """
+    booms, lever = geom.moment_terms_about_j1(lift_stroke_m, jib_stroke_m, extension_m)
+    return (lift_force_n * geom.lift_moment_arm_m(lift_stroke_m) - booms) / lever  # eq. 3.30
+
+
+def dynamic_tip_mass_kg(geom, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
+                        lift_velocity_m_s: float, jib_velocity_m_s: float, extension_velocity_m_s: float,
+                        lift_accel_m_s2: float, jib_accel_m_s2: float, extension_accel_m_s2: float,
+                        lift_force_n: float, thesis_denominator: bool = False) -> float:
+    """Newton-Euler tip-mass estimate, eq. 3.44-3.54 (Appendix D) for the planar crane.
+
+    The joint-1 moment from the outward/inward iteration equals the lift-cylinder moment
+    (eq. 3.52-3.53); solving for the tip mass gives eq. 3.54. ``thesis_denominator=True`` uses the
+    thesis's G_1 = -(9.81 (J_p5,x - J_p1,x))^-1 (with the printing-error correction J_p4 -> J_p5),
+    which neglects the tip's own acceleration; the default keeps it.
+
+    Returns
+    -------
+    float
+        Total tip mass [kg].
+    """
+    booms, lever = geom.moment_terms_about_j1(
+        lift_stroke_m, jib_stroke_m, extension_m, lift_velocity_m_s, jib_velocity_m_s, extension_velocity_m_s,
+        lift_accel_m_s2, jib_accel_m_s2, extension_accel_m_s2)
+    if thesis_denominator:
+        lever = geom.moment_terms_about_j1(lift_stroke_m, jib_stroke_m, extension_m)[1]
+    return (lift_force_n * geom.lift_moment_arm_m(lift_stroke_m) - booms) / lever  # eq. 3.54
+
+
+class StrokeDifferentiator:
+    """Velocity and acceleration of a measured stroke by a critically damped state-variable filter.
+
+    The stroke is passed through y'' = w^2 (u - y) - 2 w y' (a second-order low-pass, cut-off
+    ``cutoff_hz``), integrated with the trapezoidal rule; its states give the filtered stroke, velocity and
+    acceleration. Plain stroke differences (eq. 3.59) would amplify sensor noise twice for the
+    acceleration.
+
+    Parameters
+    ----------
+    sample_time_s : float
+        Sample time h [s], > 0.
+    cutoff_hz : float, default 5.0
+        Filter frequency [Hz]; must satisfy 2 pi cutoff h <= 0.5.
+    """
+
+    __slots__ = ("_h", "_w", "_y", "_v", "_a", "_u", "_init")
+
+    def __init__(self, sample_time_s: float, cutoff_hz: float = 5.0) -> None:
+        _check_sample_time(sample_time_s)
+        _check_positive("cutoff_hz", cutoff_hz)
+        w = 2.0 * math.pi * cutoff_hz
+        if w * sample_time_s > 0.5:
+            raise ValidationError(f"cutoff_hz = {cutoff_hz!r} Hz is too high for sample_time_s = "
+                                  f"{sample_time_s!r} s: need 2 pi cutoff h <= 0.5, i.e. cutoff <= "
+                                  f"{0.5 / (2 * math.pi * sample_time_s):.4g} Hz")
+        self._h, self._w = float(sample_time_s), w
+        self._y = self._v = self._a = self._u = 0.0
+        self._init = False
+
+    def step(self, stroke_m: float) -> tuple[float, float, float]:
+        """Feed one stroke sample [m]; return (stroke [m], velocity [m/s], acceleration [m/s^2])."""
+        if not _isfinite(stroke_m):
+            _bad_input("stroke_m", stroke_m)
+        if not self._init:
+            self._y, self._v, self._a, self._u, self._init = float(stroke_m), 0.0, 0.0, float(stroke_m), True
+            return self._y, 0.0, 0.0
+        h, w = self._h, self._w
+        # trapezoidal step of x' = A x + B u with x = (y, v), solved in closed form (2x2)
+        y, v = self._y, self._v
+        a11, a12, a21, a22 = 0.0, 1.0, -w * w, -2.0 * w
+        hh = 0.5 * h
+        # (I - hh A) x+ = (I + hh A) x + hh B (u_k + u_k+1); the averaged input keeps a ramp's lag exact
+        m11, m12, m21, m22 = 1.0 - hh * a11, -hh * a12, -hh * a21, 1.0 - hh * a22
+        r1 = y + hh * (a11 * y + a12 * v)
+        r2 = v + hh * (a21 * y + a22 * v) + hh * w * w * (self._u + stroke_m)
+        self._u = float(stroke_m)
+        det = m11 * m22 - m12 * m21
+        y1 = (r1 * m22 - m12 * r2) / det
+        v1 = (m11 * r2 - m21 * r1) / det
+        self._y, self._v = y1, v1
+        self._a = w * w * (stroke_m - y1) - 2.0 * w * v1
+        return y1, v1, self._a
+
+
+class PayloadEstimator:
+    """Per-sample tip-mass estimate: force (eq. 3.57) -> Newton-Euler mass (eq. 3.54) -> hold (Figure 4.9)
+    -> running average (eq. 4.1-4.2).
+
+    Parameters
+    ----------
+    crane : freqmap.cranes.CraneVariant
+        Geometry, masses and the lift cylinder's areas.
+    sample_time_s : float
+        Sample time h [s].
+    average_s : float, default 0.5
+        Running-average window [s] (the thesis tried 1 s and 0.05 s, Figure 4.10).
+    vibration_limit_n : float, default 20e3
+        Force-vibration limit for holding the last good value [N] (section 4.3).
+    dynamic : bool, default True
+        Newton-Euler estimate (eq. 3.54); False uses the static balance (eq. 3.30).
+    derivative_cutoff_hz : float, default 5.0
+        Cut-off of the stroke differentiators [Hz].
+    efficiency, max_velocity_m_s : float
+        Cylinder friction model of eq. 3.55-3.57.
+    """
+
+    __slots__ = ("geom", "_a1", "_a2", "_eta", "_vmax", "_dx", "_dy", "_ds", "_hold", "_avg", "_dynamic",
+                 "force_n", "raw_kg", "mass_kg", "holding")
+
+    def __init__(self, crane, sample_time_s: float, average_s: float = 0.5, vibration_limit_n: float = 20e3,
+                 dynamic: bool = True, derivative_cutoff_hz: float = 5.0,
+                 efficiency: float = DEFAULT_EFFICIENCY, max_velocity_m_s: float = DEFAULT_MAX_VELOCITY_M_S,
+                 initial_kg: float | None = None) -> None:
+        from freqmap.scalar_kinematics import ScalarGeometry
+
+        self.geom = ScalarGeometry.from_crane(crane)
+        self._a1 = crane.lift_cylinder.piston_area_m2
+        self._a2 = crane.lift_cylinder.rod_side_area_m2
+        self._eta, self._vmax = float(efficiency), float(max_velocity_m_s)
+        self._dx = StrokeDifferentiator(sample_time_s, derivative_cutoff_hz)
+        self._dy = StrokeDifferentiator(sample_time_s, derivative_cutoff_hz)
+        self._ds = StrokeDifferentiator(sample_time_s, derivative_cutoff_hz)
+        m0 = crane.tip.gripper_rotator_mass_kg if initial_kg is None else float(initial_kg)
+        self._hold = VibrationHold(sample_time_s, limit_n=vibration_limit_n, initial_kg=m0)
+        self._avg = RunningAverage.from_duration(average_s, sample_time_s, m0)
+        self._dynamic = bool(dynamic)
+        self.force_n = 0.0
+        self.raw_kg = self.mass_kg = m0
+        self.holding = False
+
+    def step(self, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
+             lift_pressure_a_pa: float, lift_pressure_b_pa: float) -> float:
+        """Feed one sample of strokes [m] and lift-cylinder chamber pressures [Pa]; return the tip mass [kg]."""
+        x, xd, xdd = self._dx.step(lift_stroke_m)
+        y, yd, ydd = self._dy.step(jib_stroke_m)
+        s, sd, sdd = self._ds.step(extension_m)
+        f = cylinder_force_n(lift_pressure_a_pa, lift_pressure_b_pa, self._a1, self._a2, xd, self._eta,
+                             self._vmax)
+        if self._dynamic:
+            raw = dynamic_tip_mass_kg(self.geom, lift_stroke_m, jib_stroke_m, extension_m, xd, yd, sd,
+                                      xdd, ydd, sdd, f)
+        else:
+            raw = static_tip_mass_kg(self.geom, lift_stroke_m, jib_stroke_m, extension_m, f)
+        held, self.holding = self._hold.step(raw, f)
+        self.force_n, self.raw_kg = f, raw
+        self.mass_kg = self._avg.step(held)
+        return self.mass_kg
