@@ -26,6 +26,7 @@ COMMAND_MODULES = [
     "freqmap.commands.cranes",
     "freqmap.commands.fitting",
     "freqmap.commands.bench",
+    "freqmap.commands.run",
 ]
 
 for _name in COMMAND_MODULES:

@@ -1,0 +1,91 @@
+"""CLI: ``freqmap run SPEC`` (sweep -> fit -> coefficient file, C header, report) and ``freqmap sweep SPEC``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from freqmap.commands._common import emit, print_table
+
+SpecArg = Annotated[Path, typer.Argument(help="Pipeline spec, e.g. pipelines/tj71f72.toml.")]
+ResumeOpt = Annotated[bool, typer.Option("--resume", help="Continue an interrupted sweep (same grid hash).")]
+RestartOpt = Annotated[bool, typer.Option("--restart", help="Discard the chunks of an interrupted sweep.")]
+WorkersOpt = Annotated[int | None, typer.Option("--workers", min=1, help="Worker processes (default: all cores).")]
+DaskOpt = Annotated[bool, typer.Option("--dask", help="Run on a Dask LocalCluster of --workers processes.")]
+SchedOpt = Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address, tcp://host:8786.")]
+OutOpt = Annotated[Path | None, typer.Option("--out", help="Output directory (default: the spec's out_dir).")]
+EvalOpt = Annotated[str | None, typer.Option("--evaluator", help="Override model.evaluator: exudyn, analytic, module:factory.")]
+NoProgOpt = Annotated[bool, typer.Option("--no-progress", help="No progress bar.")]
+JsonOpt = Annotated[bool, typer.Option("--json")]
+
+
+def _load(spec: Path, evaluator: str | None):
+    from freqmap.errors import ValidationError
+    from freqmap.sweep import EVALUATORS, load_spec
+
+    s = load_spec(spec)
+    if evaluator is not None:
+        if evaluator not in EVALUATORS and ":" not in evaluator:
+            raise ValidationError(f"--evaluator {evaluator!r}: allowed values are {sorted(EVALUATORS)} "
+                                  "or 'package.module:factory'")
+        s = s.replace(evaluator=evaluator, fidelity={} if evaluator != s.evaluator else s.fidelity)
+    return s
+
+
+def _print_sweep(s: dict) -> None:
+    print_table(f"{s['crane']}: sweep", ["points", "ok", "failed", "skipped", "mode-flagged", "time [s]", "points/s",
+                                         "executor", "resumed chunks"],
+                [[s["n_points"], s["ok"], s["failed"], s["skipped"], s["n_mode_flagged"], s.get("elapsed_s"),
+                  s.get("points_per_s"), f"{s.get('executor', '')} x{s.get('workers', '')}", s.get("resumed_chunks")]])
+    if s.get("mode_flagged"):
+        print_table("mode-tracking flags (first 20)", ["point", "X [m]", "Y [m]", "s_E [m]", "m [kg]", "f1 [Hz]", "flag"],
+                    [[f["point_id"], f["lift_stroke_m"], f["jib_stroke_m"], f["extension_m"], f["tip_mass_kg"],
+                      f["f1_hz"], f["mode_flag"]] for f in s["mode_flagged"][:20]])
+    if s.get("failed_points"):
+        print_table("failed points (first 20)", ["point", "X [m]", "Y [m]", "s_E [m]", "m [kg]", "error"],
+                    [[f["point_id"], f["lift_stroke_m"], f["jib_stroke_m"], f["extension_m"], f["tip_mass_kg"],
+                      f["error"][:100]] for f in s["failed_points"][:20]])
+    typer.echo(f"wrote {s['eigendata']}")
+
+
+def sweep_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = False, workers: WorkersOpt = None,
+              dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
+              no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
+    """Run only the sweep of a pipeline spec: <out>/eigendata.parquet."""
+    from freqmap.sweep import run_sweep
+
+    s = _load(spec, evaluator)
+    r = run_sweep(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
+                  progress=not (no_progress or as_json))
+    emit(r.summary, as_json, lambda: _print_sweep(r.summary))
+
+
+def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = False, workers: WorkersOpt = None,
+            dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
+            no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
+    """Sweep -> fit -> eigendata.parquet, coeffs.json, coeffs.h and report.md with plots."""
+    from freqmap.sweep import run_pipeline
+
+    s = _load(spec, evaluator)
+    r = run_pipeline(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
+                     progress=not (no_progress or as_json))
+
+    def human() -> None:
+        _print_sweep(r["sweep"])
+        f = r["fit"]
+        typer.echo(f"fit: {f['n_fitted']} ok rows fitted; excluded {f['n_failed']} failed, {f['n_skipped']} skipped, "
+                   f"{f['n_mode_flagged_excluded']} mode-flagged; RMS {f['fit_rms_hz']:.4g} Hz, max |error| "
+                   f"{f['fit_max_abs_hz']:.4g} Hz; k_E {f['k_e_hz_per_m']:.4g} Hz/m")
+        for k, v in r["files"].items():
+            typer.echo(f"wrote {k}: {v}")
+        typer.echo(f"total {r['total_s']:.1f} s")
+
+    emit(r, as_json, human)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``run`` and ``sweep`` to the freqmap app."""
+    app.command("run")(run_cmd)
+    app.command("sweep")(sweep_cmd)
