@@ -1,0 +1,663 @@
+"""Static equilibrium, linearisation and modal analysis of the Exudyn crane models (:mod:`freqmap.model`).
+
+Procedure at one operating point (the thesis's ADAMS macro, section 3.2.1: static analysis, then
+ADAMS/Linear at that state, eq. 3.5-3.10):
+
+1. **Statics** with robust Newton settings (relative 1e-8, absolute 1e-2 N, analytic Jacobians, no solution
+   file). The cylinder preloads are iterated so that the static pose holds the *commanded* strokes (closed
+   valves after the crane has been driven there): preload <- static cylinder force until
+   |L - L_commanded| < ``LENGTH_TOL_M``. If Newton fails the solve is repeated with load stepping (gravity
+   and preloads ramped together) and finally after a damped dynamic settling run; the path that worked is
+   recorded ('static', 'load-stepping', 'dynamic-settling'). An unconverged state raises
+   :class:`~freqmap.errors.SolverError`; no frequency is ever returned from it.
+2. **Linearisation** at the static state: M, K, D from ``ComputeLinearizedSystem``, projected into the
+   nullspace of the (linear) constraint Jacobian. The model's constraints are all linear (coincident-node
+   pins, fixed coordinates), so the projection is exact; every offset joint is a spring whose Jacobian
+   includes its geometric stiffness.
+3. **Eigen**: ``scipy.linalg.eigh(K, M)`` (undamped; frequencies in Hz, mass-normalised modes) and, when
+   the variant has damping, the complex eigenvalues of the first-order form (eq. 3.10) matched to the
+   undamped modes: damping ratio zeta = -Re(sigma)/|sigma|.
+4. **Mode identification**: modal kinetic-energy shares per component (pillar, lift boom, jib, extension,
+   tip, four-bar) and strain-energy shares (beam bending+axial per boom from the Hermite interpolation,
+   lift/jib cylinder 1/2 k dL^2, base spring, the rest: pins, links, lumped-mass attachments). Modes below
+   ``F_MIN_HZ`` (rigid-body/zero) and modes whose strain energy sits mainly in the stiff attachment
+   springs (spurious) are excluded; the lowest remaining mode is f1, labelled '<strain part>/<moving part>
+   <bounce|sway>' (e.g. 'lift-cylinder/tip bounce').
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+
+import exudyn as exu
+
+from freqmap import kinematics as kin
+from freqmap.cranes import CraneVariant, load_crane
+from freqmap.errors import SolverError, ValidationError
+from freqmap.model import CraneModel, Fidelity, OperatingPoint, chamber_pressures_pa
+
+# --------------------------------------------------------------------------------------------------
+# BLAS threads: the matrices are ~100 x 100; multi-threaded OpenBLAS on a shared 2-core machine made the
+# eigen solve 30x slower (measured 44 ms vs 1.3 ms). Solves run with one BLAS thread, restored afterwards.
+# --------------------------------------------------------------------------------------------------
+def _openblas_handles() -> list:
+    import ctypes
+    import glob
+    import os
+
+    import scipy
+
+    out = []
+    for pkg in (np, scipy):
+        libdir = os.path.join(os.path.dirname(os.path.dirname(pkg.__file__)), pkg.__name__ + ".libs")
+        for path in glob.glob(os.path.join(libdir, "*openblas*.so*")):
+            try:
+                lib = ctypes.CDLL(path)
+            except OSError:
+                continue
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"scipy_openblas_get_num_threads{suffix}", None)
+                set_ = getattr(lib, f"scipy_openblas_set_num_threads{suffix}", None)
+                if get is not None and set_ is not None:
+                    set_.argtypes = [ctypes.c_int]
+                    out.append((get, set_))
+                    break
+    return out
+
+
+_BLAS = None
+
+
+class single_thread_blas:
+    """Context manager: run with one OpenBLAS thread (numpy's and scipy's), restore the count on exit."""
+
+    def __enter__(self):
+        global _BLAS
+        if _BLAS is None:
+            try:
+                _BLAS = _openblas_handles()
+            except Exception:  # pragma: no cover - unusual BLAS builds: just run multi-threaded
+                _BLAS = []
+        self._old = [get() for get, _ in _BLAS]
+        for _, set_ in _BLAS:
+            set_(1)
+        return self
+
+    def __exit__(self, *exc):
+        for (_, set_), n in zip(_BLAS, self._old, strict=True):
+            set_(n)
+        return False
+
+
+#: Modes below this frequency [Hz] count as rigid-body/zero modes.
+F_MIN_HZ = 0.01
+#: A mode with more than this share of its strain energy in stiff attachment springs is spurious.
+SPURIOUS_SHARE = 0.5
+#: Tolerance [m] on the static cylinder length against the commanded length.
+LENGTH_TOL_M = 1e-6
+MAX_PRELOAD_ITERATIONS = 8
+#: Cylinder stiffness multiplier for the first (locked-cylinder) static solve.
+HOLD_STIFFNESS_FACTOR = 1.0e4
+STATIC_RELATIVE_TOL = 1e-8
+STATIC_ABSOLUTE_TOL_N = 1e-2
+
+
+# --------------------------------------------------------------------------------------------------
+# Results
+# --------------------------------------------------------------------------------------------------
+@dataclass
+class StaticInfo:
+    """Diagnostics of the static solve."""
+
+    path: str
+    newton_iterations: int
+    preload_iterations: int
+    residual_n: float
+    time_s: float
+    max_length_error_m: float = 0.0
+
+
+@dataclass
+class LinearizationResult:
+    """Result of one operating point.
+
+    Attributes
+    ----------
+    f1_hz : float
+        Lowest structural natural frequency [Hz] (rigid-body and spurious modes excluded).
+    frequencies_hz : list of float
+        The lowest ``n_modes`` undamped natural frequencies [Hz], ascending (spurious ones included,
+        flagged in ``mode_kinds``).
+    damping_ratios : list of float
+        Damping ratio [-] of each of those modes (0 when undamped).
+    mode_label : str
+        Classification of the f1 mode.
+    mode_index : int
+        Index of the f1 mode in ``frequencies_hz``.
+    mode_kinds : list of str
+        'structural', 'rigid' or 'spurious' per mode.
+    energy_shares : list of dict
+        Per mode: {'kinetic': {component: share}, 'strain': {component: share}}.
+    mode_shapes : ndarray
+        (n_ode2, n_modes) mode shapes in the full ODE2 coordinates [m or -], mass-normalised.
+    static_cylinder_forces_n : dict
+        Pushing force [N] of 'lift_cylinder' and 'jib_cylinder' (positive = pushing/compression).
+    static_pressures_pa : dict
+        'lift_cylinder_p1_pa', 'lift_cylinder_p2_pa', 'jib_cylinder_p1_pa', 'jib_cylinder_p2_pa' [Pa gauge]
+        (see :func:`freqmap.model.chamber_pressures_pa` for the split).
+    cylinder_stiffness_n_m : dict
+        Closed-valve stiffness [N/m] used.
+    diagnostics : dict
+        Static path, iterations, residual [N], DOF counts, timings [s].
+    """
+
+    point: dict
+    f1_hz: float
+    frequencies_hz: list
+    damping_ratios: list
+    mode_label: str
+    mode_index: int
+    mode_kinds: list
+    energy_shares: list
+    mode_shapes: np.ndarray = field(repr=False)
+    static_cylinder_forces_n: dict = field(default_factory=dict)
+    static_pressures_pa: dict = field(default_factory=dict)
+    cylinder_stiffness_n_m: dict = field(default_factory=dict)
+    diagnostics: dict = field(default_factory=dict)
+
+    def to_dict(self, with_shapes: bool = False) -> dict:
+        """JSON-friendly dict (mode shapes omitted unless ``with_shapes``)."""
+        d = asdict(self)
+        if not with_shapes:
+            d.pop("mode_shapes")
+        else:
+            d["mode_shapes"] = np.asarray(self.mode_shapes).tolist()
+        return d
+
+
+# --------------------------------------------------------------------------------------------------
+# Statics
+# --------------------------------------------------------------------------------------------------
+def _settings() -> exu.SimulationSettings:
+    sim = exu.SimulationSettings()
+    sim.solution.file.write = False            # ~25 % faster (findings)
+    ss = sim.staticSolver
+    ss.verboseMode = 0
+    ss.newton.relativeTolerance = STATIC_RELATIVE_TOL
+    ss.newton.absoluteTolerance = STATIC_ABSOLUTE_TOL_N
+    ss.newton.numericalDifferentiation.forODE2 = False  # analytic Jacobians (findings)
+    ss.numberOfLoadSteps = 1
+    sim.linearSolver.solverType = exu.LinearSolverType.EXUdense
+    return sim
+
+
+_SIM = None
+
+
+def _sim() -> exu.SimulationSettings:
+    global _SIM
+    if _SIM is None:
+        _SIM = _settings()
+    return _SIM
+
+
+def _newton(mbs, sim) -> tuple[bool, int, float]:
+    try:
+        ok = bool(mbs.SolveStatic(sim, updateInitialValues=True))
+    except Exception:  # Exudyn raises on singular/failed Newton
+        ok = False
+    it, res = 0, float("nan")
+    solver = mbs.sys.get("staticSolver")
+    if solver is not None:
+        it = int(solver.it.newtonStepsCount)
+        res = float(solver.conv.residual)
+        ok = ok and bool(solver.conv.newtonConverged)
+    return ok, it, res
+
+
+def _reset_state(mbs) -> None:
+    n = mbs.systemData.ODE2Size()
+    z = np.zeros(n)
+    for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+        mbs.systemData.SetODE2Coordinates(z, configuration=cfg)
+        mbs.systemData.SetODE2Coordinates_t(z, configuration=cfg)
+
+
+def _cylinders(model) -> list[str]:
+    return [n for n, s in model.springs.items() if s.kind == "cylinder"]
+
+
+def _gravity_scale(model, factor: float) -> None:
+    g = model.B.gravity * factor
+    for ld in model.B.gravity_loads:
+        model.mbs.SetLoadParameter(ld, "loadVector", [0.0, -g, 0.0])
+
+
+def _static_once(model, sim, path: str) -> tuple[bool, int, float]:
+    mbs = model.mbs
+    if path == "static":
+        return _newton(mbs, sim)
+    if path == "load-stepping":
+        _reset_state(mbs)
+        cyl = _cylinders(model)
+        full = {n: model.springs[n].preload_n for n in cyl}
+        its, ok, res = 0, False, float("nan")
+        try:
+            for lam in (0.125, 0.25, 0.5, 0.75, 1.0):
+                _gravity_scale(model, lam)
+                for n in cyl:
+                    model.set_preload(n, lam * full[n])
+                ok, it, res = _newton(mbs, sim)
+                its += it
+                if not ok:
+                    break
+        finally:
+            _gravity_scale(model, 1.0)
+            for n in cyl:
+                model.set_preload(n, full[n])
+        return ok, its, res
+    if path == "dynamic-settling":
+        _reset_state(mbs)
+        dsim = exu.SimulationSettings()
+        dsim.solution.file.write = False
+        dsim.timeIntegration.verboseMode = 0
+        dsim.timeIntegration.endTime = 4.0
+        dsim.timeIntegration.numberOfSteps = 2000
+        dsim.timeIntegration.generalizedAlpha.spectralRadius = 0.3  # strong numerical damping
+        dsim.timeIntegration.newton.relativeTolerance = 1e-6
+        dsim.timeIntegration.newton.absoluteTolerance = 1e-1
+        dsim.linearSolver.solverType = exu.LinearSolverType.EXUdense
+        try:
+            mbs.SolveDynamic(dsim, updateInitialValues=True)
+        except Exception:
+            return False, 0, float("nan")
+        z = np.zeros(mbs.systemData.ODE2Size())
+        mbs.systemData.SetODE2Coordinates_t(z, configuration=exu.ConfigurationType.Initial)
+        return _newton(mbs, sim)
+    raise ValueError(path)  # pragma: no cover
+
+
+def solve_static(model, paths: tuple[str, ...] = ("static", "load-stepping", "dynamic-settling"),
+                 hold_strokes: bool = True) -> StaticInfo:
+    """Static equilibrium of ``model`` (a :class:`~freqmap.model.CraneModel` or verification model).
+
+    Parameters
+    ----------
+    paths : tuple of str
+        Strategies tried in order.
+    hold_strokes : bool
+        Iterate the cylinder preloads until the static cylinder lengths equal the commanded ones.
+
+    Returns
+    -------
+    StaticInfo
+
+    Raises
+    ------
+    SolverError
+        If no strategy converges.
+    """
+    t0 = time.perf_counter()
+    sim = _sim()
+    mbs = model.mbs
+    cyl = _cylinders(model) if hold_strokes else []
+    errors = []
+    for path in paths:
+        _reset_state(mbs)
+        k_h = {n: model.springs[n].stiffness_n_m for n in cyl}
+        # first solve with (nearly) locked cylinders: the static forces at the commanded pose come out directly
+        for n in cyl:
+            model.mbs.SetObjectParameter(model.springs[n].obj, "stiffness", HOLD_STIFFNESS_FACTOR * k_h[n])
+        try:
+            ok, its, res = _static_once(model, sim, path)
+        finally:
+            for n in cyl:
+                model.mbs.SetObjectParameter(model.springs[n].obj, "stiffness", k_h[n])
+        if not ok:
+            errors.append(path)
+            continue
+        n_pre, err = 0, 0.0
+        for n_pre in range(1, MAX_PRELOAD_ITERATIONS + 1):
+            dl = {n: model.spring_length_m(n) - model.springs[n].reference_length_m for n in cyl}
+            err = max([abs(v) for v in dl.values()], default=0.0)
+            if err < LENGTH_TOL_M:
+                break
+            for n in cyl:  # preload <- static force: the closed cylinder then sits at the commanded length
+                model.set_preload(n, model.spring_tension_n(n))
+            ok, it, res = _newton(mbs, sim)
+            its += it
+            if not ok:
+                break
+        else:
+            ok = False
+        if ok and err < LENGTH_TOL_M:
+            return StaticInfo(path=path, newton_iterations=its, preload_iterations=n_pre - 1, residual_n=res,
+                              time_s=time.perf_counter() - t0, max_length_error_m=err)
+        errors.append(f"{path} (preload iteration, length error {err:.2g} m)")
+    raise SolverError(f"static equilibrium failed at {getattr(model, 'point', None)}: {'; '.join(errors)}")
+
+
+# --------------------------------------------------------------------------------------------------
+# Linearisation and modes
+# --------------------------------------------------------------------------------------------------
+def linear_system(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Full M, K, D [SI] at the current state and the constraint nullspace basis N (rows).
+
+    The reduced matrices are N M N^T etc.; full coordinates are N^T times reduced ones.
+    """
+    out = model.mbs.ComputeLinearizedSystem(_sim(), projectIntoConstraintNullspace=False,
+                                            returnConstraintNullspace=True, autoAssemble=False)
+    M, K, D = (np.asarray(a) for a in out[:3])
+    N = np.asarray(out[4]) if len(out) > 4 and len(out[4]) else np.eye(M.shape[0])
+    return M, K, D, N
+
+
+def _hermite(xi: float, le: float) -> tuple[np.ndarray, np.ndarray]:
+    """First and second derivative [1/m, 1/m^2] of the cubic Hermite shape functions at xi in [0, 1]."""
+    d1 = np.array([6 * xi * xi - 6 * xi, 3 * xi * xi - 4 * xi + 1, -6 * xi * xi + 6 * xi, 3 * xi * xi - 2 * xi])
+    d2 = np.array([12 * xi - 6, 6 * xi - 4, -12 * xi + 6, 6 * xi - 2])
+    d1 = d1 * np.array([1 / le, 1, 1 / le, 1])
+    d2 = d2 * np.array([1 / le**2, 1 / le, 1 / le**2, 1 / le])
+    return d1, d2
+
+
+_GAUSS = [(0.5 - math.sqrt(15) / 10, 5 / 18), (0.5, 8 / 18), (0.5 + math.sqrt(15) / 10, 5 / 18)]
+
+
+def _beam_energies(model, phi: np.ndarray) -> dict[str, float]:
+    """Linear strain energy [J] of each beam for the full-coordinate mode shape phi (about straight)."""
+    mbs = model.mbs
+    out = {}
+    for name, beam in model.beams.items():
+        e_tot = 0.0
+        idx = [mbs.GetNodeODE2Index(n) for n in beam.nodes]
+        q0 = np.asarray(mbs.GetNodeParameter(beam.nodes[0], "referenceCoordinates"))
+        t = q0[2:4] / np.linalg.norm(q0[2:4])  # straight beam: one tangent for all elements
+        nrm = np.array([-t[1], t[0]])
+        for i in range(len(beam.nodes) - 1):
+            le = float(beam.s_nodes[i + 1] - beam.s_nodes[i])
+            a, b = idx[i], idx[i + 1]
+            # per Cartesian direction: (x0, x0', x1, x1') and (y0, y0', y1, y1')
+            ux = np.array([phi[a], phi[a + 2], phi[b], phi[b + 2]])
+            uy = np.array([phi[a + 1], phi[a + 3], phi[b + 1], phi[b + 3]])
+            for xi, w in _GAUSS:
+                d1, d2 = _hermite(xi, le)
+                r1 = np.array([d1 @ ux, d1 @ uy])
+                r2 = np.array([d2 @ ux, d2 @ uy])
+                e_tot += 0.5 * w * le * (beam.ea * (t @ r1) ** 2 + beam.ei * (nrm @ r2) ** 2)
+        out[name] = e_tot
+    return out
+
+
+def _spring_delta(model, phi: np.ndarray, q_static: np.ndarray) -> dict[str, float]:
+    """Axial length change [m] of each spring for mode shape phi (finite difference, tiny amplitude)."""
+    mbs = model.mbs
+    scale = 1e-7 / max(np.max(np.abs(phi)), 1e-300)
+    cur = exu.ConfigurationType.Current
+    base = {n: model.spring_length_m(n, cur) for n in model.springs}
+    mbs.systemData.SetODE2Coordinates(q_static + scale * phi, configuration=cur)
+    pert = {n: model.spring_length_m(n, cur) for n in model.springs}
+    mbs.systemData.SetODE2Coordinates(q_static, configuration=cur)
+    return {n: (pert[n] - base[n]) / scale for n in model.springs}
+
+
+def energy_shares(model, M: np.ndarray, K: np.ndarray, phi: np.ndarray, q_static: np.ndarray) -> dict:
+    """Kinetic and strain energy shares [-] per component for one full-coordinate mode shape."""
+    groups = model.coordinate_groups()
+    mphi = M @ phi
+    kin_tot = float(phi @ mphi)
+    kinetic = {g: float(phi[ix] @ mphi[ix]) / kin_tot for g, ix in groups.items()}
+    tip = getattr(model, "tip_node", None)
+    if tip is not None and "tip" not in groups:  # tip mass sits on the extension's last node
+        node, m_tip = tip
+        i = model.mbs.GetNodeODE2Index(node)
+        kinetic["tip"] = m_tip * float(phi[i] ** 2 + phi[i + 1] ** 2) / kin_tot
+        kinetic["extension"] = kinetic.get("extension", 0.0) - kinetic["tip"]
+    strain_tot = 0.5 * float(phi @ K @ phi)  # = omega^2/2 for a mass-normalised mode
+    strain = {k: v / strain_tot for k, v in _beam_energies(model, phi).items()}
+    dl = _spring_delta(model, phi, q_static)
+    for n, sp in model.springs.items():
+        if sp.kind == "cylinder":
+            strain[n] = 0.5 * sp.stiffness_n_m * dl[n] ** 2 / strain_tot
+    base = getattr(model, "base_spring", None)
+    if base is not None:
+        node, coord, k = base
+        i = model.mbs.GetNodeODE2Index(node) + coord
+        strain["base"] = 0.5 * k * phi[i] ** 2 / strain_tot
+    strain["pins_links"] = 1.0 - sum(strain.values())
+    return {"kinetic": kinetic, "strain": strain}
+
+
+def _label(shares: dict, direction: str) -> str:
+    s = {k: v for k, v in shares["strain"].items()}
+    k = shares["kinetic"]
+    top_s = max(s, key=s.get).replace("_", "-").replace("-boom", "")
+    top_k = max(k, key=k.get).replace("_", "-").replace("-boom", "")
+    return f"{top_s}/{top_k} {direction}"
+
+
+def _tip_direction(model, phi: np.ndarray) -> str:
+    groups = model.coordinate_groups()
+    key = "tip" if "tip" in groups and len(groups["tip"]) else "extension"
+    if key not in groups:
+        key = next(iter(groups))
+    ix = groups[key]
+    if key == "tip":
+        dx, dy = phi[ix[0]], phi[ix[1]]
+    else:
+        beam = model.beams[key]
+        i0 = model.mbs.GetNodeODE2Index(beam.nodes[-1])
+        dx, dy = phi[i0], phi[i0 + 1]
+    return "bounce" if abs(dy) >= abs(dx) else "sway"
+
+
+def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: bool = True) -> dict:
+    """Eigen analysis at the current (static) state of ``model``.
+
+    Returns a dict with frequencies [Hz], damping ratios [-], full mode shapes, kinds, shares, the f1
+    index and label, the DOF counts and the time of the bare dense eigen solve [s].
+    """
+    mbs = model.mbs
+    q_static = np.asarray(mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
+    M, K, D, N = linear_system(model)
+    Mr, Kr, Dr = N @ M @ N.T, N @ K @ N.T, N @ D @ N.T
+    asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
+    Kr = 0.5 * (Kr + Kr.T)
+    Mr = 0.5 * (Mr + Mr.T)
+    t0 = time.perf_counter()
+    n_want = min(Mr.shape[0], max(n_modes, 6) + 6)
+    try:
+        lam, V = _eigh(Kr, Mr, n_want)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f"eigen solve failed at {getattr(model, 'point', None)}: {exc}") from None
+    t_eig = time.perf_counter() - t0
+    if not np.all(np.isfinite(lam)):
+        raise SolverError(f"non-finite eigenvalues at {getattr(model, 'point', None)}")
+    omega = np.sqrt(np.maximum(lam, 0.0))
+    freqs = omega / (2 * np.pi)
+    neg = lam < -1e-6 * max(1.0, float(np.max(np.abs(lam))))
+    n = min(n_modes, len(lam))
+    n_cls = len(lam)  # a few more than requested: f1 is found even behind spurious/rigid modes
+    kinds, shares = [], []
+    phis = N.T @ V[:, :n_cls]
+    idx = None
+    for j in range(n_cls):
+        if j >= n and idx is not None:
+            break
+        if freqs[j] < F_MIN_HZ or neg[j]:
+            kinds.append("rigid")
+            shares.append({"kinetic": {}, "strain": {}})
+            continue
+        if not all_shares and idx is not None:  # fast path: classify only up to f1
+            kinds.append("unclassified")
+            shares.append({"kinetic": {}, "strain": {}})
+            continue
+        sh = energy_shares(model, M, K, phis[:, j], q_static)
+        spurious = sh["strain"].get("pins_links", 0.0) > SPURIOUS_SHARE
+        kinds.append("spurious" if spurious else "structural")
+        shares.append(sh)
+        if idx is None and not spurious:
+            idx = j
+    if idx is None:
+        raise SolverError(f"no structural mode among the lowest {n_cls} at {getattr(model, 'point', None)}")
+    label = _label(shares[idx], _tip_direction(model, phis[:, idx]))
+    zeta = np.zeros(n)
+    if damped and np.any(Dr):
+        zeta = _damping_ratios(Mr, Kr, Dr, omega[:n])
+    return {"frequencies_hz": freqs[:n], "damping_ratios": zeta, "mode_shapes": phis[:, :n],
+            "kinds": kinds[:n], "shares": shares[:n], "f1_index": idx, "f1_hz": float(freqs[idx]),
+            "label": label, "n_ode2": M.shape[0], "n_dof": Mr.shape[0], "t_eigh_s": t_eig,
+            "k_asymmetry": asym, "f1_shares": shares[idx], "Mr": Mr, "Kr": Kr}
+
+
+def _eigh(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest ``n`` eigenpairs of K v = lambda M v (dense, LAPACK sygvx)."""
+    with single_thread_blas():
+        return sla.eigh(K, M, subset_by_index=[0, n - 1], check_finite=False)
+
+
+def _damping_ratios(Mr, Kr, Dr, omega) -> np.ndarray:
+    """Damping ratios [-] from the complex eigenvalues of the first-order form (eq. 3.10), matched by |sigma|."""
+    n = Mr.shape[0]
+    A = np.zeros((2 * n, 2 * n))
+    B = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -Kr
+    A[n:, n:] = -Dr
+    B[:n, :n] = np.eye(n)
+    B[n:, n:] = Mr
+    sig = sla.eig(A, B, right=False)
+    sig = sig[np.isfinite(sig) & (np.imag(sig) >= 0)]
+    mag = np.abs(sig)
+    zeta = np.zeros(len(omega))
+    for i, w in enumerate(omega):
+        if w <= 0:
+            continue
+        j = int(np.argmin(np.abs(mag - w) / w))
+        zeta[i] = float(-np.real(sig[j]) / max(mag[j], 1e-300))
+    return zeta
+
+
+# --------------------------------------------------------------------------------------------------
+# Public API
+# --------------------------------------------------------------------------------------------------
+def linearize_model(model: CraneModel, n_modes: int = 6, damped: bool = True,
+                    paths: tuple[str, ...] = ("static", "load-stepping", "dynamic-settling")) -> LinearizationResult:
+    """Statics + linearisation + modes of a :class:`CraneModel` at its current operating point."""
+    with single_thread_blas():
+        t0 = time.perf_counter()
+        st = solve_static(model, paths=paths)
+        t1 = time.perf_counter()
+        ma = modal_analysis(model, n_modes=n_modes, damped=damped)
+        t2 = time.perf_counter()
+    c = model.crane
+    forces, press, stiff = {}, {}, {}
+    for name, cyl in (("lift_cylinder", c.lift_cylinder), ("jib_cylinder", c.jib_cylinder)):
+        push = -model.spring_tension_n(name)  # Exudyn ForceLocal is negative in compression
+        forces[name] = push
+        p1, p2 = chamber_pressures_pa(cyl, push)
+        press[f"{name}_p1_pa"] = p1
+        press[f"{name}_p2_pa"] = p2
+        stiff[name] = model.springs[name].stiffness_n_m
+    p = model.point
+    diag = {"static_path": st.path, "newton_iterations": st.newton_iterations,
+            "preload_iterations": st.preload_iterations, "residual_n": st.residual_n,
+            "max_length_error_m": st.max_length_error_m, "n_ode2": ma["n_ode2"], "n_dof": ma["n_dof"],
+            "n_constraints": int(model.mbs.systemData.AEsize()), "time_static_s": t1 - t0,
+            "time_eigen_s": t2 - t1, "time_eigh_s": ma["t_eigh_s"], "k_asymmetry": ma["k_asymmetry"],
+            "n_builds": model.n_builds}
+    return LinearizationResult(
+        point={"lift_stroke_m": p.lift_stroke_m, "jib_stroke_m": p.jib_stroke_m,
+               "extension_m": p.extension_m, "tip_mass_kg": p.tip_mass_kg},
+        f1_hz=ma["f1_hz"], frequencies_hz=[float(x) for x in ma["frequencies_hz"]],
+        damping_ratios=[float(x) for x in ma["damping_ratios"]], mode_label=ma["label"],
+        mode_index=int(ma["f1_index"]), mode_kinds=list(ma["kinds"]), energy_shares=list(ma["shares"]),
+        mode_shapes=ma["mode_shapes"], static_cylinder_forces_n=forces, static_pressures_pa=press,
+        cylinder_stiffness_n_m=stiff, diagnostics=diag)
+
+
+def linearize(crane: CraneVariant | str, lift_stroke_m: float, jib_stroke_m: float, extension_m: float = 0.0,
+              tip_mass_kg: float | None = None, fidelity: Fidelity | None = None, n_modes: int = 6,
+              model: CraneModel | None = None, damped: bool = True,
+              check_workspace: bool = True) -> LinearizationResult:
+    """Lowest natural frequencies of a crane at one operating point.
+
+    Parameters
+    ----------
+    crane : CraneVariant or str
+        Variant or its registered name / TOML path.
+    lift_stroke_m, jib_stroke_m, extension_m : float
+        Lift stroke X [m], jib stroke Y [m], extension s_E [m].
+    tip_mass_kg : float, optional
+        Total tip mass (gripper + rotator + payload) [kg]; default ``tip.gripper_rotator_mass_kg``.
+    fidelity : Fidelity, optional
+    n_modes : int
+        Number of modes returned.
+    model : CraneModel, optional
+        Re-use (re-pose) this model instead of building one (must belong to ``crane``).
+    damped : bool
+        Also compute damping ratios from the complex eigenproblem.
+    check_workspace : bool
+        Raise :class:`ValidationError` for points outside the variant's workspace.
+
+    Returns
+    -------
+    LinearizationResult
+    """
+    if isinstance(crane, str):
+        crane = load_crane(crane)
+    if tip_mass_kg is None:
+        tip_mass_kg = crane.tip.gripper_rotator_mass_kg
+    if check_workspace:
+        kin.require_in_workspace(crane, lift_stroke_m, jib_stroke_m, extension_m, tip_mass_kg)
+    pt = OperatingPoint(float(lift_stroke_m), float(jib_stroke_m), float(extension_m), float(tip_mass_kg))
+    if model is None:
+        model = CraneModel(crane, fidelity, pt)
+    else:
+        if model.crane is not crane and model.crane != crane:
+            raise ValidationError("linearize: the model given belongs to another crane variant")
+        model.set_point(pt)
+    return linearize_model(model, n_modes=n_modes, damped=damped)
+
+
+def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity | None = None,
+                seed: int = 0) -> list[dict]:
+    """Time re-pose + static + eigen per operating point on one core.
+
+    Returns, per variant, ``ms_per_point``, ``dof`` (after constraint projection), ``n_ode2``,
+    ``eigh_ms`` (bare ``scipy.linalg.eigh`` on the same reduced M, K) and ``ratio`` = ms_per_point/eigh_ms.
+    """
+    rows = []
+    rng = np.random.default_rng(seed)
+    for name in crane_names:
+        crane = load_crane(name)
+        lx, hx = crane.lift_cylinder.stroke_range_m
+        ly, hy = crane.jib_cylinder.stroke_range_m
+        lm, hm = crane.tip.tip_mass_range_kg
+        pts = [OperatingPoint(float(rng.uniform(lx, hx)), float(rng.uniform(ly, hy)), 0.0,
+                              float(rng.uniform(lm, hm))) for _ in range(n_points)]
+        model = CraneModel(crane, fidelity, pts[0])
+        linearize_model(model, damped=False)  # warm-up
+        with single_thread_blas():
+            t0 = time.perf_counter()
+            last = None
+            for p in pts:
+                model.set_point(p)
+                st = solve_static(model)
+                last = modal_analysis(model, n_modes=6, damped=False, all_shares=False)
+            dt = (time.perf_counter() - t0) / n_points
+        Mr, Kr = last["Mr"], last["Kr"]
+        reps = 20
+        t1 = time.perf_counter()
+        for _ in range(reps):
+            _eigh(Kr, Mr, 12)  # the same call modal_analysis makes
+        t_e = (time.perf_counter() - t1) / reps
+        rows.append({"crane": name, "n_points": n_points, "ms_per_point": 1e3 * dt, "dof": int(Mr.shape[0]),
+                     "n_ode2": int(last["n_ode2"]), "eigh_ms": 1e3 * t_e, "ratio": dt / t_e,
+                     "static_path_last": st.path})
+    return rows
