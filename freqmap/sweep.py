@@ -104,6 +104,7 @@ DEFAULT_CHUNK_POINTS = 16
 DEFAULT_N_MODES = 6
 DEFAULT_MAC_MIN = 0.8
 DEFAULT_F1_JUMP_MAX_RATIO = 0.35
+MASS_STEP_F1_RISE_MAX_RATIO = 0.01  # more tip mass at the same pose must not raise f1 (Rayleigh)
 MAX_ERROR_CHARS = 500
 
 #: Appendix A grids (thesis) of the shipped variants; extension grid of TJ71F100 added so k_E can be fitted.
@@ -228,8 +229,17 @@ def _bool(v: Any, where: str) -> bool:
     return v
 
 
-def parse_axis(raw: Any, where: str) -> tuple[float, ...]:
+def parse_axis(raw: Any, name: str, origin: str = "<spec>") -> tuple[float, ...]:
     """One grid axis from a list of numbers or a ``{ start, stop, count }`` range (stop included).
+
+    Parameters
+    ----------
+    raw : list or dict
+        The TOML value.
+    name : str
+        Field name for messages, e.g. ``"grid.jib_stroke_m"``.
+    origin : str
+        File name for messages.
 
     Returns
     -------
@@ -241,29 +251,32 @@ def parse_axis(raw: Any, where: str) -> tuple[float, ...]:
     ValidationError
         Naming the field, its value and what is allowed.
     """
+    def w(sub: str = "") -> str:
+        return _where(origin, name + sub)
+
     if isinstance(raw, dict):
         extra = set(raw) - {"start", "stop", "count"}
         missing = {"start", "stop", "count"} - set(raw)
         if extra or missing:
-            raise ValidationError(f"{where} = {raw!r}: a range needs exactly the keys start, stop, count"
+            raise ValidationError(f"{w()} = {raw!r}: a range needs exactly the keys start, stop, count"
                                   + (f" (unknown: {sorted(extra)})" if extra else "")
                                   + (f" (missing: {sorted(missing)})" if missing else ""))
-        start, stop = _number(raw["start"], where + ".start"), _number(raw["stop"], where + ".stop")
-        count = _integer(raw["count"], where + ".count", 1, 10_000_000)
+        start, stop = _number(raw["start"], w(".start")), _number(raw["stop"], w(".stop"))
+        count = _integer(raw["count"], w(".count"), 1, 10_000_000)
         if count == 1 and start != stop:
-            raise ValidationError(f"{where}: count = 1 needs start == stop, got {start!r} and {stop!r}")
+            raise ValidationError(f"{w()}: count = 1 needs start == stop, got {start!r} and {stop!r}")
         if stop < start:
-            raise ValidationError(f"{where}: stop = {stop!r} must not be below start = {start!r}")
+            raise ValidationError(f"{w()}: stop = {stop!r} must not be below start = {start!r}")
         vals = np.linspace(start, stop, count).tolist()
     elif isinstance(raw, list):
         if not raw:
-            raise ValidationError(f"{where} = []: expected at least one value")
-        vals = [_number(v, f"{where}[{i}]") for i, v in enumerate(raw)]
+            raise ValidationError(f"{w()} = []: expected at least one value")
+        vals = [_number(v, w(f"[{i}]")) for i, v in enumerate(raw)]
         if len(set(vals)) != len(vals):
             dup = sorted({v for v in vals if vals.count(v) > 1})
-            raise ValidationError(f"{where}: duplicate value(s) {dup}")
+            raise ValidationError(f"{w()}: duplicate value(s) {dup}")
     else:
-        raise ValidationError(f"{where} = {raw!r}: expected a list of numbers or {{ start, stop, count }}")
+        raise ValidationError(f"{w()} = {raw!r}: expected a list of numbers or {{ start, stop, count }}")
     return tuple(sorted(float(v) for v in vals))
 
 
@@ -342,7 +355,7 @@ def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | P
 
     g = sections["grid"]
     dflt = default_grid(crane)
-    axes = {a: parse_axis(g[a], _where(origin, "grid." + a)) if a in g else tuple(sorted(dflt[a])) for a in AXES}
+    axes = {a: parse_axis(g[a], "grid." + a, origin) if a in g else tuple(sorted(dflt[a])) for a in AXES}
     ranges = {"lift_stroke_m": crane.lift_cylinder.stroke_range_m, "jib_stroke_m": crane.jib_cylinder.stroke_range_m,
               "extension_m": crane.extension.extension_range_m, "tip_mass_kg": crane.tip.tip_mass_range_kg}
     for a in AXES:
@@ -777,7 +790,9 @@ def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: fl
 
     Every ok point is compared with the previous ok point in snake order (its grid neighbour unless points in
     between were skipped or failed): ``mac_prev`` is the MAC of the two mode-1 shapes; ``mode_flag`` names a MAC
-    below ``mac_min``, a change of ``mode_label`` or a relative f1 jump above ``f1_jump_max_ratio``.
+    below ``mac_min``, a change of ``mode_label``, a relative f1 jump above ``f1_jump_max_ratio`` between
+    neighbouring poses, or (between two tip masses at the same pose, where large drops are physical) an f1
+    that rises by more than :data:`MASS_STEP_F1_RISE_MAX_RATIO` with the added mass.
     Only one chunk is held in memory at a time.
 
     Returns
@@ -812,7 +827,9 @@ def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: fl
                 if st == "failed" and len(failed) < 50:
                     failed.append({"point_id": pid, **{a: d[a][j] for a in AXES}, "error": d["error"][j]})
                 if st == "ok":
-                    cur = {"shape": d["mode_shape"][j], "f1": d["f1_hz"][j], "label": d["mode_label"][j], "id": pid}
+                    cur = {"shape": d["mode_shape"][j], "f1": d["f1_hz"][j], "label": d["mode_label"][j], "id": pid,
+                           "m": d["tip_mass_kg"][j],
+                           "pose": (d["lift_stroke_m"][j], d["jib_stroke_m"][j], d["extension_m"][j])}
                     if prev is not None:
                         m_prev = mac(prev["shape"], cur["shape"])
                         why = []
@@ -820,9 +837,12 @@ def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: fl
                             why.append(f"MAC {m_prev:.2f} < {mac_min:g} vs point {prev['id']}")
                         if prev["label"] and cur["label"] and prev["label"] != cur["label"]:
                             why.append(f"mode label {prev['label']} -> {cur['label']}")
-                        ratio = abs(cur["f1"] - prev["f1"]) / prev["f1"]
-                        if ratio > f1_jump_max_ratio:
-                            why.append(f"f1 jump {100 * ratio:.0f} % vs point {prev['id']}")
+                        ratio = (cur["f1"] - prev["f1"]) / prev["f1"]
+                        if cur["pose"] == prev["pose"]:  # a step in tip mass only: f1 must not rise
+                            if cur["m"] > prev["m"] and ratio > MASS_STEP_F1_RISE_MAX_RATIO:
+                                why.append(f"f1 rose {100 * ratio:.1f} % with tip mass vs point {prev['id']}")
+                        elif abs(ratio) > f1_jump_max_ratio:
+                            why.append(f"f1 jump {100 * abs(ratio):.0f} % vs point {prev['id']}")
                         flag = "; ".join(why)
                     prev = cur
                 if flag:
