@@ -27,6 +27,7 @@ COMMAND_MODULES = [
     "freqmap.commands.fitting",
     "freqmap.commands.bench",
     "freqmap.commands.run",
+    "freqmap.commands.control",
 ]
 
 for _name in COMMAND_MODULES:

@@ -94,3 +94,61 @@ def test_out_of_box_input_is_reported_as_clamped(coeffs):
     assert not ctl.step(1.0, 0.0, 0.33, 0.323, 0.0, tip_mass_kg=300.0).clamped
     out = ctl.step(1.0, 0.0, 0.70, 0.323, 0.0, tip_mass_kg=300.0)
     assert out.clamped and math.isfinite(out.f1_hz) and out.f1_hz > 0
+
+
+def _cli(*args, cwd=None):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", "from freqmap.cli import app; app()", *args],
+                          capture_output=True, text=True, timeout=180, cwd=cwd)
+
+
+def _log(tmp_path, n=3000, h=0.002, **overrides):
+    import pandas as pd
+
+    t = np.arange(n) * h
+    df = pd.DataFrame({"time_s": t, "joystick_lift_v": np.where(t > 1.0, 6.0, 0.0),
+                       "joystick_jib_v": np.where(t > 2.0, -4.0, 0.0), "lift_stroke_m": 0.33,
+                       "jib_stroke_m": 0.323, "extension_m": 0.0,
+                       "tip_mass_kg": np.where(t > 3.0, 600.0, 225.0)})
+    for k, v in overrides.items():
+        if v is None:
+            del df[k]
+        else:
+            df[k] = v
+    p = tmp_path / "log.csv"
+    df.to_csv(p, index=False)
+    return p
+
+
+def test_cli_filter_runs_a_log_and_plots(coeffs, tmp_path):
+    import json
+
+    import pandas as pd
+
+    log = _log(tmp_path)
+    out = tmp_path / "out.csv"
+    png = tmp_path / "out.png"
+    r = _cli("filter", str(coeffs), str(log), "-o", str(out), "--plot", str(png), "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    res = pd.read_csv(out)
+    assert len(res) == 3000 and summary["samples"] == 3000
+    assert png.stat().st_size > 10_000
+    # the filter frequency drops when the tip mass rises (pick-up at t = 3 s)
+    assert res["f1_hz"].iloc[-1] < res["f1_hz"].iloc[1000]
+    assert res["lift_valve_v"].iloc[-1] == pytest.approx(6.0, abs=0.05)
+
+
+@pytest.mark.parametrize("override, message", [
+    ({"jib_stroke_m": None}, "missing column(s) ['jib_stroke_m']"),
+    ({"tip_mass_kg": None}, "needs lift_pressure_a_pa and lift_pressure_b_pa"),
+    ({"time_s": np.r_[0.0, 0.002, 0.001, np.arange(3, 3000) * 0.002]}, "'time_s' is not increasing at row 4"),
+    ({"lift_stroke_m": np.r_[np.nan, np.full(2999, 0.33)]}, "column 'lift_stroke_m' row 2"),
+])
+def test_cli_filter_rejects_bad_logs(coeffs, tmp_path, override, message):
+    log = _log(tmp_path, **override)
+    r = _cli("filter", str(coeffs), str(log), "-o", str(tmp_path / "o.csv"))
+    assert r.returncode == 2
+    assert message in r.stderr and "Traceback" not in r.stderr

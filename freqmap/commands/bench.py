@@ -64,7 +64,33 @@ def runtime_cmd(
         "vector_n": n_vector,
         "vector_evals_per_s": n_vector / best_v,
     }
+    out.update(_controller_bench(fm, repeat))
     emit(out, as_json, lambda: print_table("runtime benchmark (best of repeats)", list(out), [list(out.values())]))
+
+
+def _controller_bench(fm, repeat: int, n: int = 20_000, sample_time_s: float = 0.001) -> dict:
+    """Microseconds per adaptive-filter step and per full controller step (estimator + map + filters + damping)."""
+    from freqmap.controller import Controller
+    from freqmap.cranes import available_cranes, load_crane
+    from freqmap.filters import bench_filter_step
+
+    blocks = bench_filter_step(n=n, repeats=repeat, sample_time_s=sample_time_s)
+    res = {k: v for k, v in blocks.items() if k.endswith("_us")}
+    if fm.crane not in available_cranes():
+        return res
+    crane = load_crane(fm.crane)
+    ctl = Controller(fm, crane, sample_time_s)
+    x0 = sum(fm.box["lift_stroke_m"]) / 2
+    y0 = sum(fm.box["jib_stroke_m"]) / 2
+    p_a = 1.2e5 / crane.lift_cylinder.piston_area_m2
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for k in range(n):
+            ctl.step(1.0, 0.5, x0 + 1e-7 * k, y0, 0.0, p_a, 1e5)
+        best = min(best, (time.perf_counter() - t0) / n)
+    res["controller_step_us"] = best * 1e6
+    return res
 
 
 def register(app: typer.Typer) -> None:
