@@ -103,6 +103,8 @@ LENGTH_TOL_M = 1e-6
 MAX_PRELOAD_ITERATIONS = 8
 #: Cylinder stiffness multiplier for the first (locked-cylinder) static solve.
 HOLD_STIFFNESS_FACTOR = 1.0e4
+#: ... capped [N/m]: stiffer locks stall Newton at the absolute force tolerance.
+HOLD_STIFFNESS_MAX_N_M = 1.0e10
 STATIC_RELATIVE_TOL = 1e-8
 STATIC_ABSOLUTE_TOL_N = 1e-2
 
@@ -312,15 +314,25 @@ def solve_static(model, paths: tuple[str, ...] = ("static", "load-stepping", "dy
         k_h = {n: model.springs[n].stiffness_n_m for n in cyl}
         # first solve with (nearly) locked cylinders: the static forces at the commanded pose come out directly
         for n in cyl:
-            model.mbs.SetObjectParameter(model.springs[n].obj, "stiffness", HOLD_STIFFNESS_FACTOR * k_h[n])
+            model.mbs.SetObjectParameter(model.springs[n].obj, "stiffness",
+                                         min(HOLD_STIFFNESS_FACTOR * k_h[n], HOLD_STIFFNESS_MAX_N_M))
         try:
             ok, its, res = _static_once(model, sim, path)
+            locked = {n: model.spring_tension_n(n) for n in cyl} if ok else {}
         finally:
             for n in cyl:
                 model.mbs.SetObjectParameter(model.springs[n].obj, "stiffness", k_h[n])
         if not ok:
             errors.append(path)
             continue
+        if cyl:  # the locked forces become the preloads of the closed-valve cylinders
+            for n in cyl:
+                model.set_preload(n, locked[n])
+            ok, it, res = _newton(mbs, sim)
+            its += it
+            if not ok:
+                errors.append(path + " (after locking)")
+                continue
         n_pre, err = 0, 0.0
         for n_pre in range(1, MAX_PRELOAD_ITERATIONS + 1):
             dl = {n: model.spring_length_m(n) - model.springs[n].reference_length_m for n in cyl}

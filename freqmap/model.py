@@ -95,8 +95,8 @@ RETURN_PRESSURE_PA = 0.0
 CONTACT_ARM_M = 0.1
 #: Smallest mass [kg] of the four-bar pin node J10 (a massless node would make M singular).
 J10_MIN_MASS_KG = 1.0
-#: Stiffness multiplier for a rigid pillar and for ``Fidelity.stiff_booms``.
-RIGID_FACTOR = 1.0e4
+#: Stiffness multiplier for a rigid pillar (EI, EA relative to the stiffest boom).
+RIGID_FACTOR = 1.0e2
 _TOL = 1e-9
 
 
@@ -124,8 +124,9 @@ class Fidelity:
         Stiffness [N/m] of the four-bar link/coupler springs and of the lumped-mass attachments.
     contact_stiffness_n_m : float
         Normal stiffness [N/m] of the extension's rear slide pad.
-    stiff_booms : bool
-        Multiply EI and EA of all booms by ``RIGID_FACTOR`` (verification of rigid-body statics).
+    boom_stiffness_factor : float
+        Multiply EI and EA of all booms (verification of rigid-body statics; 10 is about the stiffest
+        Newton still converges at 1e-2 N with).
     gravity_m_s2 : float
         Gravity [m/s^2].
     """
@@ -135,7 +136,7 @@ class Fidelity:
     flexible_pillar: bool | None = None
     rigid_stiffness_n_m: float = 1.0e10
     contact_stiffness_n_m: float = 1.0e10
-    stiff_booms: bool = False
+    boom_stiffness_factor: float = 1.0
     gravity_m_s2: float = GRAVITY_M_S2
 
     def __post_init__(self) -> None:
@@ -423,7 +424,7 @@ class CraneModel:
     # ------------------------------------------------------------------ geometry
     def _beams(self, s_e: float) -> dict[str, _Beam]:
         c, f = self.crane, self.fidelity
-        fac = RIGID_FACTOR if f.stiff_booms else 1.0
+        fac = f.boom_stiffness_factor
         lb, jb, ex = c.lift_boom, c.jib_boom, c.extension
         j1 = np.array(c.pillar.lift_pin_m)
         # pillar: vertical axis from y = 0 to J1 (global frame)
@@ -434,8 +435,8 @@ class CraneModel:
         if flex_p and c.pillar.section is not None:
             ei_p, ea_p = c.pillar.section.ei_n_m2 * fac, c.pillar.section.ea_n * fac
         else:  # rigid pillar: a beam stiffer than anything else in the model
-            ei_p = RIGID_FACTOR * max(lb.section.ei_n_m2, jb.section.ei_n_m2) * fac
-            ea_p = RIGID_FACTOR * max(lb.section.ea_n, jb.section.ea_n) * fac
+            ei_p = RIGID_FACTOR * max(lb.section.ei_n_m2, jb.section.ei_n_m2)
+            ea_p = RIGID_FACTOR * max(lb.section.ea_n, jb.section.ea_n)
         pillar = _Beam("pillar", np.array([j1[0], 0.0]), np.array([0.0, 1.0]), hp, ei_p, ea_p,
                        c.pillar.mass_kg / hp, f.elements_pillar)
         # lift boom: J1 -> J2 in the lift frame
@@ -446,12 +447,14 @@ class CraneModel:
         # jib: along J2 -> J4, starting at J3's projection if J3 lies behind J2 (never extrapolate)
         j4 = np.array(jb.extension_base_m)
         uj = j4 / np.linalg.norm(j4)
-        s3 = float(np.array(jb.link_pin_m) @ uj)
-        s0 = min(0.0, s3)
+        x_tip = j4[0] + ex.tip_offset_m + s_e
+        rb = np.array([x_tip - ex.rear_bearing_from_tip_m, j4[1]])  # rear pad (jib frame)
+        # the jib box must reach every point attached to it: J3, J2 and the rear pad's anchor
+        s0 = min(0.0, float(np.array(jb.link_pin_m) @ uj), float(rb @ uj),
+                 float((rb - np.array([0.0, CONTACT_ARM_M])) @ uj))
         jib = _Beam("jib_boom", s0 * uj, uj, float(np.linalg.norm(j4)) - s0, jb.section.ei_n_m2 * fac,
                     jb.section.ea_n * fac, jb.section.mass_per_length_kg_m, f.elements_per_boom)
         # extension: along the jib-frame x axis through J4, from its inner end to the tip
-        x_tip = j4[0] + ex.tip_offset_m + s_e
         ext = _Beam("extension", np.array([x_tip - ex.length_m, j4[1]]), np.array([1.0, 0.0]), ex.length_m,
                     ex.section.ei_n_m2 * fac, ex.section.ea_n * fac, ex.section.mass_per_length_kg_m,
                     f.elements_per_boom)
@@ -623,7 +626,7 @@ class CraneModel:
             sp = B.springs[name]
             sp.reference_length_m = cyl.min_length_m + stroke
             sp.stiffness_n_m = hydraulic_stiffness_n_m(cyl, hyd, stroke)
-            sp.preload_n = self._preload_cache.get(name, 0.0)
+            sp.preload_n = 0.0  # statics find it (locked-cylinder solve); 0 keeps re-pose == fresh build
             mbs.SetObjectParameter(sp.obj, "referenceLength", sp.reference_length_m)
             mbs.SetObjectParameter(sp.obj, "stiffness", sp.stiffness_n_m)
             mbs.SetObjectParameter(sp.obj, "force", sp.preload_n)
