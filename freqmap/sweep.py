@@ -543,7 +543,7 @@ def make_analytic_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes
         f1 = float(_analytic_f1(crane.name, x, y, point["extension_m"], point["tip_mass_kg"], p, xr, yr))
         shape = [1.0, 0.3 + 0.2 * x, 0.1 - 0.1 * y] if pid not in switch_ids else [-0.3 - 0.2 * x, 1.0, 0.0]
         return {"frequencies_hz": (f1 * ratios).tolist(), "damping_ratios": (0.02 + 0.01 * np.arange(n_modes)).tolist(),
-                "mode_label": "jib-luffing" if pid not in switch_ids else "lift-bending",
+                "mode_label": "lift-cylinder/tip bounce" if pid not in switch_ids else "lift-boom/jib sway",
                 "mode_shape": shape, "solver_path": "analytic"}
 
     return evaluate
@@ -590,9 +590,34 @@ def make_exudyn_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes: 
         state["fresh"] = False
         op = model_mod.OperatingPoint(point["lift_stroke_m"], point["jib_stroke_m"], point["extension_m"],
                                       point["tip_mass_kg"])
-        return linearization_to_dict(state["model"].linearize(op, n_modes=n_modes))
+        model = state["model"]
+        r = model.linearize(op, n_modes=n_modes + EXUDYN_EXTRA_MODES)
+        out = linearization_to_dict(r)
+        out["mode_shape"] = boom_end_shape(model, r)
+        out["frequencies_hz"] = out["frequencies_hz"][:n_modes]
+        out["damping_ratios"] = (out["damping_ratios"] or [])[:n_modes]
+        return out
 
     return evaluate
+
+
+#: Modes requested beyond ``n_modes`` so that n_modes structural ones remain after dropping spurious modes.
+EXUDYN_EXTRA_MODES = 4
+_SHAPE_GROUPS = ("lift_boom", "jib_boom", "extension")
+
+
+def boom_end_shape(model: Any, r: Any) -> list[float] | None:
+    """Small mode-1 vector for the MAC: (x, y) displacement of the last beam node of lift boom, jib and extension.
+
+    The extension's last node is the tip J5. Taken from the mass-normalised f1 mode shape in the ODE2 coordinates
+    (ANCF cable nodes: 4 coordinates, position first); independent of the mesh size.
+    """
+    try:
+        phi = np.asarray(r.mode_shapes)[:, int(r.mode_index)]
+        groups = model.coordinate_groups()
+        return [float(v) for g in _SHAPE_GROUPS for v in phi[np.asarray(groups[g])[-4:-2]]]
+    except (AttributeError, KeyError, IndexError, TypeError):
+        return None
 
 
 def linearization_to_dict(r: Any) -> dict:
@@ -601,6 +626,17 @@ def linearization_to_dict(r: Any) -> dict:
     freqs = g("frequencies_hz")
     if freqs is None:
         freqs = [g("f1_hz")]
+    damp = g("damping_ratios")
+    kinds = g("mode_kinds")
+    if kinds is not None and freqs is not None and len(kinds) == len(freqs):
+        # f1..fN are the *structural* modes: rigid-body and spurious modes are dropped (f1 = the model's f1_hz)
+        keep = [i for i, k in enumerate(kinds) if k == "structural"]
+        freqs = [freqs[i] for i in keep]
+        if damp is not None and len(damp) == len(kinds):
+            damp = [damp[i] for i in keep]
+    f1 = g("f1_hz")
+    if f1 is not None and (not len(freqs) or abs(float(freqs[0]) - float(f1)) > 1e-9 * abs(float(f1))):
+        raise FreqmapError(f"evaluator: f1_hz = {f1} is not the lowest structural frequency {list(freqs)[:3]}")
     shape = g("mode_shape")
     if shape is None:
         shapes = g("mode_shapes")
@@ -608,8 +644,11 @@ def linearization_to_dict(r: Any) -> dict:
             arr = np.asarray(shapes, dtype=float)
             shape = arr[:, 0] if arr.ndim == 2 else arr
     solver = g("solver_path")
+    diag = g("diagnostics")
+    if solver is None and isinstance(diag, Mapping):
+        solver = diag.get("static_path")
     return {"frequencies_hz": [float(v) for v in np.ravel(freqs)],
-            "damping_ratios": None if g("damping_ratios") is None else [float(v) for v in np.ravel(g("damping_ratios"))],
+            "damping_ratios": None if damp is None else [float(v) for v in np.ravel(damp)],
             "mode_label": None if g("mode_label") is None else str(g("mode_label")),
             "mode_shape": None if shape is None else [float(v) for v in np.ravel(np.real(shape))],
             "solver_path": None if solver is None else str(solver)}
@@ -784,13 +823,23 @@ def mac(a: Sequence[float], b: Sequence[float]) -> float:
     return math.nan if den <= 0 else float((a @ b) ** 2 / den)
 
 
+def mode_family(label: str) -> str:
+    """Family of a mode label: the part before ``/`` (``'lift-cylinder/tip bounce'`` -> ``'lift-cylinder'``).
+
+    :mod:`freqmap.linearize` labels modes ``'<strain part>/<moving part> <bounce|sway>'``; the moving part and
+    the direction change smoothly over the grid (e.g. jib -> tip as the tip mass grows), the part holding
+    most strain energy is what identifies the physical mode.
+    """
+    return str(label).split("/", 1)[0].strip()
+
+
 def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: float, f1_jump_max_ratio: float,
                 metadata: Mapping[str, str]) -> dict[str, Any]:
     """Stream the chunk files into ``eigendata.parquet`` (atomically) adding the mode-tracking columns.
 
     Every ok point is compared with the previous ok point in snake order (its grid neighbour unless points in
     between were skipped or failed): ``mac_prev`` is the MAC of the two mode-1 shapes; ``mode_flag`` names a MAC
-    below ``mac_min``, a change of ``mode_label``, a relative f1 jump above ``f1_jump_max_ratio`` between
+    below ``mac_min``, a change of the mode family (:func:`mode_family` of ``mode_label``), a relative f1 jump above ``f1_jump_max_ratio`` between
     neighbouring poses, or (between two tip masses at the same pose, where large drops are physical) an f1
     that rises by more than :data:`MASS_STEP_F1_RISE_MAX_RATIO` with the added mass.
     Only one chunk is held in memory at a time.
@@ -835,8 +884,8 @@ def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: fl
                         why = []
                         if math.isfinite(m_prev) and m_prev < mac_min:
                             why.append(f"MAC {m_prev:.2f} < {mac_min:g} vs point {prev['id']}")
-                        if prev["label"] and cur["label"] and prev["label"] != cur["label"]:
-                            why.append(f"mode label {prev['label']} -> {cur['label']}")
+                        if prev["label"] and cur["label"] and mode_family(prev["label"]) != mode_family(cur["label"]):
+                            why.append(f"mode family {prev['label']} -> {cur['label']}")
                         ratio = (cur["f1"] - prev["f1"]) / prev["f1"]
                         if cur["pose"] == prev["pose"]:  # a step in tip mass only: f1 must not rise
                             if cur["m"] > prev["m"] and ratio > MASS_STEP_F1_RISE_MAX_RATIO:

@@ -10,7 +10,6 @@ import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -209,7 +208,7 @@ def test_mode_tracking_flags_a_switch_of_the_lowest_mode(tmp_path):
     flagged = t[t["mode_flag"] != ""]
     # the switched point differs from both neighbours: 12 (vs 11) and 13 (vs 12)
     assert set(flagged["point_id"]) == {12, 13}
-    assert "MAC" in flagged["mode_flag"].iloc[0] and "mode label" in flagged["mode_flag"].iloc[0]
+    assert "MAC" in flagged["mode_flag"].iloc[0] and "mode family" in flagged["mode_flag"].iloc[0]
     assert t.loc[t["point_id"] == 12, "mac_prev"].item() < 0.8
     assert t.loc[t["point_id"] == 5, "mac_prev"].item() > 0.99
     assert r.summary["n_mode_flagged"] == 2 and {f["point_id"] for f in r.summary["mode_flagged"]} == {12, 13}
