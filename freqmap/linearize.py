@@ -528,9 +528,15 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
 
 
 def _eigh(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest ``n`` eigenpairs of K v = lambda M v (dense, LAPACK sygvx)."""
+    """Lowest ``n`` eigenpairs of K v = lambda M v (dense, LAPACK sygvd).
+
+    The subset driver sygvx was faster (0.63 vs 0.82 ms at 97 DOF) but gave f1 2e-5 off, the stiff
+    attachment springs (1e10 N/m against omega^2 ~ 400) defeat its default tolerance; sygvd agrees with
+    sygv to 1e-8.
+    """
     with single_thread_blas():
-        return sla.eigh(K, M, subset_by_index=[0, n - 1], check_finite=False)
+        w, v = sla.eigh(K, M, driver="gvd", check_finite=False)
+    return w[:n], v[:, :n]
 
 
 def _damping_ratios(Mr, Kr, Dr, omega) -> np.ndarray:
