@@ -147,8 +147,15 @@ def test_exudyn_evaluator_smoke(tmp_path):
            "sweep": {"chunk_points": 2}}
     from freqmap.sweep import run_sweep
 
-    r = run_sweep(parse_spec(doc), out_dir=tmp_path, workers=1)
+    spec = parse_spec(doc)
+    r = run_sweep(spec, out_dir=tmp_path, workers=1)
     t = pd.read_parquet(r.eigendata_path).sort_values("point_id")
+    # resume is exact with the Exudyn model too: each chunk starts from a rebuilt model (no warm-start history)
+    run_sweep(spec, out_dir=tmp_path / "b", workers=1, max_chunks=1)
+    rb = run_sweep(spec, out_dir=tmp_path / "b", workers=1, resume=True)
+    assert rb.summary["resumed_chunks"] == 1
+    pd.testing.assert_frame_equal(pd.read_parquet(rb.eigendata_path).drop(columns="elapsed_s"),
+                                  pd.read_parquet(r.eigendata_path).drop(columns="elapsed_s"))
     assert (t["status"] == "ok").all(), t["error"].tolist()
     assert ((t["f1_hz"] > 0.5) & (t["f1_hz"] < 20)).all()
     assert (t["f2_hz"] >= t["f1_hz"]).all()
