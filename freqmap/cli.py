@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "freqmap.commands.bench",
     "freqmap.commands.run",
     "freqmap.commands.control",
+    "freqmap.commands.model",
 ]
 
 for _name in COMMAND_MODULES:

@@ -148,3 +148,22 @@ def test_bench_model_reports(tj71f72):
     print(r)
     assert r["dof"] > 40 and r["ms_per_point"] > 0 and r["ratio"] > 1
     assert set(r) >= {"crane", "ms_per_point", "dof", "eigh_ms", "ratio"}
+
+
+def test_cli_linearize_json_plot_and_error(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    png = tmp_path / "mode.png"
+    code = "from freqmap.cli import app; app()"
+    out = subprocess.run([sys.executable, "-c", code, "linearize", "tj71f72", "--lift-stroke", "0.33",
+                          "--jib-stroke", "0.323", "--mass", "400", "--modes", "3", "--json", "--plot", str(png)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert {"f1_hz", "frequencies_hz", "damping_ratios", "mode_label", "static_pressures_pa"} <= set(d)
+    assert len(d["frequencies_hz"]) == 3 and png.stat().st_size > 1000
+    bad = subprocess.run([sys.executable, "-c", code, "linearize", "tj71f72", "--lift-stroke", "0.9",
+                          "--jib-stroke", "0.3"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "lift_stroke_m" in bad.stderr

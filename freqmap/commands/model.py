@@ -1,0 +1,91 @@
+"""``freqmap linearize``: lowest natural frequencies of a crane at one operating point."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from freqmap.commands._common import emit, print_table
+
+
+def _plot(result, model, path: Path) -> None:
+    """Crane in its static pose (grey) with the f1 mode shape (red) overlaid; axes in metres."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import exudyn as exu
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    phi = result.mode_shapes[:, result.mode_index]
+    q = np.asarray(model.mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
+    static = model.node_positions()
+    span = max(float(np.ptp(np.vstack(list(static.values()))[:, i])) for i in (0, 1))
+    scale = 0.1 * span / max(float(np.max(np.abs(phi))), 1e-300)
+    model.mbs.systemData.SetODE2Coordinates(q + scale * phi, configuration=exu.ConfigurationType.Current)
+    moved = model.node_positions()
+    model.mbs.systemData.SetODE2Coordinates(q, configuration=exu.ConfigurationType.Current)
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for name, pts in static.items():
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.5", ms=3, label="static pose" if name == "pillar" else None)
+        ax.plot(moved[name][:, 0], moved[name][:, 1], "-", color="tab:red",
+                label=f"mode 1: {result.f1_hz:.3f} Hz ({result.mode_label})" if name == "pillar" else None)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    p = result.point
+    ax.set_title(f"{model.crane.name}: X={p['lift_stroke_m']} m, Y={p['jib_stroke_m']} m, "
+                 f"s_E={p['extension_m']} m, tip mass {p['tip_mass_kg']} kg")
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("linearize")
+    def linearize_cmd(
+        crane: str = typer.Argument(..., help="crane variant name or TOML path"),
+        lift_stroke: float = typer.Option(..., "--lift-stroke", help="lift cylinder stroke X [m]"),
+        jib_stroke: float = typer.Option(..., "--jib-stroke", help="jib cylinder stroke Y [m]"),
+        extension: float = typer.Option(0.0, "--extension", help="extension s_E [m]"),
+        mass: float = typer.Option(None, "--mass", help="total tip mass (gripper + rotator + payload) [kg]"),
+        modes: int = typer.Option(6, "--modes", min=1, help="number of modes shown"),
+        elements: int = typer.Option(None, "--elements", min=1, help="elements per boom (default: Fidelity)"),
+        as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout"),
+        plot: Path = typer.Option(None, "--plot", help="write the static pose and the f1 mode shape (PNG)"),
+    ) -> None:
+        """Static equilibrium and eigenfrequencies [Hz] of CRANE at one operating point."""
+        from freqmap.cranes import load_crane
+        from freqmap.kinematics import require_in_workspace
+        from freqmap.linearize import linearize_model
+        from freqmap.model import CraneModel, Fidelity, OperatingPoint
+
+        c = load_crane(crane)
+        m = c.tip.gripper_rotator_mass_kg if mass is None else mass
+        require_in_workspace(c, lift_stroke, jib_stroke, extension, m)
+        fid = Fidelity() if elements is None else Fidelity(elements_per_boom=elements)
+        model = CraneModel(c, fid, OperatingPoint(lift_stroke, jib_stroke, extension, m))
+        r = linearize_model(model, n_modes=modes)
+        if plot is not None:
+            _plot(r, model, plot)
+        data = {"crane": c.name, **r.point, "f1_hz": r.f1_hz, "mode_label": r.mode_label,
+                "frequencies_hz": r.frequencies_hz, "damping_ratios": r.damping_ratios,
+                "mode_kinds": r.mode_kinds, "static_pressures_pa": r.static_pressures_pa,
+                "static_cylinder_forces_n": r.static_cylinder_forces_n,
+                "cylinder_stiffness_n_m": r.cylinder_stiffness_n_m, "diagnostics": r.diagnostics}
+
+        def human() -> None:
+            rows = []
+            for i, (f, z, k) in enumerate(zip(r.frequencies_hz, r.damping_ratios, r.mode_kinds, strict=True)):
+                lab = r.mode_label if i == r.mode_index else ""
+                rows.append([i + 1, f, z, k, lab])
+            print_table(f"{c.name}: f1 = {r.f1_hz:.4f} Hz ({r.mode_label})",
+                        ["mode", "f [Hz]", "damping ratio [-]", "kind", "label"], rows)
+            print_table("static cylinders", ["cylinder", "push force [N]", "p1 [Pa]", "p2 [Pa]", "k [N/m]"],
+                        [[n, r.static_cylinder_forces_n[n], r.static_pressures_pa[f"{n}_p1_pa"],
+                          r.static_pressures_pa[f"{n}_p2_pa"], r.cylinder_stiffness_n_m[n]]
+                         for n in ("lift_cylinder", "jib_cylinder")])
+
+        emit(data, as_json, human)
