@@ -31,15 +31,15 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 
+import exudyn as exu
 import numpy as np
 import scipy.linalg as sla
-
-import exudyn as exu
 
 from freqmap import kinematics as kin
 from freqmap.cranes import CraneVariant, load_crane
 from freqmap.errors import SolverError, ValidationError
 from freqmap.model import CraneModel, Fidelity, OperatingPoint, chamber_pressures_pa
+
 
 # --------------------------------------------------------------------------------------------------
 # BLAS threads: the matrices are ~100 x 100; multi-threaded OpenBLAS on a shared 2-core machine made the
@@ -194,6 +194,7 @@ def _settings() -> exu.SimulationSettings:
     ss.newton.absoluteTolerance = STATIC_ABSOLUTE_TOL_N
     ss.newton.numericalDifferentiation.forODE2 = False  # analytic Jacobians (findings)
     ss.numberOfLoadSteps = 1
+    ss.newton.maxIterations = 50  # PATU 655 needs up to ~90 iterations in total at some poses (slow Newton)
     sim.linearSolver.solverType = exu.LinearSolverType.EXUdense
     return sim
 
@@ -322,6 +323,9 @@ def solve_static(model, paths: tuple[str, ...] = ("static", "load-stepping", "dy
         finally:
             for n in cyl:
                 model.mbs.SetObjectParameter(model.springs[n].obj, "stiffness", k_h[n])
+        if not ok and cyl:  # locked cylinders stiffen the problem: retry with the hydraulic stiffness
+            ok, its, res = _static_once(model, sim, path)
+            locked = {n: model.spring_tension_n(n) for n in cyl} if ok else {}
         if not ok:
             errors.append(path)
             continue

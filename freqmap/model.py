@@ -62,9 +62,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 import exudyn as exu
+import numpy as np
 from exudyn.itemInterface import (
     CoordinateConstraint,
     CoordinateSpringDamper,

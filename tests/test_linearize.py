@@ -12,7 +12,7 @@ import pytest
 from freqmap.cranes import available_cranes, load_crane
 from freqmap.errors import SolverError, ValidationError
 from freqmap.linearize import bench_model, linearize, linearize_model, solve_static
-from freqmap.model import CraneModel, Fidelity, OperatingPoint
+from freqmap.model import CraneModel, OperatingPoint
 
 REPO = Path(__file__).resolve().parent.parent
 
