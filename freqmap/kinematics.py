@@ -319,9 +319,16 @@ def jib_stroke_interval_for_angles_m(crane: CraneVariant, jib_angle_range_rad: t
     return float(s[0]), float(s[1])
 
 
+#: Tolerance [deg] on the extension jib-angle range: the printed geometry is reconstructed to about 1 deg
+#: (Appendix A labels Y = 0.59 m as -90 deg; the kinematics give -90.19 deg).
+EXTENSION_ANGLE_TOL_DEG = 0.5
+
+
 def extension_jib_stroke_range_m(crane: CraneVariant) -> tuple[float, float]:
-    """Jib-stroke interval [m] in which extension is allowed (the variant's jib-angle range)."""
-    lo, hi = np.radians(crane.workspace.extension_jib_angle_range_deg)
+    """Jib-stroke interval [m] in which extension is allowed (the variant's jib-angle range, with
+    :data:`EXTENSION_ANGLE_TOL_DEG`)."""
+    lo, hi = np.radians(np.asarray(crane.workspace.extension_jib_angle_range_deg)
+                        + np.array([-EXTENSION_ANGLE_TOL_DEG, EXTENSION_ANGLE_TOL_DEG]))
     return jib_stroke_interval_for_angles_m(crane, (lo, hi))
 
 
@@ -360,7 +367,8 @@ def workspace_check(crane: CraneVariant, lift_stroke_m: ArrayLike, jib_stroke_m:
     th2 = np.degrees(jib_angle_rad(crane, np.where(finite, y, ly)))
     a_lo, a_hi = crane.workspace.extension_jib_angle_range_deg
     flag(np.isnan(th2), lambda i: f"four-bar cannot assemble at jib_stroke_m={y[i]:.4g}")
-    flag((s > tol_m) & ((th2 < a_lo - 1e-9) | (th2 > a_hi + 1e-9)),
+    tol = EXTENSION_ANGLE_TOL_DEG
+    flag((s > tol_m) & ((th2 < a_lo - tol) | (th2 > a_hi + tol)),
          lambda i: f"extension_m={s[i]:.4g} > 0 needs a jib angle in [{a_lo:g}, {a_hi:g}] deg, "
                    f"got {th2[i]:.1f} deg (section 3.2.2)")
     return (reason == "").reshape(out_shape), reason.reshape(out_shape)

@@ -129,8 +129,12 @@ def test_workspace_check_rules(tj71f72):
     assert "needs a jib angle in [-90, 0] deg" in reason[3]
     assert "extension_m=2 outside [0, 1.25] m" in reason[4]
     lo, hi = kin.extension_jib_stroke_range_m(tj71f72)
-    assert np.degrees(kin.jib_angle_rad(tj71f72, hi)) == pytest.approx(-90.0, abs=1e-9)
-    assert np.degrees(kin.jib_angle_rad(tj71f72, lo)) == pytest.approx(0.0, abs=1e-9)
+    tol = kin.EXTENSION_ANGLE_TOL_DEG
+    assert np.degrees(kin.jib_angle_rad(tj71f72, hi)) == pytest.approx(-90.0 - tol, abs=1e-9)
+    assert np.degrees(kin.jib_angle_rad(tj71f72, lo)) == pytest.approx(0.0 + tol, abs=1e-9)
+    # Appendix A's "-90 deg" stroke allows extension; a stroke just past the tolerance does not
+    assert kin.workspace_check(tj71f72, 0.33, 0.59, 0.5)[0]
+    assert not kin.workspace_check(tj71f72, 0.33, hi + 1e-3, 0.5)[0]
     with pytest.raises(ValidationError, match="outside the workspace"):
         kin.require_in_workspace(tj71f72, 0.3, 0.3, 0.0, tip_mass_kg=5000.0)
 
