@@ -93,6 +93,59 @@ def _controller_bench(fm, repeat: int, n: int = 20_000, sample_time_s: float = 0
     return res
 
 
+@bench_app.command("model")
+def model_cmd(
+    crane: Annotated[list[str] | None, typer.Option("--crane", help="Variant(s); default: all shipped.")] = None,
+    n_points: Annotated[int, typer.Option("--n-points", min=1)] = 30,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Per variant: ms per operating point (re-pose + static + eigen) on one core, DOF, ratio to bare eigh."""
+    from freqmap.cranes import available_cranes
+    from freqmap.linearize import bench_model
+
+    rows = bench_model(crane or available_cranes(), n_points=n_points)
+    emit({"model": rows}, as_json, lambda: print_table(
+        "model benchmark (targets: <= 5 ms per point, ratio <= 3)",
+        ["crane", "ms/point", "DOF", "eigh ms", "ratio"],
+        [(r["crane"], r["ms_per_point"], r["dof"], r["eigh_ms"], r["ratio"]) for r in rows]))
+
+
+@bench_app.command("sweep")
+def sweep_cmd(
+    crane: Annotated[str, typer.Option("--crane")] = "tj71f72",
+    n_points: Annotated[int, typer.Option("--n-points", min=8)] = 400,
+    evaluator: Annotated[str, typer.Option("--evaluator", help="exudyn | analytic | module:factory")] = "exudyn",
+    chunk_points: Annotated[int, typer.Option("--chunk-points", min=1)] = 16,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Points/s with 1 worker and with all cores; engine overhead against the bare per-point linearisation."""
+    import os
+
+    from freqmap.sweep import bench_sweep
+
+    ncpu = os.cpu_count() or 1
+    res = bench_sweep(crane=crane, n_points=n_points, workers=sorted({1, ncpu}), evaluator=evaluator,
+                      chunk_points=chunk_points)
+    runs = {r["workers"]: r for r in res["runs"]}
+    one = runs[1]["points_per_s"]
+    res["scaling"] = runs[ncpu]["points_per_s"] / one if ncpu in runs and one else float("nan")
+    if evaluator == "exudyn":
+        from freqmap.linearize import bench_model
+
+        bare_ms = bench_model([crane], n_points=min(n_points, 60))[0]["ms_per_point"]
+        res["bare_ms_per_point"] = bare_ms
+        res["engine_overhead"] = (1e3 / one) / bare_ms - 1.0
+    emit(res, as_json, lambda: print_table(
+        f"sweep benchmark: {crane}, {res['n_points']} grid points, evaluator {evaluator} "
+        "(targets: overhead <= 10 %, scaling >= 1.8x on 2 cores)",
+        ["workers", "points/s", "elapsed [s]", "ok", "failed", "skipped"],
+        [(r["workers"], r["points_per_s"], r["elapsed_s"], r["ok"], r["failed"], r["skipped"])
+         for r in res["runs"]]
+        + [("scaling", res["scaling"], "", "", "", "")]
+        + ([("engine overhead", res["engine_overhead"], f"bare {res['bare_ms_per_point']:.3g} ms/pt", "", "", "")]
+           if "engine_overhead" in res else [])))
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``bench`` group to the freqmap app."""
     app.add_typer(bench_app, name="bench")
