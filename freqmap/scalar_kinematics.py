@@ -109,19 +109,39 @@ class ScalarGeometry:
         s = math.sin(g)
         return self.a16 + g - self.a17, u / (a * s), 1.0 / (a * s) - u * u * c / (a * a * s * s * s)
 
-    def _jib_angle0(self, y: float) -> float:
-        j10x, j10y = _circle(self.j9x, self.j9y, self.jib_min_m + y, self.j8x, self.j8y, self.link_m,
-                             self.link_branch)
-        j3x, j3y = _circle(j10x, j10y, self.coupler_m, self.j2x, self.j2y, self.l23, self.coupler_branch)
-        a = math.atan2(j3y - self.j2y, j3x - self.j2x) - self.a23
-        return (a + math.pi) % (2.0 * math.pi) - math.pi
+    def jib_angle(self, y: float) -> tuple[float, float, float]:
+        """Jib angle theta_2 [rad] and its first and second stroke derivatives [rad/m, rad/m^2].
 
-    def jib_angle(self, y: float, h: float = 1e-4) -> tuple[float, float, float]:
-        """Jib angle theta_2 [rad] and its first and second stroke derivatives (central differences, step h [m])."""
-        f0 = self._jib_angle0(y)
-        fp = self._jib_angle0(y + h)
-        fm = self._jib_angle0(y - h)
-        return f0, (fp - fm) / (2.0 * h), (fp - 2.0 * f0 + fm) / (h * h)
+        The derivatives are analytic: differentiating the loop-closure equations
+        |J10 - J9|^2 = L910^2, |J10 - J8|^2 = l_810^2, |J3 - J10|^2 = l_103^2, |J3 - J2|^2 = l_23^2
+        once and twice with respect to the stroke (dL910/dY = 1) gives two 2x2 linear systems per
+        order; with r = J3 - J2 of constant length, dtheta = (r x dr)/|r|^2, d2theta = (r x d2r)/|r|^2.
+        """
+        lcyl = self.jib_min_m + y
+        j10x, j10y = _circle(self.j9x, self.j9y, lcyl, self.j8x, self.j8y, self.link_m, self.link_branch)
+        j3x, j3y = _circle(j10x, j10y, self.coupler_m, self.j2x, self.j2y, self.l23, self.coupler_branch)
+        ax, ay = j10x - self.j9x, j10y - self.j9y      # cylinder direction (length lcyl)
+        bx, by = j10x - self.j8x, j10y - self.j8y      # link
+        cx, cy = j3x - j10x, j3y - j10y                # coupler
+        rx, ry = j3x - self.j2x, j3y - self.j2y        # jib lever
+        det1 = ax * by - ay * bx
+        det2 = cx * ry - cy * rx
+        # first order: a.d10 = lcyl, b.d10 = 0;  c.(d3 - d10) = 0, r.d3 = 0
+        d10x, d10y = lcyl * by / det1, -lcyl * bx / det1
+        k = cx * d10x + cy * d10y
+        d3x, d3y = k * ry / det2, -k * rx / det2
+        # second order: a.dd10 = 1 - |d10|^2, b.dd10 = -|d10|^2;  c.dd3 = c.dd10 - |d3 - d10|^2, r.dd3 = -|d3|^2
+        n10 = d10x * d10x + d10y * d10y
+        e1, e2 = 1.0 - n10, -n10
+        dd10x, dd10y = (e1 * by - e2 * ay) / det1, (e2 * ax - e1 * bx) / det1
+        ux, uy = d3x - d10x, d3y - d10y
+        f1 = cx * dd10x + cy * dd10y - (ux * ux + uy * uy)
+        f2 = -(d3x * d3x + d3y * d3y)
+        dd3x, dd3y = (f1 * ry - f2 * cy) / det2, (f2 * cx - f1 * rx) / det2
+        r2 = rx * rx + ry * ry
+        a = math.atan2(ry, rx) - self.a23
+        th = (a + math.pi) % (2.0 * math.pi) - math.pi
+        return th, (rx * d3y - ry * d3x) / r2, (rx * dd3y - ry * dd3x) / r2
 
     # ---------------------------------------------------------------- moment arm
     def lift_moment_arm_m(self, x: float) -> float:
@@ -166,29 +186,26 @@ class ScalarGeometry:
         r2x, r2y = c1 * self.j2x - s1 * self.j2y, s1 * self.j2x + c1 * self.j2y
         a2x, a2y = -al1 * r2y - w1 * w1 * r2x, al1 * r2x - w1 * w1 * r2y
 
-        def jib_point(ux, uy, moving):
-            # point of the jib frame at local (ux, uy); 'moving' points slide with the extension (d ux = ds)
-            px, py = ca * ux - sa * uy, sa * ux + ca * uy
-            ax = a2x - ala * py - wa * wa * px
-            ay = a2y + ala * px - wa * wa * py
-            if moving:
-                ex, ey = ca, sa  # jib axis
-                ax += -2.0 * wa * sd * ey + sdd * ex
-                ay += 2.0 * wa * sd * ex + sdd * ey
-            return r2x + px, r2y + py, ax, ay
-
-        rcx, rcy, acx, acy = jib_point(self.cm2x, self.cm2y, False)
+        g = g_m_s2
+        w2 = wa * wa
+        # jib CM (rotates with the jib): rho = R(ta) u, a = a_J2 + alpha x rho - w^2 rho
+        px, py = ca * self.cm2x - sa * self.cm2y, sa * self.cm2x + ca * self.cm2y
+        m2 = (r2x + px) * (a2y + ala * px - w2 * py + g) - (r2y + py) * (a2x - ala * py - w2 * px)
+        # extension CM and tip slide with s_E along the jib axis e = (ca, sa): add Coriolis 2 w x (ds e)
+        # and the relative acceleration dds e
+        cor_x, cor_y = -2.0 * wa * sd * sa + sdd * ca, 2.0 * wa * sd * ca + sdd * sa
         tipx = self.tipx0 + s_e
-        r3x, r3y, a3x, a3y = jib_point(tipx - self.cm3_back_m, self.tipy, True)
-        r5x, r5y, a5x, a5y = jib_point(tipx, self.tipy, True)
-
-        def mom(rx, ry, ax, ay):  # (r - J1) x (a - g), z component
-            return rx * (ay + g_m_s2) - ry * ax
-
-        booms = (self.i1_kg_m2 * al1 + self.m1_kg * mom(r1x, r1y, a1x, a1y)
-                 + self.i2_kg_m2 * ala + self.m2_kg * mom(rcx, rcy, acx, acy)
-                 + self.i3_kg_m2 * ala + self.m3_kg * mom(r3x, r3y, a3x, a3y))
-        return booms, mom(r5x, r5y, a5x, a5y)
+        ux = tipx - self.cm3_back_m
+        px, py = ca * ux - sa * self.tipy, sa * ux + ca * self.tipy
+        m3 = ((r2x + px) * (a2y + ala * px - w2 * py + cor_y + g)
+              - (r2y + py) * (a2x - ala * py - w2 * px + cor_x))
+        px, py = ca * tipx - sa * self.tipy, sa * tipx + ca * self.tipy
+        lever = ((r2x + px) * (a2y + ala * px - w2 * py + cor_y + g)
+                 - (r2y + py) * (a2x - ala * py - w2 * px + cor_x))
+        m1 = r1x * (a1y + g) - r1y * a1x  # (r - J1) x (a - g), z component
+        booms = (self.i1_kg_m2 * al1 + self.m1_kg * m1 + self.i2_kg_m2 * ala + self.m2_kg * m2
+                 + self.i3_kg_m2 * ala + self.m3_kg * m3)
+        return booms, lever
 
     def positions(self, x: float, y: float, s_e: float) -> dict[str, tuple[float, float]]:
         """Global positions [m] of cm1, cm2, cm3 and the tip j5 (for tests and diagnostics)."""

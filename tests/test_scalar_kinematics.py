@@ -36,10 +36,12 @@ def test_angle_derivatives_against_finite_differences(tj71f72):
         h = 1e-4
         assert d == pytest.approx((g.lift_angle(x + h)[0] - g.lift_angle(x - h)[0]) / (2 * h), rel=1e-7)
         assert dd == pytest.approx((g.lift_angle(x + h)[1] - g.lift_angle(x - h)[1]) / (2 * h), rel=1e-6)
-    for y in (0.2, 0.4, 0.6):
+    for y in (0.15, 0.2, 0.4, 0.6, 0.72):
         th, d, dd = g.jib_angle(y)
-        ref = np.degrees(kin.jib_angle_rad(tj71f72, [y - 1e-3, y + 1e-3]))
-        assert np.degrees(d) == pytest.approx((ref[1] - ref[0]) / 2e-3, rel=1e-5)
+        h = 1e-4
+        ref = kin.jib_angle_rad(tj71f72, [y - h, y, y + h])  # the vectorised reference, independently
+        assert d == pytest.approx((ref[2] - ref[0]) / (2 * h), rel=1e-6)
+        assert dd == pytest.approx((ref[2] - 2 * ref[1] + ref[0]) / h**2, rel=1e-4, abs=1e-4)
 
 
 def test_static_moment_balance_is_eq_3_29(tj71f72):
