@@ -245,6 +245,24 @@ class RunningAverage:
         return self._avg
 
 
+def _slide_max(vi, vv, head: int, n: int, cap: int, k: int, f: float, expire: int) -> tuple[int, int, float]:
+    """Push sample ``k`` with value ``f`` into a monotonic max-queue held in ring buffers; O(1) amortised.
+
+    Values are strictly decreasing from head to tail; entries with index <= ``expire`` have left the
+    window. Returns the new (head, length, window maximum).
+    """
+    while n and vv[(head + n - 1) % cap] <= f:
+        n -= 1
+    j = (head + n) % cap
+    vi[j] = k
+    vv[j] = f
+    n += 1
+    if vi[head] <= expire:
+        head = (head + 1) % cap
+        n -= 1
+    return head, n, vv[head]
+
+
 class VibrationHold:
     """Vibration recognition and hold of the load value, Figure 4.9 (section 4.3).
 
@@ -361,32 +379,12 @@ class VibrationHold:
         k = self._k
         cap = self._cap
         expire = k - self._w  # indices <= expire have left the window
-        # --- sliding maximum (values strictly decreasing from head to tail)
-        vi, vv, head, n = self._max_i, self._max_v, self._max_head, self._max_len
-        while n and vv[(head + n - 1) % cap] <= f:
-            n -= 1
-        j = (head + n) % cap
-        vi[j] = k
-        vv[j] = f
-        n += 1
-        if vi[head] <= expire:
-            head = (head + 1) % cap
-            n -= 1
-        f_max = vv[head]
-        self._max_head, self._max_len = head, n
-        # --- sliding minimum
-        vi, vv, head, n = self._min_i, self._min_v, self._min_head, self._min_len
-        while n and vv[(head + n - 1) % cap] >= f:
-            n -= 1
-        j = (head + n) % cap
-        vi[j] = k
-        vv[j] = f
-        n += 1
-        if vi[head] <= expire:
-            head = (head + 1) % cap
-            n -= 1
-        f_min = vv[head]
-        self._min_head, self._min_len = head, n
+        # sliding max of F and sliding max of -F (= -min F): one monotonic queue each
+        self._max_head, self._max_len, f_max = _slide_max(self._max_i, self._max_v, self._max_head,
+                                                          self._max_len, cap, k, f, expire)
+        self._min_head, self._min_len, neg_min = _slide_max(self._min_i, self._min_v, self._min_head,
+                                                            self._min_len, cap, k, -f, expire)
+        f_min = -neg_min
         self._k = k + 1
 
         vib = 0.5 * (f_max - f_min)  # force amplitude over the window [N]
