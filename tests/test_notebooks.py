@@ -47,7 +47,7 @@ pytest.importorskip("ipykernel")
 
 REPO = Path(__file__).resolve().parent.parent
 NOTEBOOK_DIR = REPO / "notebooks"
-NOTEBOOKS = ["01_fit_errors.ipynb"]
+NOTEBOOKS = ["01_fit_errors.ipynb", "02_model_vs_thesis.ipynb"]
 CELL_TIMEOUT_S = 300
 KERNEL_NAME = "freqmap-test-python"
 
@@ -121,3 +121,23 @@ def test_notebook_runs(name, tmp_path, monkeypatch):
     text = _stream_text(nb)
     assert "every figure passed the unit-label check" in text  # the last cell ran and no figure bypassed show()
 
+
+@pytest.mark.slow
+def test_model_vs_thesis_with_a_calibrated_variant(tmp_path, monkeypatch):
+    """Notebook 02 with a stand-in tj71f72-calibrated (softer oil: 0.6 GPa) and no other calibrated variant."""
+    from freqmap.paths import DATA_DIR
+
+    data = tmp_path / "data"
+    shutil.copytree(DATA_DIR, data)
+    for p in (data / "cranes").glob("*-calibrated.toml"):
+        p.unlink()
+    src = (data / "cranes" / "tj71f72.toml").read_text()
+    cal, n_name = re.subn(r'^name = "tj71f72"', 'name = "tj71f72-calibrated"', src, flags=re.M)
+    cal, n_beta = re.subn(r"^(beta_eff_pa = \{ value = )[0-9.eE+-]+", r"\g<1>6.0e8", cal, flags=re.M)
+    assert n_name == 1 and n_beta == 1, "tj71f72.toml changed its layout; update this stand-in"
+    (data / "cranes" / "tj71f72-calibrated.toml").write_text(cal)
+    nb, _ = execute("02_model_vs_thesis.ipynb", tmp_path, monkeypatch, {"FREQMAP_DATA_DIR": str(data)})
+    text = _stream_text(nb)
+    assert "tj71f72-calibrated" in text
+    assert "tj71f100-calibrated.toml does not exist yet" in text
+    assert "every figure passed the unit-label check" in text
