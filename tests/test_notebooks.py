@@ -124,7 +124,7 @@ def test_notebook_runs(name, tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_model_vs_thesis_with_a_calibrated_variant(tmp_path, monkeypatch):
-    """Notebook 02 with a stand-in tj71f72-calibrated (softer oil: 0.6 GPa) and no other calibrated variant."""
+    """Notebook 02 with a stand-in tj71f72-calibrated (softer oil) and no other calibrated variant."""
     from freqmap.paths import DATA_DIR
 
     data = tmp_path / "data"
@@ -133,8 +133,11 @@ def test_model_vs_thesis_with_a_calibrated_variant(tmp_path, monkeypatch):
         p.unlink()
     src = (data / "cranes" / "tj71f72.toml").read_text()
     cal, n_name = re.subn(r'^name = "tj71f72"', 'name = "tj71f72-calibrated"', src, flags=re.M)
-    cal, n_beta = re.subn(r"^(beta_eff_pa = \{ value = )[0-9.eE+-]+", r"\g<1>6.0e8", cal, flags=re.M)
-    assert n_name == 1 and n_beta == 1, "tj71f72.toml changed its layout; update this stand-in"
+    line = re.search(r"^beta_eff_pa = \{ value = ([0-9.eE+-]+)(?:, plausible = \[([0-9.eE+-]+),)?", cal, flags=re.M)
+    assert n_name == 1 and line, "tj71f72.toml changed its layout; update this stand-in"
+    value, lo = float(line[1]), float(line[2] or 0.0)
+    softer = max(0.75 * value, 0.5 * (lo + value))  # inside a stated plausible range
+    cal = cal[:line.start(1)] + f"{softer:.4g}" + cal[line.end(1):]
     (data / "cranes" / "tj71f72-calibrated.toml").write_text(cal)
     nb, _ = execute("02_model_vs_thesis.ipynb", tmp_path, monkeypatch, {"FREQMAP_DATA_DIR": str(data)})
     text = _stream_text(nb)
