@@ -11,6 +11,18 @@ why it was changed::
     lift_cylinder_pin_m = { value = [0.192, 0.4533], printed = [0.192, 0.6],
                             source = "thesis Table 3.2 (0-6)", note = "corrected: ..." }
 
+A scalar figure that is a calibration candidate may state its *plausible* range ``[lo, hi]`` (same unit);
+the reason for the range goes into ``note`` (required then), and the value must lie inside it.
+:mod:`freqmap.calibrate` takes its bounds from there::
+
+    beta_eff_pa = { value = 8.0e8, plausible = [5.0e8, 1.5e9], source = "assumption: ...",
+                    note = "plausible: oil 1.4-1.8 GPa softened by hoses ..." }
+
+A calibrated variant (written by ``freqmap calibrate``) also has an optional top-level ``[calibration]``
+table: ``reference``, ``date`` (ISO 8601), ``method`` (strings) and ``parameters`` (one table per fitted
+dotted path with at least ``prior`` and ``fitted``; ``fitted`` must equal the figure's value), plus free-form
+metrics. It is kept as a plain dict in :attr:`CraneVariant.calibration` (see :func:`validate_calibration`).
+
 A bare number is rejected: a figure without a source is not a figure. Units are part of every key
 (``_m``, ``_kg``, ``_pa``, ``_m3`` ...). Points are planar ``[x, y]`` in the body's own frame:
 
@@ -71,6 +83,8 @@ class Figure:
     source: str
     printed: Any = None
     note: str = ""
+    #: Plausible range ``(lo, hi)`` in the figure's unit (calibration bounds), or None.
+    plausible: tuple | None = None
 
 
 # --------------------------------------------------------------------------------------------------
@@ -233,6 +247,8 @@ class CraneVariant:
     workspace: Workspace
     figures: dict = field(default_factory=dict, repr=False, compare=False)
     path: str = ""
+    #: The ``[calibration]`` table of a calibrated variant (plain dict; empty if not calibrated).
+    calibration: dict = field(default_factory=dict, repr=False, compare=False)
 
     def iter_figures(self) -> Iterator[tuple[str, Any, str, Figure]]:
         """Yield ``(path, value, unit, Figure)`` for every figure, in file order."""
@@ -349,10 +365,10 @@ def _build(cls: type, table: Any, origin: str, prefix: str, figures: dict) -> An
         if not isinstance(entry, dict) or "value" not in entry or "source" not in entry:
             raise ValidationError(f"{_where(origin, path)} = {entry!r}: every figure must be a table "
                                   "{{ value = ..., source = \"...\" }} (optional: printed, note)")
-        extra = set(entry) - {"value", "source", "printed", "note"}
+        extra = set(entry) - {"value", "source", "printed", "note", "plausible"}
         if extra:
             raise ValidationError(f"{_where(origin, path)}: unknown keys {sorted(extra)}; "
-                                  "allowed: value, source, printed, note")
+                                  "allowed: value, source, printed, note, plausible")
         src = entry["source"]
         if not isinstance(src, str) or not src.strip():
             raise ValidationError(f"{_where(origin, path)}.source = {src!r}: expected a non-empty string "
@@ -361,8 +377,107 @@ def _build(cls: type, table: Any, origin: str, prefix: str, figures: dict) -> An
             raise ValidationError(f"{_where(origin, path)}: a corrected figure (with 'printed') needs a 'note' "
                                   "saying why it was changed")
         kwargs[f.name] = _parse_value(entry["value"], meta, origin, path)
-        figures[path] = Figure(source=src, printed=entry.get("printed"), note=entry.get("note", ""))
+        plausible = None
+        if "plausible" in entry:
+            plausible = _parse_plausible(entry, kwargs[f.name], meta, origin, path)
+        figures[path] = Figure(source=src, printed=entry.get("printed"), note=entry.get("note", ""),
+                               plausible=plausible)
     return cls(**kwargs)
+
+
+def _parse_plausible(entry: dict, value: Any, meta: dict, origin: str, path: str) -> tuple[float, float]:
+    """Validate ``plausible = [lo, hi]`` of a scalar figure: inside the field's range, containing the value."""
+    where = _where(origin, path + ".plausible")
+    unit = meta["unit"]
+    if meta["shape"] != "scalar":
+        raise ValidationError(f"{where}: a plausible range is only allowed on scalar figures "
+                              f"(this one is a {meta['shape']})")
+    if not entry.get("note"):
+        raise ValidationError(f"{_where(origin, path)}: a figure with 'plausible' needs a 'note' giving the "
+                              "reason for the range")
+    raw = entry["plausible"]
+    if not isinstance(raw, list) or len(raw) != 2:
+        raise ValidationError(f"{where} = {raw!r}: expected a list of two numbers [lo, hi] in {unit}")
+    lo, hi = (_parse_value(x, meta, origin, f"{path}.plausible[{i}]") for i, x in enumerate(raw))
+    if not lo < hi:
+        raise ValidationError(f"{where} = {list(raw)!r} {unit}: lo must be below hi")
+    if not lo <= value <= hi:
+        raise ValidationError(f"{_where(origin, path)} = {value:.6g} {unit} lies outside its stated plausible "
+                              f"range [{lo:g}, {hi:g}] {unit}")
+    return lo, hi
+
+
+CALIBRATION_REQUIRED = ("reference", "date", "method", "parameters")
+
+
+def validate_calibration(table: Any, crane: CraneVariant, origin: str) -> dict:
+    """Check the ``[calibration]`` table of a calibrated variant against the figures it describes.
+
+    Required: ``reference``, ``date`` (ISO 8601 date), ``method`` (strings) and ``parameters``: one table
+    per fitted dotted figure path with numbers ``prior`` and ``fitted``; ``fitted`` must equal the figure's
+    value (relative 1e-9) and lie inside the figure's plausible range when one is stated. Other keys
+    (metrics, flagged points, comparisons) are free-form.
+
+    Returns
+    -------
+    dict
+        The table, unchanged.
+
+    Raises
+    ------
+    ValidationError
+        Naming the key and what is expected.
+    """
+    import datetime
+
+    if not isinstance(table, dict):
+        raise ValidationError(f"{_where(origin, 'calibration')}: expected a table")
+    for key in CALIBRATION_REQUIRED:
+        if key not in table:
+            raise ValidationError(f"{_where(origin, 'calibration.' + key)}: missing; a [calibration] table needs "
+                                  f"{list(CALIBRATION_REQUIRED)}")
+    for key in ("reference", "date", "method"):
+        if not isinstance(table[key], str) or not table[key].strip():
+            raise ValidationError(f"{_where(origin, 'calibration.' + key)} = {table[key]!r}: expected a non-empty "
+                                  "string")
+    try:
+        datetime.date.fromisoformat(table["date"][:10])
+    except ValueError:
+        raise ValidationError(f"{_where(origin, 'calibration.date')} = {table['date']!r}: expected an ISO 8601 "
+                              "date (YYYY-MM-DD...)") from None
+    params = table["parameters"]
+    if not isinstance(params, dict) or not params:
+        raise ValidationError(f"{_where(origin, 'calibration.parameters')}: expected a non-empty table of "
+                              "fitted figures")
+    for path, rec in params.items():
+        w = _where(origin, f"calibration.parameters.{path}")
+        if path not in crane.figures:
+            raise ValidationError(f"{w}: no such figure in this variant")
+        if not isinstance(rec, dict) or not all(isinstance(rec.get(k), (int, float)) and not isinstance(rec.get(k), bool)
+                                                for k in ("prior", "fitted")):
+            raise ValidationError(f"{w} = {rec!r}: expected a table with numbers 'prior' and 'fitted'")
+        value = figure_value(crane, path)
+        if not math.isclose(float(rec["fitted"]), float(value), rel_tol=1e-9, abs_tol=0.0):
+            raise ValidationError(f"{w}.fitted = {rec['fitted']!r} differs from the figure's value {value!r}")
+    return table
+
+
+def figure_value(crane: CraneVariant, path: str) -> Any:
+    """Value of the figure at dotted ``path`` (e.g. ``'hydraulics.beta_eff_pa'``).
+
+    Raises
+    ------
+    ValidationError
+        If the path does not name a field.
+    """
+    obj: Any = crane
+    for part in path.split("."):
+        if not dataclasses.is_dataclass(obj) or part not in {f.name for f in dataclasses.fields(obj)}:
+            raise ValidationError(f"field '{path}' does not exist")
+        obj = getattr(obj, part)
+    if dataclasses.is_dataclass(obj):
+        raise ValidationError(f"field '{path}' is a section, not a figure")
+    return obj
 
 
 def _cross_checks(c: CraneVariant, origin: str) -> None:
@@ -415,7 +530,7 @@ def parse_crane(doc: dict, origin: str = "<crane>") -> CraneVariant:
     for key in ("name", "title", "description"):
         if not isinstance(meta.get(key), str) or not meta[key].strip():
             raise ValidationError(f"{_where(origin, 'meta.' + key)}: missing or not a non-empty string")
-    allowed_top = {"schema_version", "meta", *SECTIONS}
+    allowed_top = {"schema_version", "meta", "calibration", *SECTIONS}
     for key in doc:
         if key not in allowed_top:
             raise ValidationError(f"{_where(origin, key)}: unknown section; valid sections are "
@@ -429,6 +544,8 @@ def parse_crane(doc: dict, origin: str = "<crane>") -> CraneVariant:
     crane = CraneVariant(name=meta["name"], title=meta["title"], description=meta["description"],
                          figures=figures, path=origin, **parts)
     _cross_checks(crane, origin)
+    if "calibration" in doc:
+        crane = dataclasses.replace(crane, calibration=validate_calibration(doc["calibration"], crane, origin))
     return crane
 
 
@@ -486,7 +603,7 @@ def load_crane(name_or_path: str | Path) -> CraneVariant:
 # --------------------------------------------------------------------------------------------------
 def _iter_leaves(obj: Any, prefix: str, figures: dict) -> Iterator[tuple[str, Any, str, Figure]]:
     for f in dataclasses.fields(obj):
-        if f.name in ("figures", "path", "name", "title", "description"):
+        if f.name in ("figures", "path", "name", "title", "description", "calibration"):
             continue
         val = getattr(obj, f.name)
         path = f"{prefix}{f.name}"
@@ -497,16 +614,18 @@ def _iter_leaves(obj: Any, prefix: str, figures: dict) -> Iterator[tuple[str, An
 
 
 def figure_table(crane: CraneVariant) -> list[dict]:
-    """Rows ``{field, value, unit, source, printed, note}`` for every figure of ``crane``."""
+    """Rows ``{field, value, unit, source, printed, note, plausible}`` for every figure of ``crane``."""
     return [{"field": path, "value": list(val) if isinstance(val, tuple) else val, "unit": unit,
-             "source": fig.source, "printed": fig.printed, "note": fig.note}
+             "source": fig.source, "printed": fig.printed, "note": fig.note,
+             "plausible": None if fig.plausible is None else list(fig.plausible)}
             for path, val, unit, fig in crane.iter_figures()]
 
 
 def replace_figure(crane: CraneVariant, path: str, value: Any) -> CraneVariant:
     """Return a copy of ``crane`` with the figure at dotted ``path`` replaced (validated).
 
-    Used by calibration and sensitivity studies. The provenance becomes ``'override'``.
+    Used by calibration and sensitivity studies. The provenance becomes ``'override'``; a stated plausible
+    range is kept (not enforced here: calibration bounds its parameters by it).
     """
     parts = path.split(".")
     objs = [crane]
@@ -521,5 +640,6 @@ def replace_figure(crane: CraneVariant, path: str, value: Any) -> CraneVariant:
     for obj, name in zip(reversed(objs[:-1]), reversed(parts[:-1]), strict=True):
         new = dataclasses.replace(obj, **{name: new})
     figs = dict(crane.figures)
-    figs[path] = Figure(source=f"override (was {figs.get(path, Figure('')).source})")
+    old = figs.get(path, Figure(""))
+    figs[path] = Figure(source=f"override (was {old.source})", plausible=old.plausible)
     return dataclasses.replace(new, figures=figs)
