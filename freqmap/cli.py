@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "freqmap.commands.run",
     "freqmap.commands.control",
     "freqmap.commands.model",
+    "freqmap.commands.calibrate",
 ]
 
 for _name in COMMAND_MODULES:

@@ -1,0 +1,207 @@
+"""CLI: ``freqmap calibrate CRANE -p PATH ...`` (model updating against thesis Appendix A eigendata)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from freqmap.commands._common import emit, print_table
+
+
+def _parse_bounds(items: list[str] | None) -> dict[str, tuple[float, float]]:
+    from freqmap.errors import ValidationError
+
+    out = {}
+    for it in items or []:
+        path, _, rng = it.partition("=")
+        lo, _, hi = rng.partition(":")
+        try:
+            out[path.strip()] = (float(lo), float(hi))
+        except ValueError:
+            raise ValidationError(f"--bounds {it!r}: expected PATH=LO:HI, e.g. hydraulics.beta_eff_pa=5e8:1.5e9") from None
+    return out
+
+
+class _Progress:
+    """Rich progress on stderr: stage, residual evaluations, current/best RMS, points evaluated."""
+
+    def __init__(self, enabled: bool, title: str) -> None:
+        self.enabled = enabled
+        self.title = title
+        self.points = 0
+        self.info = ""
+        self.prog = None
+
+    def __enter__(self):
+        if self.enabled:
+            from rich.console import Console
+            from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+            self.prog = Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                                 console=Console(stderr=True), transient=False)
+            self.prog.__enter__()
+            self.task = self.prog.add_task(self.title, total=None)
+        return self
+
+    def __exit__(self, *exc):
+        if self.prog is not None:
+            self.prog.__exit__(*exc)
+        return False
+
+    def _show(self) -> None:
+        if self.prog is not None:
+            self.prog.update(self.task, description=f"{self.title} {self.info} | {self.points} model points")
+
+    def on_points(self, n: int) -> None:
+        self.points += n
+        self._show()
+
+    def on_step(self, d: dict) -> None:
+        self.info = f"{d['stage']}: eval {d['nfev']}, RMS {d['rms_hz']:.4f} Hz (best {d['best_rms_hz']:.4f})"
+        self._show()
+
+    def stage(self, text: str) -> None:
+        self.title = text
+        self._show()
+
+
+def calibrate_cmd(
+    crane: Annotated[str, typer.Argument(help="Variant to calibrate (registered name or TOML path).")],
+    param: Annotated[list[str], typer.Option("-p", "--param", help="Dotted figure path to fit (repeat); bounds = "
+                                             "the figure's plausible range.")],
+    trapped: Annotated[str, typer.Option("--trapped", help="hydraulics.trapped_chambers options to compare: "
+                                         "'all', 'file' (keep the variant's) or a comma list of both,piston,rod.")] = "all",
+    holdout_mass: Annotated[list[float] | None, typer.Option("--holdout-mass", help="Tip mass [kg] held out for "
+                                                             "validation (repeat); default the middle mass.")] = None,
+    bounds: Annotated[list[str] | None, typer.Option("--bounds", help="PATH=LO:HI overriding a plausible range.")] = None,
+    reference: Annotated[Path | None, typer.Option("--reference", help="Reference eigendata (default thesis Appendix A).")] = None,
+    reference_crane: Annotated[str | None, typer.Option("--reference-crane", help="Crane key in the reference file.")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Calibrated variant to write (default "
+                                                "data/cranes/<name>-calibrated.toml).")] = None,
+    no_write: Annotated[bool, typer.Option("--no-write", help="Do not write the calibrated variant.")] = False,
+    out: Annotated[Path | None, typer.Option("--out", help="Report directory (default out/calibrate/<name>).")] = None,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes.")] = 2,
+    loss: Annotated[str, typer.Option("--loss", help="Robust loss of the first fit (soft_l1, huber, cauchy, linear).")] = "soft_l1",
+    f_scale_hz: Annotated[float, typer.Option("--f-scale-hz", help="Scale of the robust loss [Hz].")] = 0.03,
+    max_nfev: Annotated[int, typer.Option("--max-nfev", min=2, help="Residual evaluations per fit stage.")] = 40,
+    no_progress: Annotated[bool, typer.Option("--no-progress", help="No progress display.")] = False,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Fit variant figures to reference f1 data; compare trapped-chamber options; validate on held-out masses."""
+    import numpy as np
+
+    from freqmap import calibrate as cal
+    from freqmap.cranes import TRAPPED_CHOICES, crane_path, load_crane
+    from freqmap.errors import ValidationError
+    from freqmap.paths import CRANES_DIR
+
+    t0 = time.perf_counter()
+    if loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
+        raise ValidationError(f"--loss {loss!r}: allowed values are linear, soft_l1, huber, cauchy, arctan")
+    if f_scale_hz <= 0:
+        raise ValidationError(f"--f-scale-hz {f_scale_hz!r}: must be > 0 Hz")
+    variant = load_crane(crane)
+    src = crane_path(crane).resolve()
+    base = cal.reference_name_for(variant)
+    ref_key = reference_crane or base
+    ref = cal.load_reference(ref_key, reference)
+    bnds = _parse_bounds(bounds)
+    cal.resolve_parameters(variant, param, bounds=bnds)  # fail fast on bad paths / missing plausible ranges
+    if trapped == "all":
+        choices = list(TRAPPED_CHOICES)
+    elif trapped == "file":
+        choices = [variant.hydraulics.trapped_chambers]
+    else:
+        choices = [c.strip() for c in trapped.split(",") if c.strip()]
+        bad = [c for c in choices if c not in TRAPPED_CHOICES]
+        if bad or not choices:
+            raise ValidationError(f"--trapped {trapped!r}: give 'all', 'file' or a comma list of {list(TRAPPED_CHOICES)}")
+    masses = sorted(set(float(m) for m in ref["tip_mass_kg"]))
+    hold = [float(m) for m in (holdout_mass or [masses[len(masses) // 2]])]
+    out_dir = out or Path("out") / "calibrate" / base
+    target = output or (CRANES_DIR / f"{base}-calibrated.toml")
+
+    pr = _Progress(not (no_progress or as_json), f"{variant.name}")
+    label = cal.REFERENCE_NAME if reference is None else str(reference)
+    kw = dict(reference=ref, reference_crane=ref_key, reference_label=label, bounds=bnds, loss=loss, f_scale_hz=f_scale_hz,
+              max_nfev=max_nfev, progress=pr.on_step)
+    with pr, cal.PointPool(str(src), ref, workers=workers, on_points=pr.on_points) as pool:
+        pr.stage(f"{variant.name}: prior")
+        prior_f = pool.evaluate([{}])[0]["f1_hz"]
+        prior_r = prior_f - ref["f1_hz"].to_numpy()
+        prior_metrics = cal._stats(prior_r)
+        prior_metrics["n_failed"] = int((~np.isfinite(prior_r)).sum())
+        if len(choices) > 1:
+            pr.stage(f"{variant.name}: trapped chambers {choices}")
+            best, table, _all = cal.compare_trapped_chambers(str(src), param, choices=choices, pool=pool, **kw)
+        else:
+            pr.stage(f"{variant.name}: trapped chambers {choices[0]}")
+            best = cal.calibrate(str(src), param, fixed={cal.TRAPPED_PATH: choices[0]}, pool=pool, **kw)
+            table = None
+        pr.stage(f"{variant.name}: held-out masses {hold} kg")
+        flags = best.points["flagged"].to_numpy()
+        ho = cal.holdout_validation(str(src), param, hold, fixed=dict(best.fixed_overrides), pool=pool,
+                                    x0=best.fitted, known_flags=flags, **kw)
+    best.time_s = time.perf_counter() - t0
+    written = None
+    if not no_write:
+        written = str(cal.write_calibrated_variant(best, target, table, ho))
+    files = cal.write_report(out_dir, best, table, ho, prior=prior_f, prior_metrics=prior_metrics,
+                             variant_path=written)
+    doc = {"crane": variant.name, "reference_crane": ref_key, "prior": prior_metrics,
+           "result": {k: v for k, v in best.to_dict().items() if k != "points"}, "trapped_chambers": table,
+           "holdout": {"fit_masses_kg": ho.fit_masses_kg, "holdout_masses_kg": ho.holdout_masses_kg,
+                       "fitted": ho.fitted, **{k: ho.metrics[k] for k in ("holdout_all", "holdout_unflagged")}},
+           "variant": written, "files": files, "total_s": time.perf_counter() - t0}
+
+    def human() -> None:
+        m = best.metrics
+        typer.echo(f"prior {variant.name}: RMS {prior_metrics['rms_hz']:.4f} Hz, max {prior_metrics['max_hz']:.4f} Hz "
+                   f"on {prior_metrics['n']} points")
+        if table:
+            print_table("hydraulics.trapped_chambers: each option calibrated (RMS on the points no option flagged)",
+                        ["option", "rank", "RMS common [Hz]", "RMS unflagged [Hz]", "max unflagged [Hz]",
+                         "RMS all [Hz]", "flagged"],
+                        [[t["trapped_chambers"], t["rank"], t["common"]["rms_hz"], t["unflagged"]["rms_hz"],
+                          t["unflagged"]["max_hz"], t["all"]["rms_hz"], t["n_flagged"]]
+                         for t in sorted(table, key=lambda t: t["rank"])])
+        print_table(f"{variant.name}: fitted parameters (trapped_chambers = "
+                    f"{best.fixed_overrides.get(cal.TRAPPED_PATH)})",
+                    ["figure", "unit", "prior", "plausible", "fitted", "std error", "rel."],
+                    [[p.path, p.unit, p.prior, f"[{p.lo:g}, {p.hi:g}]", best.fitted[p.path],
+                      best.std_error[p.path]["std_error"], f"{100 * best.std_error[p.path]['rel_std_error']:.2f} %"]
+                     for p in best.parameters])
+        print_table("correlations", ["", *[p.path for p in best.parameters]],
+                    [[p.path, *[f"{c:+.3f}" for c in row]] for p, row in zip(best.parameters, best.correlation,
+                                                                             strict=True)])
+        for w in best.warnings:
+            typer.echo(f"warning: {w}")
+        print_table("error, model - reference f1 [Hz]", ["set", "n", "RMS [Hz]", "max [Hz]"],
+                    [["unflagged (headline)", m["fit_unflagged"]["n"], m["fit_unflagged"]["rms_hz"],
+                      m["fit_unflagged"]["max_hz"]],
+                     ["all points", m["fit_all"]["n"], m["fit_all"]["rms_hz"], m["fit_all"]["max_hz"]],
+                     [f"held out {ho.holdout_masses_kg} kg (fit on {ho.fit_masses_kg} kg), all",
+                      ho.metrics["holdout_all"]["n"], ho.metrics["holdout_all"]["rms_hz"], ho.metrics["holdout_all"]["max_hz"]],
+                     ["held out, unflagged", ho.metrics["holdout_unflagged"]["n"], ho.metrics["holdout_unflagged"]["rms_hz"],
+                      ho.metrics["holdout_unflagged"]["max_hz"]]])
+        print_table(f"flagged reference points: {len(best.flagged)} (excluded from the headline)",
+                    ["X [m]", "Y [m]", "m [kg]", "ref f1 [Hz]", "model f1 [Hz]", "residual [Hz]", "reason"],
+                    [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["f1_ref_hz"], f["f1_model_hz"],
+                      f["residual_hz"], f["reason"]] for f in best.flagged])
+        if best.failed:
+            print_table(f"failed in the model: {len(best.failed)} (excluded)", ["X [m]", "Y [m]", "m [kg]", "error"],
+                        [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["error"][:100]] for f in best.failed])
+        if written:
+            typer.echo(f"wrote {written}")
+        typer.echo(f"wrote {files['report']} (+ {', '.join(Path(i).name for i in files['images'])})")
+        typer.echo(f"total {doc['total_s']:.1f} s")
+
+    emit(doc, as_json, human)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``calibrate`` to the freqmap app."""
+    app.command("calibrate")(calibrate_cmd)
