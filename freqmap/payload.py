@@ -291,10 +291,19 @@ class VibrationHold:
     initial_kg : float or None, default None
         Good value to hold if the very first samples already vibrate. If None, the first sample is
         passed (a one-sample window has amplitude 0).
+    raise_while_holding : bool, default True
+        Safe-side hold: while holding, raise the held value to the window mean of the incoming
+        estimates when that mean is heavier. A too-light mass gives a too-high filter frequency, the
+        unsafe direction the thesis warns of (section 4.3: an excessively small load value leads to an
+        overly fast valve input and more vibration); holding the pre-pick-up mass through the pick-up
+        vibration would do exactly that. A too-heavy value only makes the crane slower, so releases
+        still hold the last good (heavier) value.
     """
 
     __slots__ = (
         "_limit",
+        "_raise",
+        "_mean",
         "_w",
         "_cap",
         "_k",
@@ -318,9 +327,11 @@ class VibrationHold:
         limit_n: float = VIBRATION_LIMIT_N,
         window_s: float = 1.0,
         initial_kg: float | None = None,
+        raise_while_holding: bool = True,
     ) -> None:
         h = _check_sample_time(sample_time_s)
         self._limit = _check_positive("limit_n", limit_n, "N")
+        self._raise = bool(raise_while_holding)
         w = _check_positive("window_s", window_s, "s")
         if w < h * (1.0 - 1e-9):
             raise ValidationError(f"window_s must be >= sample_time_s={h} s, got {window_s!r}")
@@ -331,6 +342,7 @@ class VibrationHold:
         self._min_i = [0] * self._cap
         self._min_v = [0.0] * self._cap
         self._initial = None if initial_kg is None else _check_finite("initial_kg", initial_kg)
+        self._mean = RunningAverage(self._w, 0.0 if self._initial is None else self._initial)
         self.reset()
 
     @property
@@ -351,6 +363,7 @@ class VibrationHold:
         self._min_head = 0
         self._min_len = 0
         self._good = self._initial
+        self._mean.reset(0.0 if self._initial is None else self._initial)
         self.vibration_n = 0.0
         self.holding = False
 
@@ -390,8 +403,11 @@ class VibrationHold:
         vib = 0.5 * (f_max - f_min)  # force amplitude over the window [N]
         self.vibration_n = vib
         holding = vib > self._limit and self._good is not None
+        mean = self._mean.step(mass_estimate_kg)
         if not holding:
             self._good = float(mass_estimate_kg)
+        elif self._raise and mean > self._good:
+            self._good = mean  # safe side: heavier -> lower filter frequency
         self.holding = holding
         return self._good, holding
 

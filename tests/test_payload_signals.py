@@ -145,7 +145,7 @@ def test_running_average_from_duration_and_errors():
 
 def test_vibration_hold_passes_quiet_and_holds_vibrating():
     h = 0.001
-    vh = VibrationHold(h, limit_n=20e3, window_s=1.0)
+    vh = VibrationHold(h, limit_n=20e3, window_s=1.0, raise_while_holding=False)  # the plain Figure 4.9 logic
     t = np.arange(6000) * h
     # 0-2 s quiet (5 kN amplitude), 2-4 s vibrating at 1.5 Hz with 40 kN amplitude, then quiet again
     amp = np.where((t >= 2.0) & (t < 4.0), 40e3, 5e3)
@@ -196,7 +196,7 @@ def test_sliding_peak_to_peak_property(w, forces):
 
 def test_vibration_hold_load_step_holds_one_window_then_tracks():
     h = 0.01
-    vh = VibrationHold(h, limit_n=20e3, window_s=0.5)
+    vh = VibrationHold(h, limit_n=20e3, window_s=0.5, raise_while_holding=False)
     outs = [vh.step(100.0, 5e4) for _ in range(100)]
     assert outs[-1] == (100.0, False)
     # pick-up: force steps by 60 kN (amplitude 30 kN > 20 kN): holds for one window
@@ -209,7 +209,7 @@ def test_vibration_hold_load_step_holds_one_window_then_tracks():
 
 
 def test_vibration_hold_initial_value_and_errors():
-    vh = VibrationHold(0.01, initial_kg=150.0, window_s=0.05)
+    vh = VibrationHold(0.01, initial_kg=150.0, window_s=0.05, raise_while_holding=False)
     assert vh.mass_kg == 150.0
     assert vh.step(100.0, 0.0) == (100.0, False)  # one-sample window: amplitude 0
     assert vh.step(999.0, 1e6) == (100.0, True)
@@ -225,3 +225,27 @@ def test_vibration_hold_initial_value_and_errors():
         vh.step(1.0, float("inf"))
     with pytest.raises(ValueError, match="mass_estimate_kg"):
         vh.step(float("nan"), 1.0)
+
+
+def test_vibration_hold_is_safe_side_on_pick_up_and_release():
+    """Pick-up: the held value rises towards the new (heavier) mean; release: the heavier value is held."""
+    from freqmap.payload import VibrationHold
+
+    h = 0.01
+    t = np.arange(0, 6, h)
+    m_true = np.where(t < 1.0, 225.0, np.where(t < 4.0, 600.0, 225.0))
+    # estimates and force oscillate after each load change (2 Hz, decaying)
+    osc = np.exp(-np.maximum(t - 1.0, 0) / 0.8) * (t >= 1.0) + np.exp(-np.maximum(t - 4.0, 0) / 0.8) * (t >= 4.0)
+    wave = np.sin(2 * np.pi * 2.0 * t)
+    m_est = m_true + 300.0 * osc * wave
+    force = 5e4 + 300.0 * m_true + 6e4 * osc * wave
+    safe = VibrationHold(h, initial_kg=225.0)
+    plain = VibrationHold(h, initial_kg=225.0, raise_while_holding=False)
+    out_safe = np.array([safe.step(m, f)[0] for m, f in zip(m_est, force, strict=True)])
+    out_plain = np.array([plain.step(m, f)[0] for m, f in zip(m_est, force, strict=True)])
+    i = int(2.2 / h)  # 1.2 s after pick-up, still vibrating
+    assert out_plain[i] < 300.0            # the plain hold keeps the pre-pick-up (too light) value
+    assert out_safe[i] > 500.0             # the safe hold has moved to the heavier window mean
+    during_release = (t > 4.0) & (t < 4.6)
+    assert np.all(out_safe[during_release] >= out_plain[during_release] - 1e-9)
+    assert np.all(out_safe[during_release] > 400.0)  # never lighter than the truth during the release swing
