@@ -185,17 +185,31 @@ class LinearizationResult:
 # --------------------------------------------------------------------------------------------------
 # Statics
 # --------------------------------------------------------------------------------------------------
+#: Round-off bound of the residual: eps x (largest element stiffness) x (largest coordinate). A residual
+#: below it is noise (Newton then bounces around it), so the absolute tolerance never goes below it.
+ROUNDOFF_EPS = float(np.finfo(float).eps)
+#: Newton iterations per solve: converging solves take 2-5; more only re-sample the round-off floor.
+NEWTON_MAX_ITERATIONS = 25
+
+
 def _settings() -> exu.SimulationSettings:
     sim = exu.SimulationSettings()
     sim.solution.file.write = False            # ~25 % faster (findings)
+    sim.solution.sensors.active = False
     ss = sim.staticSolver
     ss.verboseMode = 0
     ss.newton.relativeTolerance = STATIC_RELATIVE_TOL
     ss.newton.absoluteTolerance = STATIC_ABSOLUTE_TOL_N
     ss.newton.numericalDifferentiation.forODE2 = False  # analytic Jacobians (findings)
     ss.numberOfLoadSteps = 1
-    ss.newton.maxIterations = 50  # PATU 655 needs up to ~90 iterations in total at some poses (slow Newton)
-    sim.linearSolver.solverType = exu.LinearSolverType.EXUdense
+    # no automatic step halving: a stalled Newton sits at the round-off floor, where smaller load steps do
+    # not help (PATU 655 burnt ~1000 iterations there); load stepping is an explicit fallback path
+    ss.adaptiveStep = False
+    ss.newton.maxIterations = NEWTON_MAX_ITERATIONS
+    # Eigen's dense LU: same Newton iterates up to round-off, factorisation ~3x faster than EXUdense
+    sim.linearSolver.solverType = exu.LinearSolverType.EigenDense
+    sim.show.computationTime = False
+    sim.show.globalTimers = False
     return sim
 
 
@@ -209,17 +223,53 @@ def _sim() -> exu.SimulationSettings:
     return _SIM
 
 
+class quiet_exudyn:
+    """Context manager: Exudyn's console output (solver banners, warnings) off, restored on exit.
+
+    Exudyn prints through its own stream (``exu.Print``, C++ ``pout``), switched by
+    ``exu.config.printToConsole`` (formerly ``exu.SetWriteToConsole``). Nested use is fine. Failures still
+    arrive as exceptions / return values; ``freqmap linearize --json`` relies on a clean stdout.
+    """
+
+    _depth = 0
+    _saved = True
+
+    def __enter__(self):
+        if quiet_exudyn._depth == 0:
+            quiet_exudyn._saved = bool(exu.config.printToConsole)
+            exu.config.printToConsole = False
+        quiet_exudyn._depth += 1
+        return self
+
+    def __exit__(self, *exc):
+        quiet_exudyn._depth -= 1
+        if quiet_exudyn._depth == 0:
+            exu.config.printToConsole = quiet_exudyn._saved
+        return False
+
+
+def _solver(mbs, key: str = "freqmap_static_solver"):
+    """One MainSolverStatic per system, reused (SolveSystem re-initialises it from the system each call)."""
+    s = mbs.sys.get(key)
+    if s is None:
+        s = mbs.sys[key] = exu.MainSolverStatic()
+    return s
+
+
 def _newton(mbs, sim) -> tuple[bool, int, float]:
-    try:
-        ok = bool(mbs.SolveStatic(sim, updateInitialValues=True))
-    except Exception:  # Exudyn raises on singular/failed Newton
-        ok = False
-    it, res = 0, float("nan")
-    solver = mbs.sys.get("staticSolver")
-    if solver is not None:
-        it = int(solver.it.newtonStepsCount)
-        res = float(solver.conv.residual)
-        ok = ok and bool(solver.conv.newtonConverged)
+    """One static Newton solve from the initial state; on success the result becomes the initial state."""
+    solver = _solver(mbs)
+    with quiet_exudyn():
+        try:
+            ok = bool(solver.SolveSystem(mbs, sim))
+        except Exception:  # Exudyn raises on singular/failed Newton
+            ok = False
+    it = int(solver.it.newtonStepsCount)
+    res = float(solver.conv.residual)
+    ok = ok and bool(solver.conv.newtonConverged)
+    if ok:  # updateInitialValues: the eigen routines and the next solve start from this state
+        sd = mbs.systemData
+        sd.SetSystemState(systemStateList=sd.GetSystemState(), configuration=exu.ConfigurationType.Initial)
     return ok, it, res
 
 
@@ -233,6 +283,41 @@ def _reset_state(mbs) -> None:
 
 def _cylinders(model) -> list[str]:
     return [n for n, s in model.springs.items() if s.kind == "cylinder"]
+
+
+def _reach_m(model) -> float:
+    """Bound [m] on the largest absolute position coordinate (sum of the beam lengths + base offset)."""
+    tot = 0.0
+    for beam in model.beams.values():
+        tot += float(beam.length) + float(np.max(np.abs(beam.a0)))
+    return max(tot, 1.0)
+
+
+def static_absolute_tolerance_n(model) -> float:
+    """Absolute Newton tolerance [N] for ``model``: ``STATIC_ABSOLUTE_TOL_N``, or the residual's round-off
+    floor if that is larger.
+
+    Residual forces are differences of element forces computed from absolute coordinates (positions of
+    several metres), so they carry an error of about eps * k_max * reach, k_max the stiffest element
+    (12 EI/le^3, EA/le, the stiff attachment springs). On PATU 655 a 7 mm jib element between J2 and a
+    lumped mass (12 EI/le^3 = 7e13 N/m) puts that floor at ~0.03-0.1 N, above 1e-2 N: Newton then
+    bounced there until the iteration limit (10-90 iterations, or a failed point). Depends only on the
+    built model (not on the pose), so a re-posed model and a fresh build use the same tolerance.
+    """
+    cache = model.mbs.sys.get("freqmap_abs_tol")
+    if cache is not None:
+        return cache
+    k_max = 0.0
+    for beam in model.beams.values():
+        le = np.diff(np.asarray(beam.s_nodes, float))
+        if le.size:
+            k_max = max(k_max, float(np.max(12.0 * beam.ei / le**3)), float(np.max(beam.ea / le)))
+    for sp in model.springs.values():
+        if sp.kind != "cylinder":
+            k_max = max(k_max, float(sp.stiffness_n_m))
+    tol = max(STATIC_ABSOLUTE_TOL_N, ROUNDOFF_EPS * k_max * _reach_m(model))
+    model.mbs.sys["freqmap_abs_tol"] = tol
+    return tol
 
 
 def _gravity_scale(model, factor: float) -> None:
@@ -276,7 +361,8 @@ def _static_once(model, sim, path: str) -> tuple[bool, int, float]:
         dsim.timeIntegration.newton.absoluteTolerance = 1e-1
         dsim.linearSolver.solverType = exu.LinearSolverType.EXUdense
         try:
-            mbs.SolveDynamic(dsim, updateInitialValues=True)
+            with quiet_exudyn():
+                mbs.SolveDynamic(dsim, updateInitialValues=True)
         except Exception:
             return False, 0, float("nan")
         z = np.zeros(mbs.systemData.ODE2Size())
@@ -285,9 +371,24 @@ def _static_once(model, sim, path: str) -> tuple[bool, int, float]:
     raise ValueError(path)  # pragma: no cover
 
 
+def _set_stiffness(model, name: str, k: float) -> None:
+    model.mbs.SetObjectParameter(model.springs[name].obj, "stiffness", float(k))
+
+
 def solve_static(model, paths: tuple[str, ...] = ("static", "load-stepping", "dynamic-settling"),
                  hold_strokes: bool = True) -> StaticInfo:
     """Static equilibrium of ``model`` (a :class:`~freqmap.model.CraneModel` or verification model).
+
+    With ``hold_strokes`` the cylinders are *locked* for the solve (stiffness x ``HOLD_STIFFNESS_FACTOR``,
+    capped at ``HOLD_STIFFNESS_MAX_N_M``): the static forces at the commanded pose come out directly, the
+    length error is (force - preload) / lock stiffness; the first preload is the rigid-body estimate
+    :meth:`~freqmap.model.CraneModel.static_tension_estimate_n` (if the model has one). While it exceeds ``LENGTH_TOL_M`` the preload is set to the
+    static force and the locked solve repeated (each round shrinks the error by about geometric stiffness
+    / lock stiffness; one round is typical). Finally the closed-valve stiffness k is restored with the
+    preload P = T - k (L - L_commanded): the spring force at the solved state is unchanged, so that state
+    is the equilibrium of the closed-valve model too, and no further solve is needed. If the locked solve
+    fails, the same iteration runs with the hydraulic stiffness. Every point starts from the reference
+    pose with zero preload, so the result does not depend on earlier points.
 
     Parameters
     ----------
@@ -307,54 +408,57 @@ def solve_static(model, paths: tuple[str, ...] = ("static", "load-stepping", "dy
     """
     t0 = time.perf_counter()
     sim = _sim()
+    sim.staticSolver.newton.absoluteTolerance = static_absolute_tolerance_n(model)
     mbs = model.mbs
     cyl = _cylinders(model) if hold_strokes else []
+    k_h = {n: model.springs[n].stiffness_n_m for n in cyl}
+    k_lock = {n: min(HOLD_STIFFNESS_FACTOR * k_h[n], HOLD_STIFFNESS_MAX_N_M) for n in cyl}
+    # first preload: rigid-body estimate (within ~0.5 %: length error ~1e-8 m at the lock stiffness, so one
+    # locked solve usually suffices); verification models start from zero
+    estimate = getattr(model, "static_tension_estimate_n", None)
+    p0 = estimate() if (cyl and callable(estimate)) else {}
     errors = []
-    for path in paths:
-        _reset_state(mbs)
-        k_h = {n: model.springs[n].stiffness_n_m for n in cyl}
-        # first solve with (nearly) locked cylinders: the static forces at the commanded pose come out directly
-        for n in cyl:
-            model.mbs.SetObjectParameter(model.springs[n].obj, "stiffness",
-                                         min(HOLD_STIFFNESS_FACTOR * k_h[n], HOLD_STIFFNESS_MAX_N_M))
-        try:
-            ok, its, res = _static_once(model, sim, path)
-            locked = {n: model.spring_tension_n(n) for n in cyl} if ok else {}
-        finally:
+    try:
+        for path in paths:
+            _reset_state(mbs)
             for n in cyl:
-                model.mbs.SetObjectParameter(model.springs[n].obj, "stiffness", k_h[n])
-        if not ok and cyl:  # locked cylinders stiffen the problem: retry with the hydraulic stiffness
+                _set_stiffness(model, n, k_lock[n])
+                model.set_preload(n, p0.get(n, 0.0))
             ok, its, res = _static_once(model, sim, path)
-            locked = {n: model.spring_tension_n(n) for n in cyl} if ok else {}
-        if not ok:
-            errors.append(path)
-            continue
-        if cyl:  # the locked forces become the preloads of the closed-valve cylinders
-            for n in cyl:
-                model.set_preload(n, locked[n])
-            ok, it, res = _newton(mbs, sim)
-            its += it
+            if not ok and cyl:  # locked cylinders stiffen the problem: retry with the hydraulic stiffness
+                _reset_state(mbs)
+                for n in cyl:
+                    _set_stiffness(model, n, k_h[n])
+                ok, its, res = _static_once(model, sim, path)
             if not ok:
-                errors.append(path + " (after locking)")
+                errors.append(path)
                 continue
-        n_pre, err = 0, 0.0
-        for n_pre in range(1, MAX_PRELOAD_ITERATIONS + 1):
-            dl = {n: model.spring_length_m(n) - model.springs[n].reference_length_m for n in cyl}
-            err = max([abs(v) for v in dl.values()], default=0.0)
-            if err < LENGTH_TOL_M:
-                break
-            for n in cyl:  # preload <- static force: the closed cylinder then sits at the commanded length
-                model.set_preload(n, model.spring_tension_n(n))
-            ok, it, res = _newton(mbs, sim)
-            its += it
-            if not ok:
-                break
-        else:
-            ok = False
-        if ok and err < LENGTH_TOL_M:
-            return StaticInfo(path=path, newton_iterations=its, preload_iterations=n_pre - 1, residual_n=res,
+            n_pre, err = 0, 0.0
+            while True:
+                dl = {n: model.spring_length_m(n) - model.springs[n].reference_length_m for n in cyl}
+                err = max([abs(v) for v in dl.values()], default=0.0)
+                if err < LENGTH_TOL_M or n_pre >= MAX_PRELOAD_ITERATIONS:
+                    break
+                n_pre += 1
+                for n in cyl:  # preload <- static force: the cylinder then sits (nearly) at the commanded length
+                    model.set_preload(n, model.spring_tension_n(n))
+                ok, it, res = _newton(mbs, sim)
+                its += it
+                if not ok:
+                    break
+            if not (ok and err < LENGTH_TOL_M):
+                errors.append(f"{path} (preload iteration, length error {err:.2g} m)")
+                continue
+            for n in cyl:  # closed valves: same spring force at this state with the hydraulic stiffness
+                t_n = model.spring_tension_n(n)
+                _set_stiffness(model, n, k_h[n])
+                model.set_preload(n, t_n - k_h[n] * dl[n])
+            return StaticInfo(path=path, newton_iterations=its, preload_iterations=n_pre, residual_n=res,
                               time_s=time.perf_counter() - t0, max_length_error_m=err)
-        errors.append(f"{path} (preload iteration, length error {err:.2g} m)")
+    finally:
+        for n in cyl:  # never leave a locked stiffness behind
+            if model.mbs.GetObjectParameter(model.springs[n].obj, "stiffness") != k_h[n]:
+                _set_stiffness(model, n, k_h[n])
     raise SolverError(f"static equilibrium failed at {getattr(model, 'point', None)}: {'; '.join(errors)}")
 
 

@@ -658,6 +658,62 @@ class CraneModel:
             self._apply(point, pz, frames)
 
     # ------------------------------------------------------------------ accessors
+    def static_tension_estimate_n(self) -> dict[str, float]:
+        """Rigid-body estimate of the static cylinder tensions [N] (tension positive) in the reference pose.
+
+        Moment balance of the whole boom about J1 gives the lift cylinder; the jib (with extension and tip)
+        about J2 gives the coupler force, and the force balance of the four-bar node J10 (coupler, link, jib
+        cylinder, J10's mass) the jib cylinder. Masses: beams at their element midpoints, point masses at
+        their nodes. Elastic deflection is ignored (error ~0.1 %); the statics use it as the first preload.
+        """
+        mbs, B, ref = self.mbs, self.B, exu.ConfigurationType.Reference
+        g = float(B.gravity)
+
+        def node_xy(n):
+            return np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float)[:2]
+
+        def marker_xy(m):
+            return np.asarray(mbs.GetMarkerOutput(m, exu.OutputVariableType.Position, ref), float)[:2]
+
+        m_lift = np.zeros(2)  # (sum m, sum m x) over the boom beyond J1
+        m_jib = np.zeros(2)   # ... over jib + extension + tip
+        for b in ("lift_boom", "jib_boom", "extension"):
+            beam = self.beams[b]
+            xs = np.array([node_xy(n)[0] for n in beam.nodes])
+            me = beam.mu * np.diff(beam.s_nodes)
+            mx = np.array([float(np.sum(me)), float(me @ (0.5 * (xs[:-1] + xs[1:])))])
+            m_lift += mx
+            if b != "lift_boom":
+                m_jib += mx
+        for name, obj in B.mass_points.items():
+            m = float(mbs.GetObjectParameter(obj, "mass"))
+            x = float(node_xy(mbs.GetObjectParameter(obj, "nodeNumber"))[0])
+            m_lift += (m, m * x)
+            owner = self._lump_layout[name][0] if name in self._lump_layout else ("extension" if name == "tip" else "")
+            if owner in ("jib_boom", "extension"):
+                m_jib += (m, m * x)
+        lift = self.beams["lift_boom"]
+        j1 = node_xy(lift.nodes[0])
+        j2 = node_xy(lift.nodes[lift.node_at(self._st["lift_boom"]["J2"][0])])
+        sp = B.springs
+        j6, j7 = (marker_xy(m) for m in sp["lift_cylinder"].markers)
+        j9, j10 = (marker_xy(m) for m in sp["jib_cylinder"].markers)
+        j8 = marker_xy(sp["link"].markers[0])
+        j3 = marker_xy(sp["coupler"].markers[1])
+
+        def unit(a, b):
+            d = b - a
+            return d / np.linalg.norm(d)
+
+        e67 = unit(j6, j7)
+        push_lift = g * (m_lift[1] - m_lift[0] * j1[0]) / _cross2(j7 - j1, e67)
+        u_c = unit(j10, j3)
+        push_c = g * (m_jib[1] - m_jib[0] * j2[0]) / _cross2(j3 - j2, u_c)
+        m10 = float(mbs.GetObjectParameter(B.mass_points["J10"], "mass"))
+        rhs = push_c * u_c + np.array([0.0, m10 * g])
+        push_link, push_jib = np.linalg.solve(np.column_stack([unit(j8, j10), unit(j9, j10)]), rhs)
+        return {"lift_cylinder": -float(push_lift), "jib_cylinder": -float(push_jib)}
+
     def set_preload(self, name: str, tension_n: float) -> None:
         """Set a cylinder preload [N] (tension positive, Exudyn convention) without re-assembling."""
         sp = self.B.springs[name]
