@@ -465,16 +465,48 @@ def solve_static(model, paths: tuple[str, ...] = ("static", "load-stepping", "dy
 # --------------------------------------------------------------------------------------------------
 # Linearisation and modes
 # --------------------------------------------------------------------------------------------------
-def linear_system(model) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Full M, K, D [SI] at the current state and the constraint nullspace basis N (rows).
 
-    The reduced matrices are N M N^T etc.; full coordinates are N^T times reduced ones.
+    The reduced matrices are N M N^T etc.; full coordinates are N^T times reduced ones. The same
+    computation as Exudyn's ``ComputeLinearizedSystem`` (static-solver Jacobians at the initial state, SVD
+    nullspace of the constraint Jacobian), with a solver object kept per system instead of a new one per
+    call and the nullspace kept while the constraint Jacobian is bit-for-bit unchanged (the model's
+    constraints are linear: it changes only when the model is rebuilt). ``damped=False`` skips D (zeros).
     """
-    out = model.mbs.ComputeLinearizedSystem(_sim(), projectIntoConstraintNullspace=False,
-                                            returnConstraintNullspace=True, autoAssemble=False)
-    M, K, D = (np.asarray(a) for a in out[:3])
-    N = np.asarray(out[4]) if len(out) > 4 and len(out[4]) else np.eye(M.shape[0])
-    return M, K, D, N
+    mbs = model.mbs
+    sim = _sim()
+    solver = _solver(mbs, "freqmap_linear_solver")
+    with quiet_exudyn():
+        solver.InitializeSolver(mbs, sim)
+        n = solver.GetODE2size()
+        n_ae = solver.GetAEsize()
+        solver.ComputeMassMatrix(mbs)
+        M = np.array(solver.GetSystemMassMatrix()[0:n, 0:n])
+        solver.ComputeJacobianODE2RHS(mbs, scalarFactor_ODE2=-1, scalarFactor_ODE2_t=0, scalarFactor_ODE1=0)
+        if n_ae:
+            solver.ComputeJacobianAE(mbs, scalarFactor_ODE2=1., scalarFactor_ODE2_t=0., scalarFactor_ODE1=0.,
+                                     velocityLevel=False)
+        jac = np.asarray(solver.GetSystemJacobian())
+        K = np.array(jac[0:n, 0:n])
+        C = np.array(jac[0:n, n + solver.GetODE1size():]) if n_ae else None
+        if damped:
+            solver.ComputeJacobianODE2RHS(mbs, scalarFactor_ODE2=0, scalarFactor_ODE2_t=-1, scalarFactor_ODE1=0)
+            D = np.array(np.asarray(solver.GetSystemJacobian())[0:n, 0:n])
+        else:
+            D = np.zeros_like(K)
+        solver.FinalizeSolver(mbs, sim)
+    if C is None or not C.size:
+        return M, K, D, np.eye(n)
+    cache = mbs.sys.get("freqmap_nullspace")
+    if cache is None or cache[0].shape != C.shape or not np.array_equal(cache[0], C):
+        U, sv, _ = sla.svd(C)
+        nnz = int((np.abs(sv) > 1e-12).sum())  # Exudyn's singularValuesTolerance
+        cache = mbs.sys["freqmap_nullspace"] = (C, np.ascontiguousarray(U[:, nnz:].T))
+    return M, K, D, cache[1]
+
+
+_GAUSS = [(0.5 - math.sqrt(15) / 10, 5 / 18), (0.5, 8 / 18), (0.5 + math.sqrt(15) / 10, 5 / 18)]
 
 
 def _hermite(xi: float, le: float) -> tuple[np.ndarray, np.ndarray]:
@@ -486,71 +518,107 @@ def _hermite(xi: float, le: float) -> tuple[np.ndarray, np.ndarray]:
     return d1, d2
 
 
-_GAUSS = [(0.5 - math.sqrt(15) / 10, 5 / 18), (0.5, 8 / 18), (0.5 + math.sqrt(15) / 10, 5 / 18)]
+def _beam_operators(model) -> list:
+    """Per beam (cached per system): name, first node, EA, EI, the x/y coordinate indices of every element
+    (ne, 4) and the Hermite derivative rows at the Gauss points (ne, 3, 4) scaled by sqrt(w le)."""
+    mbs = model.mbs
+    ops = mbs.sys.get("freqmap_beam_ops")
+    if ops is not None:
+        return ops
+    ops = []
+    for name, beam in model.beams.items():
+        idx = np.array([mbs.GetNodeODE2Index(n) for n in beam.nodes], dtype=int)
+        a, b = idx[:-1], idx[1:]
+        ix = np.stack([a, a + 2, b, b + 2], axis=1)
+        iy = np.stack([a + 1, a + 3, b + 1, b + 3], axis=1)
+        le = np.diff(np.asarray(beam.s_nodes, float))
+        d1 = np.empty((len(le), 3, 4))
+        d2 = np.empty((len(le), 3, 4))
+        for e, l_e in enumerate(le):
+            for g, (xi, w) in enumerate(_GAUSS):
+                h1, h2 = _hermite(xi, float(l_e))
+                d1[e, g], d2[e, g] = h1 * math.sqrt(w * l_e), h2 * math.sqrt(w * l_e)
+        ops.append((name, beam.nodes[0], float(beam.ea), float(beam.ei), ix, iy, d1, d2))
+    mbs.sys["freqmap_beam_ops"] = ops
+    return ops
+
+
+def _beam_energies_batch(model, phis: np.ndarray) -> dict[str, np.ndarray]:
+    """Linear strain energy [J] of each beam for the full-coordinate mode shapes phis (n_ode2, m)."""
+    mbs = model.mbs
+    out = {}
+    for name, node0, ea, ei, ix, iy, d1, d2 in _beam_operators(model):
+        q0 = np.asarray(mbs.GetNodeParameter(node0, "referenceCoordinates"))
+        t = q0[2:4] / np.linalg.norm(q0[2:4])  # straight beam: one tangent for all elements
+        ux, uy = phis[ix], phis[iy]  # (ne, 4, m)
+        ax = np.einsum("egk,ekm->egm", d1, t[0] * ux + t[1] * uy)       # t . r'  (scaled)
+        bx = np.einsum("egk,ekm->egm", d2, -t[1] * ux + t[0] * uy)      # n . r'' (scaled)
+        out[name] = 0.5 * (ea * np.einsum("egm,egm->m", ax, ax) + ei * np.einsum("egm,egm->m", bx, bx))
+    return out
 
 
 def _beam_energies(model, phi: np.ndarray) -> dict[str, float]:
     """Linear strain energy [J] of each beam for the full-coordinate mode shape phi (about straight)."""
-    mbs = model.mbs
-    out = {}
-    for name, beam in model.beams.items():
-        e_tot = 0.0
-        idx = [mbs.GetNodeODE2Index(n) for n in beam.nodes]
-        q0 = np.asarray(mbs.GetNodeParameter(beam.nodes[0], "referenceCoordinates"))
-        t = q0[2:4] / np.linalg.norm(q0[2:4])  # straight beam: one tangent for all elements
-        nrm = np.array([-t[1], t[0]])
-        for i in range(len(beam.nodes) - 1):
-            le = float(beam.s_nodes[i + 1] - beam.s_nodes[i])
-            a, b = idx[i], idx[i + 1]
-            # per Cartesian direction: (x0, x0', x1, x1') and (y0, y0', y1, y1')
-            ux = np.array([phi[a], phi[a + 2], phi[b], phi[b + 2]])
-            uy = np.array([phi[a + 1], phi[a + 3], phi[b + 1], phi[b + 3]])
-            for xi, w in _GAUSS:
-                d1, d2 = _hermite(xi, le)
-                r1 = np.array([d1 @ ux, d1 @ uy])
-                r2 = np.array([d2 @ ux, d2 @ uy])
-                e_tot += 0.5 * w * le * (beam.ea * (t @ r1) ** 2 + beam.ei * (nrm @ r2) ** 2)
-        out[name] = e_tot
-    return out
+    return {k: float(v[0]) for k, v in _beam_energies_batch(model, np.asarray(phi)[:, None]).items()}
 
 
-def _spring_delta(model, phi: np.ndarray, q_static: np.ndarray) -> dict[str, float]:
-    """Axial length change [m] of each spring for mode shape phi (finite difference, tiny amplitude)."""
+def _spring_delta(model, phi: np.ndarray, q_static: np.ndarray, names=None) -> dict[str, float]:
+    """Axial length change [m] of springs ``names`` (default all) for mode shape phi (finite difference,
+    tiny amplitude)."""
     mbs = model.mbs
+    names = list(model.springs) if names is None else list(names)
     scale = 1e-7 / max(np.max(np.abs(phi)), 1e-300)
     cur = exu.ConfigurationType.Current
-    base = {n: model.spring_length_m(n, cur) for n in model.springs}
+    base = {n: model.spring_length_m(n, cur) for n in names}
     mbs.systemData.SetODE2Coordinates(q_static + scale * phi, configuration=cur)
-    pert = {n: model.spring_length_m(n, cur) for n in model.springs}
+    pert = {n: model.spring_length_m(n, cur) for n in names}
     mbs.systemData.SetODE2Coordinates(q_static, configuration=cur)
-    return {n: (pert[n] - base[n]) / scale for n in model.springs}
+    return {n: (pert[n] - base[n]) / scale for n in names}
 
 
-def energy_shares(model, M: np.ndarray, K: np.ndarray, phi: np.ndarray, q_static: np.ndarray) -> dict:
-    """Kinetic and strain energy shares [-] per component for one full-coordinate mode shape."""
-    groups = model.coordinate_groups()
-    mphi = M @ phi
-    kin_tot = float(phi @ mphi)
-    kinetic = {g: float(phi[ix] @ mphi[ix]) / kin_tot for g, ix in groups.items()}
+def _coordinate_groups(model) -> dict[str, np.ndarray]:
+    """``model.coordinate_groups()``, cached per system (the numbering changes only with a rebuild)."""
+    g = model.mbs.sys.get("freqmap_groups")
+    if g is None:
+        g = model.mbs.sys["freqmap_groups"] = model.coordinate_groups()
+    return g
+
+
+def _energy_shares_batch(model, M: np.ndarray, K: np.ndarray, phis: np.ndarray, q_static: np.ndarray) -> list:
+    """:func:`energy_shares` for the columns of ``phis`` (n_ode2, m)."""
+    groups = _coordinate_groups(model)
+    mphi = M @ phis
+    kin_tot = np.einsum("im,im->m", phis, mphi)
+    kin = {g: np.einsum("im,im->m", phis[ix], mphi[ix]) / kin_tot for g, ix in groups.items()}
     tip = getattr(model, "tip_node", None)
     if tip is not None and "tip" not in groups:  # tip mass sits on the extension's last node
         node, m_tip = tip
         i = model.mbs.GetNodeODE2Index(node)
-        kinetic["tip"] = m_tip * float(phi[i] ** 2 + phi[i + 1] ** 2) / kin_tot
-        kinetic["extension"] = kinetic.get("extension", 0.0) - kinetic["tip"]
-    strain_tot = 0.5 * float(phi @ K @ phi)  # = omega^2/2 for a mass-normalised mode
-    strain = {k: v / strain_tot for k, v in _beam_energies(model, phi).items()}
-    dl = _spring_delta(model, phi, q_static)
-    for n, sp in model.springs.items():
-        if sp.kind == "cylinder":
-            strain[n] = 0.5 * sp.stiffness_n_m * dl[n] ** 2 / strain_tot
+        kin["tip"] = m_tip * (phis[i] ** 2 + phis[i + 1] ** 2) / kin_tot
+        kin["extension"] = kin.get("extension", 0.0) - kin["tip"]
+    strain_tot = 0.5 * np.einsum("im,im->m", phis, K @ phis)  # = omega^2/2 for a mass-normalised mode
+    strain = {k: v / strain_tot for k, v in _beam_energies_batch(model, phis).items()}
+    cyl = [n for n, sp in model.springs.items() if sp.kind == "cylinder"]
+    dls = [_spring_delta(model, phis[:, j], q_static, cyl) for j in range(phis.shape[1])]
+    for n in cyl:
+        strain[n] = 0.5 * model.springs[n].stiffness_n_m * np.array([d[n] for d in dls]) ** 2 / strain_tot
     base = getattr(model, "base_spring", None)
     if base is not None:
         node, coord, k = base
         i = model.mbs.GetNodeODE2Index(node) + coord
-        strain["base"] = 0.5 * k * phi[i] ** 2 / strain_tot
-    strain["pins_links"] = 1.0 - sum(strain.values())
-    return {"kinetic": kinetic, "strain": strain}
+        strain["base"] = 0.5 * k * phis[i] ** 2 / strain_tot
+    rest = 1.0 - sum(strain.values())
+    out = []
+    for j in range(phis.shape[1]):
+        s_j = {k: float(v[j]) for k, v in strain.items()}
+        s_j["pins_links"] = float(rest[j])
+        out.append({"kinetic": {k: float(v[j]) for k, v in kin.items()}, "strain": s_j})
+    return out
+
+
+def energy_shares(model, M: np.ndarray, K: np.ndarray, phi: np.ndarray, q_static: np.ndarray) -> dict:
+    """Kinetic and strain energy shares [-] per component for one full-coordinate mode shape."""
+    return _energy_shares_batch(model, M, K, np.asarray(phi)[:, None], q_static)[0]
 
 
 def _label(shares: dict, direction: str) -> str:
@@ -562,7 +630,7 @@ def _label(shares: dict, direction: str) -> str:
 
 
 def _tip_direction(model, phi: np.ndarray) -> str:
-    groups = model.coordinate_groups()
+    groups = _coordinate_groups(model)
     key = "tip" if "tip" in groups and len(groups["tip"]) else "extension"
     if key not in groups:
         key = next(iter(groups))
@@ -580,12 +648,13 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     """Eigen analysis at the current (static) state of ``model``.
 
     Returns a dict with frequencies [Hz], damping ratios [-], full mode shapes, kinds, shares, the f1
-    index and label, the DOF counts and the time of the bare dense eigen solve [s].
+    index and label, the DOF counts and the time of the bare dense eigen solve [s]. With
+    ``all_shares=False`` modes after f1 are left 'unclassified' (no energy shares).
     """
     mbs = model.mbs
     q_static = np.asarray(mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
-    M, K, D, N = linear_system(model)
-    Mr, Kr, Dr = N @ M @ N.T, N @ K @ N.T, N @ D @ N.T
+    M, K, D, N = linear_system(model, damped=damped)
+    Mr, Kr = N @ M @ N.T, N @ K @ N.T
     asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
     Kr = 0.5 * (Kr + Kr.T)
     Mr = 0.5 * (Mr + Mr.T)
@@ -603,31 +672,42 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     neg = lam < -1e-6 * max(1.0, float(np.max(np.abs(lam))))
     n = min(n_modes, len(lam))
     n_cls = len(lam)  # a few more than requested: f1 is found even behind spurious/rigid modes
-    kinds, shares = [], []
     phis = N.T @ V[:, :n_cls]
+    rigid = (freqs < F_MIN_HZ) | neg
+    kinds: list = [None] * n_cls
+    shares: list = [None] * n_cls
     idx = None
-    for j in range(n_cls):
-        if j >= n and idx is not None:
+    j = 0
+    while j < n_cls and not (j >= n and idx is not None):
+        # the next batch of modes that need shares: up to n (all_shares) or just the next one
+        stop = min(n_cls, max(n, j + 1)) if all_shares else j + 1
+        todo = [i for i in range(j, stop) if not rigid[i]]
+        sh = dict(zip(todo, _energy_shares_batch(model, M, K, phis[:, todo], q_static), strict=True)) if todo else {}
+        for i in range(j, stop):
+            if i >= n and idx is not None:
+                break
+            if rigid[i]:
+                kinds[i], shares[i] = "rigid", {"kinetic": {}, "strain": {}}
+            elif not all_shares and idx is not None:  # fast path: classify only up to f1
+                kinds[i], shares[i] = "unclassified", {"kinetic": {}, "strain": {}}
+            else:
+                spurious = sh[i]["strain"].get("pins_links", 0.0) > SPURIOUS_SHARE
+                kinds[i], shares[i] = ("spurious" if spurious else "structural"), sh[i]
+                if idx is None and not spurious:
+                    idx = i
+            j = i + 1
+        if not all_shares and idx is not None:
             break
-        if freqs[j] < F_MIN_HZ or neg[j]:
-            kinds.append("rigid")
-            shares.append({"kinetic": {}, "strain": {}})
-            continue
-        if not all_shares and idx is not None:  # fast path: classify only up to f1
-            kinds.append("unclassified")
-            shares.append({"kinetic": {}, "strain": {}})
-            continue
-        sh = energy_shares(model, M, K, phis[:, j], q_static)
-        spurious = sh["strain"].get("pins_links", 0.0) > SPURIOUS_SHARE
-        kinds.append("spurious" if spurious else "structural")
-        shares.append(sh)
-        if idx is None and not spurious:
-            idx = j
+    for i in range(n):  # modes after f1 on the fast path
+        if kinds[i] is None:
+            kinds[i], shares[i] = ("rigid", {"kinetic": {}, "strain": {}}) if rigid[i] else \
+                ("unclassified", {"kinetic": {}, "strain": {}})
     if idx is None:
         raise SolverError(f"no structural mode among the lowest {n_cls} at {getattr(model, 'point', None)}")
     label = _label(shares[idx], _tip_direction(model, phis[:, idx]))
     zeta = np.zeros(n)
-    if damped and np.any(Dr):
+    if damped and np.any(D):
+        Dr = N @ D @ N.T
         zeta = _damping_ratios(Mr, Kr, Dr, omega[:n])
     return {"frequencies_hz": freqs[:n], "damping_ratios": zeta, "mode_shapes": phis[:, :n],
             "kinds": kinds[:n], "shares": shares[:n], "f1_index": idx, "f1_hz": float(freqs[idx]),
