@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass, field
 import exudyn as exu
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sparse
 
 from freqmap import kinematics as kin
 from freqmap.cranes import CraneVariant, load_crane
@@ -502,8 +503,19 @@ def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, n
     if cache is None or cache[0].shape != C.shape or not np.array_equal(cache[0], C):
         U, sv, _ = sla.svd(C)
         nnz = int((np.abs(sv) > 1e-12).sum())  # Exudyn's singularValuesTolerance
-        cache = mbs.sys["freqmap_nullspace"] = (C, np.ascontiguousarray(U[:, nnz:].T))
+        N = np.ascontiguousarray(U[:, nnz:].T)
+        cache = mbs.sys["freqmap_nullspace"] = (C, N, sparse.csr_matrix(N))
     return M, K, D, cache[1]
+
+
+def _project(model, N: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """N A N^T; with the cached nullspace as a sparse matrix (the pins and fixed coordinates touch few
+    coordinates: ~120 of 97 x 106 entries are non-zero), ~4x faster than the dense product."""
+    cache = model.mbs.sys.get("freqmap_nullspace")
+    if cache is not None and cache[1] is N:
+        Ns = cache[2]
+        return np.asarray((Ns @ np.asarray(Ns @ A).T).T)
+    return N @ A @ N.T
 
 
 _GAUSS = [(0.5 - math.sqrt(15) / 10, 5 / 18), (0.5, 8 / 18), (0.5 + math.sqrt(15) / 10, 5 / 18)]
@@ -654,7 +666,7 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     mbs = model.mbs
     q_static = np.asarray(mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
     M, K, D, N = linear_system(model, damped=damped)
-    Mr, Kr = N @ M @ N.T, N @ K @ N.T
+    Mr, Kr = _project(model, N, M), _project(model, N, K)
     asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
     Kr = 0.5 * (Kr + Kr.T)
     Mr = 0.5 * (Mr + Mr.T)
@@ -707,7 +719,7 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     label = _label(shares[idx], _tip_direction(model, phis[:, idx]))
     zeta = np.zeros(n)
     if damped and np.any(D):
-        Dr = N @ D @ N.T
+        Dr = _project(model, N, D)
         zeta = _damping_ratios(Mr, Kr, Dr, omega[:n])
     return {"frequencies_hz": freqs[:n], "damping_ratios": zeta, "mode_shapes": phis[:, :n],
             "kinds": kinds[:n], "shares": shares[:n], "f1_index": idx, "f1_hz": float(freqs[idx]),

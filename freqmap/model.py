@@ -385,6 +385,30 @@ class _Builder:
 # --------------------------------------------------------------------------------------------------
 # The crane model
 # --------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _PoseLite:
+    """What the model needs of a pose: lift and absolute jib angle [rad], J1, J2, J10 [m]."""
+
+    lift_angle_rad: float
+    jib_absolute_angle_rad: float
+    j1: np.ndarray
+    j2: np.ndarray
+    j10: np.ndarray
+
+
+def _circle_point(p0, r0: float, p1, r1: float, branch: float) -> tuple[float, float]:
+    """Scalar :func:`freqmap.kinematics.circle_intersection` (NaN where the circles do not meet)."""
+    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
+    d = math.hypot(dx, dy)
+    a = (r0 * r0 - r1 * r1 + d * d) / (2.0 * d)
+    h2 = r0 * r0 - a * a
+    if not h2 >= 0.0:
+        return math.nan, math.nan
+    h = branch * math.sqrt(h2)
+    ex, ey = dx / d, dy / d
+    return p0[0] + a * ex - h * ey, p0[1] + a * ey + h * ex
+
+
 def _rot(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s], [s, c]])
@@ -495,16 +519,57 @@ class CraneModel:
         return lumps, rep
 
     # ------------------------------------------------------------------ build / re-pose
+    def _pose_consts(self) -> tuple:
+        """Geometry constants of :meth:`_pose_frames` (cached; the variant is immutable)."""
+        k = getattr(self, "_pose_k", None)
+        if k is None:
+            c = self.crane
+            lb, jb, fb = c.lift_boom, c.jib_boom, c.four_bar
+            j1 = tuple(map(float, c.pillar.lift_pin_m))
+            u16 = np.array(c.pillar.lift_cylinder_pin_m, float) - np.array(j1)
+            u17 = np.array(lb.lift_cylinder_pin_m, float)
+            u23 = np.array(jb.link_pin_m, float)
+            k = self._pose_k = (
+                j1, float(np.hypot(*u16)), float(np.hypot(*u17)), math.atan2(u16[1], u16[0]),
+                math.atan2(u17[1], u17[0]), float(c.lift_cylinder.min_length_m), float(c.jib_cylinder.min_length_m),
+                tuple(map(float, lb.jib_pin_m)), tuple(map(float, lb.link_pin_m)),
+                tuple(map(float, lb.jib_cylinder_pin_m)), float(np.hypot(*u23)), math.atan2(u23[1], u23[0]),
+                float(fb.link_length_m), float(fb.coupler_length_m), float(fb.link_branch), float(fb.coupler_branch))
+        return k
+
     def _pose_frames(self, p: OperatingPoint):
-        pz = kin.pose(self.crane, p.lift_stroke_m, p.jib_stroke_m, p.extension_m)
-        th1 = float(pz.lift_angle_rad)
-        thj = float(pz.jib_absolute_angle_rad)
+        """Lift angle, absolute jib angle, J1, J2, J10 [rad, m] of an operating point and the body frames.
+
+        Scalar ``math`` version of :func:`freqmap.kinematics.pose` (same formulas: law of cosines for the
+        lift, two circle intersections for the four-bar; agrees to round-off); the full
+        :class:`~freqmap.kinematics.Pose` is available as :attr:`pose`.
+        """
+        (j1, l16, l17, a16, a17, lmin, jmin, j2l, j8l, j9l, l23, a23, l_link, l_coup, br_l, br_c) = self._pose_consts()
+        th1 = math.nan
+        cosg = (l16 * l16 + l17 * l17 - (lmin + p.lift_stroke_m) ** 2) / (2.0 * l16 * l17)
+        if abs(cosg) <= 1.0:
+            th1 = a16 + math.acos(cosg) - a17
+        j10l = _circle_point(j9l, jmin + p.jib_stroke_m, j8l, l_link, br_l)
+        j3l = _circle_point(j10l, l_coup, j2l, l23, br_c)
+        th2 = (math.atan2(j3l[1] - j2l[1], j3l[0] - j2l[0]) - a23 + math.pi) % (2.0 * math.pi) - math.pi
+        thj = th1 + th2
         if not (math.isfinite(th1) and math.isfinite(thj)):
             raise ValidationError(f"{self.crane.name}: pose undefined at lift_stroke_m={p.lift_stroke_m}, "
                                   f"jib_stroke_m={p.jib_stroke_m} (mechanism cannot assemble)")
-        frames = {"pillar": (np.zeros(2), 0.0), "lift_boom": (np.asarray(pz.j1, float), th1),
-                  "jib_boom": (np.asarray(pz.j2, float), thj), "extension": (np.asarray(pz.j2, float), thj)}
+        c1, s1 = math.cos(th1), math.sin(th1)
+        pj1 = np.array(j1)
+        pj2 = pj1 + np.array([c1 * j2l[0] - s1 * j2l[1], s1 * j2l[0] + c1 * j2l[1]])
+        pj10 = pj1 + np.array([c1 * j10l[0] - s1 * j10l[1], s1 * j10l[0] + c1 * j10l[1]])
+        pz = _PoseLite(th1, thj, pj1, pj2, pj10)
+        frames = {"pillar": (np.zeros(2), 0.0), "lift_boom": (pj1, th1), "jib_boom": (pj2, thj),
+                  "extension": (pj2, thj)}
         return pz, frames
+
+    @property
+    def pose(self) -> kin.Pose:
+        """Full kinematic pose (:func:`freqmap.kinematics.pose`) of the current operating point."""
+        p = self.point
+        return kin.pose(self.crane, p.lift_stroke_m, p.jib_stroke_m, p.extension_m)
 
     def _build(self, p: OperatingPoint) -> None:
         c, f = self.crane, self.fidelity
@@ -603,16 +668,24 @@ class CraneModel:
     def _apply(self, p: OperatingPoint, pz, frames, first: bool = False) -> None:
         """Write the pose, cylinder stiffnesses/lengths and the tip mass into the system; assemble."""
         c, mbs, B = self.crane, self.mbs, self.B
-        if not first:
-            for b, beam in self.beams.items():
-                pts, slope = beam.global_nodes(*frames[b])
-                for n, q in zip(beam.nodes, pts, strict=True):
+        xy = {}  # reference position [m] of every node, for the static preload estimate
+        for b, beam in self.beams.items():
+            pts, slope = beam.global_nodes(*frames[b])
+            for n, q in zip(beam.nodes, pts, strict=True):
+                if not first:
                     mbs.SetNodeParameter(n, "referenceCoordinates", [q[0], q[1], slope[0], slope[1]])
-            for name, (n, _mk, (s, t)) in B.free_mass_nodes.items():
-                b = self._lump_layout[name][0] if name in self._lump_layout else "extension"
-                q = self._beam_point(self.beams[b], frames[b], s, t)
+                xy[int(n)] = q
+        for name, (n, _mk, (s, t)) in B.free_mass_nodes.items():
+            b = self._lump_layout[name][0] if name in self._lump_layout else "extension"
+            q = self._beam_point(self.beams[b], frames[b], s, t)
+            if not first:
                 mbs.SetNodeParameter(n, "referenceCoordinates", [q[0], q[1]])
-            mbs.SetNodeParameter(self._n10, "referenceCoordinates", list(np.asarray(pz.j10, float)))
+            xy[int(n)] = q
+        j10 = np.asarray(pz.j10, float)
+        if not first:
+            mbs.SetNodeParameter(self._n10, "referenceCoordinates", list(j10))
+        xy[int(self._n10)] = j10
+        self._xy = xy
         # tip mass
         m_tip = p.tip_mass_kg if "tip" not in B.free_mass_nodes else max(p.tip_mass_kg, 1e-2)
         mbs.SetObjectParameter(B.mass_points["tip"], "mass", float(m_tip))
@@ -630,7 +703,6 @@ class CraneModel:
             mbs.SetObjectParameter(sp.obj, "stiffness", sp.stiffness_n_m)
             mbs.SetObjectParameter(sp.obj, "force", sp.preload_n)
         self.point = p
-        self.pose = pz
         mbs.Assemble()
         # the reference pose is the commanded pose: check the cylinder lengths agree with the geometry
         for name in ("lift_cylinder", "jib_cylinder"):
@@ -668,30 +740,37 @@ class CraneModel:
         """
         mbs, B, ref = self.mbs, self.B, exu.ConfigurationType.Reference
         g = float(B.gravity)
+        xy = self._xy
+        est = getattr(self, "_est_layout", None)
+        if est is None or est[0] is not mbs:  # per build: which masses sit beyond J1 / on the jib side
+            beams = [(b != "lift_boom", [int(n) for n in self.beams[b].nodes], self.beams[b].mu * np.diff(self.beams[b].s_nodes))
+                     for b in ("lift_boom", "jib_boom", "extension")]
+            pts = []
+            for name, obj in B.mass_points.items():
+                owner = self._lump_layout[name][0] if name in self._lump_layout else ("extension" if name == "tip" else "")
+                pts.append((obj, int(mbs.GetObjectParameter(obj, "nodeNumber")), owner in ("jib_boom", "extension")))
+            est = self._est_layout = (mbs, beams, pts)
+        m_lift = np.zeros(2)  # (sum m, sum m x) over the boom beyond J1
+        m_jib = np.zeros(2)   # ... over jib + extension + tip
+        for on_jib, nodes, me in est[1]:
+            xs = np.array([xy[n][0] for n in nodes])
+            mx = np.array([float(np.sum(me)), float(me @ (0.5 * (xs[:-1] + xs[1:])))])
+            m_lift += mx
+            if on_jib:
+                m_jib += mx
+        for obj, node, on_jib in est[2]:
+            m = float(mbs.GetObjectParameter(obj, "mass"))
+            x = float(xy[node][0])
+            m_lift += (m, m * x)
+            if on_jib:
+                m_jib += (m, m * x)
 
         def node_xy(n):
-            return np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float)[:2]
+            return np.asarray(xy[int(n)], float)
 
         def marker_xy(m):
             return np.asarray(mbs.GetMarkerOutput(m, exu.OutputVariableType.Position, ref), float)[:2]
 
-        m_lift = np.zeros(2)  # (sum m, sum m x) over the boom beyond J1
-        m_jib = np.zeros(2)   # ... over jib + extension + tip
-        for b in ("lift_boom", "jib_boom", "extension"):
-            beam = self.beams[b]
-            xs = np.array([node_xy(n)[0] for n in beam.nodes])
-            me = beam.mu * np.diff(beam.s_nodes)
-            mx = np.array([float(np.sum(me)), float(me @ (0.5 * (xs[:-1] + xs[1:])))])
-            m_lift += mx
-            if b != "lift_boom":
-                m_jib += mx
-        for name, obj in B.mass_points.items():
-            m = float(mbs.GetObjectParameter(obj, "mass"))
-            x = float(node_xy(mbs.GetObjectParameter(obj, "nodeNumber"))[0])
-            m_lift += (m, m * x)
-            owner = self._lump_layout[name][0] if name in self._lump_layout else ("extension" if name == "tip" else "")
-            if owner in ("jib_boom", "extension"):
-                m_jib += (m, m * x)
         lift = self.beams["lift_boom"]
         j1 = node_xy(lift.nodes[0])
         j2 = node_xy(lift.nodes[lift.node_at(self._st["lift_boom"]["J2"][0])])
