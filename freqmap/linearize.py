@@ -530,27 +530,45 @@ def _hermite(xi: float, le: float) -> tuple[np.ndarray, np.ndarray]:
     return d1, d2
 
 
-def _beam_operators(model) -> list:
-    """Per beam (cached per system): name, first node, EA, EI, the x/y coordinate indices of every element
-    (ne, 4) and the Hermite derivative rows at the Gauss points (ne, 3, 4) scaled by sqrt(w le)."""
+def _beam_operators(model) -> tuple:
+    """Sparse strain operators of all beams (cached per system).
+
+    Rows are (element, Gauss point) of every beam; D1x/D1y (D2x/D2y) map the full coordinates to the x/y
+    components of r' (r'') there, scaled by sqrt(w le). Returned with the row's beam index, EA and EI per
+    row, the first node of each beam and the (beam x row) summation matrix.
+    """
     mbs = model.mbs
     ops = mbs.sys.get("freqmap_beam_ops")
     if ops is not None:
         return ops
-    ops = []
-    for name, beam in model.beams.items():
-        idx = np.array([mbs.GetNodeODE2Index(n) for n in beam.nodes], dtype=int)
-        a, b = idx[:-1], idx[1:]
-        ix = np.stack([a, a + 2, b, b + 2], axis=1)
-        iy = np.stack([a + 1, a + 3, b + 1, b + 3], axis=1)
-        le = np.diff(np.asarray(beam.s_nodes, float))
-        d1 = np.empty((len(le), 3, 4))
-        d2 = np.empty((len(le), 3, 4))
-        for e, l_e in enumerate(le):
-            for g, (xi, w) in enumerate(_GAUSS):
-                h1, h2 = _hermite(xi, float(l_e))
-                d1[e, g], d2[e, g] = h1 * math.sqrt(w * l_e), h2 * math.sqrt(w * l_e)
-        ops.append((name, beam.nodes[0], float(beam.ea), float(beam.ei), ix, iy, d1, d2))
+    n = int(mbs.systemData.ODE2Size())
+    names, node0, rows_beam, ea, ei = [], [], [], [], []
+    trip = {k: ([], [], []) for k in ("d1x", "d1y", "d2x", "d2y")}
+    r = 0
+    for bi, (name, beam) in enumerate(model.beams.items()):
+        names.append(name)
+        node0.append(beam.nodes[0])
+        idx = [mbs.GetNodeODE2Index(nd) for nd in beam.nodes]
+        for e in range(len(beam.nodes) - 1):
+            le = float(beam.s_nodes[e + 1] - beam.s_nodes[e])
+            a, b = idx[e], idx[e + 1]
+            cx, cy = (a, a + 2, b, b + 2), (a + 1, a + 3, b + 1, b + 3)
+            for xi, w in _GAUSS:
+                h1, h2 = _hermite(xi, le)
+                sc = math.sqrt(w * le)
+                for key, h, cols in (("d1x", h1, cx), ("d1y", h1, cy), ("d2x", h2, cx), ("d2y", h2, cy)):
+                    rr, cc, vv = trip[key]
+                    rr.extend([r] * 4)
+                    cc.extend(cols)
+                    vv.extend((h * sc).tolist())
+                rows_beam.append(bi)
+                ea.append(float(beam.ea))
+                ei.append(float(beam.ei))
+                r += 1
+    mats = {k: sparse.csr_matrix((v[2], (v[0], v[1])), shape=(r, n)) for k, v in trip.items()}
+    rows_beam = np.array(rows_beam, dtype=int)
+    summ = sparse.csr_matrix((np.ones(r), (rows_beam, np.arange(r))), shape=(len(names), r))
+    ops = (names, node0, rows_beam, np.array(ea)[:, None], np.array(ei)[:, None], mats, summ)
     mbs.sys["freqmap_beam_ops"] = ops
     return ops
 
@@ -558,15 +576,18 @@ def _beam_operators(model) -> list:
 def _beam_energies_batch(model, phis: np.ndarray) -> dict[str, np.ndarray]:
     """Linear strain energy [J] of each beam for the full-coordinate mode shapes phis (n_ode2, m)."""
     mbs = model.mbs
-    out = {}
-    for name, node0, ea, ei, ix, iy, d1, d2 in _beam_operators(model):
-        q0 = np.asarray(mbs.GetNodeParameter(node0, "referenceCoordinates"))
-        t = q0[2:4] / np.linalg.norm(q0[2:4])  # straight beam: one tangent for all elements
-        ux, uy = phis[ix], phis[iy]  # (ne, 4, m)
-        ax = np.einsum("egk,ekm->egm", d1, t[0] * ux + t[1] * uy)       # t . r'  (scaled)
-        bx = np.einsum("egk,ekm->egm", d2, -t[1] * ux + t[0] * uy)      # n . r'' (scaled)
-        out[name] = 0.5 * (ea * np.einsum("egm,egm->m", ax, ax) + ei * np.einsum("egm,egm->m", bx, bx))
-    return out
+    names, node0, rows_beam, ea, ei, mats, summ = _beam_operators(model)
+    t = np.empty((len(names), 2))
+    for i, nd in enumerate(node0):  # straight beam: one tangent for all its elements
+        q0 = mbs.GetNodeParameter(nd, "referenceCoordinates")
+        t[i] = q0[2], q0[3]
+    t /= np.hypot(t[:, 0], t[:, 1])[:, None]
+    tr = t[rows_beam]
+    tx, ty = tr[:, :1], tr[:, 1:]
+    a = tx * (mats["d1x"] @ phis) + ty * (mats["d1y"] @ phis)        # t . r'  (scaled)
+    b = -ty * (mats["d2x"] @ phis) + tx * (mats["d2y"] @ phis)       # n . r'' (scaled)
+    e = np.asarray(summ @ (0.5 * (ea * a * a + ei * b * b)))
+    return {name: e[i] for i, name in enumerate(names)}
 
 
 def _beam_energies(model, phi: np.ndarray) -> dict[str, float]:
@@ -577,15 +598,27 @@ def _beam_energies(model, phi: np.ndarray) -> dict[str, float]:
 def _spring_delta(model, phi: np.ndarray, q_static: np.ndarray, names=None) -> dict[str, float]:
     """Axial length change [m] of springs ``names`` (default all) for mode shape phi (finite difference,
     tiny amplitude)."""
+    phi = np.asarray(phi)
+    return {k: float(v[0]) for k, v in _spring_delta_batch(model, phi[:, None], q_static, names).items()}
+
+
+def _spring_delta_batch(model, phis: np.ndarray, q_static: np.ndarray, names=None) -> dict[str, np.ndarray]:
+    """:func:`_spring_delta` for the columns of phis (n_ode2, m)."""
     mbs = model.mbs
     names = list(model.springs) if names is None else list(names)
-    scale = 1e-7 / max(np.max(np.abs(phi)), 1e-300)
     cur = exu.ConfigurationType.Current
     base = {n: model.spring_length_m(n, cur) for n in names}
-    mbs.systemData.SetODE2Coordinates(q_static + scale * phi, configuration=cur)
-    pert = {n: model.spring_length_m(n, cur) for n in names}
-    mbs.systemData.SetODE2Coordinates(q_static, configuration=cur)
-    return {n: (pert[n] - base[n]) / scale for n in names}
+    out = {n: np.empty(phis.shape[1]) for n in names}
+    try:
+        for j in range(phis.shape[1]):
+            phi = phis[:, j]
+            scale = 1e-7 / max(np.max(np.abs(phi)), 1e-300)
+            mbs.systemData.SetODE2Coordinates(q_static + scale * phi, configuration=cur)
+            for n in names:
+                out[n][j] = (model.spring_length_m(n, cur) - base[n]) / scale
+    finally:
+        mbs.systemData.SetODE2Coordinates(q_static, configuration=cur)
+    return out
 
 
 def _coordinate_groups(model) -> dict[str, np.ndarray]:
@@ -599,9 +632,16 @@ def _coordinate_groups(model) -> dict[str, np.ndarray]:
 def _energy_shares_batch(model, M: np.ndarray, K: np.ndarray, phis: np.ndarray, q_static: np.ndarray) -> list:
     """:func:`energy_shares` for the columns of ``phis`` (n_ode2, m)."""
     groups = _coordinate_groups(model)
-    mphi = M @ phis
-    kin_tot = np.einsum("im,im->m", phis, mphi)
-    kin = {g: np.einsum("im,im->m", phis[ix], mphi[ix]) / kin_tot for g, ix in groups.items()}
+    gmat = model.mbs.sys.get("freqmap_group_matrix")
+    if gmat is None:
+        gmat = np.zeros((len(groups), phis.shape[0]))
+        for r, ix in enumerate(groups.values()):
+            gmat[r, ix] = 1.0
+        model.mbs.sys["freqmap_group_matrix"] = gmat
+    pm = phis * (M @ phis)
+    kin_tot = pm.sum(axis=0)
+    kg = (gmat @ pm) / kin_tot
+    kin = {g: kg[r] for r, g in enumerate(groups)}
     tip = getattr(model, "tip_node", None)
     if tip is not None and "tip" not in groups:  # tip mass sits on the extension's last node
         node, m_tip = tip
@@ -611,9 +651,9 @@ def _energy_shares_batch(model, M: np.ndarray, K: np.ndarray, phis: np.ndarray, 
     strain_tot = 0.5 * np.einsum("im,im->m", phis, K @ phis)  # = omega^2/2 for a mass-normalised mode
     strain = {k: v / strain_tot for k, v in _beam_energies_batch(model, phis).items()}
     cyl = [n for n, sp in model.springs.items() if sp.kind == "cylinder"]
-    dls = [_spring_delta(model, phis[:, j], q_static, cyl) for j in range(phis.shape[1])]
+    dls = _spring_delta_batch(model, phis, q_static, cyl)
     for n in cyl:
-        strain[n] = 0.5 * model.springs[n].stiffness_n_m * np.array([d[n] for d in dls]) ** 2 / strain_tot
+        strain[n] = 0.5 * model.springs[n].stiffness_n_m * dls[n] ** 2 / strain_tot
     base = getattr(model, "base_spring", None)
     if base is not None:
         node, coord, k = base
@@ -740,16 +780,29 @@ def _eigh(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def _damping_ratios(Mr, Kr, Dr, omega) -> np.ndarray:
-    """Damping ratios [-] from the complex eigenvalues of the first-order form (eq. 3.10), matched by |sigma|."""
+    """Damping ratios [-] from the complex eigenvalues of the first-order form (eq. 3.10), matched by |sigma|.
+
+    Standard eigenproblem of [[0, I], [-M^-1 K, -M^-1 D]] (M by Cholesky), about twice as fast as the QZ
+    of the pencil (A, blockdiag(I, M)); the ratios agree to the pencil's own round-off sensitivity (~1e-5:
+    a 1e-15 relative perturbation of D moves them as much).
+    """
     n = Mr.shape[0]
     A = np.zeros((2 * n, 2 * n))
-    B = np.zeros((2 * n, 2 * n))
     A[:n, n:] = np.eye(n)
-    A[n:, :n] = -Kr
-    A[n:, n:] = -Dr
-    B[:n, :n] = np.eye(n)
-    B[n:, n:] = Mr
-    sig = sla.eig(A, B, right=False)
+    try:
+        c = sla.cho_factor(Mr, check_finite=False)
+        A[n:, :n] = -sla.cho_solve(c, Kr, check_finite=False)
+        A[n:, n:] = -sla.cho_solve(c, Dr, check_finite=False)
+        sig = sla.eigvals(A, check_finite=False, overwrite_a=True)
+    except np.linalg.LinAlgError:  # pragma: no cover - M not positive definite: the pencil's QZ
+        A = np.zeros((2 * n, 2 * n))
+        B = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -Kr
+        A[n:, n:] = -Dr
+        B[:n, :n] = np.eye(n)
+        B[n:, n:] = Mr
+        sig = sla.eig(A, B, right=False)
     sig = sig[np.isfinite(sig) & (np.imag(sig) >= 0)]
     mag = np.abs(sig)
     zeta = np.zeros(len(omega))

@@ -729,6 +729,23 @@ class CraneModel:
             pz, frames = self._pose_frames(point)
             self._apply(point, pz, frames)
 
+    def reset(self) -> None:
+        """Put the model into the state a fresh build at the current operating point has.
+
+        Zero displacements and velocities, zero cylinder preloads, closed-valve stiffnesses, full gravity.
+        Cheap (no rebuild). Every static solve starts from this state anyway, so a re-posed model gives the
+        same numbers as a fresh build bit for bit (``tests/test_model.py``); the sweep calls this at the
+        start of each chunk.
+        """
+        pz, frames = self._pose_frames(self.point)
+        self._apply(self.point, pz, frames)
+        for ld in self.B.gravity_loads:
+            self.mbs.SetLoadParameter(ld, "loadVector", [0.0, -self.B.gravity, 0.0])
+        z = np.zeros(self.mbs.systemData.ODE2Size())
+        for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+            self.mbs.systemData.SetODE2Coordinates(z, configuration=cfg)
+            self.mbs.systemData.SetODE2Coordinates_t(z, configuration=cfg)
+
     # ------------------------------------------------------------------ accessors
     def static_tension_estimate_n(self) -> dict[str, float]:
         """Rigid-body estimate of the static cylinder tensions [N] (tension positive) in the reference pose.
@@ -803,10 +820,10 @@ class CraneModel:
     def spring_length_m(self, name: str, configuration=None) -> float:
         """Current pin-to-pin length [m] of spring ``name``."""
         cfg = configuration or exu.ConfigurationType.Current
-        sp = self.B.springs[name]
-        p = [np.asarray(self.mbs.GetMarkerOutput(m, exu.OutputVariableType.Position, cfg))[:2]
-             for m in sp.markers]
-        return float(np.linalg.norm(p[1] - p[0]))
+        m0, m1 = self.B.springs[name].markers
+        p0 = self.mbs.GetMarkerOutput(m0, exu.OutputVariableType.Position, cfg)
+        p1 = self.mbs.GetMarkerOutput(m1, exu.OutputVariableType.Position, cfg)
+        return math.hypot(p1[0] - p0[0], p1[1] - p0[1])
 
     def spring_tension_n(self, name: str) -> float:
         """Current spring force [N], tension positive (Exudyn ``ForceLocal``)."""
