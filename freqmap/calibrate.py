@@ -629,30 +629,43 @@ def _covariance(J: np.ndarray, r: np.ndarray, params: list[Parameter], x: np.nda
     warnings = []
     dof = max(n - p, 1)
     s2 = float(np.sum(r**2)) / dof
-    JtJ = J.T @ J
-    cov = s2 * np.linalg.pinv(JtJ)
+    # scale each column to a natural unit of its coordinate (a decade, or the plausible range) before the
+    # pseudo-inverse: raw columns per Pa and per decade differ by 1e9 and pinv's cutoff would drop directions
+    scale = np.array([1.0 if q.log else (q.hi - q.lo) for q in params])
+    Js = J * scale
+    JtJ = Js.T @ Js
+    cov = s2 * np.linalg.pinv(JtJ) * np.outer(scale, scale)
     sd_x = np.sqrt(np.maximum(np.diag(cov), 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd_x, sd_x)
     corr = np.where(np.isfinite(corr), corr, 0.0)
     np.fill_diagonal(corr, 1.0)
-    if np.linalg.matrix_rank(JtJ) < p:
-        warnings.append("the Jacobian is rank deficient: some parameters have no effect on f1 at these points")
+    col = np.linalg.norm(Js, axis=0)
+    dead = col <= 1e-9 * max(float(col.max()), 1e-300)
+    if np.linalg.matrix_rank(JtJ[np.ix_(~dead, ~dead)]) < int((~dead).sum()):
+        warnings.append("the Jacobian is rank deficient: some parameter combinations have no effect on f1 here")
     out = {}
     for j, par in enumerate(params):
         v = fitted[par.path]
         sd = v * math.log(10.0) * sd_x[j] if par.log else sd_x[j]
+        if dead[j]:
+            warnings.append(f"{par.path} has no effect on f1 at these points (e.g. a chamber that this "
+                            "trapped_chambers option does not trap): left at its start value, no standard error")
+            out[par.path] = {"std_error": math.nan, "rel_std_error": math.nan, "at_bound": False, "no_effect": True}
+            corr[j, :] = corr[:, j] = 0.0
+            corr[j, j] = 1.0
+            continue
         lo, hi = par.x_bounds
-        at_bound = bool(min(abs(x[j] - lo), abs(hi - x[j])) < 1e-6 * max(1.0, abs(hi - lo)))
+        at_bound = bool(min(abs(x[j] - lo), abs(hi - x[j])) < 1e-3 * abs(hi - lo))
         out[par.path] = {"std_error": float(sd), "rel_std_error": float(sd / abs(v)) if v else math.nan,
-                         "at_bound": at_bound}
+                         "at_bound": at_bound, "no_effect": False}
         if at_bound:
             warnings.append(f"{par.path} = {v:.4g} {par.unit} sits at a bound of its plausible range "
                             f"[{par.lo:g}, {par.hi:g}]: the standard error is not meaningful and the data "
                             "want a value beyond the stated range")
     for a in range(p):
         for b in range(a + 1, p):
-            if abs(corr[a, b]) > CORRELATION_WARN:
+            if not (dead[a] or dead[b]) and abs(corr[a, b]) > CORRELATION_WARN:
                 warnings.append(f"{params[a].path} and {params[b].path} are not separately identifiable from "
                                 f"these data (correlation {corr[a, b]:+.3f}): only a combination is determined")
     return out, corr, warnings
@@ -814,6 +827,9 @@ def calibrate(crane: str | CraneVariant, parameters: Sequence[str] | Sequence[Pa
     fitted = {p.path: min(max(p.from_x(float(xi)), p.lo), p.hi) for p, xi in zip(params, x, strict=True)}
     r_fin = f_fin["f1_hz"] - f_ref
     std, corr, warns = _covariance(J, r_fin[rows], params, x, fitted)
+    for j, p in enumerate(params):  # no effect on f1: report the start value, not where FD noise pushed it
+        if std[p.path].get("no_effect"):
+            fitted[p.path] = min(max(p.from_x(float(x_start[j])), p.lo), p.hi)
     flagged_mask = np.isin(np.arange(len(ref)), list(flag_info))
     pts = ref.copy()
     pts["f1_model_hz"] = f_fin["f1_hz"]
@@ -1003,10 +1019,14 @@ def calibrated_document(result: CalibrationResult, trapped_table: list[dict] | N
         return d
 
     params_tbl = {}
+    no_effect = []
     for p in result.parameters:
         e = entry(p.path)
         v = result.fitted[p.path]
         se = result.std_error[p.path]
+        if se.get("no_effect"):
+            no_effect.append(p.path)  # not determined by the data: the figure keeps its prior value and source
+            continue
         old_src, old_note = e.get("source", ""), e.get("note", "")
         e["value"] = float(v)
         e["source"] = f"{tag}; std error {se['std_error']:.2g} {p.unit} ({100 * se['rel_std_error']:.1f} %)"
@@ -1041,6 +1061,7 @@ def calibrated_document(result: CalibrationResult, trapped_table: list[dict] | N
         "rms_hz": m["fit_unflagged"]["rms_hz"], "max_hz": m["fit_unflagged"]["max_hz"],
         "rms_all_hz": m["fit_all"]["rms_hz"], "max_all_hz": m["fit_all"]["max_hz"],
         "warnings": list(result.warnings),
+        "no_effect": no_effect,
         "correlation_paths": [p.path for p in result.parameters],
         "correlation": [[round(float(c), 4) for c in row] for row in result.correlation],
         "flagged": [{k: (round(v, 5) if isinstance(v, float) else v) for k, v in f.items()} for f in result.flagged],
@@ -1254,7 +1275,7 @@ def report_markdown(result: CalibrationResult, trapped_table: list[dict] | None 
                   f"{holdout.holdout_masses_kg} kg: RMS {hm['holdout_all']['rms_hz']:.4f} Hz, max "
                   f"{hm['holdout_all']['max_hz']:.4f} Hz on all {hm['holdout_all']['n']} held-out points; RMS "
                   f"{hm['holdout_unflagged']['rms_hz']:.4f} Hz, max {hm['holdout_unflagged']['max_hz']:.4f} Hz on the "
-                  f"{hm['holdout_unflagged']['n']} not flagged by the mass-trend detector. Fitted values there: " +
+                  f"{hm['holdout_unflagged']['n']} not flagged in the calibration on all masses. Fitted values there: " +
                   ", ".join(f"`{p}` = {v:.4g}" for p, v in holdout.fitted.items()) + ".", ""]
     if trapped_table:
         lines += ["## Hydraulic representation at the linearisation point (`hydraulics.trapped_chambers`)", "",

@@ -145,7 +145,6 @@ def calibrate_cmd(
         flags = best.points["flagged"].to_numpy()
         ho = cal.holdout_validation(str(src), param, hold, fixed=dict(best.fixed_overrides), pool=pool,
                                     x0=best.fitted, known_flags=flags, **kw)
-    best.time_s = time.perf_counter() - t0
     written = None
     if not no_write:
         written = str(cal.write_calibrated_variant(best, target, table, ho))
@@ -197,7 +196,8 @@ def calibrate_cmd(
         if written:
             typer.echo(f"wrote {written}")
         typer.echo(f"wrote {files['report']} (+ {', '.join(Path(i).name for i in files['images'])})")
-        typer.echo(f"total {doc['total_s']:.1f} s")
+        times = ", ".join(f"{t['trapped_chambers']} {t['time_s']:.1f} s" for t in table) if table else f"{best.time_s:.1f} s"
+        typer.echo(f"time per calibration: {times}; held-out calibration {ho.time_s:.1f} s; total {doc['total_s']:.1f} s")
 
     emit(doc, as_json, human)
 
