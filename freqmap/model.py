@@ -834,8 +834,14 @@ class CraneModel:
         return self.B.springs
 
     def coordinate_groups(self) -> dict[str, np.ndarray]:
-        """ODE2 coordinate indices [-] per component ('pillar', 'lift_boom', ..., 'tip', 'four_bar')."""
-        return self.B.coordinate_groups()
+        """ODE2 coordinate indices [-] per component ('pillar', 'lift_boom', ..., 'tip', 'four_bar').
+
+        Cached per build (re-posing keeps the numbering); treat the arrays as read-only.
+        """
+        g = self.mbs.sys.get("freqmap_coordinate_groups")
+        if g is None:
+            g = self.mbs.sys["freqmap_coordinate_groups"] = self.B.coordinate_groups()
+        return g
 
     def n_ode2(self) -> int:
         """Number of ODE2 coordinates (before constraint projection)."""

@@ -552,11 +552,13 @@ def make_analytic_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes
 def make_exudyn_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes: int) -> Callable:
     """Evaluator on the Exudyn model of :mod:`freqmap.model` / :mod:`freqmap.linearize` (one model per worker).
 
-    ``fidelity`` is passed to ``freqmap.model.Fidelity(**fidelity)``. The worker builds one
-    ``freqmap.model.CraneModel`` and re-poses it per point (``CraneModel.linearize(OperatingPoint, n_modes)``),
-    so the static solve warm-starts from the previous point. At ``reset`` (first point of a chunk) the model is
-    reset (``CraneModel.reset()`` if it exists, else rebuilt), so a chunk's numbers do not depend on which
-    chunks the worker ran before: resumed and uninterrupted sweeps agree.
+    ``fidelity`` is passed to ``freqmap.model.Fidelity(**fidelity)``, except the evaluator option ``damped``
+    (default true: damping ratios from the complex eigenproblem, about half of the per-point cost; false
+    writes zeros). The worker builds one ``freqmap.model.CraneModel`` and re-poses it per point
+    (``CraneModel.linearize(OperatingPoint, n_modes)``); every static solve starts from the commanded pose,
+    so a point's numbers do not depend on the points before it (re-pose == fresh build, bit for bit). At
+    ``reset`` (first point of a chunk) the model is reset (``CraneModel.reset()`` if it exists, else
+    rebuilt), so resumed and uninterrupted sweeps agree.
 
     Raises
     ------
@@ -572,12 +574,16 @@ def make_exudyn_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes: 
     from freqmap.cranes import load_crane
 
     crane = load_crane(crane_ref)
+    fidelity = dict(fidelity)
+    damped = fidelity.pop("damped", True)
+    if not isinstance(damped, bool):
+        raise ValidationError(f"model.fidelity.damped = {damped!r}: expected true or false")
     try:
         fid = model_mod.Fidelity(**fidelity)
     except TypeError as exc:
         import dataclasses
 
-        allowed = [f.name for f in dataclasses.fields(model_mod.Fidelity)]
+        allowed = [f.name for f in dataclasses.fields(model_mod.Fidelity)] + ["damped"]
         raise ValidationError(f"model.fidelity = {dict(fidelity)!r}: {exc}; allowed keys are {allowed}") from None
     state = {"model": model_mod.CraneModel(crane, fid), "fresh": True}
 
@@ -591,7 +597,7 @@ def make_exudyn_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes: 
         op = model_mod.OperatingPoint(point["lift_stroke_m"], point["jib_stroke_m"], point["extension_m"],
                                       point["tip_mass_kg"])
         model = state["model"]
-        r = model.linearize(op, n_modes=n_modes + EXUDYN_EXTRA_MODES)
+        r = model.linearize(op, n_modes=n_modes + EXUDYN_EXTRA_MODES, damped=damped)
         out = linearization_to_dict(r)
         out["mode_shape"] = boom_end_shape(model, r)
         out["frequencies_hz"] = out["frequencies_hz"][:n_modes]
@@ -912,16 +918,41 @@ def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: fl
 # ================================================================================================
 # Executors
 # ================================================================================================
+#: Environment of worker processes: one BLAS/OpenMP thread each (the matrices are ~100 x 100; threaded
+#: OpenBLAS on the shared cores made the eigen solve 30x slower). A value the user set is kept.
+WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+              "NUMEXPR_NUM_THREADS": "1", "VECLIB_MAXIMUM_THREADS": "1"}
+
+
+class _WorkerEnv:
+    """Put :data:`WORKER_ENV` into ``os.environ`` while worker processes are started (they inherit it at
+    spawn); :meth:`restore` puts the previous values back."""
+
+    def __init__(self) -> None:
+        self.saved = {k: os.environ.get(k) for k in WORKER_ENV}
+        for k, v in WORKER_ENV.items():
+            os.environ.setdefault(k, v)
+
+    def restore(self) -> None:
+        for k, v in self.saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 class _LocalExecutor:
-    """In-process (workers == 1) or a process pool using the ``spawn`` start method."""
+    """In-process (workers == 1) or a process pool using the ``spawn`` start method (one BLAS thread each)."""
 
     def __init__(self, workers: int):
         self.workers = workers
         self.pool = None
+        self.env = None
         if workers > 1:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor
 
+            self.env = _WorkerEnv()  # workers spawn on the first submits, inside map_unordered
             self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
 
     def map_unordered(self, tasks: Iterator[ChunkTask]) -> Iterator[tuple[ChunkTask, dict]]:
@@ -949,6 +980,9 @@ class _LocalExecutor:
     def close(self) -> None:
         if self.pool is not None:
             self.pool.shutdown(wait=True, cancel_futures=True)
+        if self.env is not None:
+            self.env.restore()
+            self.env = None
 
 
 class _DaskExecutor:
@@ -966,8 +1000,12 @@ class _DaskExecutor:
             except OSError as exc:
                 raise FreqmapError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from exc
         else:
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes,
-                                        dashboard_address=None)
+            env = _WorkerEnv()
+            try:
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes,
+                                            dashboard_address=None)
+            finally:
+                env.restore()
             self.client = Client(self.cluster)
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})) or workers)
 
@@ -1306,6 +1344,59 @@ def run_pipeline(spec: PipelineSpec, *, out_dir: str | Path | None = None, repor
 # ================================================================================================
 # Benchmark
 # ================================================================================================
+def _bench_spec(crane: str, n_points: int, evaluator: str, fidelity: Mapping[str, Any] | None,
+                chunk_points: int) -> PipelineSpec:
+    """The benchmark grid: a square-ish X x Y grid at 4 tip masses, about ``n_points`` points."""
+    from freqmap.cranes import load_crane
+
+    c = load_crane(crane)
+    n_side = max(2, int(round(math.sqrt(max(n_points, 8) / 4))))
+    (xl, xh), (yl, yh), (ml, mh) = c.lift_cylinder.stroke_range_m, c.jib_cylinder.stroke_range_m, c.tip.tip_mass_range_kg
+    doc = {"crane": crane, "grid": {"lift_stroke_m": {"start": xl, "stop": xh, "count": n_side},
+                                    "jib_stroke_m": {"start": yl, "stop": yh, "count": n_side},
+                                    "extension_m": [0.0],
+                                    "tip_mass_kg": {"start": ml, "stop": mh, "count": 4}},
+           "model": {"evaluator": evaluator, "fidelity": dict(fidelity or {})},
+           "sweep": {"chunk_points": chunk_points}}
+    return parse_spec(doc, origin="<bench>")
+
+
+def bench_evaluator(crane: str = "tj71f72", n_points: int = 400, evaluator: str = "exudyn",
+                    fidelity: Mapping[str, Any] | None = None, max_points: int | None = None) -> dict:
+    """Bare evaluator time per point: the evaluator of :func:`bench_sweep`'s grid called in a plain loop.
+
+    Same factory, same points in the same (snake) order, one model re-posed throughout; no chunks, resets,
+    workspace checks, processes or files. This is what :func:`run_sweep` adds its engine overhead to.
+
+    Returns
+    -------
+    dict
+        ``ms_per_point`` [ms], ``n_points`` timed, ``build_s`` [s] (factory, not included).
+    """
+    from freqmap.cranes import load_crane
+    from freqmap.kinematics import workspace_check
+
+    spec = _bench_spec(crane, n_points, evaluator, fidelity, DEFAULT_CHUNK_POINTS)
+    pts = grid_points(spec.grid, 0, spec.grid.n_points)
+    ok, _ = workspace_check(load_crane(spec.crane_ref), pts["lift_stroke_m"], pts["jib_stroke_m"],
+                            pts["extension_m"], pts["tip_mass_kg"])
+    ids = np.flatnonzero(ok)[:max_points]
+    t0 = time.perf_counter()
+    evaluate = resolve_factory(spec.evaluator)(spec.crane_ref, dict(spec.fidelity), spec.n_modes)
+    t1 = time.perf_counter()
+    n = 0
+    for j, i in enumerate(ids):
+        point = {k: (int(v[i]) if k == "point_id" else float(v[i])) for k, v in pts.items()}
+        try:
+            evaluate(point, j == 0)
+        except Exception:  # noqa: BLE001 - failed points cost time in a sweep as well
+            pass
+        n += 1
+    dt = time.perf_counter() - t1
+    return {"crane": crane, "evaluator": evaluator, "n_points": n, "ms_per_point": 1e3 * dt / max(n, 1),
+            "build_s": t1 - t0}
+
+
 def bench_sweep(crane: str = "tj71f72", n_points: int = 2000, workers: Sequence[int] = (1, 2),
                 evaluator: str = "analytic", fidelity: Mapping[str, Any] | None = None,
                 chunk_points: int = DEFAULT_CHUNK_POINTS, out_dir: str | Path | None = None) -> dict:
@@ -1337,18 +1428,7 @@ def bench_sweep(crane: str = "tj71f72", n_points: int = 2000, workers: Sequence[
     """
     import tempfile
 
-    from freqmap.cranes import load_crane
-
-    c = load_crane(crane)
-    n_side = max(2, int(round(math.sqrt(max(n_points, 8) / 4))))
-    (xl, xh), (yl, yh), (ml, mh) = c.lift_cylinder.stroke_range_m, c.jib_cylinder.stroke_range_m, c.tip.tip_mass_range_kg
-    doc = {"crane": crane, "grid": {"lift_stroke_m": {"start": xl, "stop": xh, "count": n_side},
-                                    "jib_stroke_m": {"start": yl, "stop": yh, "count": n_side},
-                                    "extension_m": [0.0],
-                                    "tip_mass_kg": {"start": ml, "stop": mh, "count": 4}},
-           "model": {"evaluator": evaluator, "fidelity": dict(fidelity or {})},
-           "sweep": {"chunk_points": chunk_points}}
-    spec = parse_spec(doc, origin="<bench>")
+    spec = _bench_spec(crane, n_points, evaluator, fidelity, chunk_points)
     runs = []
     with tempfile.TemporaryDirectory() if out_dir is None else contextlib.nullcontext(out_dir) as tmp:
         for w in workers:

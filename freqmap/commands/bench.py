@@ -116,34 +116,44 @@ def sweep_cmd(
     n_points: Annotated[int, typer.Option("--n-points", min=8)] = 400,
     evaluator: Annotated[str, typer.Option("--evaluator", help="exudyn | analytic | module:factory")] = "exudyn",
     chunk_points: Annotated[int, typer.Option("--chunk-points", min=1)] = 16,
+    undamped: Annotated[bool, typer.Option("--undamped", help="exudyn evaluator without damping ratios")] = False,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
-    """Points/s with 1 worker and with all cores; engine overhead against the bare per-point linearisation."""
+    """Points/s with 1 worker and with all cores; engine overhead against the bare evaluator.
+
+    The bare figure is the same evaluator on the same points in a plain loop (no chunks, resets, workspace
+    checks, processes, files); for the exudyn evaluator the model benchmark's undamped f1 path
+    (``bench model``) is shown next to it, the difference being the evaluator's damping ratios and extra modes.
+    """
     import os
 
-    from freqmap.sweep import bench_sweep
+    from freqmap.sweep import bench_evaluator, bench_sweep
 
+    fidelity = {"damped": False} if (undamped and evaluator == "exudyn") else {}
     ncpu = os.cpu_count() or 1
     res = bench_sweep(crane=crane, n_points=n_points, workers=sorted({1, ncpu}), evaluator=evaluator,
-                      chunk_points=chunk_points)
+                      chunk_points=chunk_points, fidelity=fidelity)
     runs = {r["workers"]: r for r in res["runs"]}
     one = runs[1]["points_per_s"]
     res["scaling"] = runs[ncpu]["points_per_s"] / one if ncpu in runs and one else float("nan")
+    bare = bench_evaluator(crane=crane, n_points=n_points, evaluator=evaluator, fidelity=fidelity)
+    res["bare_ms_per_point"] = bare["ms_per_point"]
+    res["engine_overhead"] = (1e3 / one) / bare["ms_per_point"] - 1.0
+    extra = []
     if evaluator == "exudyn":
         from freqmap.linearize import bench_model
 
-        bare_ms = bench_model([crane], n_points=min(n_points, 60))[0]["ms_per_point"]
-        res["bare_ms_per_point"] = bare_ms
-        res["engine_overhead"] = (1e3 / one) / bare_ms - 1.0
+        res["model_ms_per_point"] = bench_model([crane], n_points=min(n_points, 60))[0]["ms_per_point"]
+        extra = [("model f1 path", res["model_ms_per_point"], "ms/pt (bench model)", "", "", "")]
     emit(res, as_json, lambda: print_table(
-        f"sweep benchmark: {crane}, {res['n_points']} grid points, evaluator {evaluator} "
-        "(targets: overhead <= 10 %, scaling >= 1.8x on 2 cores)",
+        f"sweep benchmark: {crane}, {res['n_points']} grid points, evaluator {evaluator}"
+        f"{' (undamped)' if fidelity else ''} (targets: overhead <= 10 %, scaling >= 1.8x on 2 cores)",
         ["workers", "points/s", "elapsed [s]", "ok", "failed", "skipped"],
         [(r["workers"], r["points_per_s"], r["elapsed_s"], r["ok"], r["failed"], r["skipped"])
          for r in res["runs"]]
-        + [("scaling", res["scaling"], "", "", "", "")]
-        + ([("engine overhead", res["engine_overhead"], f"bare {res['bare_ms_per_point']:.3g} ms/pt", "", "", "")]
-           if "engine_overhead" in res else [])))
+        + [("scaling", res["scaling"], "", "", "", ""),
+           ("engine overhead", res["engine_overhead"], f"bare {res['bare_ms_per_point']:.3g} ms/pt", "", "", "")]
+        + extra))
 
 
 def register(app: typer.Typer) -> None:
