@@ -39,7 +39,7 @@ import scipy.sparse as sparse
 from freqmap import kinematics as kin
 from freqmap.cranes import CraneVariant, load_crane
 from freqmap.errors import SolverError, ValidationError
-from freqmap.model import CraneModel, Fidelity, OperatingPoint, chamber_pressures_pa
+from freqmap.model import CraneModel, Fidelity, OperatingPoint, chamber_pressures_pa, quiet_exudyn
 
 
 # --------------------------------------------------------------------------------------------------
@@ -224,31 +224,6 @@ def _sim() -> exu.SimulationSettings:
     return _SIM
 
 
-class quiet_exudyn:
-    """Context manager: Exudyn's console output (solver banners, warnings) off, restored on exit.
-
-    Exudyn prints through its own stream (``exu.Print``, C++ ``pout``), switched by
-    ``exu.config.printToConsole`` (formerly ``exu.SetWriteToConsole``). Nested use is fine. Failures still
-    arrive as exceptions / return values; ``freqmap linearize --json`` relies on a clean stdout.
-    """
-
-    _depth = 0
-    _saved = True
-
-    def __enter__(self):
-        if quiet_exudyn._depth == 0:
-            quiet_exudyn._saved = bool(exu.config.printToConsole)
-            exu.config.printToConsole = False
-        quiet_exudyn._depth += 1
-        return self
-
-    def __exit__(self, *exc):
-        quiet_exudyn._depth -= 1
-        if quiet_exudyn._depth == 0:
-            exu.config.printToConsole = quiet_exudyn._saved
-        return False
-
-
 def _solver(mbs, key: str = "freqmap_static_solver"):
     """One MainSolverStatic per system, reused (SolveSystem re-initialises it from the system each call)."""
     s = mbs.sys.get(key)
@@ -407,6 +382,11 @@ def solve_static(model, paths: tuple[str, ...] = ("static", "load-stepping", "dy
     SolverError
         If no strategy converges.
     """
+    with quiet_exudyn():
+        return _solve_static(model, paths, hold_strokes)
+
+
+def _solve_static(model, paths, hold_strokes) -> StaticInfo:
     t0 = time.perf_counter()
     sim = _sim()
     sim.staticSolver.newton.absoluteTolerance = static_absolute_tolerance_n(model)
@@ -820,7 +800,7 @@ def _damping_ratios(Mr, Kr, Dr, omega) -> np.ndarray:
 def linearize_model(model: CraneModel, n_modes: int = 6, damped: bool = True,
                     paths: tuple[str, ...] = ("static", "load-stepping", "dynamic-settling")) -> LinearizationResult:
     """Statics + linearisation + modes of a :class:`CraneModel` at its current operating point."""
-    with single_thread_blas():
+    with single_thread_blas(), quiet_exudyn():
         t0 = time.perf_counter()
         st = solve_static(model, paths=paths)
         t1 = time.perf_counter()

@@ -100,6 +100,35 @@ _TOL = 1e-9
 
 
 # --------------------------------------------------------------------------------------------------
+# Console
+# --------------------------------------------------------------------------------------------------
+class quiet_exudyn:
+    """Context manager: Exudyn's console output (solver banners, warnings) off, restored on exit.
+
+    Exudyn prints through its own stream (``exu.Print``, C++ ``pout``), switched by
+    ``exu.config.printToConsole`` (formerly ``exu.SetWriteToConsole``). Nested use is fine. Failures still
+    arrive as exceptions / return values; ``freqmap linearize --json`` and the sweep workers rely on a
+    clean stdout. Used around every Exudyn call of :mod:`freqmap.model` and :mod:`freqmap.linearize`.
+    """
+
+    _depth = 0
+    _saved = True
+
+    def __enter__(self):
+        if quiet_exudyn._depth == 0:
+            quiet_exudyn._saved = bool(exu.config.printToConsole)
+            exu.config.printToConsole = False
+        quiet_exudyn._depth += 1
+        return self
+
+    def __exit__(self, *exc):
+        quiet_exudyn._depth -= 1
+        if quiet_exudyn._depth == 0:
+            exu.config.printToConsole = quiet_exudyn._saved
+        return False
+
+
+# --------------------------------------------------------------------------------------------------
 # Parameters
 # --------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
@@ -723,11 +752,12 @@ class CraneModel:
         ValidationError
             If the pose cannot assemble or violates the model's geometry (rear pad outside the jib).
         """
-        if self.point is None or abs(point.extension_m - self._extension) > 1e-12:
-            self._build(point)
-        else:
-            pz, frames = self._pose_frames(point)
-            self._apply(point, pz, frames)
+        with quiet_exudyn():
+            if self.point is None or abs(point.extension_m - self._extension) > 1e-12:
+                self._build(point)
+            else:
+                pz, frames = self._pose_frames(point)
+                self._apply(point, pz, frames)
 
     def reset(self) -> None:
         """Put the model into the state a fresh build at the current operating point has.

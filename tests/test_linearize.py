@@ -167,3 +167,48 @@ def test_cli_linearize_json_plot_and_error(tmp_path):
     bad = subprocess.run([sys.executable, "-c", code, "linearize", "tj71f72", "--lift-stroke", "0.9",
                           "--jib-stroke", "0.3"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "lift_stroke_m" in bad.stderr
+
+
+def test_cli_linearize_json_stays_valid_when_exudyn_prints_during_a_fallback():
+    """A failing first static path makes Exudyn print its 'STATIC SOLVER FAILED' banner (its SolveStatic
+    wrapper does); the linearisation layer keeps that off stdout, so --json stays one JSON document."""
+    import json
+    import subprocess
+    import sys
+
+    code = """
+import sys
+import freqmap.linearize as lin
+calls = {"n": 0}
+orig = lin._newton
+def newton(mbs, sim):
+    calls["n"] += 1
+    if calls["n"] == 1:  # the first (locked) static solve: Exudyn's own wrapper with 1 iteration fails loudly
+        old = sim.staticSolver.newton.maxIterations
+        sim.staticSolver.newton.maxIterations = 1
+        try:
+            mbs.SolveStatic(sim)
+        except Exception:
+            pass
+        finally:
+            sim.staticSolver.newton.maxIterations = old
+        return False, 1, float("nan")
+    return orig(mbs, sim)
+lin._newton = newton
+from freqmap.cli import app
+app()
+"""
+    args = ["linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400", "--json"]
+    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "SOLVER FAILED" not in out.stdout
+    d = json.loads(out.stdout)
+    assert d["diagnostics"]["static_path"] == "static"  # retried unlocked after the failed locked solve
+    assert d["diagnostics"]["newton_iterations"] > 0 and d["f1_hz"] > 0
+    # the same run without the suppression does print the banner (the test exercises real Exudyn output)
+    loud = code.replace("from freqmap.cli import app", "import freqmap.model as fm\nimport exudyn as exu\n"
+                        "class Loud:\n    def __enter__(self): exu.config.printToConsole = True\n"
+                        "    def __exit__(self, *a): return False\n"
+                        "fm.quiet_exudyn = lin.quiet_exudyn = Loud\nfrom freqmap.cli import app")
+    out2 = subprocess.run([sys.executable, "-c", loud, *args], capture_output=True, text=True, timeout=120)
+    assert "SOLVER FAILED" in out2.stdout
