@@ -399,6 +399,7 @@ def _solve_static(model, paths, hold_strokes) -> StaticInfo:
     estimate = getattr(model, "static_tension_estimate_n", None)
     p0 = estimate() if (cyl and callable(estimate)) else {}
     errors = []
+    done = False
     try:
         for path in paths:
             _reset_state(mbs)
@@ -434,11 +435,12 @@ def _solve_static(model, paths, hold_strokes) -> StaticInfo:
                 t_n = model.spring_tension_n(n)
                 _set_stiffness(model, n, k_h[n])
                 model.set_preload(n, t_n - k_h[n] * dl[n])
+            done = True
             return StaticInfo(path=path, newton_iterations=its, preload_iterations=n_pre, residual_n=res,
                               time_s=time.perf_counter() - t0, max_length_error_m=err)
     finally:
-        for n in cyl:  # never leave a locked stiffness behind
-            if model.mbs.GetObjectParameter(model.springs[n].obj, "stiffness") != k_h[n]:
+        if not done:  # never leave a locked stiffness behind
+            for n in cyl:
                 _set_stiffness(model, n, k_h[n])
     raise SolverError(f"static equilibrium failed at {getattr(model, 'point', None)}: {'; '.join(errors)}")
 

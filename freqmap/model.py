@@ -695,20 +695,21 @@ class CraneModel:
         return origin + _rot(ang) @ loc
 
     def _apply(self, p: OperatingPoint, pz, frames, first: bool = False) -> None:
-        """Write the pose, cylinder stiffnesses/lengths and the tip mass into the system; assemble."""
+        """Write the pose, cylinder stiffnesses/lengths and the tip mass into the system (assemble at a build)."""
         c, mbs, B = self.crane, self.mbs, self.B
         xy = {}  # reference position [m] of every node, for the static preload estimate
         for b, beam in self.beams.items():
             pts, slope = beam.global_nodes(*frames[b])
-            for n, q in zip(beam.nodes, pts, strict=True):
+            sx, sy = float(slope[0]), float(slope[1])
+            for n, (x, y) in zip(beam.nodes, pts.tolist(), strict=True):
                 if not first:
-                    mbs.SetNodeParameter(n, "referenceCoordinates", [q[0], q[1], slope[0], slope[1]])
-                xy[int(n)] = q
+                    mbs.SetNodeParameter(n, "referenceCoordinates", [x, y, sx, sy])
+                xy[int(n)] = (x, y)
         for name, (n, _mk, (s, t)) in B.free_mass_nodes.items():
             b = self._lump_layout[name][0] if name in self._lump_layout else "extension"
-            q = self._beam_point(self.beams[b], frames[b], s, t)
+            q = self._beam_point(self.beams[b], frames[b], s, t).tolist()
             if not first:
-                mbs.SetNodeParameter(n, "referenceCoordinates", [q[0], q[1]])
+                mbs.SetNodeParameter(n, "referenceCoordinates", q)
             xy[int(n)] = q
         j10 = np.asarray(pz.j10, float)
         if not first:
@@ -732,17 +733,14 @@ class CraneModel:
             mbs.SetObjectParameter(sp.obj, "stiffness", sp.stiffness_n_m)
             mbs.SetObjectParameter(sp.obj, "force", sp.preload_n)
         self.point = p
-        mbs.Assemble()
+        if first:  # re-pose: parameter changes need no Assemble (results bit-identical to a fresh build)
+            mbs.Assemble()
         # the reference pose is the commanded pose: check the cylinder lengths agree with the geometry
         for name in ("lift_cylinder", "jib_cylinder"):
-            sp = B.springs[name]
-            p0 = np.asarray(mbs.GetMarkerOutput(sp.markers[0], exu.OutputVariableType.Position,
-                                                exu.ConfigurationType.Reference))[:2]
-            p1 = np.asarray(mbs.GetMarkerOutput(sp.markers[1], exu.OutputVariableType.Position,
-                                                exu.ConfigurationType.Reference))[:2]
-            if abs(np.linalg.norm(p1 - p0) - sp.reference_length_m) > 1e-6:
-                raise AssertionError(f"{name}: model length {np.linalg.norm(p1 - p0):.6f} m differs from "
-                                     f"the kinematic length {sp.reference_length_m:.6f} m")  # pragma: no cover
+            length = self.spring_length_m(name, exu.ConfigurationType.Reference)
+            if abs(length - B.springs[name].reference_length_m) > 1e-6:
+                raise AssertionError(f"{name}: model length {length:.6f} m differs from the kinematic length "
+                                     f"{B.springs[name].reference_length_m:.6f} m")  # pragma: no cover
 
     def set_point(self, point: OperatingPoint) -> None:
         """Move the model to a new operating point (re-pose; a new extension rebuilds).
