@@ -860,6 +860,10 @@ def calibrate(crane: str | CraneVariant, parameters: Sequence[str] | Sequence[Pa
                 "f1_ref_hz": float(f_ref[i]), "f1_model_hz": float(f_fin["f1_hz"][i]),
                 "residual_hz": float(r_fin[i]), **{k: v for k, v in flag_info[i].items()}}
                for i in sorted(flag_info)]
+    for i in np.flatnonzero(~failed_mask & ~np.isfinite(r_fin)):  # failed only at the fitted values
+        failed.append({"lift_stroke_m": float(ref.at[i, "lift_stroke_m"]), "jib_stroke_m": float(ref.at[i, "jib_stroke_m"]),
+                       "extension_m": float(ref.at[i, "extension_m"]), "tip_mass_kg": float(ref.at[i, "tip_mass_kg"]),
+                       "f1_ref_hz": float(f_ref[i]), "error": "at the fitted values: " + str(f_fin["error"][i])})
     if failed:
         warns.append(f"{len(failed)} reference point(s) failed in the model and are excluded: " +
                      "; ".join(f"X {d['lift_stroke_m']:g} m, Y {d['jib_stroke_m']:g} m, m {d['tip_mass_kg']:g} kg"
