@@ -89,7 +89,7 @@ def test_default_grids_are_the_thesis_appendix_a_grids():
 def test_shipped_pipeline_specs_load(repo_dir):
     for name in ("patu655", "tj71f72", "tj71f100"):
         s = load_spec(repo_dir / "pipelines" / f"{name}.toml")
-        assert s.crane_name == name
+        assert s.crane_name == f"{name}-calibrated"  # the shipped pipelines use the calibrated variants
         assert s.out_dir.endswith(f"out/{name}")
         for a in AXES:
             assert list(getattr(s.grid, a)) == sorted(THESIS_GRIDS[name][a])
@@ -301,3 +301,47 @@ def test_dask_local_cluster_gives_the_same_table_as_the_local_pool(tmp_path):
     pd.testing.assert_frame_equal(table(dsk.eigendata_path).drop(columns=VOLATILE), pool.drop(columns=VOLATILE))
     inproc = table(run_sweep(spec, out_dir=tmp_path / "one", workers=1).eigendata_path)
     pd.testing.assert_frame_equal(inproc.drop(columns=VOLATILE), pool.drop(columns=VOLATILE))
+
+
+def test_exudyn_evaluator_undamped_option_and_reset_equal_fresh_model():
+    """fidelity.damped = false skips the damping ratios (zeros) and nothing else; a reset model gives the
+    numbers of a new evaluator exactly; unknown keys still name the allowed ones."""
+    from freqmap.sweep import make_exudyn_evaluator
+
+    pts = [{"point_id": i, "lift_stroke_m": x, "jib_stroke_m": y, "extension_m": 0.0, "tip_mass_kg": m}
+           for i, (x, y, m) in enumerate([(0.33, 0.417, 400.0), (0.49, 0.59, 0.0), (0.185, 0.134, 800.0)])]
+    ev = make_exudyn_evaluator("tj71f72", {}, 4)
+    ev_u = make_exudyn_evaluator("tj71f72", {"damped": False}, 4)
+    first = [ev(p, i == 0) for i, p in enumerate(pts)]
+    again = ev(pts[0], True)  # reset at a chunk start: same as the very first evaluation
+    assert again == first[0]
+    fresh = make_exudyn_evaluator("tj71f72", {}, 4)(pts[2], True)
+    assert fresh == first[2]
+    for p, r in zip(pts, first, strict=True):
+        u = ev_u(p, False)
+        assert u["frequencies_hz"] == r["frequencies_hz"] and u["mode_label"] == r["mode_label"]
+        assert all(z == 0.0 for z in u["damping_ratios"]) and any(z > 0 for z in r["damping_ratios"])
+    with pytest.raises(ValidationError, match="damped"):
+        make_exudyn_evaluator("tj71f72", {"dampd": True}, 4)
+    with pytest.raises(ValidationError, match="true or false"):
+        make_exudyn_evaluator("tj71f72", {"damped": "yes"}, 4)
+
+
+def test_worker_env_is_set_for_workers_and_restored(monkeypatch):
+    from freqmap.sweep import WORKER_ENV, _WorkerEnv
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    env = _WorkerEnv()
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "3"  # a user value is kept
+    env.restore()
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
+    assert set(WORKER_ENV) >= {"OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"}
+
+
+def test_bench_evaluator_times_the_same_points_as_the_sweep():
+    from freqmap.sweep import bench_evaluator, bench_sweep
+
+    b = bench_evaluator("tj71f72", n_points=16, evaluator="analytic")
+    s = bench_sweep("tj71f72", n_points=16, workers=[1], evaluator="analytic")
+    assert b["n_points"] == s["runs"][0]["evaluated_points"] and b["ms_per_point"] > 0
