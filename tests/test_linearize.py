@@ -212,3 +212,40 @@ app()
                         "fm.quiet_exudyn = lin.quiet_exudyn = Loud\nfrom freqmap.cli import app")
     out2 = subprocess.run([sys.executable, "-c", loud, *args], capture_output=True, text=True, timeout=120)
     assert "SOLVER FAILED" in out2.stdout
+
+
+def test_patu655_statics_converge_at_the_roundoff_floor():
+    """PATU 655: a 7 mm jib element (J2 to a lumped mass) puts the residual's round-off floor above 1e-2 N;
+    Newton used to bounce there for 10-90 iterations and X 0.45, Y 0.39, m 200 failed. The tolerance now
+    never goes below that floor: every point converges on the plain static path in a few iterations."""
+    from freqmap.linearize import STATIC_ABSOLUTE_TOL_N, static_absolute_tolerance_n
+
+    c = load_crane("patu655")
+    m = CraneModel(c, point=OperatingPoint(0.45, 0.39, 0.0, 200.0))
+    assert static_absolute_tolerance_n(m) > STATIC_ABSOLUTE_TOL_N
+    assert static_absolute_tolerance_n(CraneModel(load_crane("tj71f72"))) == STATIC_ABSOLUTE_TOL_N
+    r = linearize_model(m, damped=False)
+    assert r.diagnostics["static_path"] == "static" and r.diagnostics["newton_iterations"] <= 8
+    assert r.diagnostics["max_length_error_m"] < 1e-6 and 0.5 < r.f1_hz < 10
+    for x in (0.03, 0.264, 0.5):
+        for y in (0.00001, 0.39, 0.65):
+            for mass in (0.0, 400.0):
+                m.set_point(OperatingPoint(x, y, 0.0, mass))
+                st = solve_static(m)
+                assert st.path == "static" and st.newton_iterations <= 8, (x, y, mass, st)
+
+
+def test_statics_hold_the_commanded_strokes_with_one_locked_solve(tj71f72):
+    """The closed-valve preload is transferred from the locked solve without re-solving: the state is an
+    equilibrium of the closed-valve model (residual below tolerance) at the commanded lengths."""
+    import exudyn as exu
+
+    from freqmap.linearize import _newton, _sim
+
+    m = CraneModel(tj71f72, point=OperatingPoint(0.49, 0.59, 0.0, 600.0))
+    st = solve_static(m)
+    assert st.path == "static" and st.preload_iterations == 0 and st.max_length_error_m < 1e-6
+    q = np.asarray(m.mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
+    ok, it, res = _newton(m.mbs, _sim())  # a further Newton solve of the closed-valve model: nothing to do
+    q2 = np.asarray(m.mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
+    assert ok and it <= 1 and np.max(np.abs(q2 - q)) < 1e-7

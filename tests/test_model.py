@@ -219,3 +219,37 @@ def test_every_variant_builds():
         c = load_crane(name)
         m = CraneModel(c)
         assert m.n_ode2() > 40
+
+
+def test_repose_and_reset_are_bit_identical_to_fresh_builds(tj71f72):
+    """Every static solve starts from the commanded pose with a rigid-body preload: a re-posed (and a reset)
+    model reproduces a fresh build exactly, whatever it computed before (the sweep's resume relies on it)."""
+    pts = [OperatingPoint(0.2, 0.15, 0.0, 0.0), OperatingPoint(0.55, 0.6, 0.0, 500.0),
+           OperatingPoint(0.33, 0.417, 0.0, 800.0), OperatingPoint(0.61, 0.134, 0.0, 200.0)]
+    model = CraneModel(tj71f72, point=pts[-1])
+    linearize_model(model, n_modes=8)
+    for i, p in enumerate(pts):
+        model.set_point(p)
+        if i == 2:
+            model.reset()
+        r1 = linearize_model(model, n_modes=8)
+        r2 = linearize_model(CraneModel(tj71f72, point=p), n_modes=8)
+        assert r1.frequencies_hz == r2.frequencies_hz and r1.damping_ratios == r2.damping_ratios, p
+        assert r1.mode_label == r2.mode_label and np.array_equal(r1.mode_shapes, r2.mode_shapes), p
+        assert r1.static_cylinder_forces_n == r2.static_cylinder_forces_n, p
+    assert model.n_builds == 1
+
+
+def test_static_tension_estimate_is_close_to_the_solved_forces():
+    """The rigid-body preload estimate (moment balances about J1/J2, J10 node balance) is within 2 % (+200 N)."""
+    for name in available_cranes():
+        c = load_crane(name)
+        (lx, hx), (ly, hy) = c.lift_cylinder.stroke_range_m, c.jib_cylinder.stroke_range_m
+        m = CraneModel(c)
+        for x, y, mass in ((lx, hy, 0.0), (hx, ly, c.tip.tip_mass_range_kg[1]), (0.5 * (lx + hx), 0.5 * (ly + hy), 300.0)):
+            m.set_point(OperatingPoint(x, y, 0.0, mass))
+            est = m.static_tension_estimate_n()
+            solve_static(m)
+            for cyl in ("lift_cylinder", "jib_cylinder"):
+                t = m.spring_tension_n(cyl)
+                assert abs(est[cyl] - t) <= 0.02 * abs(t) + 200.0, (name, x, y, mass, cyl, est[cyl], t)
