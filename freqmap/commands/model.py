@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -54,7 +55,7 @@ def register(app: typer.Typer) -> None:
         modes: int = typer.Option(6, "--modes", min=1, help="number of modes shown"),
         elements: int = typer.Option(None, "--elements", min=1, help="elements per boom (default: Fidelity)"),
         as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout"),
-        plot: Path = typer.Option(None, "--plot", help="write the static pose and the f1 mode shape (PNG)"),
+        plot: Annotated[Path | None, typer.Option("--plot", help="write the static pose and the f1 mode shape (PNG)")] = None,
     ) -> None:
         """Static equilibrium and eigenfrequencies [Hz] of CRANE at one operating point."""
         from freqmap.cranes import load_crane
