@@ -79,6 +79,7 @@ import json
 import math
 import os
 import shutil
+import sys
 import threading
 import time
 import tomllib
@@ -941,8 +942,36 @@ class _WorkerEnv:
                 os.environ[k] = v
 
 
+def _start_method() -> str:
+    """Process start method of the local pool: ``FREQMAP_START_METHOD`` if set, else ``fork`` on Linux while
+    this process runs a single thread (workers then start in milliseconds with the modules already
+    imported, instead of ~0.5 s of interpreter start-up and scipy/Exudyn imports per worker, which on
+    a few hundred points cost more than the scaling target allows), else ``spawn``."""
+    import multiprocessing as mp
+
+    forced = os.environ.get("FREQMAP_START_METHOD", "").strip()
+    if forced:
+        return forced
+    if sys.platform.startswith("linux") and "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
+        return "fork"
+    return "spawn"
+
+
+def _worker_init() -> None:  # pragma: no cover - runs in worker processes
+    """Worker start: drop evaluators/cranes inherited from a forked parent (each worker builds its own
+    model), one BLAS thread for the worker's lifetime (the environment only acts on a fresh BLAS load)."""
+    for name in ("cache", "cranes"):
+        if hasattr(_WORKER, name):
+            delattr(_WORKER, name)
+    for k, v in WORKER_ENV.items():
+        os.environ.setdefault(k, v)
+    lin = sys.modules.get("freqmap.linearize")
+    if lin is not None:
+        lin.single_thread_blas().__enter__()
+
+
 class _LocalExecutor:
-    """In-process (workers == 1) or a process pool using the ``spawn`` start method (one BLAS thread each)."""
+    """In-process (workers == 1) or a process pool (see :func:`_start_method`; one BLAS thread each)."""
 
     def __init__(self, workers: int):
         self.workers = workers
@@ -952,8 +981,13 @@ class _LocalExecutor:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor
 
-            self.env = _WorkerEnv()  # workers spawn on the first submits, inside map_unordered
-            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+            method = _start_method()
+            self.env = _WorkerEnv()  # spawned workers start on the first submits, inside map_unordered
+            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method),
+                                            initializer=_worker_init)
+            self.start_method = method
+            if method == "fork":  # fork all workers now, before a progress bar starts its thread
+                self.pool.submit(os.getpid).result()
 
     def map_unordered(self, tasks: Iterator[ChunkTask]) -> Iterator[tuple[ChunkTask, dict]]:
         if self.pool is None:

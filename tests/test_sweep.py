@@ -345,3 +345,23 @@ def test_bench_evaluator_times_the_same_points_as_the_sweep():
     b = bench_evaluator("tj71f72", n_points=16, evaluator="analytic")
     s = bench_sweep("tj71f72", n_points=16, workers=[1], evaluator="analytic")
     assert b["n_points"] == s["runs"][0]["evaluated_points"] and b["ms_per_point"] > 0
+
+
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_exudyn_sweep_with_a_process_pool_equals_in_process(tmp_path, monkeypatch, method):
+    """Forked workers drop the parent's cached evaluator and build their own model; forked or spawned,
+    the table equals the in-process one exactly (every chunk starts from a reset model)."""
+    import multiprocessing as mp
+
+    if method not in mp.get_all_start_methods():
+        pytest.skip(f"no {method} start method here")
+    doc = {"crane": "tj71f72", "model": {"evaluator": "exudyn", "n_modes": 3},
+           "grid": {"lift_stroke_m": [0.33, 0.49], "jib_stroke_m": [0.323, 0.417], "tip_mass_kg": [0, 400]},
+           "sweep": {"chunk_points": 2}}
+    spec = parse_spec(doc)
+    one = run_sweep(spec, out_dir=tmp_path / "one", workers=1)
+    monkeypatch.setenv("FREQMAP_START_METHOD", method)
+    two = run_sweep(spec, out_dir=tmp_path / "two", workers=2)
+    assert two.summary["executor"] == "process-pool"
+    pd.testing.assert_frame_equal(table(one.eigendata_path).drop(columns=VOLATILE),
+                                  table(two.eigendata_path).drop(columns=VOLATILE))

@@ -131,12 +131,16 @@ def sweep_cmd(
 
     fidelity = {"damped": False} if (undamped and evaluator == "exudyn") else {}
     ncpu = os.cpu_count() or 1
+    # the bare loop first: the process-wide one-off imports (scipy, Exudyn, pyarrow) are then charged to
+    # neither figure; the sweeps still build their evaluators and (with >1 worker) start their processes
+    bare = bench_evaluator(crane=crane, n_points=n_points, evaluator=evaluator, fidelity=fidelity)
+    import pyarrow.parquet  # noqa: F401 - imported by the engine's first chunk write otherwise
+
     res = bench_sweep(crane=crane, n_points=n_points, workers=sorted({1, ncpu}), evaluator=evaluator,
                       chunk_points=chunk_points, fidelity=fidelity)
     runs = {r["workers"]: r for r in res["runs"]}
     one = runs[1]["points_per_s"]
     res["scaling"] = runs[ncpu]["points_per_s"] / one if ncpu in runs and one else float("nan")
-    bare = bench_evaluator(crane=crane, n_points=n_points, evaluator=evaluator, fidelity=fidelity)
     res["bare_ms_per_point"] = bare["ms_per_point"]
     res["engine_overhead"] = (1e3 / one) / bare["ms_per_point"] - 1.0
     extra = []
