@@ -251,7 +251,9 @@ def _newton(mbs, sim) -> tuple[bool, int, float]:
 
 def _reset_state(mbs) -> None:
     n = mbs.systemData.ODE2Size()
-    z = np.zeros(n)
+    z = mbs.sys.get("freqmap_zeros")
+    if z is None or z.size != n:
+        z = mbs.sys["freqmap_zeros"] = np.zeros(n)
     for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
         mbs.systemData.SetODE2Coordinates(z, configuration=cfg)
         mbs.systemData.SetODE2Coordinates_t(z, configuration=cfg)
@@ -547,10 +549,17 @@ def _beam_operators(model) -> tuple:
                 ea.append(float(beam.ea))
                 ei.append(float(beam.ei))
                 r += 1
-    mats = {k: sparse.csr_matrix((v[2], (v[0], v[1])), shape=(r, n)) for k, v in trip.items()}
+    # one stacked operator [D1x; D1y; D2x; D2y]: a single sparse product per call
+    rr, cc, vv = [], [], []
+    for k, key in enumerate(("d1x", "d1y", "d2x", "d2y")):
+        rr.extend(i + k * r for i in trip[key][0])
+        cc.extend(trip[key][1])
+        vv.extend(trip[key][2])
+    stacked = sparse.csr_matrix((vv, (rr, cc)), shape=(4 * r, n))
     rows_beam = np.array(rows_beam, dtype=int)
-    summ = sparse.csr_matrix((np.ones(r), (rows_beam, np.arange(r))), shape=(len(names), r))
-    ops = (names, node0, rows_beam, np.array(ea)[:, None], np.array(ei)[:, None], mats, summ)
+    summ = np.zeros((len(names), r))
+    summ[rows_beam, np.arange(r)] = 1.0
+    ops = (names, node0, rows_beam, np.array(ea)[:, None], np.array(ei)[:, None], stacked, summ)
     mbs.sys["freqmap_beam_ops"] = ops
     return ops
 
@@ -558,7 +567,7 @@ def _beam_operators(model) -> tuple:
 def _beam_energies_batch(model, phis: np.ndarray) -> dict[str, np.ndarray]:
     """Linear strain energy [J] of each beam for the full-coordinate mode shapes phis (n_ode2, m)."""
     mbs = model.mbs
-    names, node0, rows_beam, ea, ei, mats, summ = _beam_operators(model)
+    names, node0, rows_beam, ea, ei, stacked, summ = _beam_operators(model)
     t = np.empty((len(names), 2))
     for i, nd in enumerate(node0):  # straight beam: one tangent for all its elements
         q0 = mbs.GetNodeParameter(nd, "referenceCoordinates")
@@ -566,9 +575,11 @@ def _beam_energies_batch(model, phis: np.ndarray) -> dict[str, np.ndarray]:
     t /= np.hypot(t[:, 0], t[:, 1])[:, None]
     tr = t[rows_beam]
     tx, ty = tr[:, :1], tr[:, 1:]
-    a = tx * (mats["d1x"] @ phis) + ty * (mats["d1y"] @ phis)        # t . r'  (scaled)
-    b = -ty * (mats["d2x"] @ phis) + tx * (mats["d2y"] @ phis)       # n . r'' (scaled)
-    e = np.asarray(summ @ (0.5 * (ea * a * a + ei * b * b)))
+    r = len(rows_beam)
+    d = stacked @ phis                                              # rows: r'x, r'y, r''x, r''y (scaled)
+    a = tx * d[:r] + ty * d[r:2 * r]                                 # t . r'
+    b = -ty * d[2 * r:3 * r] + tx * d[3 * r:]                        # n . r''
+    e = summ @ (0.5 * (ea * a * a + ei * b * b))
     return {name: e[i] for i, name in enumerate(names)}
 
 

@@ -787,55 +787,62 @@ class CraneModel:
         g = float(B.gravity)
         xy = self._xy
         est = getattr(self, "_est_layout", None)
-        if est is None or est[0] is not mbs:  # per build: which masses sit beyond J1 / on the jib side
-            beams = [(b != "lift_boom", [int(n) for n in self.beams[b].nodes], self.beams[b].mu * np.diff(self.beams[b].s_nodes))
-                     for b in ("lift_boom", "jib_boom", "extension")]
+        if est is None or est[0] is not mbs:  # per build: masses and which of them sit on the jib side
+            beams = []
+            for b in ("lift_boom", "jib_boom", "extension"):
+                beam = self.beams[b]
+                nodes = [int(n) for n in beam.nodes]
+                me = (beam.mu * np.diff(beam.s_nodes)).tolist()
+                # sum m x over the elements = sum_k w_k x_k with w_k = (m_{k-1} + m_k) / 2 (midpoint rule)
+                w = [0.5 * (a + c) for a, c in zip([0.0] + me, me + [0.0], strict=True)]
+                beams.append((b != "lift_boom", nodes, w, float(sum(me))))
             pts = []
             for name, obj in B.mass_points.items():
                 owner = self._lump_layout[name][0] if name in self._lump_layout else ("extension" if name == "tip" else "")
                 pts.append((obj, int(mbs.GetObjectParameter(obj, "nodeNumber")), owner in ("jib_boom", "extension")))
-            est = self._est_layout = (mbs, beams, pts)
-        m_lift = np.zeros(2)  # (sum m, sum m x) over the boom beyond J1
-        m_jib = np.zeros(2)   # ... over jib + extension + tip
-        for on_jib, nodes, me in est[1]:
-            xs = np.array([xy[n][0] for n in nodes])
-            mx = np.array([float(np.sum(me)), float(me @ (0.5 * (xs[:-1] + xs[1:])))])
-            m_lift += mx
+            lift = self.beams["lift_boom"]
+            j2_node = int(lift.nodes[lift.node_at(self._st["lift_boom"]["J2"][0])])
+            sp = B.springs
+            markers = (*sp["lift_cylinder"].markers, *sp["jib_cylinder"].markers, sp["link"].markers[0],
+                       sp["coupler"].markers[1])
+            est = self._est_layout = (mbs, beams, pts, int(lift.nodes[0]), j2_node, markers)
+        _, beams, pts, j1_node, j2_node, markers = est
+        ml = mxl = mj = mxj = 0.0  # mass and first moment (x) beyond J1 / of the jib side
+        for on_jib, nodes, w, m_b in beams:
+            mx = sum(wk * xy[n][0] for wk, n in zip(w, nodes, strict=True))
+            ml += m_b
+            mxl += mx
             if on_jib:
-                m_jib += mx
-        for obj, node, on_jib in est[2]:
+                mj += m_b
+                mxj += mx
+        m10 = 0.0
+        for obj, node, on_jib in pts:
             m = float(mbs.GetObjectParameter(obj, "mass"))
-            x = float(xy[node][0])
-            m_lift += (m, m * x)
+            mx = m * xy[node][0]
+            ml += m
+            mxl += mx
             if on_jib:
-                m_jib += (m, m * x)
-
-        def node_xy(n):
-            return np.asarray(xy[int(n)], float)
-
-        def marker_xy(m):
-            return np.asarray(mbs.GetMarkerOutput(m, exu.OutputVariableType.Position, ref), float)[:2]
-
-        lift = self.beams["lift_boom"]
-        j1 = node_xy(lift.nodes[0])
-        j2 = node_xy(lift.nodes[lift.node_at(self._st["lift_boom"]["J2"][0])])
-        sp = B.springs
-        j6, j7 = (marker_xy(m) for m in sp["lift_cylinder"].markers)
-        j9, j10 = (marker_xy(m) for m in sp["jib_cylinder"].markers)
-        j8 = marker_xy(sp["link"].markers[0])
-        j3 = marker_xy(sp["coupler"].markers[1])
+                mj += m
+                mxj += mx
+            if node == int(self._n10):
+                m10 = m
+        j6, j7, j9, j10, j8, j3 = (mbs.GetMarkerOutput(mk, exu.OutputVariableType.Position, ref) for mk in markers)
+        j1x, j1y = xy[j1_node][0], xy[j1_node][1]
+        j2x, j2y = xy[j2_node][0], xy[j2_node][1]
 
         def unit(a, b):
-            d = b - a
-            return d / np.linalg.norm(d)
+            dx, dy = b[0] - a[0], b[1] - a[1]
+            d = math.hypot(dx, dy)
+            return dx / d, dy / d
 
-        e67 = unit(j6, j7)
-        push_lift = g * (m_lift[1] - m_lift[0] * j1[0]) / _cross2(j7 - j1, e67)
-        u_c = unit(j10, j3)
-        push_c = g * (m_jib[1] - m_jib[0] * j2[0]) / _cross2(j3 - j2, u_c)
-        m10 = float(mbs.GetObjectParameter(B.mass_points["J10"], "mass"))
-        rhs = push_c * u_c + np.array([0.0, m10 * g])
-        push_link, push_jib = np.linalg.solve(np.column_stack([unit(j8, j10), unit(j9, j10)]), rhs)
+        ex, ey = unit(j6, j7)
+        push_lift = g * (mxl - ml * j1x) / ((j7[0] - j1x) * ey - (j7[1] - j1y) * ex)
+        ux, uy = unit(j10, j3)
+        push_c = g * (mxj - mj * j2x) / ((j3[0] - j2x) * uy - (j3[1] - j2y) * ux)
+        (lx, ly), (cx, cy) = unit(j8, j10), unit(j9, j10)
+        rx, ry = push_c * ux, push_c * uy + m10 * g
+        det = lx * cy - ly * cx  # [u_link u_cyl] [f_link, f_cyl]^T = rhs (Cramer)
+        push_jib = (lx * ry - ly * rx) / det
         return {"lift_cylinder": -float(push_lift), "jib_cylinder": -float(push_jib)}
 
     def set_preload(self, name: str, tension_n: float) -> None:
