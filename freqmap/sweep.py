@@ -1458,11 +1458,16 @@ def bench_sweep(crane: str = "tj71f72", n_points: int = 2000, workers: Sequence[
     dict
         ``{"crane", "evaluator", "n_points", "runs": [{"workers", "elapsed_s", "points_per_s", ...}]}``;
         ``points_per_s`` counts evaluated (not skipped) points over the evaluation wall time, including
-        worker start-up and model build.
+        worker start-up and model build (not the parent's one-off imports of the chunk writer).
     """
     import tempfile
 
     spec = _bench_spec(crane, n_points, evaluator, fidelity, chunk_points)
+    # process-wide one-offs of the parent are not charged to the runs: the chunk writer's imports (pyarrow
+    # pulls in pandas on its first table, ~0.25 s)
+    import pyarrow as pa
+
+    pa.Table.from_pydict({"x": [0.0]})
     runs = []
     with tempfile.TemporaryDirectory() if out_dir is None else contextlib.nullcontext(out_dir) as tmp:
         for w in workers:

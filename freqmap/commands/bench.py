@@ -134,8 +134,6 @@ def sweep_cmd(
     # the bare loop first: the process-wide one-off imports (scipy, Exudyn, pyarrow) are then charged to
     # neither figure; the sweeps still build their evaluators and (with >1 worker) start their processes
     bare = bench_evaluator(crane=crane, n_points=n_points, evaluator=evaluator, fidelity=fidelity)
-    import pyarrow.parquet  # noqa: F401 - imported by the engine's first chunk write otherwise
-
     res = bench_sweep(crane=crane, n_points=n_points, workers=sorted({1, ncpu}), evaluator=evaluator,
                       chunk_points=chunk_points, fidelity=fidelity)
     runs = {r["workers"]: r for r in res["runs"]}
