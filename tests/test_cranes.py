@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from freqmap.cranes import (available_cranes, figure_table, load_crane, parse_crane, replace_figure)
+from freqmap.cranes import available_cranes, figure_table, load_crane, parse_crane, replace_figure
 from freqmap.errors import UnknownNameError, ValidationError
 
 SHIPPED = ["patu655", "patu655-calibrated", "tj71f100", "tj71f100-calibrated", "tj71f72", "tj71f72-calibrated"]

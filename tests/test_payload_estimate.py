@@ -5,8 +5,13 @@ import pytest
 
 from freqmap import kinematics as kin
 from freqmap.cranes import load_crane
-from freqmap.payload import (PayloadEstimator, StrokeDifferentiator, cylinder_force_n, dynamic_tip_mass_kg,
-                             static_tip_mass_kg)
+from freqmap.payload import (
+    PayloadEstimator,
+    StrokeDifferentiator,
+    cylinder_force_n,
+    dynamic_tip_mass_kg,
+    static_tip_mass_kg,
+)
 from freqmap.scalar_kinematics import G_M_S2, ScalarGeometry
 
 CRANES = ["patu655", "tj71f100", "tj71f72"]
