@@ -1322,7 +1322,7 @@ def write_report(out_dir: str | Path, result: CalibrationResult, trapped_table: 
         imgs.append(str(plot_residual_maps(holdout, out / "holdout_residual_maps.png")))
     md = report_markdown(result, trapped_table, holdout, prior_metrics, variant_path, imgs)
     (out / "report.md").write_text(md, encoding="utf-8")
-    from freqmap.commands._common import to_jsonable
+    from freqmap.jsonable import to_jsonable
 
     doc = {"calibration": result.to_dict(), "trapped_chambers": trapped_table,
            "holdout": None if holdout is None else {k: v for k, v in holdout.to_dict().items() if k != "points"}}
