@@ -207,6 +207,12 @@ def _settings() -> exu.SimulationSettings:
     # not help (PATU 655 burnt ~1000 iterations there); load stepping is an explicit fallback path
     ss.adaptiveStep = False
     ss.newton.maxIterations = NEWTON_MAX_ITERATIONS
+    # modified Newton: the Jacobian (and its LU) is kept while the residual contracts by at least
+    # modifiedNewtonContractivity (0.5) per step; converging solves then take ~2.3 Jacobians instead of
+    # ~3.7 (the extra steps are residual-only: ~0.02 ms against ~0.2 ms for Jacobian + LU). The converged
+    # state meets the same tolerances (f1 moves < 1e-6 relative, below the basis-change noise of ~2.5e-6).
+    # A failed modified solve is repeated with full Newton (_newton), so robustness is that of full Newton.
+    ss.newton.useModifiedNewton = True
     # Eigen's dense LU: same Newton iterates up to round-off, factorisation ~3x faster than EXUdense
     sim.linearSolver.solverType = exu.LinearSolverType.EigenDense
     sim.show.computationTime = False
@@ -232,17 +238,32 @@ def _solver(mbs, key: str = "freqmap_static_solver"):
     return s
 
 
-def _newton(mbs, sim) -> tuple[bool, int, float]:
-    """One static Newton solve from the initial state; on success the result becomes the initial state."""
-    solver = _solver(mbs)
+def _solve_once(solver, mbs, sim) -> bool:
     with quiet_exudyn():
         try:
             ok = bool(solver.SolveSystem(mbs, sim))
         except Exception:  # Exudyn raises on singular/failed Newton
             ok = False
+    return ok and bool(solver.conv.newtonConverged)
+
+
+def _newton(mbs, sim) -> tuple[bool, int, float]:
+    """One static Newton solve from the initial state; on success the result becomes the initial state.
+
+    Modified Newton first (see :func:`_settings`); if that fails, full Newton from the same initial state
+    (the iterations of both are counted)."""
+    solver = _solver(mbs)
+    ok = _solve_once(solver, mbs, sim)
     it = int(solver.it.newtonStepsCount)
+    newton = sim.staticSolver.newton
+    if not ok and newton.useModifiedNewton:
+        newton.useModifiedNewton = False
+        try:
+            ok = _solve_once(solver, mbs, sim)
+        finally:
+            newton.useModifiedNewton = True
+        it += int(solver.it.newtonStepsCount)
     res = float(solver.conv.residual)
-    ok = ok and bool(solver.conv.newtonConverged)
     if ok:  # updateInitialValues: the eigen routines and the next solve start from this state
         sd = mbs.systemData
         sd.SetSystemState(systemStateList=sd.GetSystemState(), configuration=exu.ConfigurationType.Initial)

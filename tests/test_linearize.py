@@ -217,22 +217,26 @@ app()
 def test_patu655_statics_converge_at_the_roundoff_floor():
     """PATU 655: a 7 mm jib element (J2 to a lumped mass) puts the residual's round-off floor above 1e-2 N;
     Newton used to bounce there for 10-90 iterations and X 0.45, Y 0.39, m 200 failed. The tolerance now
-    never goes below that floor: every point converges on the plain static path in a few iterations."""
-    from freqmap.linearize import STATIC_ABSOLUTE_TOL_N, static_absolute_tolerance_n
+    never goes below that floor: every point converges on the plain static path in a few iterations.
+    (Modified Newton: 4-10 steps, of which at most 5 evaluate and factorise the Jacobian; the rest are
+    residual-only.)"""
+    from freqmap.linearize import STATIC_ABSOLUTE_TOL_N, _solver, static_absolute_tolerance_n
 
     c = load_crane("patu655")
     m = CraneModel(c, point=OperatingPoint(0.45, 0.39, 0.0, 200.0))
     assert static_absolute_tolerance_n(m) > STATIC_ABSOLUTE_TOL_N
     assert static_absolute_tolerance_n(CraneModel(load_crane("tj71f72"))) == STATIC_ABSOLUTE_TOL_N
     r = linearize_model(m, damped=False)
-    assert r.diagnostics["static_path"] == "static" and r.diagnostics["newton_iterations"] <= 8
+    assert r.diagnostics["static_path"] == "static" and r.diagnostics["newton_iterations"] <= 12
+    assert _solver(m.mbs).it.newtonJacobiCount <= 6
     assert r.diagnostics["max_length_error_m"] < 1e-6 and 0.5 < r.f1_hz < 10
     for x in (0.03, 0.264, 0.5):
         for y in (0.00001, 0.39, 0.65):
             for mass in (0.0, 400.0):
                 m.set_point(OperatingPoint(x, y, 0.0, mass))
                 st = solve_static(m)
-                assert st.path == "static" and st.newton_iterations <= 8, (x, y, mass, st)
+                assert st.path == "static" and st.newton_iterations <= 12, (x, y, mass, st)
+                assert _solver(m.mbs).it.newtonJacobiCount <= 6, (x, y, mass, st)
 
 
 def test_statics_hold_the_commanded_strokes_with_one_locked_solve(tj71f72):
@@ -249,3 +253,31 @@ def test_statics_hold_the_commanded_strokes_with_one_locked_solve(tj71f72):
     ok, it, res = _newton(m.mbs, _sim())  # a further Newton solve of the closed-valve model: nothing to do
     q2 = np.asarray(m.mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
     assert ok and it <= 1 and np.max(np.abs(q2 - q)) < 1e-7
+
+
+def test_failed_modified_newton_is_repeated_with_full_newton(tj71f72, monkeypatch):
+    """Statics use modified Newton; a solve it fails is repeated with full Newton from the same initial state:
+    the result is bit-identical to a full-Newton solve, and the setting is restored afterwards."""
+    import freqmap.linearize as lin
+
+    pt = OperatingPoint(0.33, 0.32, 0.0, 400.0)
+    newton = lin._sim().staticSolver.newton
+    assert newton.useModifiedNewton
+    newton.useModifiedNewton = False
+    try:
+        ref = linearize_model(CraneModel(tj71f72, point=pt), damped=False)
+    finally:
+        newton.useModifiedNewton = True
+    orig = lin._solve_once
+    calls = []
+
+    def fail_modified(solver, mbs, sim):
+        modified = sim.staticSolver.newton.useModifiedNewton
+        calls.append(modified)
+        return False if modified else orig(solver, mbs, sim)
+
+    monkeypatch.setattr(lin, "_solve_once", fail_modified)
+    r = linearize_model(CraneModel(tj71f72, point=pt), damped=False)
+    assert calls[:2] == [True, False] and newton.useModifiedNewton
+    assert r.diagnostics["static_path"] == "static"
+    assert r.frequencies_hz == ref.frequencies_hz
