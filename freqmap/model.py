@@ -289,12 +289,29 @@ class _Beam:
             raise AssertionError(f"{self.name}: no node at s={s}")  # pragma: no cover
         return j
 
+    def global_node_list(self, origin, angle: float) -> tuple[list, tuple[float, float]]:
+        """Global node positions [m] as a list of (x, y) and the unit slope (sx, sy), plain floats, for a
+        body at ``origin``, ``angle`` (the build and the re-pose both use this: bit-identical)."""
+        loc = self.__dict__.get("_loc")
+        if loc is None or loc[0] is not self.s_nodes:  # body-frame node positions, per mesh
+            a0x, a0y, ux, uy = float(self.a0[0]), float(self.a0[1]), float(self.u[0]), float(self.u[1])
+            loc = self._loc = (self.s_nodes, [(a0x + sk * ux, a0y + sk * uy) for sk in self.s_nodes.tolist()],
+                               ux, uy)
+        _, pts, ux, uy = loc
+        c, s = math.cos(angle), math.sin(angle)
+        ox, oy = float(origin[0]), float(origin[1])
+        return ([(c * lx - s * ly + ox, s * lx + c * ly + oy) for lx, ly in pts],
+                (c * ux - s * uy, s * ux + c * uy))
+
+    def local_point(self, s: float, t: float) -> tuple[float, float]:
+        """Body-frame position [m] of the point at axis coordinate s with lateral offset t."""
+        ux, uy = float(self.u[0]), float(self.u[1])
+        return float(self.a0[0]) + s * ux - t * uy, float(self.a0[1]) + s * uy + t * ux
+
     def global_nodes(self, origin: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
         """Global node positions [m] (n, 2) and unit slope (2,) for a body at ``origin``, ``angle``."""
-        c, s = math.cos(angle), math.sin(angle)
-        r = np.array([[c, -s], [s, c]])
-        pts = (self.a0[None, :] + self.s_nodes[:, None] * self.u[None, :]) @ r.T + origin[None, :]
-        return pts, r @ self.u
+        pts, slope = self.global_node_list(origin, angle)
+        return np.array(pts), np.array(slope)
 
 
 @dataclass
@@ -331,9 +348,9 @@ class _Builder:
         self.springs: dict[str, SpringInfo] = {}
 
     def add_beam(self, beam: _Beam, origin: np.ndarray, angle: float, group: str) -> None:
-        pts, slope = beam.global_nodes(origin, angle)
+        pts, (sx, sy) = beam.global_node_list(origin, angle)
         mbs = self.mbs
-        beam.nodes = [mbs.AddNode(Point2DS1(referenceCoordinates=[p[0], p[1], slope[0], slope[1]])) for p in pts]
+        beam.nodes = [mbs.AddNode(Point2DS1(referenceCoordinates=[x, y, sx, sy])) for x, y in pts]
         beam.elements = []
         for i in range(len(pts) - 1):
             le = float(beam.s_nodes[i + 1] - beam.s_nodes[i])
@@ -690,27 +707,40 @@ class CraneModel:
         self._apply(p, pz, frames, first=True)
 
     def _beam_point(self, beam: _Beam, frame, s: float, t: float) -> np.ndarray:
+        return np.array(self._beam_point_xy(beam.local_point(s, t), frame))
+
+    @staticmethod
+    def _beam_point_xy(loc, frame) -> list:
+        """Global [x, y] [m] of the body-frame point ``loc`` (plain floats; the build and re-pose use it)."""
         origin, ang = frame
-        loc = beam.a0 + s * beam.u + t * np.array([-beam.u[1], beam.u[0]])
-        return origin + _rot(ang) @ loc
+        c, s = math.cos(ang), math.sin(ang)
+        lx, ly = loc
+        return [c * lx - s * ly + float(origin[0]), s * lx + c * ly + float(origin[1])]
 
     def _apply(self, p: OperatingPoint, pz, frames, first: bool = False) -> None:
         """Write the pose, cylinder stiffnesses/lengths and the tip mass into the system (assemble at a build)."""
         c, mbs, B = self.crane, self.mbs, self.B
         xy = {}  # reference position [m] of every node, for the static preload estimate
-        for b, beam in self.beams.items():
-            pts, slope = beam.global_nodes(*frames[b])
-            sx, sy = float(slope[0]), float(slope[1])
-            for n, (x, y) in zip(beam.nodes, pts.tolist(), strict=True):
+        lay = self.__dict__.get("_apply_layout")
+        if lay is None or lay[0] is not B:  # per build: node numbers and body-frame points of the free masses
+            free = []
+            for name, (n, _mk, (s, t)) in B.free_mass_nodes.items():
+                b = self._lump_layout[name][0] if name in self._lump_layout else "extension"
+                free.append((n, int(n), b, self.beams[b].local_point(float(s), float(t))))
+            lay = self._apply_layout = (B, [(b, beam, [(n, int(n)) for n in beam.nodes])
+                                            for b, beam in self.beams.items()], free)
+        _, beams, free = lay
+        for b, beam, nodes in beams:
+            pts, (sx, sy) = beam.global_node_list(*frames[b])
+            for (n, ni), (x, y) in zip(nodes, pts, strict=True):
                 if not first:
                     mbs.SetNodeParameter(n, "referenceCoordinates", [x, y, sx, sy])
-                xy[int(n)] = (x, y)
-        for name, (n, _mk, (s, t)) in B.free_mass_nodes.items():
-            b = self._lump_layout[name][0] if name in self._lump_layout else "extension"
-            q = self._beam_point(self.beams[b], frames[b], s, t).tolist()
+                xy[ni] = (x, y)
+        for n, ni, b, loc in free:
+            q = self._beam_point_xy(loc, frames[b])
             if not first:
                 mbs.SetNodeParameter(n, "referenceCoordinates", q)
-            xy[int(n)] = q
+            xy[ni] = q
         j10 = np.asarray(pz.j10, float)
         if not first:
             mbs.SetNodeParameter(self._n10, "referenceCoordinates", list(j10))
