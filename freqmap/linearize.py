@@ -488,7 +488,9 @@ def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, n
         n = solver.GetODE2size()
         n_ae = solver.GetAEsize()
         solver.ComputeMassMatrix(mbs)
-        M = np.array(solver.GetSystemMassMatrix()[0:n, 0:n])
+        M = solver.GetSystemMassMatrix()  # a fresh array (n x n): no further copy needed
+        if M.shape != (n, n):  # pragma: no cover - other Exudyn versions
+            M = np.array(M[0:n, 0:n])
         solver.ComputeJacobianODE2RHS(mbs, scalarFactor_ODE2=-1, scalarFactor_ODE2_t=0, scalarFactor_ODE1=0)
         if n_ae:
             solver.ComputeJacobianAE(mbs, scalarFactor_ODE2=1., scalarFactor_ODE2_t=0., scalarFactor_ODE1=0.,
@@ -721,9 +723,12 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     q_static = np.asarray(mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
     M, K, D, N = linear_system(model, damped=damped)
     Mr, Kr = _project(model, N, M), _project(model, N, K)
-    asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
-    Kr = 0.5 * (Kr + Kr.T)
-    Mr = 0.5 * (Mr + Mr.T)
+    d = Kr - Kr.T
+    asym = float(max(d.max(), -d.min()) / max(Kr.max(), -Kr.min(), 1e-300))
+    Kr = Kr + Kr.T
+    Kr *= 0.5  # = 0.5 (K + K^T) bit for bit
+    Mr = Mr + Mr.T
+    Mr *= 0.5
     t0 = time.perf_counter()
     n_want = min(Mr.shape[0], max(n_modes, 6) + 6)
     try:
@@ -915,7 +920,10 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
     """Time re-pose + static + eigen per operating point on one core.
 
     Returns, per variant, ``ms_per_point``, ``dof`` (after constraint projection), ``n_ode2``,
-    ``eigh_ms`` (bare ``scipy.linalg.eigh`` on the same reduced M, K) and ``ratio`` = ms_per_point/eigh_ms.
+    ``eigh_ms`` (bare ``scipy.linalg.eigh`` on the same reduced M, K: the call ``modal_analysis`` makes, on
+    the last point's matrices, mean of 20), ``ratio`` = ms_per_point/eigh_ms and, for reference,
+    ``eigh_in_loop_ms`` (median of that call's time inside the timed loop, where it runs after Exudyn's
+    work with colder caches; it is part of ms_per_point).
     """
     rows = []
     rng = np.random.default_rng(seed)
@@ -931,10 +939,12 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
         with single_thread_blas():
             t0 = time.perf_counter()
             last = None
+            t_in = []
             for p in pts:
                 model.set_point(p)
                 st = solve_static(model)
                 last = modal_analysis(model, n_modes=6, damped=False, all_shares=False)
+                t_in.append(last["t_eigh_s"])
             dt = (time.perf_counter() - t0) / n_points
         Mr, Kr = last["Mr"], last["Kr"]
         reps = 20
@@ -944,5 +954,5 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
         t_e = (time.perf_counter() - t1) / reps
         rows.append({"crane": name, "n_points": n_points, "ms_per_point": 1e3 * dt, "dof": int(Mr.shape[0]),
                      "n_ode2": int(last["n_ode2"]), "eigh_ms": 1e3 * t_e, "ratio": dt / t_e,
-                     "static_path_last": st.path})
+                     "eigh_in_loop_ms": 1e3 * float(np.median(t_in)), "static_path_last": st.path})
     return rows
