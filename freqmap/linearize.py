@@ -213,6 +213,9 @@ def _settings() -> exu.SimulationSettings:
     # state meets the same tolerances (f1 moves < 1e-6 relative, below the basis-change noise of ~2.5e-6).
     # A failed modified solve is repeated with full Newton (_newton), so robustness is that of full Newton.
     ss.newton.useModifiedNewton = True
+    # up to 12 residual-only steps before a forced Jacobian update (default 8): slowly contracting tails
+    # (contractivity just under 0.5) finish without the extra Jacobian + LU (~8 residual steps' worth)
+    ss.newton.maxModifiedNewtonIterations = 12
     # Eigen's dense LU: same Newton iterates up to round-off, factorisation ~3x faster than EXUdense
     sim.linearSolver.solverType = exu.LinearSolverType.EigenDense
     sim.show.computationTime = False
