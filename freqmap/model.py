@@ -86,6 +86,7 @@ from exudyn.itemInterface import (
 from freqmap import kinematics as kin
 from freqmap.cranes import CraneVariant, Cylinder, Hydraulics
 from freqmap.errors import ValidationError
+from freqmap.scalar_kinematics import ScalarGeometry
 
 GRAVITY_M_S2 = 9.81
 #: Return-line pressure [Pa, gauge] assumed in the non-loaded chamber when splitting a cylinder force.
@@ -442,19 +443,6 @@ class _PoseLite:
     j10: np.ndarray
 
 
-def _circle_point(p0, r0: float, p1, r1: float, branch: float) -> tuple[float, float]:
-    """Scalar :func:`freqmap.kinematics.circle_intersection` (NaN where the circles do not meet)."""
-    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
-    d = math.hypot(dx, dy)
-    a = (r0 * r0 - r1 * r1 + d * d) / (2.0 * d)
-    h2 = r0 * r0 - a * a
-    if not h2 >= 0.0:
-        return math.nan, math.nan
-    h = branch * math.sqrt(h2)
-    ex, ey = dx / d, dy / d
-    return p0[0] + a * ex - h * ey, p0[1] + a * ey + h * ex
-
-
 def _rot(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s], [s, c]])
@@ -565,46 +553,32 @@ class CraneModel:
         return lumps, rep
 
     # ------------------------------------------------------------------ build / re-pose
-    def _pose_consts(self) -> tuple:
-        """Geometry constants of :meth:`_pose_frames` (cached; the variant is immutable)."""
-        k = getattr(self, "_pose_k", None)
-        if k is None:
-            c = self.crane
-            lb, jb, fb = c.lift_boom, c.jib_boom, c.four_bar
-            j1 = tuple(map(float, c.pillar.lift_pin_m))
-            u16 = np.array(c.pillar.lift_cylinder_pin_m, float) - np.array(j1)
-            u17 = np.array(lb.lift_cylinder_pin_m, float)
-            u23 = np.array(jb.link_pin_m, float)
-            k = self._pose_k = (
-                j1, float(np.hypot(*u16)), float(np.hypot(*u17)), math.atan2(u16[1], u16[0]),
-                math.atan2(u17[1], u17[0]), float(c.lift_cylinder.min_length_m), float(c.jib_cylinder.min_length_m),
-                tuple(map(float, lb.jib_pin_m)), tuple(map(float, lb.link_pin_m)),
-                tuple(map(float, lb.jib_cylinder_pin_m)), float(np.hypot(*u23)), math.atan2(u23[1], u23[0]),
-                float(fb.link_length_m), float(fb.coupler_length_m), float(fb.link_branch), float(fb.coupler_branch))
-        return k
+    @property
+    def _geom(self) -> ScalarGeometry:
+        """Scalar geometry of the variant (cached; the variant is immutable)."""
+        g = getattr(self, "_geom_cache", None)
+        if g is None:
+            g = self._geom_cache = ScalarGeometry.from_crane(self.crane)
+        return g
 
     def _pose_frames(self, p: OperatingPoint):
         """Lift angle, absolute jib angle, J1, J2, J10 [rad, m] of an operating point and the body frames.
 
-        Scalar ``math`` version of :func:`freqmap.kinematics.pose` (same formulas: law of cosines for the
-        lift, two circle intersections for the four-bar; agrees to round-off); the full
+        Uses :class:`freqmap.scalar_kinematics.ScalarGeometry` (the scalar twin of
+        :func:`freqmap.kinematics.pose`, tested against it to 1e-12); the full
         :class:`~freqmap.kinematics.Pose` is available as :attr:`pose`.
         """
-        (j1, l16, l17, a16, a17, lmin, jmin, j2l, j8l, j9l, l23, a23, l_link, l_coup, br_l, br_c) = self._pose_consts()
-        th1 = math.nan
-        cosg = (l16 * l16 + l17 * l17 - (lmin + p.lift_stroke_m) ** 2) / (2.0 * l16 * l17)
-        if abs(cosg) <= 1.0:
-            th1 = a16 + math.acos(cosg) - a17
-        j10l = _circle_point(j9l, jmin + p.jib_stroke_m, j8l, l_link, br_l)
-        j3l = _circle_point(j10l, l_coup, j2l, l23, br_c)
-        th2 = (math.atan2(j3l[1] - j2l[1], j3l[0] - j2l[0]) - a23 + math.pi) % (2.0 * math.pi) - math.pi
+        g = self._geom
+        th1 = g.lift_angle_rad(p.lift_stroke_m)
+        j10l, (j3x, j3y) = g.fourbar_lift_frame(p.jib_stroke_m)
+        th2 = (math.atan2(j3y - g.j2y, j3x - g.j2x) - g.a23 + math.pi) % (2.0 * math.pi) - math.pi
         thj = th1 + th2
         if not (math.isfinite(th1) and math.isfinite(thj)):
             raise ValidationError(f"{self.crane.name}: pose undefined at lift_stroke_m={p.lift_stroke_m}, "
                                   f"jib_stroke_m={p.jib_stroke_m} (mechanism cannot assemble)")
         c1, s1 = math.cos(th1), math.sin(th1)
-        pj1 = np.array(j1)
-        pj2 = pj1 + np.array([c1 * j2l[0] - s1 * j2l[1], s1 * j2l[0] + c1 * j2l[1]])
+        pj1 = np.array((g.j1x, g.j1y))
+        pj2 = pj1 + np.array([c1 * g.j2x - s1 * g.j2y, s1 * g.j2x + c1 * g.j2y])
         pj10 = pj1 + np.array([c1 * j10l[0] - s1 * j10l[1], s1 * j10l[0] + c1 * j10l[1]])
         pz = _PoseLite(th1, thj, pj1, pj2, pj10)
         frames = {"pillar": (np.zeros(2), 0.0), "lift_boom": (pj1, th1), "jib_boom": (pj2, thj),

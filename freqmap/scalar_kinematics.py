@@ -94,6 +94,23 @@ class ScalarGeometry:
             i1_kg_m2=lb.inertia_kg_m2, i2_kg_m2=jb.inertia_kg_m2, i3_kg_m2=ex.inertia_kg_m2)
 
     # ---------------------------------------------------------------- angles and their derivatives
+    def lift_angle_rad(self, x: float) -> float:
+        """Lift angle theta_1 [rad] for lift stroke ``x`` [m] (law of cosines; NaN if it cannot close)."""
+        u = self.lift_min_m + x
+        c = (self.l16 * self.l16 + self.l17 * self.l17 - u * u) / (2.0 * self.l16 * self.l17)
+        return self.a16 + math.acos(c) - self.a17 if -1.0 <= c <= 1.0 else math.nan
+
+    def fourbar_lift_frame(self, y: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Four-bar pins J10 and J3 [m] in the lift-boom frame for jib stroke ``y`` [m] (NaN if it cannot assemble)."""
+        j10 = _circle(self.j9x, self.j9y, self.jib_min_m + y, self.j8x, self.j8y, self.link_m, self.link_branch)
+        j3 = _circle(j10[0], j10[1], self.coupler_m, self.j2x, self.j2y, self.l23, self.coupler_branch)
+        return j10, j3
+
+    def jib_angle_rad(self, y: float) -> float:
+        """Jib angle theta_2 [rad] relative to the lift boom for jib stroke ``y`` [m]."""
+        _, (j3x, j3y) = self.fourbar_lift_frame(y)
+        return (math.atan2(j3y - self.j2y, j3x - self.j2x) - self.a23 + math.pi) % (2.0 * math.pi) - math.pi
+
     def lift_angle(self, x: float) -> tuple[float, float, float]:
         """Lift angle theta_1 [rad] and its first and second derivatives w.r.t. the stroke [rad/m, rad/m^2].
 

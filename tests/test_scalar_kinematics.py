@@ -22,6 +22,12 @@ def test_scalar_matches_vectorised_kinematics(name):
         s = rng.uniform(*c.extension.extension_range_m)
         p = kin.pose(c, x, y, s)
         assert g.lift_angle(x)[0] == pytest.approx(float(p.lift_angle_rad), abs=1e-12)
+        assert g.lift_angle_rad(x) == g.lift_angle(x)[0]
+        assert g.jib_angle_rad(y) == pytest.approx(float(p.jib_angle_rad), abs=1e-12)
+        j10, j3 = g.fourbar_lift_frame(y)
+        j10_ref, j3_ref = kin.fourbar_lift_frame(c, y)
+        assert_allclose(j10, j10_ref, atol=1e-12)
+        assert_allclose(j3, j3_ref, atol=1e-12)
         assert g.jib_angle(y)[0] == pytest.approx(float(p.jib_angle_rad), abs=1e-12)
         pts = g.positions(x, y, s)
         for k in ("cm1", "cm2", "cm3", "j5"):
