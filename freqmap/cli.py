@@ -39,7 +39,7 @@ for _name in COMMAND_MODULES:
 def app() -> None:
     """Console-script entry point: run the typer app, turning FreqmapError into a one-line error."""
     try:
-        _app(standalone_mode=False)
+        rc = _app(standalone_mode=False)  # returns the code of typer.Exit / Ctrl-C (130) instead of exiting
     except FreqmapError as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(2)
@@ -56,3 +56,8 @@ def app() -> None:
             sys.stderr.write("aborted\n")
             sys.exit(130)
         raise
+    if isinstance(rc, int) and not isinstance(rc, bool) and rc != 0:
+        if rc == 130:
+            sys.stderr.write("interrupted: the work finished so far is on disk; `freqmap run` and `freqmap sweep` "
+                             "continue it with --resume\n")
+        sys.exit(rc)

@@ -365,3 +365,46 @@ def test_exudyn_sweep_with_a_process_pool_equals_in_process(tmp_path, monkeypatc
     assert two.summary["executor"] == "process-pool"
     pd.testing.assert_frame_equal(table(one.eigendata_path).drop(columns=VOLATILE),
                                   table(two.eigendata_path).drop(columns=VOLATILE))
+
+
+def test_ctrl_c_exits_130_with_a_resume_hint_and_keeps_finished_chunks(tmp_path):
+    """SIGINT to the whole process group (what a terminal's Ctrl-C does) during `freqmap sweep`."""
+    spec_path = tmp_path / "slow.toml"
+    doc = slow_doc(0.03)
+    out = tmp_path / "interrupted"
+    lines = [f'crane = "{doc["crane"]}"', "[grid]"]
+    def toml_value(v):
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {json.dumps(x)}" for k, x in v.items()) + " }"
+        return json.dumps(v)
+
+    lines += [f"{k} = {toml_value(v)}" for k, v in doc["grid"].items()]
+    lines += ["[model]", f'evaluator = "{doc["model"]["evaluator"]}"',
+              "fidelity = { delay_s = 0.03, fail_point_ids = [9] }", "[sweep]", "chunk_points = 4"]
+    spec_path.write_text("\n".join(lines) + "\n")
+
+    def restore_sigint():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)  # a background test runner may ignore SIGINT
+
+    proc = subprocess.Popen([sys.executable, "-c", "from freqmap.cli import app; app()", "sweep", str(spec_path),
+                             "--out", str(out), "--workers", "2", "--no-progress"],
+                            start_new_session=True, preexec_fn=restore_sigint,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    parts = out / "eigendata.parts"
+    t0 = time.monotonic()
+    try:
+        while len(list(parts.glob("chunk-*.parquet"))) < 2:
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() - t0 < 60, "sweep subprocess wrote no chunks"
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "--resume" in err and "Traceback" not in err
+    n_kept = len(list(parts.glob("chunk-*.parquet")))
+    assert 2 <= n_kept < 15
+    r = run_sweep(parse_spec(doc), out_dir=out, workers=1, resume=True)
+    assert r.summary["resumed_chunks"] == n_kept and len(table(r.eigendata_path)) == 60
