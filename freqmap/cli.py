@@ -46,13 +46,13 @@ def app() -> None:
     except (typer.Exit, SystemExit) as exc:  # pragma: no cover - normal exits
         code = getattr(exc, "exit_code", getattr(exc, "code", 0))
         sys.exit(code or 0)
-    except Exception as exc:  # click usage errors
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        if isinstance(exc, click.exceptions.Abort):
+    except Exception as exc:
+        # usage errors of the (vendored) click inside typer: print usage/help and exit with their code
+        show, code = getattr(exc, "show", None), getattr(exc, "exit_code", None)
+        if callable(show) and isinstance(code, int):
+            show()
+            sys.exit(code)
+        if type(exc).__name__ == "Abort":
             sys.stderr.write("aborted\n")
             sys.exit(130)
         raise

@@ -142,3 +142,10 @@ def test_cli_bad_input_one_line_error_exit_2():
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and r.stderr.startswith("error: unknown crane 'nosuch'")
     assert "Traceback" not in r.stderr
+
+
+def test_cli_usage_errors_print_usage_not_a_traceback():
+    r = _cli()
+    assert "Usage:" in r.stdout + r.stderr and "Traceback" not in r.stderr
+    r = _cli("show", "tj71f72", "--bogus")
+    assert r.returncode == 2 and "No such option" in r.stderr and "Traceback" not in r.stderr
