@@ -58,13 +58,15 @@ def register(app: typer.Typer) -> None:
         """Print lift and jib angles, joint positions and the tip position for given strokes."""
         from freqmap import kinematics as kin
         from freqmap.cranes import load_crane
+        from freqmap.errors import ValidationError
 
+        for name, v in (("lift_stroke_m", lift_stroke), ("jib_stroke_m", jib_stroke), ("extension_m", extension)):
+            if not math.isfinite(v):
+                raise ValidationError(f"{name} = {v}: expected a finite number [m]")
         c = load_crane(crane)
         ok, reason = kin.workspace_check(c, lift_stroke, jib_stroke, extension)
         p = kin.pose(c, lift_stroke, jib_stroke, extension)
         if not np.all(np.isfinite(p.j5)):
-            from freqmap.errors import ValidationError
-
             raise ValidationError(f"the mechanism of '{c.name}' cannot assemble at lift_stroke_m={lift_stroke}, "
                                   f"jib_stroke_m={jib_stroke}")
         data = {
