@@ -103,14 +103,10 @@ def test_trends_on_each_variant(name):
 
 def _appendix_a_rows():
     p = REPO / "data" / "reference" / "thesis_appendix_a.csv"
-    if p.is_file():
-        rows = list(csv.DictReader(open(p)))
-        return [(float(r["lift_stroke_m"]), float(r["jib_stroke_m"]), float(r["extension_m"]),
-                 float(r["tip_mass_kg"]), float(r["f1_hz"])) for r in rows if r["crane"] == "tj71f72"]
-    p = Path("/work/shared/reference/thesis_appendix_a_eigendata.csv")
-    rows = list(csv.DictReader(open(p)))
-    return [(float(r["lift_stroke_m"]), float(r["jib_stroke_m"]), 0.0, float(r["mass_kg"]), float(r["f1_hz"]))
-            for r in rows if r["crane"] == "tj71f72"]
+    with open(p) as fh:
+        rows = list(csv.DictReader(fh))
+    return [(float(r["lift_stroke_m"]), float(r["jib_stroke_m"]), float(r["extension_m"]),
+             float(r["tip_mass_kg"]), float(r["f1_hz"])) for r in rows if r["crane"] == "tj71f72"]
 
 
 def test_tj71f72_against_appendix_a(tj71f72):
