@@ -960,6 +960,11 @@ def _start_method() -> str:
 def _worker_init() -> None:  # pragma: no cover - runs in worker processes
     """Worker start: drop evaluators/cranes inherited from a forked parent (each worker builds its own
     model), one BLAS thread for the worker's lifetime (the environment only acts on a fresh BLAS load)."""
+    import signal
+
+    # Ctrl-C is the parent's to handle (it stops submitting, lets running chunks finish and exits 130);
+    # workers that took it too would print a KeyboardInterrupt traceback each
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     for name in ("cache", "cranes"):
         if hasattr(_WORKER, name):
             delattr(_WORKER, name)
