@@ -203,6 +203,9 @@ def _settings() -> exu.SimulationSettings:
     ss.newton.absoluteTolerance = STATIC_ABSOLUTE_TOL_N
     ss.newton.numericalDifferentiation.forODE2 = False  # analytic Jacobians (findings)
     ss.numberOfLoadSteps = 1
+    # the only loads are gravity (LoadMassProportional, scaled in load stepping): constant in the
+    # coordinates, so their Jacobian is zero; skipping it saves ~35 us per solve (f1 bit-identical)
+    ss.computeLoadsJacobian = False
     # no automatic step halving: a stalled Newton sits at the round-off floor, where smaller load steps do
     # not help (PATU 655 burnt ~1000 iterations there); load stepping is an explicit fallback path
     ss.adaptiveStep = False
@@ -278,9 +281,10 @@ def _reset_state(mbs) -> None:
     z = mbs.sys.get("freqmap_zeros")
     if z is None or z.size != n:
         z = mbs.sys["freqmap_zeros"] = np.zeros(n)
-    for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
-        mbs.systemData.SetODE2Coordinates(z, configuration=cfg)
-        mbs.systemData.SetODE2Coordinates_t(z, configuration=cfg)
+    # the solvers start from the initial configuration (they copy it into the current one), so only
+    # that one needs resetting
+    mbs.systemData.SetODE2Coordinates(z, configuration=exu.ConfigurationType.Initial)
+    mbs.systemData.SetODE2Coordinates_t(z, configuration=exu.ConfigurationType.Initial)
 
 
 def _cylinders(model) -> list[str]:
@@ -594,10 +598,14 @@ def _beam_energies_batch(model, phis: np.ndarray) -> dict[str, np.ndarray]:
     """Linear strain energy [J] of each beam for the full-coordinate mode shapes phis (n_ode2, m)."""
     mbs = model.mbs
     names, node0, rows_beam, ea, ei, stacked, summ = _beam_operators(model)
+    slopes = getattr(model, "beam_slopes", None)  # CraneModel: kept per pose (the values written to the nodes)
     t = np.empty((len(names), 2))
     for i, nd in enumerate(node0):  # straight beam: one tangent for all its elements
-        q0 = mbs.GetNodeParameter(nd, "referenceCoordinates")
-        t[i] = q0[2], q0[3]
+        if slopes is not None:
+            t[i] = slopes[names[i]]
+        else:
+            q0 = mbs.GetNodeParameter(nd, "referenceCoordinates")
+            t[i] = q0[2], q0[3]
     t /= np.hypot(t[:, 0], t[:, 1])[:, None]
     tr = t[rows_beam]
     tx, ty = tr[:, :1], tr[:, 1:]

@@ -704,12 +704,23 @@ class CraneModel:
             lay = self._apply_layout = (B, [(b, beam, [(n, int(n)) for n in beam.nodes])
                                             for b, beam in self.beams.items()], free)
         _, beams, free = lay
+        pillar = None if first else self.__dict__.get("_pillar_ref")
+        slopes = {}
         for b, beam, nodes in beams:
+            if b == "pillar" and pillar is not None:  # its frame does not depend on the pose: nothing to write
+                xy.update(pillar[0])
+                slopes[b] = pillar[1]
+                continue
             pts, (sx, sy) = beam.global_node_list(*frames[b])
+            slopes[b] = (sx, sy)
             for (n, ni), (x, y) in zip(nodes, pts, strict=True):
                 if not first:
                     mbs.SetNodeParameter(n, "referenceCoordinates", [x, y, sx, sy])
                 xy[ni] = (x, y)
+            if b == "pillar":
+                self._pillar_ref = ({ni: xy[ni] for _n, ni in nodes}, (sx, sy))
+        #: unit reference slope (sx, sy) per beam in the current pose (the strain-energy shares use it)
+        self.beam_slopes = slopes
         for n, ni, b, loc in free:
             q = self._beam_point_xy(loc, frames[b])
             if not first:
@@ -857,8 +868,10 @@ class CraneModel:
         self.mbs.SetObjectParameter(sp.obj, "force", sp.preload_n)
 
     def spring_length_m(self, name: str, configuration=None) -> float:
-        """Current pin-to-pin length [m] of spring ``name``."""
+        """Pin-to-pin length [m] of spring ``name`` (default: current configuration)."""
         cfg = configuration or exu.ConfigurationType.Current
+        if cfg == exu.ConfigurationType.Current:  # one call instead of two marker positions (same value)
+            return float(self.mbs.GetObjectOutput(self.B.springs[name].obj, exu.OutputVariableType.Distance))
         m0, m1 = self.B.springs[name].markers
         p0 = self.mbs.GetMarkerOutput(m0, exu.OutputVariableType.Position, cfg)
         p1 = self.mbs.GetMarkerOutput(m1, exu.OutputVariableType.Position, cfg)
