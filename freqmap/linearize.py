@@ -227,13 +227,27 @@ def _settings() -> exu.SimulationSettings:
 
 
 _SIM = None
+_SIM_LINEAR = None
 
 
 def _sim() -> exu.SimulationSettings:
+    """Settings of the static solves."""
     global _SIM
     if _SIM is None:
         _SIM = _settings()
+        # Newton's Jacobian without the derivative of the marker Jacobians (the lug offsets' rotation
+        # terms, force x offset ~1e4 N m against ~1e10 N/m axial terms): ~16 us less per Jacobian, the
+        # same iteration counts; it only steers Newton, the converged state meets the same tolerances.
+        _SIM.staticSolver.newton.numericalDifferentiation.jacobianConnectorDerivative = False
     return _SIM
+
+
+def _sim_linear() -> exu.SimulationSettings:
+    """Settings of the linearisation (:func:`linear_system`): the exact tangent stiffness, all terms."""
+    global _SIM_LINEAR
+    if _SIM_LINEAR is None:
+        _SIM_LINEAR = _settings()
+    return _SIM_LINEAR
 
 
 def _solver(mbs, key: str = "freqmap_static_solver"):
@@ -488,7 +502,7 @@ def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, n
     constraints are linear: it changes only when the model is rebuilt). ``damped=False`` skips D (zeros).
     """
     mbs = model.mbs
-    sim = _sim()
+    sim = _sim_linear()
     solver = _solver(mbs, "freqmap_linear_solver")
     with quiet_exudyn():
         solver.InitializeSolver(mbs, sim)
@@ -656,42 +670,57 @@ def _coordinate_groups(model) -> dict[str, np.ndarray]:
     return g
 
 
+def _share_layout(model) -> tuple:
+    """Per-build constants of :func:`_energy_shares_batch` (cached per system): component names and their
+    (component x coordinate) indicator matrix, the tip-mass node's coordinate index, the cylinders and the
+    base spring's coordinate index."""
+    mbs = model.mbs
+    lay = mbs.sys.get("freqmap_share_layout")
+    if lay is not None:
+        return lay
+    groups = _coordinate_groups(model)
+    n = int(mbs.systemData.ODE2Size())
+    gmat = np.zeros((len(groups), n))
+    for r, ix in enumerate(groups.values()):
+        gmat[r, ix] = 1.0
+    tip = getattr(model, "tip_node", None)
+    # a tip mass on the extension's last node (no node of its own): its share is split off the extension
+    tip_i = mbs.GetNodeODE2Index(tip[0]) if (tip is not None and "tip" not in groups) else None
+    cyl = [n_ for n_, sp in model.springs.items() if sp.kind == "cylinder"]
+    base = getattr(model, "base_spring", None)
+    base_ik = (mbs.GetNodeODE2Index(base[0]) + base[1], float(base[2])) if base is not None else None
+    lay = mbs.sys["freqmap_share_layout"] = (list(groups), gmat, tip_i, cyl, base_ik)
+    return lay
+
+
 def _energy_shares_batch(model, M: np.ndarray, K: np.ndarray, phis: np.ndarray, q_static: np.ndarray) -> list:
     """:func:`energy_shares` for the columns of ``phis`` (n_ode2, m)."""
-    groups = _coordinate_groups(model)
-    gmat = model.mbs.sys.get("freqmap_group_matrix")
-    if gmat is None:
-        gmat = np.zeros((len(groups), phis.shape[0]))
-        for r, ix in enumerate(groups.values()):
-            gmat[r, ix] = 1.0
-        model.mbs.sys["freqmap_group_matrix"] = gmat
+    names, gmat, tip_i, cyl, base_ik = _share_layout(model)
     pm = phis * (M @ phis)
     kin_tot = pm.sum(axis=0)
     kg = (gmat @ pm) / kin_tot
-    kin = {g: kg[r] for r, g in enumerate(groups)}
-    tip = getattr(model, "tip_node", None)
-    if tip is not None and "tip" not in groups:  # tip mass sits on the extension's last node
-        node, m_tip = tip
-        i = model.mbs.GetNodeODE2Index(node)
-        kin["tip"] = m_tip * (phis[i] ** 2 + phis[i + 1] ** 2) / kin_tot
+    kin = dict(zip(names, kg, strict=True))
+    if tip_i is not None:
+        kin["tip"] = model.tip_node[1] * (phis[tip_i] ** 2 + phis[tip_i + 1] ** 2) / kin_tot
         kin["extension"] = kin.get("extension", 0.0) - kin["tip"]
     strain_tot = 0.5 * np.einsum("im,im->m", phis, K @ phis)  # = omega^2/2 for a mass-normalised mode
-    strain = {k: v / strain_tot for k, v in _beam_energies_batch(model, phis).items()}
-    cyl = [n for n, sp in model.springs.items() if sp.kind == "cylinder"]
+    inv = 1.0 / strain_tot
+    strain = {k: v * inv for k, v in _beam_energies_batch(model, phis).items()}
     dls = _spring_delta_batch(model, phis, q_static, cyl)
     for n in cyl:
-        strain[n] = 0.5 * model.springs[n].stiffness_n_m * dls[n] ** 2 / strain_tot
-    base = getattr(model, "base_spring", None)
-    if base is not None:
-        node, coord, k = base
-        i = model.mbs.GetNodeODE2Index(node) + coord
-        strain["base"] = 0.5 * k * phis[i] ** 2 / strain_tot
+        strain[n] = (0.5 * model.springs[n].stiffness_n_m) * dls[n] ** 2 * inv
+    if base_ik is not None:
+        i, k = base_ik
+        strain["base"] = (0.5 * k) * phis[i] ** 2 * inv
     rest = 1.0 - sum(strain.values())
+    kin_l = {k: v.tolist() for k, v in kin.items()}
+    strain_l = {k: v.tolist() for k, v in strain.items()}
+    rest_l = rest.tolist()
     out = []
     for j in range(phis.shape[1]):
-        s_j = {k: float(v[j]) for k, v in strain.items()}
-        s_j["pins_links"] = float(rest[j])
-        out.append({"kinetic": {k: float(v[j]) for k, v in kin.items()}, "strain": s_j})
+        s_j = {k: v[j] for k, v in strain_l.items()}
+        s_j["pins_links"] = rest_l[j]
+        out.append({"kinetic": {k: v[j] for k, v in kin_l.items()}, "strain": s_j})
     return out
 
 
