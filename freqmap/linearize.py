@@ -631,34 +631,104 @@ def _beam_energies_batch(model, phis: np.ndarray) -> dict[str, np.ndarray]:
     return {name: e[i] for i, name in enumerate(names)}
 
 
-def _beam_energies(model, phi: np.ndarray) -> dict[str, float]:
-    """Linear strain energy [J] of each beam for the full-coordinate mode shape phi (about straight)."""
-    return {k: float(v[0]) for k, v in _beam_energies_batch(model, np.asarray(phi)[:, None]).items()}
+def _marker_layout(mbs, marker: int) -> tuple[list, float, tuple[float, float]]:
+    """Position of ``marker``: terms (node, c, S_k, S'_k) over the node's coordinate pairs (c, c + 1), the
+    lateral offset t [m] and a constant part [m].
+
+    Node marker: the node's (x, y) (a ground node: the constant part only). Marker on an ANCF cable element at local (x, t): the cubic Hermite
+    interpolation r(x) of the element's positions and slopes, offset by t along the normal
+    (r = sum S_k q_k, r' = sum S'_k q_k, p = r + t * rot90(r' / |r'|), Exudyn's definition, checked in
+    ``tests/test_linearize.py``).
+    """
+    md = mbs.GetMarker(marker)
+    if md["markerType"] == "NodePosition":
+        nd = mbs.GetNode(md["nodeNumber"])
+        if "Ground" in nd["nodeType"]:  # fixed point: no coordinates (its position is the constant term)
+            return [], 0.0, (float(nd["referenceCoordinates"][0]), float(nd["referenceCoordinates"][1]))
+        return [(md["nodeNumber"], 0, 1.0, 0.0)], 0.0, (0.0, 0.0)
+    if md["markerType"] != "BodyPosition":  # pragma: no cover - not built by the model
+        raise TypeError(f"marker {marker}: {md['markerType']}")
+    od = mbs.GetObject(md["bodyNumber"])
+    le = float(od["physicsLength"] if "physicsLength" in od else od["length"])
+    x, t = float(md["localPosition"][0]), float(md["localPosition"][1])
+    xi = x / le
+    s = [1 - 3 * xi**2 + 2 * xi**3, le * (xi - 2 * xi**2 + xi**3), 3 * xi**2 - 2 * xi**3, le * (-xi**2 + xi**3)]
+    sd = [(-6 * xi + 6 * xi**2) / le, 1 - 4 * xi + 3 * xi**2, (6 * xi - 6 * xi**2) / le, -2 * xi + 3 * xi**2]
+    n0, n1 = od["nodeNumbers"]
+    pairs = [(n0, 0), (n0, 2), (n1, 0), (n1, 2)]  # (node, first coordinate): positions, slopes
+    return [(nd, c, s[k], sd[k]) for k, (nd, c) in enumerate(pairs) if s[k] or sd[k]], t, (0.0, 0.0)
 
 
-def _spring_delta(model, phi: np.ndarray, q_static: np.ndarray, names=None) -> dict[str, float]:
-    """Axial length change [m] of springs ``names`` (default all) for mode shape phi (finite difference,
-    tiny amplitude)."""
-    phi = np.asarray(phi)
-    return {k: float(v[0]) for k, v in _spring_delta_batch(model, phi[:, None], q_static, names).items()}
+def _cylinder_length_rates(model, phis: np.ndarray, q_static: np.ndarray) -> dict[str, np.ndarray]:
+    """Length change [m per unit modal amplitude] of each cylinder for the mode shapes phis (n_ode2, m).
 
-
-def _spring_delta_batch(model, phis: np.ndarray, q_static: np.ndarray, names=None) -> dict[str, np.ndarray]:
-    """:func:`_spring_delta` for the columns of phis (n_ode2, m)."""
+    The exact directional derivative dL/dq . phi of the pin-to-pin length at ``q_static`` (chain rule
+    through the marker positions of :func:`_marker_layout`), in plain floats. It replaced a one-sided
+    finite difference, which cost four system updates per mode and was accurate to only ~2e-6.
+    """
     mbs = model.mbs
-    names = list(model.springs) if names is None else list(names)
-    cur = exu.ConfigurationType.Current
-    base = {n: model.spring_length_m(n, cur) for n in names}
-    out = {n: np.empty(phis.shape[1]) for n in names}
-    try:
-        for j in range(phis.shape[1]):
-            phi = phis[:, j]
-            scale = 1e-7 / max(np.max(np.abs(phi)), 1e-300)
-            mbs.systemData.SetODE2Coordinates(q_static + scale * phi, configuration=cur)
-            for n in names:
-                out[n][j] = (model.spring_length_m(n, cur) - base[n]) / scale
-    finally:
-        mbs.systemData.SetODE2Coordinates(q_static, configuration=cur)
+    lay = mbs.sys.get("freqmap_cylinder_layout")
+    if lay is None:
+        cyl, idx, refs = [], [], []
+        for n, sp in model.springs.items():
+            if sp.kind != "cylinder":
+                continue
+            mks = []
+            for mk in sp.markers:
+                terms, t, const = _marker_layout(mbs, mk)
+                mks.append(([(len(idx) + 2 * k, len(idx) + 2 * k + 1, a, b)
+                             for k, (_nd, _c, a, b) in enumerate(terms)], t, const))
+                for nd, c, _a, _b in terms:
+                    i = mbs.GetNodeODE2Index(nd) + c
+                    idx.extend((i, i + 1))
+                    refs.extend(((nd, c), (nd, c + 1)))
+            cyl.append((n, mks))
+        nodes = list(dict.fromkeys(nd for nd, _c in refs))
+        lay = mbs.sys["freqmap_cylinder_layout"] = (cyl, np.array(idx, dtype=int), nodes, refs)
+    cyl, idx, nodes, refs = lay
+    # absolute coordinates = reference (the node parameter: a re-pose rewrites it) + displacement
+    ref = {nd: mbs.GetNodeParameter(nd, "referenceCoordinates") for nd in nodes}
+    qa = [ref[nd][c] + d for (nd, c), d in zip(refs, q_static[idx].tolist(), strict=True)]
+    ph = phis[idx].T.tolist()                                # per mode
+    out = {}
+    for n, mks in cyl:
+        geo = []
+        for terms, t, (px, py) in mks:  # position p; for an offset also the unit tangent and 1/|r'|
+            rx = ry = 0.0
+            for ix, iy, a, b in terms:
+                qx, qy = qa[ix], qa[iy]
+                px += a * qx
+                py += a * qy
+                rx += b * qx
+                ry += b * qy
+            if t:
+                inv = 1.0 / math.hypot(rx, ry)
+                tx, ty = rx * inv, ry * inv
+                px, py = px - t * ty, py + t * tx
+                geo.append((px, py, tx, ty, inv))
+            else:
+                geo.append((px, py, 0.0, 0.0, 0.0))
+        (p0x, p0y, *_), (p1x, p1y, *_) = geo
+        d = math.hypot(p1x - p0x, p1y - p0y)
+        ux, uy = (p1x - p0x) / d, (p1y - p0y) / d
+        vals = []
+        for v in ph:
+            dl = 0.0
+            for sign, (terms, t, _c), (_px, _py, tx, ty, inv) in zip((-1.0, 1.0), mks, geo, strict=True):
+                dx = dy = drx = dry = 0.0
+                for ix, iy, a, b in terms:
+                    vx, vy = v[ix], v[iy]
+                    dx += a * vx
+                    dy += a * vy
+                    drx += b * vx
+                    dry += b * vy
+                if t:  # d(t n) = t rot90((I - tau tau^T) dr' / |r'|)
+                    w = tx * drx + ty * dry
+                    dtx, dty = (drx - w * tx) * inv, (dry - w * ty) * inv
+                    dx, dy = dx - t * dty, dy + t * dtx
+                dl += sign * (ux * dx + uy * dy)
+            vals.append(dl)
+        out[n] = np.array(vals)
     return out
 
 
@@ -706,7 +776,7 @@ def _energy_shares_batch(model, M: np.ndarray, K: np.ndarray, phis: np.ndarray, 
     strain_tot = 0.5 * np.einsum("im,im->m", phis, K @ phis)  # = omega^2/2 for a mass-normalised mode
     inv = 1.0 / strain_tot
     strain = {k: v * inv for k, v in _beam_energies_batch(model, phis).items()}
-    dls = _spring_delta_batch(model, phis, q_static, cyl)
+    dls = _cylinder_length_rates(model, phis, q_static)
     for n in cyl:
         strain[n] = (0.5 * model.springs[n].stiffness_n_m) * dls[n] ** 2 * inv
     if base_ik is not None:
