@@ -72,26 +72,35 @@ def _openblas_handles() -> list:
 
 
 _BLAS = None
+_BLAS_DEPTH = 0
 
 
 class single_thread_blas:
-    """Context manager: run with one OpenBLAS thread (numpy's and scipy's), restore the count on exit."""
+    """Context manager: run with one OpenBLAS thread (numpy's and scipy's), restore the count on exit.
+
+    Nested uses (the per-point functions inside a sweep's or benchmark's loop) only count the depth.
+    """
 
     def __enter__(self):
-        global _BLAS
-        if _BLAS is None:
-            try:
-                _BLAS = _openblas_handles()
-            except Exception:  # pragma: no cover - unusual BLAS builds: just run multi-threaded
-                _BLAS = []
-        self._old = [get() for get, _ in _BLAS]
-        for _, set_ in _BLAS:
-            set_(1)
+        global _BLAS, _BLAS_DEPTH
+        if _BLAS_DEPTH == 0:
+            if _BLAS is None:
+                try:
+                    _BLAS = _openblas_handles()
+                except Exception:  # pragma: no cover - unusual BLAS builds: just run multi-threaded
+                    _BLAS = []
+            self._old = [get() for get, _ in _BLAS]
+            for _, set_ in _BLAS:
+                set_(1)
+        _BLAS_DEPTH += 1
         return self
 
     def __exit__(self, *exc):
-        for (_, set_), n in zip(_BLAS, self._old, strict=True):
-            set_(n)
+        global _BLAS_DEPTH
+        _BLAS_DEPTH -= 1
+        if _BLAS_DEPTH == 0:
+            for (_, set_), n in zip(_BLAS, self._old, strict=True):
+                set_(n)
         return False
 
 
@@ -562,8 +571,10 @@ def _beam_operators(model) -> tuple:
     """Sparse strain operators of all beams (cached per system).
 
     Rows are (element, Gauss point) of every beam; D1x/D1y (D2x/D2y) map the full coordinates to the x/y
-    components of r' (r'') there, scaled by sqrt(w le). Returned with the row's beam index, EA and EI per
-    row, the first node of each beam and the (beam x row) summation matrix.
+    components of r' (r'') there, scaled by sqrt(w le). Stacked as G = [D1x; D2y; D1y; -D2x], so that with
+    the beam's unit tangent t per row, t_x G_top + t_y G_bottom gives [t . r'; n . r''] (axial strain and
+    curvature, n = rot90(t)) in one sparse product. Returned with the beam names and first nodes, the beam
+    index of each of the 2r rows, 0.5 [EA; EI] per row and the (beam x 2r) summation matrix.
     """
     mbs = model.mbs
     ops = mbs.sys.get("freqmap_beam_ops")
@@ -593,42 +604,43 @@ def _beam_operators(model) -> tuple:
                 ea.append(float(beam.ea))
                 ei.append(float(beam.ei))
                 r += 1
-    # one stacked operator [D1x; D1y; D2x; D2y]: a single sparse product per call
     rr, cc, vv = [], [], []
-    for k, key in enumerate(("d1x", "d1y", "d2x", "d2y")):
+    for k, (key, sign) in enumerate((("d1x", 1.0), ("d2y", 1.0), ("d1y", 1.0), ("d2x", -1.0))):
         rr.extend(i + k * r for i in trip[key][0])
         cc.extend(trip[key][1])
-        vv.extend(trip[key][2])
-    stacked = sparse.csr_matrix((vv, (rr, cc)), shape=(4 * r, n))
-    rows_beam = np.array(rows_beam, dtype=int)
-    summ = np.zeros((len(names), r))
-    summ[rows_beam, np.arange(r)] = 1.0
-    ops = (names, node0, rows_beam, np.array(ea)[:, None], np.array(ei)[:, None], stacked, summ)
+        vv.extend(sign * v for v in trip[key][2])
+    G = sparse.csr_matrix((vv, (rr, cc)), shape=(4 * r, n))
+    rows2 = np.concatenate([np.array(rows_beam, dtype=int)] * 2)
+    summ = np.zeros((len(names), 2 * r))
+    summ[rows2, np.arange(2 * r)] = 1.0
+    w = 0.5 * np.concatenate([ea, ei])[:, None]
+    ops = (names, node0, rows2, G, w, summ)
     mbs.sys["freqmap_beam_ops"] = ops
     return ops
 
 
 def _beam_energies_batch(model, phis: np.ndarray) -> dict[str, np.ndarray]:
-    """Linear strain energy [J] of each beam for the full-coordinate mode shapes phis (n_ode2, m)."""
-    mbs = model.mbs
-    names, node0, rows_beam, ea, ei, stacked, summ = _beam_operators(model)
+    """Linear strain energy [J] of each beam for the full-coordinate mode shapes phis (n_ode2, m).
+
+    Axial and bending energy 0.5 (EA (t . r')^2 + EI (n . r'')^2) integrated by Gauss points about the
+    straight reference (tangent t, normal n) of each beam.
+    """
+    names, node0, rows2, G, w, summ = _beam_operators(model)
     slopes = getattr(model, "beam_slopes", None)  # CraneModel: kept per pose (the values written to the nodes)
-    t = np.empty((len(names), 2))
-    for i, nd in enumerate(node0):  # straight beam: one tangent for all its elements
+    t = []
+    for name, nd in zip(names, node0, strict=True):  # straight beam: one tangent for all its elements
         if slopes is not None:
-            t[i] = slopes[names[i]]
+            sx, sy = slopes[name]
         else:
-            q0 = mbs.GetNodeParameter(nd, "referenceCoordinates")
-            t[i] = q0[2], q0[3]
-    t /= np.hypot(t[:, 0], t[:, 1])[:, None]
-    tr = t[rows_beam]
-    tx, ty = tr[:, :1], tr[:, 1:]
-    r = len(rows_beam)
-    d = stacked @ phis                                              # rows: r'x, r'y, r''x, r''y (scaled)
-    a = tx * d[:r] + ty * d[r:2 * r]                                 # t . r'
-    b = -ty * d[2 * r:3 * r] + tx * d[3 * r:]                        # n . r''
-    e = summ @ (0.5 * (ea * a * a + ei * b * b))
-    return {name: e[i] for i, name in enumerate(names)}
+            sx, sy = model.mbs.GetNodeParameter(nd, "referenceCoordinates")[2:4]
+        h = math.hypot(sx, sy)
+        t.append((sx / h, sy / h))
+    tr = np.array(t)[rows2]
+    g = G @ phis
+    h = g.shape[0] // 2
+    c = tr[:, :1] * g[:h] + tr[:, 1:] * g[h:]
+    e = summ @ (w * c * c)
+    return dict(zip(names, e, strict=True))
 
 
 def _marker_layout(mbs, marker: int) -> tuple[list, float, tuple[float, float]]:
@@ -833,12 +845,12 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     q_static = np.asarray(mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
     M, K, D, N = linear_system(model, damped=damped)
     Mr, Kr = _project(model, N, M), _project(model, N, K)
-    d = Kr - Kr.T
-    asym = float(max(d.max(), -d.min()) / max(Kr.max(), -Kr.min(), 1e-300))
-    Kr = Kr + Kr.T
-    Kr *= 0.5  # = 0.5 (K + K^T) bit for bit
-    Mr = Mr + Mr.T
-    Mr *= 0.5
+    # K is symmetric to round-off (k_asymmetry ~1e-16: conservative forces at an equilibrium) and the
+    # eigen solve reads only the lower triangles, so no symmetrised copies are formed; the check itself is
+    # a diagnostic of the full analysis (NaN on the fast path)
+    asym = float("nan")
+    if all_shares:
+        asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
     t0 = time.perf_counter()
     n_want = min(Mr.shape[0], max(n_modes, 6) + 6)
     try:
@@ -889,7 +901,7 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     zeta = np.zeros(n)
     if damped and np.any(D):
         Dr = _project(model, N, D)
-        zeta = _damping_ratios(Mr, Kr, Dr, omega[:n])
+        zeta = _damping_ratios(0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T), Dr, omega[:n])
     return {"frequencies_hz": freqs[:n], "damping_ratios": zeta, "mode_shapes": phis[:, :n],
             "kinds": kinds[:n], "shares": shares[:n], "f1_index": idx, "f1_hz": float(freqs[idx]),
             "label": label, "n_ode2": M.shape[0], "n_dof": Mr.shape[0], "t_eigh_s": t_eig,
@@ -897,7 +909,7 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
 
 
 def _eigh(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest ``n`` eigenpairs of K v = lambda M v (dense, LAPACK sygvd).
+    """Lowest ``n`` eigenpairs of K v = lambda M v (dense, LAPACK sygvd; reads the lower triangles).
 
     The subset driver sygvx was faster (0.63 vs 0.82 ms at 97 DOF) but gave f1 2e-5 off, the stiff
     attachment springs (1e10 N/m against omega^2 ~ 400) defeat its default tolerance; sygvd agrees with

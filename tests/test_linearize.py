@@ -309,3 +309,25 @@ def test_cylinder_length_rates_match_a_central_difference(name):
             for n in ("lift_cylinder", "jib_cylinder"):
                 fd = (lp[n] - lm[n]) / (2 * h)  # truncation ~h^2, round-off ~1e-16/h
                 np.testing.assert_allclose(rates[n][j], fd, rtol=1e-8, atol=1e-9, err_msg=f"{name} {p} {n}")
+
+
+def test_energy_shares_of_verification_models():
+    """Energy shares against the answer known without the model: a cantilever (no gravity) keeps all its
+    strain energy in the beam; a closed-valve cylinder holding a (nearly rigid, EI 1e12 N m^2) arm keeps
+    almost all of it in the cylinder (the arm's bending takes ~1e-5)."""
+    from freqmap.linearize import modal_analysis
+    from freqmap.model import CantileverModel, CylinderArmModel
+
+    cant = CantileverModel(length_m=3.0, ei_n_m2=2.0e6, ea_n=4.0e8, mass_per_length_kg_m=20.0, tip_mass_kg=50.0,
+                           n_elements=4)
+    ma = modal_analysis(cant, n_modes=3, damped=False)
+    for sh in ma["shares"]:
+        assert sh["strain"]["beam"] == pytest.approx(1.0, abs=1e-9)
+        assert sum(sh["kinetic"].values()) == pytest.approx(1.0, abs=1e-12)
+    c = load_crane("tj71f72")
+    arm = CylinderArmModel(c.lift_cylinder, c.hydraulics, 0.3, arm_length_m=3.0, cylinder_pin_m=0.6, mass_kg=500.0)
+    solve_static(arm)
+    ma = modal_analysis(arm, n_modes=2, damped=False)
+    sh = ma["shares"][ma["f1_index"]]["strain"]
+    assert sh["cylinder"] == pytest.approx(1.0, abs=1e-4)
+    assert 0.0 < sh["arm"] < 1e-4
