@@ -734,6 +734,7 @@ class CraneModel:
         # tip mass
         m_tip = p.tip_mass_kg if "tip" not in B.free_mass_nodes else max(p.tip_mass_kg, 1e-2)
         mbs.SetObjectParameter(B.mass_points["tip"], "mass", float(m_tip))
+        self._m_tip = float(m_tip)
         if getattr(self, "tip_node", None) is not None:
             self.tip_node = (self.tip_node[0], float(m_tip))
         # cylinders: closed-valve stiffness at the commanded stroke, reference length = commanded length
@@ -750,12 +751,18 @@ class CraneModel:
         self.point = p
         if first:  # re-pose: parameter changes need no Assemble (results bit-identical to a fresh build)
             mbs.Assemble()
-        # the reference pose is the commanded pose: check the cylinder lengths agree with the geometry
+        if first:  # the reference pose is the commanded pose: the cylinder lengths agree with the geometry
+            self.check_reference_pose()
+
+    def check_reference_pose(self, tol_m: float = 1e-6) -> None:
+        """Raise AssertionError unless the model's pin-to-pin cylinder lengths in the reference pose equal the
+        commanded ones (min length + stroke) within ``tol_m`` [m] (run at every build; the tests run it over
+        re-posed grids)."""
         for name in ("lift_cylinder", "jib_cylinder"):
             length = self.spring_length_m(name, exu.ConfigurationType.Reference)
-            if abs(length - B.springs[name].reference_length_m) > 1e-6:
+            if abs(length - self.B.springs[name].reference_length_m) > tol_m:
                 raise AssertionError(f"{name}: model length {length:.6f} m differs from the kinematic length "
-                                     f"{B.springs[name].reference_length_m:.6f} m")  # pragma: no cover
+                                     f"{self.B.springs[name].reference_length_m:.6f} m")  # pragma: no cover
 
     def set_point(self, point: OperatingPoint) -> None:
         """Move the model to a new operating point (re-pose; a new extension rebuilds).
@@ -812,9 +819,10 @@ class CraneModel:
                 w = [0.5 * (a + c) for a, c in zip([0.0] + me, me + [0.0], strict=True)]
                 beams.append((b != "lift_boom", nodes, w, float(sum(me))))
             pts = []
-            for name, obj in B.mass_points.items():
+            for name, obj in B.mass_points.items():  # masses are fixed per build, except the tip's (None)
                 owner = self._lump_layout[name][0] if name in self._lump_layout else ("extension" if name == "tip" else "")
-                pts.append((obj, int(mbs.GetObjectParameter(obj, "nodeNumber")), owner in ("jib_boom", "extension")))
+                m = None if name == "tip" else float(mbs.GetObjectParameter(obj, "mass"))
+                pts.append((m, int(mbs.GetObjectParameter(obj, "nodeNumber")), owner in ("jib_boom", "extension")))
             lift = self.beams["lift_boom"]
             j2_node = int(lift.nodes[lift.node_at(self._st["lift_boom"]["J2"][0])])
             sp = B.springs
@@ -831,8 +839,10 @@ class CraneModel:
                 mj += m_b
                 mxj += mx
         m10 = 0.0
-        for obj, node, on_jib in pts:
-            m = float(mbs.GetObjectParameter(obj, "mass"))
+        m_tip = self._m_tip
+        for m, node, on_jib in pts:
+            if m is None:
+                m = m_tip
             mx = m * xy[node][0]
             ml += m
             mxl += mx

@@ -253,3 +253,17 @@ def test_static_tension_estimate_is_close_to_the_solved_forces():
             for cyl in ("lift_cylinder", "jib_cylinder"):
                 t = m.spring_tension_n(cyl)
                 assert abs(est[cyl] - t) <= 0.02 * abs(t) + 200.0, (name, x, y, mass, cyl, est[cyl], t)
+
+
+@pytest.mark.parametrize("name", available_cranes())
+def test_reposed_reference_pose_matches_the_kinematics(name):
+    """After every re-pose the model's reference cylinder lengths equal min length + stroke (the check a
+    build runs; re-posing skips it for speed, so it is run here over each variant's stroke grid)."""
+    c = load_crane(name)
+    (lx, hx), (ly, hy) = c.lift_cylinder.stroke_range_m, c.jib_cylinder.stroke_range_m
+    model = CraneModel(c, point=OperatingPoint(lx, ly, 0.0, 0.0))
+    for x in np.linspace(lx, hx, 4):
+        for y in np.linspace(ly, hy, 4):
+            model.set_point(OperatingPoint(float(x), float(y), 0.0, 100.0))
+            model.check_reference_pose(tol_m=1e-9)
+    assert model.n_builds == 1
