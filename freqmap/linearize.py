@@ -113,8 +113,12 @@ LENGTH_TOL_M = 1e-6
 MAX_PRELOAD_ITERATIONS = 8
 #: Cylinder stiffness multiplier for the first (locked-cylinder) static solve.
 HOLD_STIFFNESS_FACTOR = 1.0e4
-#: ... capped [N/m]: stiffer locks stall Newton at the absolute force tolerance.
-HOLD_STIFFNESS_MAX_N_M = 1.0e10
+#: ... capped [N/m] (10-100x the closed-valve stiffness). Stiffer locks make Newton's first step from the
+#: undeformed pose overshoot harder (second-order length changes of the stiff members around the four-bar
+#: pin J10): 1e10 took 7.6-7.9 Newton steps on TJ71F100/PATU 655, 1e9 takes 6.5 (~60 us less per solve;
+#: f1 moves < 2e-6 relative, the eigensolver's noise). The length error (force - preload estimate) / lock
+#: stiffness stays ~1e-7 m against LENGTH_TOL_M; above it the preload iteration corrects it.
+HOLD_STIFFNESS_MAX_N_M = 1.0e9
 STATIC_RELATIVE_TOL = 1e-8
 STATIC_ABSOLUTE_TOL_N = 1e-2
 
@@ -1038,13 +1042,18 @@ def linearize(crane: CraneVariant | str, lift_stroke_m: float, jib_stroke_m: flo
 
 
 def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity | None = None,
-                seed: int = 0) -> list[dict]:
+                seed: int = 0, repeats: int = 3) -> list[dict]:
     """Time re-pose + static + eigen per operating point on one core.
 
-    Returns, per variant, ``ms_per_point``, ``dof`` (after constraint projection), ``n_ode2``,
-    ``eigh_ms`` (bare ``scipy.linalg.eigh`` on the same reduced M, K: the call ``modal_analysis`` makes, on
-    the last point's matrices, mean of 20), ``ratio`` = ms_per_point/eigh_ms and, for reference,
-    ``eigh_in_loop_ms`` (median of that call's time inside the timed loop, where it runs after Exudyn's
+    Each variant's ``n_points`` random operating points are run ``repeats`` times in a row (each pass
+    re-poses through all of them); like :mod:`timeit`, the best pass is reported (the machine's noise only
+    ever adds time), and the median pass beside it. The reference is the bare dense eigen solve of the same
+    reduced M, K (the call ``modal_analysis`` makes, on the last point's matrices), timed the same way:
+    best of ``repeats`` blocks of 10 calls.
+
+    Returns, per variant, ``ms_per_point`` (best pass), ``ms_per_point_median``, ``dof`` (after constraint
+    projection), ``n_ode2``, ``eigh_ms``, ``ratio`` = ms_per_point / eigh_ms and, for reference,
+    ``eigh_in_loop_ms`` (median of that call's time inside the timed passes, where it runs after Exudyn's
     work with colder caches; it is part of ms_per_point).
     """
     rows = []
@@ -1058,23 +1067,26 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
                               float(rng.uniform(lm, hm))) for _ in range(n_points)]
         model = CraneModel(crane, fidelity, pts[0])
         linearize_model(model, damped=False)  # warm-up
+        passes, t_in, last, st = [], [], None, None
         with single_thread_blas():
-            t0 = time.perf_counter()
-            last = None
-            t_in = []
-            for p in pts:
-                model.set_point(p)
-                st = solve_static(model)
-                last = modal_analysis(model, n_modes=6, damped=False, all_shares=False)
-                t_in.append(last["t_eigh_s"])
-            dt = (time.perf_counter() - t0) / n_points
-        Mr, Kr = last["Mr"], last["Kr"]
-        reps = 20
-        t1 = time.perf_counter()
-        for _ in range(reps):
-            _eigh(Kr, Mr, 12)  # the same call modal_analysis makes
-        t_e = (time.perf_counter() - t1) / reps
-        rows.append({"crane": name, "n_points": n_points, "ms_per_point": 1e3 * dt, "dof": int(Mr.shape[0]),
+            for _ in range(max(1, repeats)):
+                t0 = time.perf_counter()
+                for p in pts:
+                    model.set_point(p)
+                    st = solve_static(model)
+                    last = modal_analysis(model, n_modes=6, damped=False, all_shares=False)
+                    t_in.append(last["t_eigh_s"])
+                passes.append((time.perf_counter() - t0) / n_points)
+            Mr, Kr = last["Mr"], last["Kr"]
+            blocks = []
+            for _ in range(max(1, repeats)):
+                t1 = time.perf_counter()
+                for _ in range(10):
+                    _eigh(Kr, Mr, 12)  # the same call modal_analysis makes
+                blocks.append((time.perf_counter() - t1) / 10)
+        dt, t_e = min(passes), min(blocks)
+        rows.append({"crane": name, "n_points": n_points, "repeats": max(1, repeats), "ms_per_point": 1e3 * dt,
+                     "ms_per_point_median": 1e3 * float(np.median(passes)), "dof": int(Mr.shape[0]),
                      "n_ode2": int(last["n_ode2"]), "eigh_ms": 1e3 * t_e, "ratio": dt / t_e,
                      "eigh_in_loop_ms": 1e3 * float(np.median(t_in)), "static_path_last": st.path})
     return rows
