@@ -779,8 +779,13 @@ def _share_layout(model) -> tuple:
     return lay
 
 
-def _energy_shares_batch(model, M: np.ndarray, K: np.ndarray, phis: np.ndarray, q_static: np.ndarray) -> list:
-    """:func:`energy_shares` for the columns of ``phis`` (n_ode2, m)."""
+def _energy_shares_batch(model, M: np.ndarray, K: np.ndarray, phis: np.ndarray, q_static: np.ndarray,
+                         lam: np.ndarray | None = None) -> list:
+    """:func:`energy_shares` for the columns of ``phis`` (n_ode2, m).
+
+    ``lam``: the eigenvalues [rad^2/s^2] of M-normalised ``phis`` (phi^T M phi = 1), if known: the total strain
+    energy is then lam / 2 (= phi^T K phi / 2) and the product K phi is skipped.
+    """
     names, gmat, tip_i, cyl, base_ik = _share_layout(model)
     pm = phis * (M @ phis)
     kin_tot = pm.sum(axis=0)
@@ -789,7 +794,10 @@ def _energy_shares_batch(model, M: np.ndarray, K: np.ndarray, phis: np.ndarray, 
     if tip_i is not None:
         kin["tip"] = model.tip_node[1] * (phis[tip_i] ** 2 + phis[tip_i + 1] ** 2) / kin_tot
         kin["extension"] = kin.get("extension", 0.0) - kin["tip"]
-    strain_tot = 0.5 * np.einsum("im,im->m", phis, K @ phis)  # = omega^2/2 for a mass-normalised mode
+    if lam is None:
+        strain_tot = 0.5 * np.einsum("im,im->m", phis, K @ phis)
+    else:
+        strain_tot = 0.5 * np.asarray(lam, float)  # = omega^2/2 for a mass-normalised mode
     inv = 1.0 / strain_tot
     strain = {k: v * inv for k, v in _beam_energies_batch(model, phis).items()}
     dls = _cylinder_length_rates(model, phis, q_static)
@@ -862,15 +870,17 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SolverError(f"eigen solve failed at {getattr(model, 'point', None)}: {exc}") from None
     t_eig = time.perf_counter() - t0
-    if not np.all(np.isfinite(lam)):
+    lam_l = lam.tolist()  # a dozen values: plain floats are cheaper than numpy calls here
+    if not all(math.isfinite(x) for x in lam_l):
         raise SolverError(f"non-finite eigenvalues at {getattr(model, 'point', None)}")
-    omega = np.sqrt(np.maximum(lam, 0.0))
+    n = min(n_modes, len(lam_l))
+    n_cls = len(lam_l)  # a few more than requested: f1 is found even behind spurious/rigid modes
+    neg_tol = -1e-6 * max(1.0, max(abs(x) for x in lam_l))
+    omega_l = [math.sqrt(x) if x > 0.0 else 0.0 for x in lam_l]
+    rigid = [w / (2 * math.pi) < F_MIN_HZ or x < neg_tol for w, x in zip(omega_l, lam_l, strict=True)]
+    omega = np.array(omega_l)
     freqs = omega / (2 * np.pi)
-    neg = lam < -1e-6 * max(1.0, float(np.max(np.abs(lam))))
-    n = min(n_modes, len(lam))
-    n_cls = len(lam)  # a few more than requested: f1 is found even behind spurious/rigid modes
     phis = N.T @ V[:, :n_cls]
-    rigid = (freqs < F_MIN_HZ) | neg
     kinds: list = [None] * n_cls
     shares: list = [None] * n_cls
     idx = None
@@ -879,7 +889,8 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
         # the next batch of modes that need shares: up to n (all_shares) or just the next one
         stop = min(n_cls, max(n, j + 1)) if all_shares else j + 1
         todo = [i for i in range(j, stop) if not rigid[i]]
-        sh = dict(zip(todo, _energy_shares_batch(model, M, K, phis[:, todo], q_static), strict=True)) if todo else {}
+        sh = dict(zip(todo, _energy_shares_batch(model, M, K, phis[:, todo], q_static, lam[todo]), strict=True)) \
+            if todo else {}
         for i in range(j, stop):
             if i >= n and idx is not None:
                 break
