@@ -1059,8 +1059,9 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
     Each variant's ``n_points`` random operating points are run ``repeats`` times in a row (each pass
     re-poses through all of them); like :mod:`timeit`, the best pass is reported (the machine's noise only
     ever adds time), and the median pass beside it. The reference is the bare dense eigen solve of the same
-    reduced M, K (the call ``modal_analysis`` makes, on the last point's matrices), timed the same way:
-    best of ``repeats`` blocks of 10 calls.
+    reduced M, K (the call ``modal_analysis`` makes) on every point's matrices, best of ``repeats`` calls
+    each, averaged over the points: one matrix pair alone is not representative (its memory placement
+    alone moved the solve between 0.8 and 1.1 ms).
 
     Returns, per variant, ``ms_per_point`` (best pass), ``ms_per_point_median``, ``dof`` (after constraint
     projection), ``n_ode2``, ``eigh_ms``, ``ratio`` = ms_per_point / eigh_ms and, for reference,
@@ -1078,24 +1079,28 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
                               float(rng.uniform(lm, hm))) for _ in range(n_points)]
         model = CraneModel(crane, fidelity, pts[0])
         linearize_model(model, damped=False)  # warm-up
-        passes, t_in, last, st = [], [], None, None
+        passes, t_in, last, st, mats = [], [], None, None, []
         with single_thread_blas():
-            for _ in range(max(1, repeats)):
+            for k in range(max(1, repeats)):
                 t0 = time.perf_counter()
                 for p in pts:
                     model.set_point(p)
                     st = solve_static(model)
                     last = modal_analysis(model, n_modes=6, damped=False, all_shares=False)
                     t_in.append(last["t_eigh_s"])
+                    if k == 0:
+                        mats.append((last["Kr"], last["Mr"]))
                 passes.append((time.perf_counter() - t0) / n_points)
-            Mr, Kr = last["Mr"], last["Kr"]
-            blocks = []
-            for _ in range(max(1, repeats)):
-                t1 = time.perf_counter()
-                for _ in range(10):
+            t_bare = []
+            for Kr, Mr in mats:
+                best = math.inf
+                for _ in range(max(1, repeats)):
+                    t1 = time.perf_counter()
                     _eigh(Kr, Mr, 12)  # the same call modal_analysis makes
-                blocks.append((time.perf_counter() - t1) / 10)
-        dt, t_e = min(passes), min(blocks)
+                    best = min(best, time.perf_counter() - t1)
+                t_bare.append(best)
+        Mr = mats[-1][1]
+        dt, t_e = min(passes), float(np.mean(t_bare))
         rows.append({"crane": name, "n_points": n_points, "repeats": max(1, repeats), "ms_per_point": 1e3 * dt,
                      "ms_per_point_median": 1e3 * float(np.median(passes)), "dof": int(Mr.shape[0]),
                      "n_ode2": int(last["n_ode2"]), "eigh_ms": 1e3 * t_e, "ratio": dt / t_e,

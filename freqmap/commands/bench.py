@@ -102,7 +102,8 @@ def model_cmd(
 ) -> None:
     """Per variant: ms per operating point (re-pose + static + eigen) on one core, DOF, ratio to bare eigh.
 
-    Best of --repeats passes (the median pass is shown too); the bare eigen solve is timed the same way.
+    Best of --repeats passes (the median pass is shown too); the bare eigen solve: best of --repeats calls
+    on each point's matrices, averaged over the points.
     """
     from freqmap.cranes import available_cranes
     from freqmap.linearize import bench_model
