@@ -505,14 +505,14 @@ def _solve_static(model, paths, hold_strokes) -> StaticInfo:
 # --------------------------------------------------------------------------------------------------
 # Linearisation and modes
 # --------------------------------------------------------------------------------------------------
-def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
     """Full M, K, D [SI] at the current state and the constraint nullspace basis N (rows).
 
     The reduced matrices are N M N^T etc.; full coordinates are N^T times reduced ones. The same
     computation as Exudyn's ``ComputeLinearizedSystem`` (static-solver Jacobians at the initial state, SVD
     nullspace of the constraint Jacobian), with a solver object kept per system instead of a new one per
     call and the nullspace kept while the constraint Jacobian is bit-for-bit unchanged (the model's
-    constraints are linear: it changes only when the model is rebuilt). ``damped=False`` skips D (zeros).
+    constraints are linear: it changes only when the model is rebuilt). ``damped=False`` skips D (None).
     """
     mbs = model.mbs
     sim = _sim_linear()
@@ -536,7 +536,7 @@ def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, n
             solver.ComputeJacobianODE2RHS(mbs, scalarFactor_ODE2=0, scalarFactor_ODE2_t=-1, scalarFactor_ODE1=0)
             D = np.array(np.asarray(solver.GetSystemJacobian())[0:n, 0:n])
         else:
-            D = np.zeros_like(K)
+            D = None
         solver.FinalizeSolver(mbs, sim)
     if C is None or not C.size:
         return M, K, D, np.eye(n)
@@ -914,7 +914,7 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
         raise SolverError(f"no structural mode among the lowest {n_cls} at {getattr(model, 'point', None)}")
     label = _label(shares[idx], _tip_direction(model, phis[:, idx]))
     zeta = np.zeros(n)
-    if damped and np.any(D):
+    if damped and D is not None and np.any(D):
         Dr = _project(model, N, D)
         zeta = _damping_ratios(0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T), Dr, omega[:n])
     return {"frequencies_hz": freqs[:n], "damping_ratios": zeta, "mode_shapes": phis[:, :n],
