@@ -521,10 +521,7 @@ def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, n
         solver.InitializeSolver(mbs, sim)
         n = solver.GetODE2size()
         n_ae = solver.GetAEsize()
-        solver.ComputeMassMatrix(mbs)
-        M = solver.GetSystemMassMatrix()  # a fresh array (n x n): no further copy needed
-        if M.shape != (n, n):  # pragma: no cover - other Exudyn versions
-            M = np.array(M[0:n, 0:n])
+        M = _mass_matrix(model, solver, n)
         solver.ComputeJacobianODE2RHS(mbs, scalarFactor_ODE2=-1, scalarFactor_ODE2_t=0, scalarFactor_ODE1=0)
         if n_ae:
             solver.ComputeJacobianAE(mbs, scalarFactor_ODE2=1., scalarFactor_ODE2_t=0., scalarFactor_ODE1=0.,
@@ -547,6 +544,41 @@ def linear_system(model, damped: bool = True) -> tuple[np.ndarray, np.ndarray, n
         N = np.ascontiguousarray(U[:, nnz:].T)
         cache = mbs.sys["freqmap_nullspace"] = (C, N, sparse.csr_matrix(N))
     return M, K, D, cache[1]
+
+
+def _exudyn_mass_matrix(mbs, solver, n: int) -> np.ndarray:
+    solver.ComputeMassMatrix(mbs)
+    M = solver.GetSystemMassMatrix()  # a fresh array (n x n): no further copy needed
+    if M.shape != (n, n):  # pragma: no cover - other Exudyn versions
+        M = np.array(M[0:n, 0:n])
+    return M
+
+
+def _mass_matrix(model, solver, n: int) -> np.ndarray:
+    """Mass matrix [kg, kg m, ...] at the current operating point.
+
+    A :class:`~freqmap.model.CraneModel`'s M changes between operating points only by the tip mass (the
+    ANCF elements' and the other point masses' matrices are constant for a build): M = M_0 + m_tip on the tip
+    node's x, y diagonal, M_0 assembled once per build by Exudyn with the tip mass set to zero. Same
+    entries as Exudyn's assembly (``tests/test_linearize.py``), without re-assembling ~1e4 of them.
+    Other models: Exudyn's assembly.
+    """
+    mbs = model.mbs
+    tip = getattr(model, "tip_mass", None)
+    if tip is None:
+        return _exudyn_mass_matrix(mbs, solver, n)
+    obj, (ix, iy), m_tip = tip()
+    base = mbs.sys.get("freqmap_mass_base")
+    if base is None or base.shape != (n, n):
+        try:
+            mbs.SetObjectParameter(obj, "mass", 0.0)
+            base = mbs.sys["freqmap_mass_base"] = _exudyn_mass_matrix(mbs, solver, n)
+        finally:
+            mbs.SetObjectParameter(obj, "mass", m_tip)
+    M = base.copy()
+    M[ix, ix] += m_tip
+    M[iy, iy] += m_tip
+    return M
 
 
 def _project(model, N: np.ndarray, A: np.ndarray) -> np.ndarray:

@@ -870,6 +870,16 @@ class CraneModel:
         push_jib = (lx * ry - ly * rx) / det
         return {"lift_cylinder": -float(push_lift), "jib_cylinder": -float(push_jib)}
 
+    def tip_mass(self) -> tuple[int, tuple[int, int], float]:
+        """The tip mass point: Exudyn object, ODE2 indices of its node's x and y, and its mass [kg] (the one
+        mass that changes between operating points of a build)."""
+        lay = self.__dict__.get("_tip_layout")
+        if lay is None or lay[0] is not self.mbs:
+            obj = self.B.mass_points["tip"]
+            i = self.mbs.GetNodeODE2Index(self.mbs.GetObjectParameter(obj, "nodeNumber"))
+            lay = self._tip_layout = (self.mbs, obj, (i, i + 1))
+        return lay[1], lay[2], self._m_tip
+
     def set_preload(self, name: str, tension_n: float) -> None:
         """Set a cylinder preload [N] (tension positive, Exudyn convention) without re-assembling."""
         sp = self.B.springs[name]

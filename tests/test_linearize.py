@@ -331,3 +331,23 @@ def test_energy_shares_of_verification_models():
     sh = ma["shares"][ma["f1_index"]]["strain"]
     assert sh["cylinder"] == pytest.approx(1.0, abs=1e-4)
     assert 0.0 < sh["arm"] < 1e-4
+
+
+def test_mass_matrix_update_equals_exudyn_assembly():
+    """The per-build mass matrix plus the tip mass equals Exudyn's own assembly bit for bit, across re-poses
+    with other tip masses and a rebuild for another extension."""
+    from freqmap import linearize as lin
+
+    c = load_crane("tj71f100")
+    model = CraneModel(c, point=OperatingPoint(0.3, 0.4, 0.0, 500.0))
+    for p in (OperatingPoint(0.3, 0.4, 0.0, 500.0), OperatingPoint(0.35, 0.45, 0.0, 0.0),
+              OperatingPoint(0.25, 0.3, 1.0, 1200.0), OperatingPoint(0.3, 0.35, 1.0, 80.0)):
+        model.set_point(p)
+        solve_static(model)
+        M, *_ = lin.linear_system(model, damped=False)
+        s, sim = lin._solver(model.mbs, "freqmap_linear_solver"), lin._sim_linear()
+        s.InitializeSolver(model.mbs, sim)
+        ref = lin._exudyn_mass_matrix(model.mbs, s, M.shape[0])
+        s.FinalizeSolver(model.mbs, sim)
+        assert np.array_equal(M, ref), p
+    assert model.n_builds == 2
