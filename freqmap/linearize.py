@@ -912,7 +912,8 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
     rigid = [w / (2 * math.pi) < F_MIN_HZ or x < neg_tol for w, x in zip(omega_l, lam_l, strict=True)]
     omega = np.array(omega_l)
     freqs = omega / (2 * np.pi)
-    phis = N.T @ V[:, :n_cls]
+    # full-coordinate shapes of the returned modes; more columns only if f1 lies beyond them
+    phis = N.T @ V[:, :n]
     kinds: list = [None] * n_cls
     shares: list = [None] * n_cls
     idx = None
@@ -921,6 +922,8 @@ def modal_analysis(model, n_modes: int = 6, damped: bool = True, all_shares: boo
         # the next batch of modes that need shares: up to n (all_shares) or just the next one
         stop = min(n_cls, max(n, j + 1)) if all_shares else j + 1
         todo = [i for i in range(j, stop) if not rigid[i]]
+        if stop > phis.shape[1]:
+            phis = N.T @ V[:, :stop]
         sh = dict(zip(todo, _energy_shares_batch(model, M, K, phis[:, todo], q_static, lam[todo]), strict=True)) \
             if todo else {}
         for i in range(j, stop):
