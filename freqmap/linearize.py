@@ -1091,15 +1091,15 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
                 seed: int = 0, repeats: int = 3) -> list[dict]:
     """Time re-pose + static + eigen per operating point on one core.
 
-    Each variant's ``n_points`` random operating points are run ``repeats`` times in a row (each pass
-    re-poses through all of them); like :mod:`timeit`, the best pass is reported (the machine's noise only
-    ever adds time), and the median pass beside it. The reference is the bare dense eigen solve of the same
-    reduced M, K (the call ``modal_analysis`` makes) on every point's matrices, best of ``repeats`` calls
-    each, averaged over the points: one matrix pair alone is not representative (its memory placement
-    alone moved the solve between 0.8 and 1.1 ms).
+    Each variant's ``n_points`` random operating points are run in ``repeats`` passes (each re-poses
+    through all of them). Each pass is followed at once by its reference: the bare dense eigen solve of the
+    same reduced M, K (the call ``modal_analysis`` makes), once on every point's matrices. The ratio of a
+    pass is its time over its reference's, both measured within ~0.1 s, so a slow phase of a shared machine
+    (seconds long here) moves both; ``ratio`` is the median over the passes. ``ms_per_point`` is the best
+    pass (like :mod:`timeit`: noise only adds time), ``eigh_ms`` the reference of that pass.
 
-    Returns, per variant, ``ms_per_point`` (best pass), ``ms_per_point_median``, ``dof`` (after constraint
-    projection), ``n_ode2``, ``eigh_ms``, ``ratio`` = ms_per_point / eigh_ms and, for reference,
+    Returns, per variant, ``ms_per_point``, ``ms_per_point_median``, ``dof`` (after constraint
+    projection), ``n_ode2``, ``eigh_ms``, ``ratio``, ``ratios`` (per pass) and, for reference,
     ``eigh_in_loop_ms`` (median of that call's time inside the timed passes, where it runs after Exudyn's
     work with colder caches; it is part of ms_per_point).
     """
@@ -1114,30 +1114,27 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
                               float(rng.uniform(lm, hm))) for _ in range(n_points)]
         model = CraneModel(crane, fidelity, pts[0])
         linearize_model(model, damped=False)  # warm-up
-        passes, t_in, last, st, mats = [], [], None, None, []
+        passes, bare, t_in, last, st = [], [], [], None, None
         with single_thread_blas():
-            for k in range(max(1, repeats)):
+            for _ in range(max(1, repeats)):
+                mats = []
                 t0 = time.perf_counter()
                 for p in pts:
                     model.set_point(p)
                     st = solve_static(model)
                     last = modal_analysis(model, n_modes=6, damped=False, all_shares=False)
                     t_in.append(last["t_eigh_s"])
-                    if k == 0:
-                        mats.append((last["Kr"], last["Mr"]))
+                    mats.append((last["Kr"], last["Mr"]))
                 passes.append((time.perf_counter() - t0) / n_points)
-            t_bare = []
-            for Kr, Mr in mats:
-                best = math.inf
-                for _ in range(max(1, repeats)):
-                    t1 = time.perf_counter()
+                t1 = time.perf_counter()
+                for Kr, Mr in mats:
                     _eigh(Kr, Mr, 12)  # the same call modal_analysis makes
-                    best = min(best, time.perf_counter() - t1)
-                t_bare.append(best)
-        Mr = mats[-1][1]
-        dt, t_e = min(passes), float(np.mean(t_bare))
-        rows.append({"crane": name, "n_points": n_points, "repeats": max(1, repeats), "ms_per_point": 1e3 * dt,
-                     "ms_per_point_median": 1e3 * float(np.median(passes)), "dof": int(Mr.shape[0]),
-                     "n_ode2": int(last["n_ode2"]), "eigh_ms": 1e3 * t_e, "ratio": dt / t_e,
-                     "eigh_in_loop_ms": 1e3 * float(np.median(t_in)), "static_path_last": st.path})
+                bare.append((time.perf_counter() - t1) / n_points)
+        ratios = [a / b for a, b in zip(passes, bare, strict=True)]
+        k = int(np.argmin(passes))
+        rows.append({"crane": name, "n_points": n_points, "repeats": len(passes), "ms_per_point": 1e3 * passes[k],
+                     "ms_per_point_median": 1e3 * float(np.median(passes)), "dof": int(last["Mr"].shape[0]),
+                     "n_ode2": int(last["n_ode2"]), "eigh_ms": 1e3 * bare[k], "ratio": float(np.median(ratios)),
+                     "ratios": ratios, "eigh_in_loop_ms": 1e3 * float(np.median(t_in)),
+                     "static_path_last": st.path})
     return rows

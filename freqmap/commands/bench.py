@@ -97,21 +97,22 @@ def _controller_bench(fm, repeat: int, n: int = 20_000, sample_time_s: float = 0
 def model_cmd(
     crane: Annotated[list[str] | None, typer.Option("--crane", help="Variant(s); default: all shipped.")] = None,
     n_points: Annotated[int, typer.Option("--n-points", min=1)] = 30,
-    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes over the points; the best counts.")] = 3,
+    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes over the points.")] = 5,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
     """Per variant: ms per operating point (re-pose + static + eigen) on one core, DOF, ratio to bare eigh.
 
-    Best of --repeats passes (the median pass is shown too); the bare eigen solve: best of --repeats calls
-    on each point's matrices, averaged over the points.
+    Best of --repeats passes (the median pass is shown too). Each pass is followed by its reference, the
+    bare eigen solve on the same matrices; the ratio is the median over the passes of pass / reference.
     """
     from freqmap.cranes import available_cranes
     from freqmap.linearize import bench_model
 
     rows = bench_model(crane or available_cranes(), n_points=n_points, repeats=repeats)
     emit({"model": rows}, as_json, lambda: print_table(
-        f"model benchmark, best of {repeats} passes (targets: <= 5 ms per point, ratio <= 3)",
-        ["crane", "ms/point", "median ms/point", "DOF", "eigh ms", "ratio"],
+        f"model benchmark: best and median of {repeats} passes, ratio to the bare eigh: median "
+        "(targets: <= 5 ms per point, ratio <= 3)",
+        ["crane", "ms/point", "median", "DOF", "eigh ms", "ratio"],
         [(r["crane"], r["ms_per_point"], r["ms_per_point_median"], r["dof"], r["eigh_ms"], r["ratio"])
          for r in rows]))
 
