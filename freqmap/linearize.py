@@ -707,6 +707,18 @@ def _marker_layout(mbs, marker: int) -> tuple[list, float, tuple[float, float]]:
     return [(nd, c, s[k], sd[k]) for k, (nd, c) in enumerate(pairs) if s[k] or sd[k]], t, (0.0, 0.0)
 
 
+def _hermite_sums(terms, vals) -> tuple[float, float, float, float]:
+    """(sum S_k x_k, sum S_k y_k, sum S'_k x_k, sum S'_k y_k) over a marker's terms, x_k, y_k = vals[ix], vals[iy]."""
+    x = y = dx = dy = 0.0
+    for ix, iy, a, b in terms:
+        vx, vy = vals[ix], vals[iy]
+        x += a * vx
+        y += a * vy
+        dx += b * vx
+        dy += b * vy
+    return x, y, dx, dy
+
+
 def _cylinder_length_rates(model, phis: np.ndarray, q_static: np.ndarray) -> dict[str, np.ndarray]:
     """Length change [m per unit modal amplitude] of each cylinder for the mode shapes phis (n_ode2, m).
 
@@ -741,14 +753,9 @@ def _cylinder_length_rates(model, phis: np.ndarray, q_static: np.ndarray) -> dic
     out = {}
     for n, mks in cyl:
         geo = []
-        for terms, t, (px, py) in mks:  # position p; for an offset also the unit tangent and 1/|r'|
-            rx = ry = 0.0
-            for ix, iy, a, b in terms:
-                qx, qy = qa[ix], qa[iy]
-                px += a * qx
-                py += a * qy
-                rx += b * qx
-                ry += b * qy
+        for terms, t, (cx, cy) in mks:  # position p; for an offset also the unit tangent and 1/|r'|
+            px, py, rx, ry = _hermite_sums(terms, qa)
+            px, py = px + cx, py + cy
             if t:
                 inv = 1.0 / math.hypot(rx, ry)
                 tx, ty = rx * inv, ry * inv
@@ -763,13 +770,7 @@ def _cylinder_length_rates(model, phis: np.ndarray, q_static: np.ndarray) -> dic
         for v in ph:
             dl = 0.0
             for sign, (terms, t, _c), (_px, _py, tx, ty, inv) in zip((-1.0, 1.0), mks, geo, strict=True):
-                dx = dy = drx = dry = 0.0
-                for ix, iy, a, b in terms:
-                    vx, vy = v[ix], v[iy]
-                    dx += a * vx
-                    dy += a * vy
-                    drx += b * vx
-                    dry += b * vy
+                dx, dy, drx, dry = _hermite_sums(terms, v)
                 if t:  # d(t n) = t rot90((I - tau tau^T) dr' / |r'|)
                     w = tx * drx + ty * dry
                     dtx, dty = (drx - w * tx) * inv, (dry - w * ty) * inv
@@ -1087,8 +1088,12 @@ def linearize(crane: CraneVariant | str, lift_stroke_m: float, jib_stroke_m: flo
     return linearize_model(model, n_modes=n_modes, damped=damped)
 
 
+#: Passes of :func:`bench_model` (and ``freqmap bench model --repeats``).
+BENCH_REPEATS = 5
+
+
 def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity | None = None,
-                seed: int = 0, repeats: int = 3) -> list[dict]:
+                seed: int = 0, repeats: int = BENCH_REPEATS) -> list[dict]:
     """Time re-pose + static + eigen per operating point on one core.
 
     Each variant's ``n_points`` random operating points are run in ``repeats`` passes (each re-poses

@@ -751,8 +751,7 @@ class CraneModel:
         self.point = p
         if first:  # re-pose: parameter changes need no Assemble (results bit-identical to a fresh build)
             mbs.Assemble()
-        if first:  # the reference pose is the commanded pose: the cylinder lengths agree with the geometry
-            self.check_reference_pose()
+            self.check_reference_pose()  # the reference pose is the commanded pose
 
     def check_reference_pose(self, tol_m: float = 1e-6) -> None:
         """Raise AssertionError unless the model's pin-to-pin cylinder lengths in the reference pose equal the
@@ -890,7 +889,7 @@ class CraneModel:
     def spring_length_m(self, name: str, configuration=None) -> float:
         """Pin-to-pin length [m] of spring ``name`` (default: current configuration)."""
         cfg = configuration or exu.ConfigurationType.Current
-        if cfg == exu.ConfigurationType.Current:  # one call instead of two marker positions (same value)
+        if cfg == exu.ConfigurationType.Current:  # one call instead of two marker positions (within 1 ulp)
             return float(self.mbs.GetObjectOutput(self.B.springs[name].obj, exu.OutputVariableType.Distance))
         m0, m1 = self.B.springs[name].markers
         p0 = self.mbs.GetMarkerOutput(m0, exu.OutputVariableType.Position, cfg)

@@ -97,6 +97,7 @@ def _controller_bench(fm, repeat: int, n: int = 20_000, sample_time_s: float = 0
 def model_cmd(
     crane: Annotated[list[str] | None, typer.Option("--crane", help="Variant(s); default: all shipped.")] = None,
     n_points: Annotated[int, typer.Option("--n-points", min=1)] = 30,
+    # = linearize.BENCH_REPEATS, not imported at module level: the CLI must start without loading Exudyn
     repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes over the points.")] = 5,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
