@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from freqmap.cranes import available_cranes, figure_table, load_crane, parse_crane, replace_figure
+from freqmap.variants.schema import available_cranes, figure_table, load_crane, parse_crane, replace_figure
 from freqmap.errors import UnknownNameError, ValidationError
 
 SHIPPED = ["patu655", "patu655-calibrated", "tj71f100", "tj71f100-calibrated", "tj71f72", "tj71f72-calibrated"]
@@ -120,7 +120,7 @@ def test_replace_figure_validates_and_records_override(tj71f72):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-c", "from freqmap.cli import app; app()", *args],
+    return subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", *args],
                           capture_output=True, text=True, timeout=120)
 
 

@@ -1,4 +1,4 @@
-"""Tests of freqmap.damping (section 3.3): high-pass against scipy, eq. 3.58-3.61 by hand, switching logic."""
+"""Tests of freqmap.runtime.damping (section 3.3): high-pass against scipy, eq. 3.58-3.61 by hand, switching logic."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import scipy.signal as sg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from freqmap.damping import DEFAULT_CUTOFF_HZ, HighPass2, SemiActiveDamper, highpass_tustin_coefficients
+from freqmap.runtime.damping import DEFAULT_CUTOFF_HZ, HighPass2, SemiActiveDamper, highpass_tustin_coefficients
 
 A1 = 7.854e-3  # PATU 655 lift cylinder, bore 100 mm (shared/notes)
 A2 = 5.391e-3  # rod side, rod 56 mm

@@ -1,4 +1,4 @@
-"""Tests of freqmap.filters against scipy, analytic responses, and property tests (hypothesis)."""
+"""Tests of freqmap.runtime.filters against scipy, analytic responses, and property tests (hypothesis)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import scipy.signal as sg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from freqmap.filters import (
+from freqmap.runtime.filters import (
     REALISATIONS,
     AdaptiveLowPass2,
     FirstOrderLowPass,

@@ -1,4 +1,4 @@
-"""Two-stage surface fit (freqmap.fit): thesis acceptance, exact recovery, independent checks, glitches."""
+"""Two-stage surface fit (freqmap.fit.surface): thesis acceptance, exact recovery, independent checks, glitches."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 import scipy.linalg
 from numpy.testing import assert_allclose
 
-from freqmap import fit as F
+from freqmap.fit import surface as F
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.paths import REFERENCE_DIR
 
@@ -330,11 +330,11 @@ def test_cli_fit_takes_extension_ranges_from_the_crane_variant(tmp_path):
     import subprocess
     import sys
 
-    from freqmap.cranes import load_crane
-    from freqmap.kinematics import extension_jib_stroke_range_m
+    from freqmap.variants.schema import load_crane
+    from freqmap.variants.kinematics import extension_jib_stroke_range_m
 
     out = tmp_path / "c.json"
-    r = subprocess.run([sys.executable, "-c", "from freqmap.cli import app; app()", "fit",
+    r = subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", "fit",
                         "data/reference/thesis_appendix_a.csv", "--crane", "tj71f100", "-o", str(out), "--json"],
                        capture_output=True, text=True, timeout=120, cwd=Path(__file__).resolve().parent.parent)
     assert r.returncode == 0, r.stderr

@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from freqmap import kinematics as kin
-from freqmap.cranes import load_crane
-from freqmap.payload import (
+from freqmap.variants import kinematics as kin
+from freqmap.variants.schema import load_crane
+from freqmap.runtime.payload import (
     PayloadEstimator,
     StrokeDifferentiator,
     cylinder_force_n,
     dynamic_tip_mass_kg,
     static_tip_mass_kg,
 )
-from freqmap.scalar_kinematics import G_M_S2, ScalarGeometry
+from freqmap.runtime.scalar_kinematics import G_M_S2, ScalarGeometry
 
 CRANES = ["patu655", "tj71f100", "tj71f72"]
 

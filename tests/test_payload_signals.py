@@ -1,4 +1,4 @@
-"""Tests of the kinematics-independent part of freqmap.payload: eq. 3.55-3.57, eq. 4.1-4.2, Figure 4.9."""
+"""Tests of the kinematics-independent part of freqmap.runtime.payload: eq. 3.55-3.57, eq. 4.1-4.2, Figure 4.9."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from freqmap.payload import RunningAverage, VibrationHold, cylinder_force_n
+from freqmap.runtime.payload import RunningAverage, VibrationHold, cylinder_force_n
 
 A1 = 7.854e-3
 A2 = 5.391e-3
@@ -229,7 +229,7 @@ def test_vibration_hold_initial_value_and_errors():
 
 def test_vibration_hold_is_safe_side_on_pick_up_and_release():
     """Pick-up: the held value rises towards the new (heavier) mean; release: the heavier value is held."""
-    from freqmap.payload import VibrationHold
+    from freqmap.runtime.payload import VibrationHold
 
     h = 0.01
     t = np.arange(0, 6, h)

@@ -1,4 +1,4 @@
-"""Controller runtime (freqmap.runtime): import purity, scalar/vector agreement, clamping, guards."""
+"""Controller runtime (freqmap.runtime.frequency_map): import purity, scalar/vector agreement, clamping, guards."""
 
 from __future__ import annotations
 
@@ -15,10 +15,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from freqmap.coeffs import coeffs_from_fit, save_coeffs, sha256_file
-from freqmap.fit import fit_surface, read_eigendata
+from freqmap.fit.coefficient_file import coeffs_from_fit, save_coeffs, sha256_file
+from freqmap.fit.surface import fit_surface, read_eigendata
 from freqmap.paths import REFERENCE_DIR
-from freqmap.runtime import FrequencyMap
+from freqmap.runtime.frequency_map import FrequencyMap
 
 APPENDIX_A = REFERENCE_DIR / "thesis_appendix_a.csv"
 FREQMAP = Path(sys.executable).parent / "freqmap"
@@ -43,7 +43,7 @@ def fm(fits) -> FrequencyMap:
 def test_import_purity(fits, tmp_path):
     p = save_coeffs(fits["patu655"][1], tmp_path / "c.json")
     code = (
-        "import sys, freqmap.runtime as r\n"
+        "import sys, freqmap.runtime.frequency_map as r\n"
         f"fm = r.FrequencyMap.load({str(p)!r}); fm.lowest_frequency_hz([0.1, 0.2], 0.3, 100.0)\n"
         f"bad = [m for m in {FORBIDDEN!r} if any(k == m or k.startswith(m + '.') for k in sys.modules)]\n"
         "print(','.join(bad))\n"

@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from freqmap.errors import FreqmapError, ValidationError
-from freqmap.sweep import (
+from freqmap.sweep.run import (
     AXES,
     THESIS_GRIDS,
     Grid,
@@ -225,7 +225,7 @@ def test_mac():
 _CHILD = textwrap.dedent(
     """
     import json, sys
-    from freqmap.sweep import parse_spec, run_sweep
+    from freqmap.sweep.run import parse_spec, run_sweep
     doc = json.loads(sys.argv[1])
     run_sweep(parse_spec(doc), out_dir=sys.argv[2], workers=int(sys.argv[3]))
     """
@@ -306,7 +306,7 @@ def test_dask_local_cluster_gives_the_same_table_as_the_local_pool(tmp_path):
 def test_exudyn_evaluator_undamped_option_and_reset_equal_fresh_model():
     """fidelity.damped = false skips the damping ratios (zeros) and nothing else; a reset model gives the
     numbers of a new evaluator exactly; unknown keys still name the allowed ones."""
-    from freqmap.sweep import make_exudyn_evaluator
+    from freqmap.sweep.run import make_exudyn_evaluator
 
     pts = [{"point_id": i, "lift_stroke_m": x, "jib_stroke_m": y, "extension_m": 0.0, "tip_mass_kg": m}
            for i, (x, y, m) in enumerate([(0.33, 0.417, 400.0), (0.49, 0.59, 0.0), (0.185, 0.134, 800.0)])]
@@ -328,7 +328,7 @@ def test_exudyn_evaluator_undamped_option_and_reset_equal_fresh_model():
 
 
 def test_worker_env_is_set_for_workers_and_restored(monkeypatch):
-    from freqmap.sweep import WORKER_ENV, _WorkerEnv
+    from freqmap.sweep.run import WORKER_ENV, _WorkerEnv
 
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
     monkeypatch.setenv("OMP_NUM_THREADS", "3")
@@ -340,7 +340,7 @@ def test_worker_env_is_set_for_workers_and_restored(monkeypatch):
 
 
 def test_bench_evaluator_times_the_same_points_as_the_sweep():
-    from freqmap.sweep import bench_evaluator, bench_sweep
+    from freqmap.sweep.run import bench_evaluator, bench_sweep
 
     b = bench_evaluator("tj71f72", n_points=16, evaluator="analytic")
     s = bench_sweep("tj71f72", n_points=16, workers=[1], evaluator="analytic")
@@ -386,7 +386,7 @@ def test_ctrl_c_exits_130_with_a_resume_hint_and_keeps_finished_chunks(tmp_path)
     def restore_sigint():
         signal.signal(signal.SIGINT, signal.SIG_DFL)  # a background test runner may ignore SIGINT
 
-    proc = subprocess.Popen([sys.executable, "-c", "from freqmap.cli import app; app()", "sweep", str(spec_path),
+    proc = subprocess.Popen([sys.executable, "-c", "from freqmap.cli.app import app; app()", "sweep", str(spec_path),
                              "--out", str(out), "--workers", "2", "--no-progress"],
                             start_new_session=True, preexec_fn=restore_sigint,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -13,7 +13,7 @@ why it was changed::
 
 A scalar figure that is a calibration candidate may state its *plausible* range ``[lo, hi]`` (same unit);
 the reason for the range goes into ``note`` (required then), and the value must lie inside it.
-:mod:`freqmap.calibrate` takes its bounds from there::
+:mod:`freqmap.calibration.calibrate` takes its bounds from there::
 
     beta_eff_pa = { value = 8.0e8, plausible = [5.0e8, 1.5e9], source = "assumption: ...",
                     note = "plausible: oil 1.4-1.8 GPa softened by hoses ..." }

@@ -39,7 +39,7 @@ def plot_surfaces(table, fmap, path: str | Path, crane: str) -> Path:
     ----------
     table : pandas.DataFrame
         Eigendata (status ok rows with extension 0 are plotted).
-    fmap : freqmap.runtime.FrequencyMap
+    fmap : freqmap.runtime.frequency_map.FrequencyMap
         The fitted map.
     path : str or Path
         PNG to write.
@@ -171,16 +171,16 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     table : pandas.DataFrame
         The eigendata table of the run (all statuses).
     coeffs : mapping
-        The coefficient-file dict (:func:`freqmap.coeffs.coeffs_from_fit`).
+        The coefficient-file dict (:func:`freqmap.fit.coefficient_file.coeffs_from_fit`).
     sweep_summary, fit_summary : mapping
-        Summaries of the sweep (:func:`freqmap.sweep.run_sweep`) and of the fit step.
+        Summaries of the sweep (:func:`freqmap.sweep.run.run_sweep`) and of the fit step.
 
     Returns
     -------
     Path
         ``report.md``.
     """
-    from freqmap.runtime import FrequencyMap
+    from freqmap.runtime.frequency_map import FrequencyMap
 
     out = Path(out_dir)
     crane = coeffs["crane"]

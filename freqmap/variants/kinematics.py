@@ -1,7 +1,7 @@
 """Planar crane kinematics: strokes <-> angles, joint and CM positions, lift-cylinder moment arm.
 
 Pure functions, vectorised over numpy arrays (any broadcastable shapes); points are returned with a
-trailing axis of length 2 (x, y) in the global frame of :mod:`freqmap.cranes` (origin at the pillar
+trailing axis of length 2 (x, y) in the global frame of :mod:`freqmap.variants.schema` (origin at the pillar
 base, x towards the boom, y up). Angles are in radians in every function; ``*_deg`` helpers exist only
 for printing.
 
@@ -53,7 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from freqmap.cranes import CraneVariant
+from freqmap.variants.schema import CraneVariant
 from freqmap.errors import ValidationError
 
 ArrayLike = float | np.ndarray

@@ -37,7 +37,7 @@ import warnings
 import numpy as np
 
 from freqmap.errors import ValidationError
-from freqmap.filters import (
+from freqmap.runtime.filters import (
     TWO_PI,
     _bad_input,
     _check_finite,

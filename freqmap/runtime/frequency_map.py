@@ -1,6 +1,6 @@
 """Controller-side evaluation of a fitted frequency map: numpy and the standard library only.
 
-Loads a coefficient file (``coeffs-1``; see ``freqmap.coeffs``) with light validation (no jsonschema)
+Loads a coefficient file (``coeffs-1``; see ``freqmap.fit.coefficient_file``) with light validation (no jsonschema)
 and evaluates ``F(X, Y, m) = p(X, Y) . (M(m_e) a)`` (eq. 3.22) minus ``k_E s_E`` (eq. 3.23), with the
 bases read from the file as data. Inputs are clamped to the validity box (or rejected), and the result is
 floored at ``f_min_hz`` so that it is always a finite positive frequency [Hz].

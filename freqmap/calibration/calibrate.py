@@ -1,7 +1,7 @@
 """Model updating: calibrate crane-variant figures to reference eigendata (thesis Appendix A).
 
 The user names the figures to fit (dotted paths into the variant file, e.g. ``hydraulics.beta_eff_pa``);
-their bounds are the figures' stated ``plausible`` ranges (see :mod:`freqmap.cranes`). The objective is the
+their bounds are the figures' stated ``plausible`` ranges (see :mod:`freqmap.variants.schema`). The objective is the
 lowest natural frequency f1 [Hz] of the Exudyn model at the reference operating points:
 
     r_i(p) = f1_model(point_i; p) - f1_ref,i        [Hz]
@@ -18,7 +18,7 @@ Procedure (:func:`calibrate`)
    computed by forward differences (:data:`FD_STEP_LOG10` decades, or :data:`FD_STEP_LINEAR` of the
    range), with all perturbed parameter vectors evaluated in one parallel batch.
 2. **Evaluation** (:class:`PointPool`): the reference points form a grid (X, Y, s_E, m); it is evaluated
-   with the sweep engine's worker machinery (:class:`freqmap.sweep.ChunkTask`, :func:`freqmap.sweep.run_chunk`)
+   with the sweep engine's worker machinery (:class:`freqmap.sweep.run.ChunkTask`, :func:`freqmap.sweep.run.run_chunk`)
    in a persistent pool of spawned processes. The evaluator (:func:`make_calibration_evaluator`) builds the
    Exudyn model *inside the worker* (a ``MainSystem`` is not picklable) from the crane reference plus the
    parameter overrides, one model per worker, re-posed point by point in snake order (the same chunking every
@@ -64,7 +64,7 @@ from typing import Any
 
 import numpy as np
 
-from freqmap.cranes import CraneVariant, crane_path, figure_value, load_crane, replace_figure
+from freqmap.variants.schema import CraneVariant, crane_path, figure_value, load_crane, replace_figure
 from freqmap.errors import FreqmapError, ValidationError
 from freqmap.paths import REFERENCE_DIR
 
@@ -91,7 +91,7 @@ MASS_TREND_FLOOR_HZ = 0.1
 CORRELATION_WARN = 0.95
 #: Points per worker chunk (model rebuilt at each chunk start).
 DEFAULT_CHUNK_POINTS = 13
-EVALUATOR = "freqmap.calibrate:make_calibration_evaluator"
+EVALUATOR = "freqmap.calibration.calibrate:make_calibration_evaluator"
 TRAPPED_PATH = "hydraulics.trapped_chambers"
 
 
@@ -262,7 +262,7 @@ def apply_overrides(crane: CraneVariant, overrides: Mapping[str, Any]) -> CraneV
 # Evaluator (runs inside sweep workers)
 # ================================================================================================
 def make_calibration_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes: int) -> Callable:
-    """Sweep-engine evaluator factory (see :mod:`freqmap.sweep`) for f1 of a variant with overrides.
+    """Sweep-engine evaluator factory (see :mod:`freqmap.sweep.run`) for f1 of a variant with overrides.
 
     Parameters
     ----------
@@ -279,8 +279,8 @@ def make_calibration_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_mo
         ``evaluate(point, reset) -> {"frequencies_hz": [f1], "mode_label", "solver_path"}``; the model is
         built here, in the worker, and rebuilt at ``reset`` (first point of a chunk).
     """
-    from freqmap.linearize import modal_analysis, single_thread_blas, solve_static
-    from freqmap.model import CraneModel, Fidelity, OperatingPoint
+    from freqmap.model.linearize import modal_analysis, single_thread_blas, solve_static
+    from freqmap.model.build import CraneModel, Fidelity, OperatingPoint
 
     unknown = set(fidelity) - {"overrides", "fidelity"}
     if unknown:
@@ -327,7 +327,7 @@ class PointPool:
     workers : int
         Worker processes (1: in this process).
     fidelity : mapping, optional
-        :class:`freqmap.model.Fidelity` fields.
+        :class:`freqmap.model.build.Fidelity` fields.
     chunk_points : int
         Points per chunk (the model is rebuilt at every chunk start).
     evaluator : str
@@ -344,7 +344,7 @@ class PointPool:
     def __init__(self, crane_ref: str, points, workers: int = 2, fidelity: Mapping[str, Any] | None = None,
                  chunk_points: int = DEFAULT_CHUNK_POINTS, evaluator: str = EVALUATOR,
                  on_points: Callable[[int], None] | None = None) -> None:
-        from freqmap.sweep import AXES, Grid, grid_points
+        from freqmap.sweep.run import AXES, Grid, grid_points
 
         self.crane_ref = str(crane_ref)
         self.fidelity = dict(fidelity or {})
@@ -391,7 +391,7 @@ class PointPool:
             Per override set: ``f1_hz`` (ndarray, NaN where failed or skipped), ``status``, ``error``,
             ``mode_label`` (lists, in the order of ``points``).
         """
-        from freqmap.sweep import ChunkTask, run_chunk
+        from freqmap.sweep.run import ChunkTask, run_chunk
 
         tasks = []
         for j, ov in enumerate(override_sets):
@@ -707,7 +707,7 @@ def calibrate(crane: str | CraneVariant, parameters: Sequence[str] | Sequence[Pa
     workers : int, optional
         Worker processes (default ``min(2, cpu_count)``); ignored when ``pool`` is given.
     fidelity : mapping, optional
-        :class:`freqmap.model.Fidelity` fields.
+        :class:`freqmap.model.build.Fidelity` fields.
     pool : PointPool, optional
         Re-use a pool over the same points (it must cover the reference rows in the same order).
     x0 : mapping, optional
@@ -893,7 +893,7 @@ def compare_trapped_chambers(crane: str, parameters: Sequence[str], choices: Seq
         Per option: RMS / max on its own unflagged points and on all points, on the common set, n flagged.
     results : list of CalibrationResult
     """
-    from freqmap.cranes import TRAPPED_CHOICES
+    from freqmap.variants.schema import TRAPPED_CHOICES
 
     bad = [c for c in choices if c not in TRAPPED_CHOICES]
     if bad:
@@ -1096,7 +1096,7 @@ def write_calibrated_variant(result: CalibrationResult, path: str | Path, trappe
     -------
     Path
     """
-    from freqmap.cranes import parse_crane
+    from freqmap.variants.schema import parse_crane
 
     path = Path(path)
     name = path.stem

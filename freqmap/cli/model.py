@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from freqmap.commands._common import emit, print_table
+from freqmap.cli._common import emit, print_table
 
 
 def _plot(result, model, path: Path) -> None:
@@ -58,10 +58,10 @@ def register(app: typer.Typer) -> None:
         plot: Annotated[Path | None, typer.Option("--plot", help="write the static pose and the f1 mode shape (PNG)")] = None,
     ) -> None:
         """Static equilibrium and eigenfrequencies [Hz] of CRANE at one operating point."""
-        from freqmap.cranes import load_crane
-        from freqmap.kinematics import require_in_workspace
-        from freqmap.linearize import linearize_model
-        from freqmap.model import CraneModel, Fidelity, OperatingPoint
+        from freqmap.variants.schema import load_crane
+        from freqmap.variants.kinematics import require_in_workspace
+        from freqmap.model.linearize import linearize_model
+        from freqmap.model.build import CraneModel, Fidelity, OperatingPoint
 
         c = load_crane(crane)
         m = c.tip.gripper_rotator_mass_kg if mass is None else mass

@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import math
 
-from freqmap.damping import SemiActiveDamper
-from freqmap.filters import AdaptiveLowPass2
-from freqmap.payload import PayloadEstimator
-from freqmap.runtime import FrequencyMap
+from freqmap.runtime.damping import SemiActiveDamper
+from freqmap.runtime.filters import AdaptiveLowPass2
+from freqmap.runtime.payload import PayloadEstimator
+from freqmap.runtime.frequency_map import FrequencyMap
 
 
 class ControllerOutput:
@@ -47,7 +47,7 @@ class Controller:
     ----------
     frequency_map : FrequencyMap or str
         The crane's coefficient file (or a loaded map).
-    crane : freqmap.cranes.CraneVariant
+    crane : freqmap.variants.schema.CraneVariant
         The variant (kinematics, masses, lift-cylinder areas) for the payload estimate and damping.
     sample_time_s : float
         Controller sample time h [s].
@@ -60,7 +60,7 @@ class Controller:
     damping_gain : float, default 1.0
         Gain of the damping term (1-2, section 4.5).
     estimator_kwargs : dict, optional
-        Passed to :class:`freqmap.payload.PayloadEstimator`.
+        Passed to :class:`freqmap.runtime.payload.PayloadEstimator`.
     """
 
     def __init__(self, frequency_map, crane, sample_time_s: float, tuning: float = 0.25, zeta: float = 0.95,

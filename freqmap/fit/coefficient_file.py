@@ -65,11 +65,11 @@ def _errors(diag) -> dict[str, Any]:
 
 
 def coeffs_from_fit(fit, *, source_sha256: str, source_name: str | None = None) -> dict[str, Any]:
-    """Coefficient-file dictionary from a :class:`freqmap.fit.SurfaceFit`.
+    """Coefficient-file dictionary from a :class:`freqmap.fit.surface.SurfaceFit`.
 
     Parameters
     ----------
-    fit : freqmap.fit.SurfaceFit
+    fit : freqmap.fit.surface.SurfaceFit
         The fitted surface.
     source_sha256 : str
         sha256 of the eigendata file (or table bytes) the fit used.
@@ -143,11 +143,11 @@ def validate_coeffs(d: Any) -> dict[str, Any]:
     """Validate a coefficient dictionary; raise ValidationError naming the offending field.
 
     Checks, in order: schema major version, non-finite numbers, the JSON Schema, then the explicit
-    consistency checks of :class:`freqmap.runtime.FrequencyMap` (shapes vs bases, box min < max).
+    consistency checks of :class:`freqmap.runtime.frequency_map.FrequencyMap` (shapes vs bases, box min < max).
     """
     import jsonschema
 
-    from freqmap.runtime import FrequencyMap
+    from freqmap.runtime.frequency_map import FrequencyMap
 
     if not isinstance(d, dict):
         raise ValidationError("coefficient file: expected a JSON object")
@@ -205,7 +205,7 @@ def export_c_header(d: dict[str, Any]) -> str:
     """C99 header with the coefficients (``%.17g``), the box and ``freqmap_f1_hz()``.
 
     ``freqmap_f1_hz`` clamps its inputs to the validity box exactly as
-    :meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz` does, applies eq. 3.23 inside the stored
+    :meth:`freqmap.runtime.frequency_map.FrequencyMap.lowest_frequency_hz` does, applies eq. 3.23 inside the stored
     jib-stroke interval and floors at ``f_min_hz``; ``*clamped`` is 1 if an input was clamped, 0 if not,
     and -1 (with a NaN result) for a non-finite input, where the Python runtime raises ValueError.
     """

@@ -132,7 +132,7 @@ _isfinite = math.isfinite
 
 
 # --------------------------------------------------------------------------------------------------
-# argument checks (shared with freqmap.damping and freqmap.payload)
+# argument checks (shared with freqmap.runtime.damping and freqmap.runtime.payload)
 # --------------------------------------------------------------------------------------------------
 
 
@@ -812,8 +812,8 @@ def bench_filter_step(n: int = 20000, repeats: int = 3, sample_time_s: float = 0
         the Python call and loop overhead (about 0.05-0.1 us). The argument tuples are built
         beforehand. The loop overhead is not subtracted.
     """
-    from freqmap.damping import HighPass2, SemiActiveDamper  # local: damping imports this module
-    from freqmap.payload import RunningAverage, VibrationHold
+    from freqmap.runtime.damping import HighPass2, SemiActiveDamper  # local: damping imports this module
+    from freqmap.runtime.payload import RunningAverage, VibrationHold
 
     if int(n) < 1:
         raise ValidationError(f"n must be >= 1, got {n!r}")

@@ -1,9 +1,9 @@
 """Scalar, allocation-free crane kinematics for per-sample use on a controller (standard library only).
 
-:mod:`freqmap.kinematics` is vectorised numpy and the reference; a per-sample payload estimate cannot
+:mod:`freqmap.variants.kinematics` is vectorised numpy and the reference; a per-sample payload estimate cannot
 afford its per-call numpy overhead (hundreds of microseconds for a full pose). This module extracts the
 constants of a crane variant once and evaluates the same geometry with plain ``math`` on floats.
-``tests/test_scalar_kinematics.py`` checks it against :mod:`freqmap.kinematics` to 1e-12 m.
+``tests/test_scalar_kinematics.py`` checks it against :mod:`freqmap.variants.kinematics` to 1e-12 m.
 
 Only what the payload estimate needs is here: angles and their stroke derivatives, the centres of mass,
 the tip and the lift-cylinder moment arm, with velocities and accelerations (planar rigid-body motion).
@@ -74,7 +74,7 @@ class ScalarGeometry:
 
     @classmethod
     def from_crane(cls, crane) -> ScalarGeometry:
-        """Extract the constants from a :class:`freqmap.cranes.CraneVariant`."""
+        """Extract the constants from a :class:`freqmap.variants.schema.CraneVariant`."""
         p, lb, jb, ex, fb = crane.pillar, crane.lift_boom, crane.jib_boom, crane.extension, crane.four_bar
         j1x, j1y = p.lift_pin_m
         u16x, u16y = p.lift_cylinder_pin_m[0] - j1x, p.lift_cylinder_pin_m[1] - j1y
@@ -162,7 +162,7 @@ class ScalarGeometry:
 
     # ---------------------------------------------------------------- moment arm
     def lift_moment_arm_m(self, x: float) -> float:
-        """Exact lift-cylinder moment arm about J1 [m] (see :func:`freqmap.kinematics.lift_moment_arm_m`)."""
+        """Exact lift-cylinder moment arm about J1 [m] (see :func:`freqmap.variants.kinematics.lift_moment_arm_m`)."""
         th = self.lift_angle(x)[0]
         c, s = math.cos(th), math.sin(th)
         r7x, r7y = c * self.u7x - s * self.u7y, s * self.u7x + c * self.u7y  # J7 - J1

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from freqmap.commands._common import emit, print_table
+from freqmap.cli._common import emit, print_table
 
 
 def _parse_bounds(items: list[str] | None) -> dict[str, tuple[float, float]]:
@@ -93,8 +93,8 @@ def calibrate_cmd(
     """Fit variant figures to reference f1 data; compare trapped-chamber options; validate on held-out masses."""
     import numpy as np
 
-    from freqmap import calibrate as cal
-    from freqmap.cranes import TRAPPED_CHOICES, crane_path, load_crane
+    from freqmap.calibration import calibrate as cal
+    from freqmap.variants.schema import TRAPPED_CHOICES, crane_path, load_crane
     from freqmap.errors import ValidationError
     from freqmap.paths import CRANES_DIR
 

@@ -8,7 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from freqmap.commands._common import emit, print_table
+from freqmap.cli._common import emit, print_table
 from freqmap.errors import ValidationError
 
 #: Columns of a controller log. ``tip_mass_kg`` may replace the two pressures (bypasses the estimator).
@@ -65,10 +65,10 @@ def read_log(path: Path):
 
 def run_log(df, h: float, coeffs: Path, crane, tuning: float, zeta: float, damping: bool,
             damping_gain: float):
-    """Run :class:`freqmap.controller.Controller` over a validated log; returns the output DataFrame."""
+    """Run :class:`freqmap.runtime.controller.Controller` over a validated log; returns the output DataFrame."""
     import pandas as pd
 
-    from freqmap.controller import Controller
+    from freqmap.runtime.controller import Controller
 
     ctl = Controller(coeffs, crane, h, tuning=tuning, zeta=zeta, damping=damping, damping_gain=damping_gain)
     n = len(df)
@@ -144,8 +144,8 @@ def register(app: typer.Typer) -> None:
         as_json: Annotated[bool, typer.Option("--json")] = False,
     ) -> None:
         """Run the adaptive filter (with payload estimate and damping) over a log; write the commands."""
-        from freqmap.coeffs import load_coeffs
-        from freqmap.cranes import load_crane
+        from freqmap.fit.coefficient_file import load_coeffs
+        from freqmap.variants.schema import load_crane
 
         d = load_coeffs(coeffs)
         variant = load_crane(crane or d["crane"])

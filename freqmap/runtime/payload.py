@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from freqmap.errors import ValidationError
-from freqmap.filters import _bad_input, _check_finite, _check_positive, _check_sample_time
+from freqmap.runtime.filters import _bad_input, _check_finite, _check_positive, _check_sample_time
 
 __all__ = [
     "cylinder_force_n",
@@ -416,9 +416,9 @@ class VibrationHold:
 # 2. Static and Newton-Euler payload estimates (sections 3.2.4.1-3.2.4.3) -- kinematics-dependent,
 #    maintained separately.
 # ==================================================================================================
-# The estimates use freqmap.scalar_kinematics (plain floats) so that one sample costs microseconds.
+# The estimates use freqmap.runtime.scalar_kinematics (plain floats) so that one sample costs microseconds.
 # The mass they return is the TOTAL tip mass (gripper + rotator + load), the variable of the frequency
-# map (see freqmap.fit).
+# map (see freqmap.fit.surface).
 
 
 def static_tip_mass_kg(geom, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
@@ -430,7 +430,7 @@ def static_tip_mass_kg(geom, lift_stroke_m: float, jib_stroke_m: float, extensio
 
     Parameters
     ----------
-    geom : freqmap.scalar_kinematics.ScalarGeometry
+    geom : freqmap.runtime.scalar_kinematics.ScalarGeometry
     lift_stroke_m, jib_stroke_m, extension_m : float
         Strokes X, Y and extension s_E [m].
     lift_force_n : float
@@ -530,7 +530,7 @@ class PayloadEstimator:
 
     Parameters
     ----------
-    crane : freqmap.cranes.CraneVariant
+    crane : freqmap.variants.schema.CraneVariant
         Geometry, masses and the lift cylinder's areas.
     sample_time_s : float
         Sample time h [s].
@@ -553,7 +553,7 @@ class PayloadEstimator:
                  dynamic: bool = True, derivative_cutoff_hz: float = 5.0,
                  efficiency: float = DEFAULT_EFFICIENCY, max_velocity_m_s: float = DEFAULT_MAX_VELOCITY_M_S,
                  initial_kg: float | None = None) -> None:
-        from freqmap.scalar_kinematics import ScalarGeometry
+        from freqmap.runtime.scalar_kinematics import ScalarGeometry
 
         self.geom = ScalarGeometry.from_crane(crane)
         self._a1 = crane.lift_cylinder.piston_area_m2

@@ -1,4 +1,4 @@
-"""Static equilibrium, linearisation and modal analysis of the Exudyn crane models (:mod:`freqmap.model`).
+"""Static equilibrium, linearisation and modal analysis of the Exudyn crane models (:mod:`freqmap.model.build`).
 
 Procedure at one operating point (the thesis's ADAMS macro, section 3.2.1: static analysis, then
 ADAMS/Linear at that state, eq. 3.5-3.10):
@@ -36,10 +36,10 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sparse
 
-from freqmap import kinematics as kin
-from freqmap.cranes import CraneVariant, load_crane
+from freqmap.variants import kinematics as kin
+from freqmap.variants.schema import CraneVariant, load_crane
 from freqmap.errors import SolverError, ValidationError
-from freqmap.model import CraneModel, Fidelity, OperatingPoint, chamber_pressures_pa, quiet_exudyn
+from freqmap.model.build import CraneModel, Fidelity, OperatingPoint, chamber_pressures_pa, quiet_exudyn
 
 
 # --------------------------------------------------------------------------------------------------
@@ -165,7 +165,7 @@ class LinearizationResult:
         Pushing force [N] of 'lift_cylinder' and 'jib_cylinder' (positive = pushing/compression).
     static_pressures_pa : dict
         'lift_cylinder_p1_pa', 'lift_cylinder_p2_pa', 'jib_cylinder_p1_pa', 'jib_cylinder_p2_pa' [Pa gauge]
-        (see :func:`freqmap.model.chamber_pressures_pa` for the split).
+        (see :func:`freqmap.model.build.chamber_pressures_pa` for the split).
     cylinder_stiffness_n_m : dict
         Closed-valve stiffness [N/m] used.
     diagnostics : dict
@@ -410,12 +410,12 @@ def _set_stiffness(model, name: str, k: float) -> None:
 
 def solve_static(model, paths: tuple[str, ...] = ("static", "load-stepping", "dynamic-settling"),
                  hold_strokes: bool = True) -> StaticInfo:
-    """Static equilibrium of ``model`` (a :class:`~freqmap.model.CraneModel` or verification model).
+    """Static equilibrium of ``model`` (a :class:`~freqmap.model.build.CraneModel` or verification model).
 
     With ``hold_strokes`` the cylinders are *locked* for the solve (stiffness x ``HOLD_STIFFNESS_FACTOR``,
     capped at ``HOLD_STIFFNESS_MAX_N_M``): the static forces at the commanded pose come out directly, the
     length error is (force - preload) / lock stiffness; the first preload is the rigid-body estimate
-    :meth:`~freqmap.model.CraneModel.static_tension_estimate_n` (if the model has one). While it exceeds ``LENGTH_TOL_M`` the preload is set to the
+    :meth:`~freqmap.model.build.CraneModel.static_tension_estimate_n` (if the model has one). While it exceeds ``LENGTH_TOL_M`` the preload is set to the
     static force and the locked solve repeated (each round shrinks the error by about geometric stiffness
     / lock stiffness; one round is typical). Finally the closed-valve stiffness k is restored with the
     preload P = T - k (L - L_commanded): the spring force at the solved state is unchanged, so that state
@@ -557,7 +557,7 @@ def _exudyn_mass_matrix(mbs, solver, n: int) -> np.ndarray:
 def _mass_matrix(model, solver, n: int) -> np.ndarray:
     """Mass matrix [kg, kg m, ...] at the current operating point.
 
-    A :class:`~freqmap.model.CraneModel`'s M changes between operating points only by the tip mass (the
+    A :class:`~freqmap.model.build.CraneModel`'s M changes between operating points only by the tip mass (the
     ANCF elements' and the other point masses' matrices are constant for a build): M = M_0 + m_tip on the tip
     node's x, y diagonal, M_0 assembled once per build by Exudyn with the tip mass set to zero. Same
     entries as Exudyn's assembly (``tests/test_linearize.py``), without re-assembling ~1e4 of them.

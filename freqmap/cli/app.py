@@ -1,4 +1,4 @@
-"""freqmap command line. Thin: every command lives in ``freqmap.commands.<area>``.
+"""freqmap command line. Thin: every command lives in ``freqmap.cli.<area>``.
 
 Conventions for every command: human-readable rich tables by default, ``--json`` for one JSON document
 on stdout; exit code 0 on success, 2 with a one-line ``error: ...`` on stderr for bad input.
@@ -23,13 +23,13 @@ _app = typer.Typer(
 
 # One module per area; each defines register(app). Add a line here for a new area.
 COMMAND_MODULES = [
-    "freqmap.commands.cranes",
-    "freqmap.commands.fitting",
-    "freqmap.commands.bench",
-    "freqmap.commands.run",
-    "freqmap.commands.control",
-    "freqmap.commands.model",
-    "freqmap.commands.calibrate",
+    "freqmap.cli.cranes",
+    "freqmap.cli.fitting",
+    "freqmap.cli.bench",
+    "freqmap.cli.run",
+    "freqmap.cli.control",
+    "freqmap.cli.model",
+    "freqmap.cli.calibrate",
 ]
 
 for _name in COMMAND_MODULES:

@@ -1,0 +1,4 @@
+"""freqmap.cli."""
+from freqmap.cli.app import app
+
+__all__ = ["app"]

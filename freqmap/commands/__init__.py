@@ -1,1 +1,0 @@
-"""CLI command groups. Each module defines ``register(app)``; ``freqmap.cli`` lists them."""

@@ -1,0 +1,1 @@
+"""freqmap.variants."""
