@@ -14,6 +14,6 @@ def repo_dir() -> Path:
 
 @pytest.fixture(scope="session")
 def tj71f72():
-    from freqmap.variants.schema import load_crane
+    from freqmap.variants import load_crane
 
     return load_crane("tj71f72")

@@ -12,9 +12,9 @@ import pandas as pd
 import pytest
 
 from freqmap.calibration import calibrate as cal
-from freqmap.variants.schema import figure_value, load_crane, parse_crane
 from freqmap.errors import ValidationError
 from freqmap.paths import CRANES_DIR
+from freqmap.variants import figure_value, load_crane, parse_crane
 
 
 def _doc(name="tj71f72"):

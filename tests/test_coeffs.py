@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from freqmap.fit import coefficient_file as C
 from freqmap.errors import ValidationError
-from freqmap.fit.surface import fit_surface, read_eigendata
+from freqmap.fit import coefficient_file as C
+from freqmap.fit import fit_surface, read_eigendata
 from freqmap.paths import REFERENCE_DIR
-from freqmap.runtime.frequency_map import FrequencyMap
+from freqmap.runtime import FrequencyMap
 
 APPENDIX_A = REFERENCE_DIR / "thesis_appendix_a.csv"
 FREQMAP = Path(sys.executable).parent / "freqmap"

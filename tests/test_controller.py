@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from freqmap.runtime.controller import Controller
-from freqmap.variants.schema import load_crane
+from freqmap.runtime import Controller
+from freqmap.variants import load_crane
 
 
 @pytest.fixture(scope="module")
 def coeffs(tmp_path_factory):
+    from freqmap.fit import coeffs_from_fit, save_coeffs
     from freqmap.fit import surface as F
-    from freqmap.fit.coefficient_file import coeffs_from_fit, save_coeffs
     from freqmap.paths import REFERENCE_DIR
 
     res = F.fit_surface(F.read_eigendata(REFERENCE_DIR / "thesis_appendix_a.csv"), crane="tj71f72")
@@ -22,7 +22,7 @@ def coeffs(tmp_path_factory):
 
 
 def test_known_mass_sets_omega_from_the_map(coeffs):
-    from freqmap.runtime.frequency_map import FrequencyMap
+    from freqmap.runtime import FrequencyMap
 
     crane = load_crane("tj71f72")
     ctl = Controller(coeffs, crane, 0.001, damping=False)
@@ -49,8 +49,8 @@ def test_step_command_settles_with_the_filter_time_scale(coeffs):
 
 def test_estimated_mass_from_static_pressures_drives_the_map(coeffs):
     """Static pressures for a known tip mass -> estimator -> the same F as with the mass given."""
+    from freqmap.runtime import G_M_S2
     from freqmap.variants import kinematics as kin
-    from freqmap.runtime.scalar_kinematics import G_M_S2
 
     crane = load_crane("tj71f72")
     x, y, m_true = 0.33, 0.323, 500.0

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from freqmap.variants.schema import available_cranes, figure_table, load_crane, parse_crane, replace_figure
 from freqmap.errors import UnknownNameError, ValidationError
+from freqmap.variants import available_cranes, figure_table, load_crane, parse_crane, replace_figure
 
 SHIPPED = ["patu655", "patu655-calibrated", "tj71f100", "tj71f100-calibrated", "tj71f72", "tj71f72-calibrated"]
 

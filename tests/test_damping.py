@@ -11,7 +11,12 @@ import scipy.signal as sg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from freqmap.runtime.damping import DEFAULT_CUTOFF_HZ, HighPass2, SemiActiveDamper, highpass_tustin_coefficients
+from freqmap.runtime.damping import (
+    DEFAULT_CUTOFF_HZ,
+    HighPass2,
+    SemiActiveDamper,
+    highpass_tustin_coefficients,
+)
 
 A1 = 7.854e-3  # PATU 655 lift cylinder, bore 100 mm (shared/notes)
 A2 = 5.391e-3  # rod side, rod 56 mm

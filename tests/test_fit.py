@@ -12,8 +12,8 @@ import pytest
 import scipy.linalg
 from numpy.testing import assert_allclose
 
-from freqmap.fit import surface as F
 from freqmap.errors import UnknownNameError, ValidationError
+from freqmap.fit import surface as F
 from freqmap.paths import REFERENCE_DIR
 
 APPENDIX_A = REFERENCE_DIR / "thesis_appendix_a.csv"
@@ -330,8 +330,7 @@ def test_cli_fit_takes_extension_ranges_from_the_crane_variant(tmp_path):
     import subprocess
     import sys
 
-    from freqmap.variants.schema import load_crane
-    from freqmap.variants.kinematics import extension_jib_stroke_range_m
+    from freqmap.variants import extension_jib_stroke_range_m, load_crane
 
     out = tmp_path / "c.json"
     r = subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", "fit",

@@ -6,9 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from freqmap.variants import kinematics as kin
-from freqmap.variants.schema import load_crane
 from freqmap.errors import ValidationError
+from freqmap.variants import kinematics as kin
+from freqmap.variants import load_crane
 
 # thesis Appendix A, TJ71F72 (and TJ71F100): strokes and the angles they are labelled with
 APPX_A_LIFT = ([0.185, 0.33, 0.49, 0.61], [-25.0, 0.0, 25.0, 45.0])
@@ -38,7 +38,7 @@ def test_appendix_a_jib_angles_within_10_deg(name):
 
 def test_printed_geometry_is_what_the_corrections_fix(tj71f72):
     """The corrections are needed: with the printed figures the Appendix A angles are far off."""
-    from freqmap.variants.schema import replace_figure
+    from freqmap.variants import replace_figure
 
     printed = replace_figure(tj71f72, "pillar.lift_cylinder_pin_m", (0.192, 0.6))
     printed = replace_figure(printed, "jib_cylinder.min_length_m", 1.134)

@@ -1,4 +1,4 @@
-"""Statics, eigen analysis and mode identification (freqmap.model.linearize) on the shipped variants."""
+"""Statics, eigen analysis and mode identification (freqmap.model.analysis) on the shipped variants."""
 
 from __future__ import annotations
 
@@ -9,10 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from freqmap.variants.schema import available_cranes, load_crane
 from freqmap.errors import SolverError, ValidationError
-from freqmap.model.linearize import bench_model, linearize, linearize_model, solve_static
-from freqmap.model.build import CraneModel, OperatingPoint
+from freqmap.model import CraneModel, OperatingPoint, bench_model, linearize, linearize_model, solve_static
+from freqmap.variants import available_cranes, load_crane
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -59,7 +58,7 @@ def test_fallback_paths_agree_with_static(tj71f72, path):
 
 def test_unconverged_state_raises(tj71f72):
     m = CraneModel(tj71f72, point=OperatingPoint(0.33, 0.3, 0.0, 0.0))
-    from freqmap.model import linearize as lin
+    from freqmap.model import analysis as lin
 
     old = lin.MAX_PRELOAD_ITERATIONS
     old_tol = lin.LENGTH_TOL_M
@@ -174,7 +173,7 @@ def test_cli_linearize_json_stays_valid_when_exudyn_prints_during_a_fallback():
 
     code = """
 import sys
-import freqmap.model.linearize as lin
+import freqmap.model.analysis as lin
 calls = {"n": 0}
 orig = lin._newton
 def newton(mbs, sim):
@@ -216,7 +215,7 @@ def test_patu655_statics_converge_at_the_roundoff_floor():
     never goes below that floor: every point converges on the plain static path in a few iterations.
     (Modified Newton: 4-10 steps, of which at most 5 evaluate and factorise the Jacobian; the rest are
     residual-only.)"""
-    from freqmap.model.linearize import STATIC_ABSOLUTE_TOL_N, _solver, static_absolute_tolerance_n
+    from freqmap.model.analysis import STATIC_ABSOLUTE_TOL_N, _solver, static_absolute_tolerance_n
 
     c = load_crane("patu655")
     m = CraneModel(c, point=OperatingPoint(0.45, 0.39, 0.0, 200.0))
@@ -240,7 +239,7 @@ def test_statics_hold_the_commanded_strokes_with_one_locked_solve(tj71f72):
     equilibrium of the closed-valve model (residual below tolerance) at the commanded lengths."""
     import exudyn as exu
 
-    from freqmap.model.linearize import _newton, _sim
+    from freqmap.model.analysis import _newton, _sim
 
     m = CraneModel(tj71f72, point=OperatingPoint(0.49, 0.59, 0.0, 600.0))
     st = solve_static(m)
@@ -254,7 +253,7 @@ def test_statics_hold_the_commanded_strokes_with_one_locked_solve(tj71f72):
 def test_failed_modified_newton_is_repeated_with_full_newton(tj71f72, monkeypatch):
     """Statics use modified Newton; a solve it fails is repeated with full Newton from the same initial state:
     the result is bit-identical to a full-Newton solve, and the setting is restored afterwards."""
-    import freqmap.model.linearize as lin
+    import freqmap.model.analysis as lin
 
     pt = OperatingPoint(0.33, 0.32, 0.0, 400.0)
     newton = lin._sim().staticSolver.newton
@@ -286,7 +285,7 @@ def test_cylinder_length_rates_match_a_central_difference(name):
     (the re-pose rewrites the node reference coordinates)."""
     import exudyn as exu
 
-    from freqmap.model import linearize as lin
+    from freqmap.model import analysis as lin
 
     c = load_crane(name)
     (lx, hx), (ly, hy) = c.lift_cylinder.stroke_range_m, c.jib_cylinder.stroke_range_m
@@ -315,7 +314,7 @@ def test_energy_shares_of_verification_models():
     """Energy shares against the answer known without the model: a cantilever (no gravity) keeps all its
     strain energy in the beam; a closed-valve cylinder holding a (nearly rigid, EI 1e12 N m^2) arm keeps
     almost all of it in the cylinder (the arm's bending takes ~1e-5)."""
-    from freqmap.model.linearize import modal_analysis
+    from freqmap.model import modal_analysis
     from freqmap.model.build import CantileverModel, CylinderArmModel
 
     cant = CantileverModel(length_m=3.0, ei_n_m2=2.0e6, ea_n=4.0e8, mass_per_length_kg_m=20.0, tip_mass_kg=50.0,
@@ -336,7 +335,7 @@ def test_energy_shares_of_verification_models():
 def test_mass_matrix_update_equals_exudyn_assembly():
     """The per-build mass matrix plus the tip mass equals Exudyn's own assembly bit for bit, across re-poses
     with other tip masses and a rebuild for another extension."""
-    from freqmap.model import linearize as lin
+    from freqmap.model import analysis as lin
 
     c = load_crane("tj71f100")
     model = CraneModel(c, point=OperatingPoint(0.3, 0.4, 0.0, 500.0))

@@ -8,9 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from freqmap.variants import kinematics as kin
-from freqmap.variants.schema import available_cranes, load_crane
-from freqmap.model.linearize import linearize_model, modal_analysis, solve_static
+from freqmap.model import linearize_model, modal_analysis, solve_static
 from freqmap.model.build import (
     CantileverModel,
     CraneModel,
@@ -20,6 +18,8 @@ from freqmap.model.build import (
     chamber_pressures_pa,
     hydraulic_stiffness_n_m,
 )
+from freqmap.variants import available_cranes, load_crane
+from freqmap.variants import kinematics as kin
 
 
 # --------------------------------------------------------------------------------------------------
@@ -94,7 +94,7 @@ def test_single_cylinder_arm_frequency_and_pressure(tj71f72):
 
 
 def test_trapped_chamber_options(tj71f72):
-    from freqmap.variants.schema import replace_figure
+    from freqmap.variants import replace_figure
 
     cyl = tj71f72.lift_cylinder
     kb = hydraulic_stiffness_n_m(cyl, tj71f72.hydraulics, 0.3)
@@ -206,8 +206,8 @@ def test_joint_spring_stiffness_effect_is_small(tj71f72):
 
 
 def test_rear_pad_outside_jib_rejected(tj71f72):
-    from freqmap.variants.schema import replace_figure
     from freqmap.errors import ValidationError
+    from freqmap.variants import replace_figure
 
     c = replace_figure(tj71f72, "extension.rear_bearing_from_tip_m", 0.5)
     with pytest.raises(ValidationError, match="rear slide pad"):

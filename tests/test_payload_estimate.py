@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from freqmap.variants import kinematics as kin
-from freqmap.variants.schema import load_crane
+from freqmap.runtime import G_M_S2, ScalarGeometry
 from freqmap.runtime.payload import (
     PayloadEstimator,
     StrokeDifferentiator,
@@ -12,7 +11,8 @@ from freqmap.runtime.payload import (
     dynamic_tip_mass_kg,
     static_tip_mass_kg,
 )
-from freqmap.runtime.scalar_kinematics import G_M_S2, ScalarGeometry
+from freqmap.variants import kinematics as kin
+from freqmap.variants import load_crane
 
 CRANES = ["patu655", "tj71f100", "tj71f72"]
 

@@ -10,10 +10,10 @@ uses the rigid kinematics, so it cannot be exact).
 import numpy as np
 import pytest
 
-from freqmap.variants.schema import load_crane
-from freqmap.model.build import CraneModel, Fidelity, OperatingPoint
+from freqmap.model import CraneModel, Fidelity, OperatingPoint
+from freqmap.runtime import ScalarGeometry
 from freqmap.runtime.payload import PayloadEstimator, cylinder_force_n, static_tip_mass_kg
-from freqmap.runtime.scalar_kinematics import ScalarGeometry
+from freqmap.variants import load_crane
 
 
 def _poses(crane, n_x, n_y, masses):

@@ -15,10 +15,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from freqmap.fit.coefficient_file import coeffs_from_fit, save_coeffs, sha256_file
-from freqmap.fit.surface import fit_surface, read_eigendata
+from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata, save_coeffs, sha256_file
 from freqmap.paths import REFERENCE_DIR
-from freqmap.runtime.frequency_map import FrequencyMap
+from freqmap.runtime import FrequencyMap
 
 APPENDIX_A = REFERENCE_DIR / "thesis_appendix_a.csv"
 FREQMAP = Path(sys.executable).parent / "freqmap"

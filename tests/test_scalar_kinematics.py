@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from freqmap.runtime import G_M_S2, ScalarGeometry
 from freqmap.variants import kinematics as kin
-from freqmap.variants.schema import load_crane
-from freqmap.runtime.scalar_kinematics import G_M_S2, ScalarGeometry
+from freqmap.variants import load_crane
 
 CRANES = ["patu655", "tj71f100", "tj71f72"]
 

@@ -340,7 +340,7 @@ def test_worker_env_is_set_for_workers_and_restored(monkeypatch):
 
 
 def test_bench_evaluator_times_the_same_points_as_the_sweep():
-    from freqmap.sweep.run import bench_evaluator, bench_sweep
+    from freqmap.sweep import bench_evaluator, bench_sweep
 
     b = bench_evaluator("tj71f72", n_points=16, evaluator="analytic")
     s = bench_sweep("tj71f72", n_points=16, workers=[1], evaluator="analytic")

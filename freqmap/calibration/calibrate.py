@@ -64,9 +64,9 @@ from typing import Any
 
 import numpy as np
 
-from freqmap.variants.schema import CraneVariant, crane_path, figure_value, load_crane, replace_figure
 from freqmap.errors import FreqmapError, ValidationError
 from freqmap.paths import REFERENCE_DIR
+from freqmap.variants import CraneVariant, crane_path, figure_value, load_crane, replace_figure
 
 #: Reference eigendata shipped with freqmap (thesis Appendix A, tidy format).
 REFERENCE_CSV = REFERENCE_DIR / "thesis_appendix_a.csv"
@@ -279,8 +279,14 @@ def make_calibration_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_mo
         ``evaluate(point, reset) -> {"frequencies_hz": [f1], "mode_label", "solver_path"}``; the model is
         built here, in the worker, and rebuilt at ``reset`` (first point of a chunk).
     """
-    from freqmap.model.linearize import modal_analysis, single_thread_blas, solve_static
-    from freqmap.model.build import CraneModel, Fidelity, OperatingPoint
+    from freqmap.model import (
+        CraneModel,
+        Fidelity,
+        OperatingPoint,
+        modal_analysis,
+        single_thread_blas,
+        solve_static,
+    )
 
     unknown = set(fidelity) - {"overrides", "fidelity"}
     if unknown:
@@ -344,7 +350,7 @@ class PointPool:
     def __init__(self, crane_ref: str, points, workers: int = 2, fidelity: Mapping[str, Any] | None = None,
                  chunk_points: int = DEFAULT_CHUNK_POINTS, evaluator: str = EVALUATOR,
                  on_points: Callable[[int], None] | None = None) -> None:
-        from freqmap.sweep.run import AXES, Grid, grid_points
+        from freqmap.sweep import AXES, Grid, grid_points
 
         self.crane_ref = str(crane_ref)
         self.fidelity = dict(fidelity or {})
@@ -391,7 +397,7 @@ class PointPool:
             Per override set: ``f1_hz`` (ndarray, NaN where failed or skipped), ``status``, ``error``,
             ``mode_label`` (lists, in the order of ``points``).
         """
-        from freqmap.sweep.run import ChunkTask, run_chunk
+        from freqmap.sweep import ChunkTask, run_chunk
 
         tasks = []
         for j, ov in enumerate(override_sets):
@@ -893,7 +899,7 @@ def compare_trapped_chambers(crane: str, parameters: Sequence[str], choices: Seq
         Per option: RMS / max on its own unflagged points and on all points, on the common set, n flagged.
     results : list of CalibrationResult
     """
-    from freqmap.variants.schema import TRAPPED_CHOICES
+    from freqmap.variants import TRAPPED_CHOICES
 
     bad = [c for c in choices if c not in TRAPPED_CHOICES]
     if bad:
@@ -1096,7 +1102,7 @@ def write_calibrated_variant(result: CalibrationResult, path: str | Path, trappe
     -------
     Path
     """
-    from freqmap.variants.schema import parse_crane
+    from freqmap.variants import parse_crane
 
     path = Path(path)
     name = path.stem

@@ -14,10 +14,9 @@ bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", n
 
 
 def _patu_map():
-    from freqmap.fit.coefficient_file import coeffs_from_fit, sha256_file
-    from freqmap.fit.surface import fit_surface, read_eigendata
+    from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata, sha256_file
     from freqmap.paths import REFERENCE_DIR
-    from freqmap.runtime.frequency_map import FrequencyMap
+    from freqmap.runtime import FrequencyMap
 
     path = REFERENCE_DIR / "thesis_appendix_a.csv"
     res = fit_surface(read_eigendata(path), crane="patu655")
@@ -35,8 +34,8 @@ def runtime_cmd(
     """Time the scalar and vectorised runtime evaluation of f1."""
     import numpy as np
 
-    from freqmap.fit.coefficient_file import load_coeffs
-    from freqmap.runtime.frequency_map import FrequencyMap
+    from freqmap.fit import load_coeffs
+    from freqmap.runtime import FrequencyMap
 
     fm = FrequencyMap.from_dict(load_coeffs(coeffs)) if coeffs else _patu_map()
     (xl, xh), (yl, yh), (ml, mh) = (fm.box[k] for k in ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg"))
@@ -70,9 +69,8 @@ def runtime_cmd(
 
 def _controller_bench(fm, repeat: int, n: int = 20_000, sample_time_s: float = 0.001) -> dict:
     """Microseconds per adaptive-filter step and per full controller step (estimator + map + filters + damping)."""
-    from freqmap.runtime.controller import Controller
-    from freqmap.variants.schema import available_cranes, load_crane
-    from freqmap.runtime.filters import bench_filter_step
+    from freqmap.runtime import Controller, bench_filter_step
+    from freqmap.variants import available_cranes, load_crane
 
     blocks = bench_filter_step(n=n, repeats=repeat, sample_time_s=sample_time_s)
     res = {k: v for k, v in blocks.items() if k.endswith("_us")}
@@ -106,8 +104,8 @@ def model_cmd(
     Best of --repeats passes (the median pass is shown too). Each pass is followed by its reference, the
     bare eigen solve on the same matrices; the ratio is the median over the passes of pass / reference.
     """
-    from freqmap.variants.schema import available_cranes
-    from freqmap.model.linearize import bench_model
+    from freqmap.model import bench_model
+    from freqmap.variants import available_cranes
 
     rows = bench_model(crane or available_cranes(), n_points=n_points, repeats=repeats)
     emit({"model": rows}, as_json, lambda: print_table(
@@ -135,7 +133,7 @@ def sweep_cmd(
     """
     import os
 
-    from freqmap.sweep.run import bench_evaluator, bench_sweep
+    from freqmap.sweep import bench_evaluator, bench_sweep
 
     fidelity = {"damped": False} if (undamped and evaluator == "exudyn") else {}
     ncpu = os.cpu_count() or 1
@@ -151,7 +149,7 @@ def sweep_cmd(
     res["engine_overhead"] = (1e3 / one) / bare["ms_per_point"] - 1.0
     extra = []
     if evaluator == "exudyn":
-        from freqmap.model.linearize import bench_model
+        from freqmap.model import bench_model
 
         res["model_ms_per_point"] = bench_model([crane], n_points=min(n_points, 60))[0]["ms_per_point"]
         extra = [("model f1 path", res["model_ms_per_point"], "ms/pt (bench model)", "", "", "")]

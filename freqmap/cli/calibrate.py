@@ -94,9 +94,9 @@ def calibrate_cmd(
     import numpy as np
 
     from freqmap.calibration import calibrate as cal
-    from freqmap.variants.schema import TRAPPED_CHOICES, crane_path, load_crane
     from freqmap.errors import ValidationError
     from freqmap.paths import CRANES_DIR
+    from freqmap.variants import TRAPPED_CHOICES, crane_path, load_crane
 
     t0 = time.perf_counter()
     if loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):

@@ -68,7 +68,7 @@ def run_log(df, h: float, coeffs: Path, crane, tuning: float, zeta: float, dampi
     """Run :class:`freqmap.runtime.controller.Controller` over a validated log; returns the output DataFrame."""
     import pandas as pd
 
-    from freqmap.runtime.controller import Controller
+    from freqmap.runtime import Controller
 
     ctl = Controller(coeffs, crane, h, tuning=tuning, zeta=zeta, damping=damping, damping_gain=damping_gain)
     n = len(df)
@@ -144,8 +144,8 @@ def register(app: typer.Typer) -> None:
         as_json: Annotated[bool, typer.Option("--json")] = False,
     ) -> None:
         """Run the adaptive filter (with payload estimate and damping) over a log; write the commands."""
-        from freqmap.fit.coefficient_file import load_coeffs
-        from freqmap.variants.schema import load_crane
+        from freqmap.fit import load_coeffs
+        from freqmap.variants import load_crane
 
         d = load_coeffs(coeffs)
         variant = load_crane(crane or d["crane"])

@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
     @app.command("cranes")
     def cranes_cmd(as_json: bool = JSON) -> None:
         """List the shipped crane variants."""
-        from freqmap.variants.schema import available_cranes, load_crane
+        from freqmap.variants import available_cranes, load_crane
 
         rows = []
         for name in available_cranes():
@@ -37,7 +37,7 @@ def register(app: typer.Typer) -> None:
     @app.command("show")
     def show_cmd(crane: str = CraneArg, as_json: bool = JSON) -> None:
         """Print every figure of a crane variant with its unit and source."""
-        from freqmap.variants.schema import figure_table, load_crane
+        from freqmap.variants import figure_table, load_crane
 
         c = load_crane(crane)
         rows = figure_table(c)
@@ -56,9 +56,9 @@ def register(app: typer.Typer) -> None:
                        extension: float = typer.Option(0.0, "--extension", help="Extension s_E [m]."),
                        as_json: bool = JSON) -> None:
         """Print lift and jib angles, joint positions and the tip position for given strokes."""
-        from freqmap.variants import kinematics as kin
-        from freqmap.variants.schema import load_crane
         from freqmap.errors import ValidationError
+        from freqmap.variants import kinematics as kin
+        from freqmap.variants import load_crane
 
         for name, v in (("lift_stroke_m", lift_stroke), ("jib_stroke_m", jib_stroke), ("extension_m", extension)):
             if not math.isfinite(v):

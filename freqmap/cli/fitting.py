@@ -53,8 +53,7 @@ def _print_fit(d: dict, out: Path | None) -> None:
 
 def _variant_ranges(variant, crane, table, jib_range, ext_range):
     """Fill the extension ranges from the crane variant's kinematics where not given."""
-    from freqmap.variants.schema import available_cranes, load_crane
-    from freqmap.variants.kinematics import extension_jib_stroke_range_m
+    from freqmap.variants import available_cranes, extension_jib_stroke_range_m, load_crane
 
     if variant is None:
         names = [crane] if crane else sorted(set(table["crane"])) if "crane" in table else []
@@ -101,8 +100,8 @@ def fit_cmd(
     The extension validity range and the jib-stroke interval where eq. 3.23 applies (jib angles
     0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly.
     """
+    from freqmap.fit import coeffs_from_fit, save_coeffs, sha256_file
     from freqmap.fit import surface as F
-    from freqmap.fit.coefficient_file import coeffs_from_fit, save_coeffs, sha256_file
 
     table = F.read_eigendata(eigendata)
     extension_jib_stroke_range, extension_range = _variant_ranges(
@@ -137,8 +136,8 @@ def eval_cmd(
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
     """Evaluate f1 [Hz] at one operating point (inputs outside the validity box are clamped)."""
-    from freqmap.fit.coefficient_file import load_coeffs
-    from freqmap.runtime.frequency_map import FrequencyMap
+    from freqmap.fit import load_coeffs
+    from freqmap.runtime import FrequencyMap
 
     fm = FrequencyMap.from_dict(load_coeffs(coeffs))
     try:
@@ -164,7 +163,7 @@ def export_cmd(
     output: Annotated[Path | None, typer.Option("-o", "--output")] = None,
 ) -> None:
     """Export a coefficient file (C99 header); stdout without -o."""
-    from freqmap.fit.coefficient_file import export_c_header, load_coeffs
+    from freqmap.fit import export_c_header, load_coeffs
 
     if fmt not in EXPORT_FORMATS:
         raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")

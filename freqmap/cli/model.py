@@ -58,10 +58,8 @@ def register(app: typer.Typer) -> None:
         plot: Annotated[Path | None, typer.Option("--plot", help="write the static pose and the f1 mode shape (PNG)")] = None,
     ) -> None:
         """Static equilibrium and eigenfrequencies [Hz] of CRANE at one operating point."""
-        from freqmap.variants.schema import load_crane
-        from freqmap.variants.kinematics import require_in_workspace
-        from freqmap.model.linearize import linearize_model
-        from freqmap.model.build import CraneModel, Fidelity, OperatingPoint
+        from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
+        from freqmap.variants import load_crane, require_in_workspace
 
         c = load_crane(crane)
         m = c.tip.gripper_rotator_mass_kg if mass is None else mass

@@ -23,7 +23,7 @@ JsonOpt = Annotated[bool, typer.Option("--json")]
 
 def _load(spec: Path, evaluator: str | None):
     from freqmap.errors import ValidationError
-    from freqmap.sweep.run import EVALUATORS, load_spec
+    from freqmap.sweep import EVALUATORS, load_spec
 
     s = load_spec(spec)
     if evaluator is not None:
@@ -54,7 +54,7 @@ def sweep_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fa
               dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
               no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
     """Run only the sweep of a pipeline spec: <out>/eigendata.parquet."""
-    from freqmap.sweep.run import run_sweep
+    from freqmap.sweep import run_sweep
 
     s = _load(spec, evaluator)
     r = run_sweep(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
@@ -66,7 +66,7 @@ def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fals
             dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
             no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
     """Sweep -> fit -> eigendata.parquet, coeffs.json, coeffs.h and report.md with plots."""
-    from freqmap.sweep.run import run_pipeline
+    from freqmap.sweep import run_pipeline
 
     s = _load(spec, evaluator)
     r = run_pipeline(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,

@@ -147,7 +147,7 @@ def validate_coeffs(d: Any) -> dict[str, Any]:
     """
     import jsonschema
 
-    from freqmap.runtime.frequency_map import FrequencyMap
+    from freqmap.runtime import FrequencyMap
 
     if not isinstance(d, dict):
         raise ValidationError("coefficient file: expected a JSON object")

@@ -33,7 +33,7 @@ The model follows the thesis's ADAMS model (Kovanen 2003, section 3.1, Table 3.1
 * **Cylinders** (lift J6-J7, jib J9-J10) as axial springs with the closed-valve hydraulic stiffness
   k = beta_eff (A1^2/V1 + A2^2/V2), V1 = A1 s + V_dead1, V2 = A2 (s_max - s) + V_dead2 (eq. 3.3-3.4
   linearised at fixed oil mass; ``trapped_chambers`` 'piston' drops the A2 term, 'rod' the A1 term), and a
-  preload (the spring ``force``) that :mod:`freqmap.model.linearize` iterates until the static pose holds the
+  preload (the spring ``force``) that :mod:`freqmap.model.analysis` iterates until the static pose holds the
   commanded stroke. Exudyn's hydraulic actuator is not used: its pressures are ODE1 states that the eigen
   routines ignore (findings).
 
@@ -83,10 +83,10 @@ from exudyn.itemInterface import (
     Point2DS1,
 )
 
-from freqmap.variants import kinematics as kin
-from freqmap.variants.schema import CraneVariant, Cylinder, Hydraulics
 from freqmap.errors import ValidationError
-from freqmap.runtime.scalar_kinematics import ScalarGeometry
+from freqmap.runtime import ScalarGeometry
+from freqmap.variants import CraneVariant, Cylinder, Hydraulics
+from freqmap.variants import kinematics as kin
 
 GRAVITY_M_S2 = 9.81
 #: Return-line pressure [Pa, gauge] assumed in the non-loaded chamber when splitting a cylinder force.
@@ -109,7 +109,7 @@ class quiet_exudyn:
     Exudyn prints through its own stream (``exu.Print``, C++ ``pout``), switched by
     ``exu.config.printToConsole`` (formerly ``exu.SetWriteToConsole``). Nested use is fine. Failures still
     arrive as exceptions / return values; ``freqmap linearize --json`` and the sweep workers rely on a
-    clean stdout. Used around every Exudyn call of :mod:`freqmap.model.build` and :mod:`freqmap.model.linearize`.
+    clean stdout. Used around every Exudyn call of :mod:`freqmap.model.build` and :mod:`freqmap.model.analysis`.
     """
 
     _depth = 0
@@ -137,7 +137,7 @@ class Fidelity:
     """Discretisation and modelling options.
 
     Defaults were chosen from the measured mesh convergence (see ``tests/test_model.py`` and the module
-    docstring of :mod:`freqmap.model.linearize`): with nodes at every attachment point, f1 of TJ71F72 changes by
+    docstring of :mod:`freqmap.model.analysis`): with nodes at every attachment point, f1 of TJ71F72 changes by
     less than 0.05 % from 2 to 8 elements per boom.
 
     Parameters
@@ -461,7 +461,7 @@ class CraneModel:
     Notes
     -----
     After :meth:`set_point` the system is assembled in the *reference* (unloaded, commanded) pose; use
-    :func:`freqmap.model.linearize.solve_static` and :func:`freqmap.model.linearize.eigen` or simply
+    :func:`freqmap.model.analysis.solve_static` and :func:`freqmap.model.analysis.eigen` or simply
     :meth:`linearize`.
     """
 
@@ -939,8 +939,8 @@ class CraneModel:
         return out
 
     def linearize(self, point: OperatingPoint | None = None, n_modes: int = 6, damped: bool = True):
-        """Re-pose (if ``point`` given), solve statics and the eigenproblem; see :func:`freqmap.model.linearize.linearize_model`."""
-        from freqmap.model.linearize import linearize_model
+        """Re-pose (if ``point`` given), solve statics and the eigenproblem; see :func:`freqmap.model.analysis.linearize_model`."""
+        from freqmap.model.analysis import linearize_model
 
         if point is not None:
             self.set_point(point)

@@ -180,7 +180,7 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     Path
         ``report.md``.
     """
-    from freqmap.runtime.frequency_map import FrequencyMap
+    from freqmap.runtime import FrequencyMap
 
     out = Path(out_dir)
     crane = coeffs["crane"]

@@ -20,8 +20,8 @@ import math
 
 from freqmap.runtime.damping import SemiActiveDamper
 from freqmap.runtime.filters import AdaptiveLowPass2
-from freqmap.runtime.payload import PayloadEstimator
 from freqmap.runtime.frequency_map import FrequencyMap
+from freqmap.runtime.payload import PayloadEstimator
 
 
 class ControllerOutput:

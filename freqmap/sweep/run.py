@@ -292,7 +292,7 @@ def default_grid(crane) -> dict[str, list[float]]:
 
 
 def _resolve_crane_ref(raw: Any, base: Path, origin: str) -> str:
-    from freqmap.variants.schema import available_cranes
+    from freqmap.variants import available_cranes
 
     if not isinstance(raw, str) or not raw.strip():
         raise ValidationError(f"{_where(origin, 'crane')} = {raw!r}: expected a registered crane name "
@@ -331,7 +331,7 @@ def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | P
         For unknown keys, wrong types, values outside the allowed range or outside the crane's workspace
         ranges; the message names the field, the value and what is allowed.
     """
-    from freqmap.variants.schema import load_crane
+    from freqmap.variants import load_crane
 
     for key in doc:
         if key not in _TOP_KEYS:
@@ -393,7 +393,7 @@ def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | P
         if key in ("exclude_glitches", "exclude_mode_flagged"):
             fit[key] = _bool(val, w)
         elif key in ("stage1_basis", "stage2_basis"):
-            from freqmap.fit.surface import get_basis
+            from freqmap.fit import get_basis
 
             if not isinstance(val, str):
                 raise ValidationError(f"{w} = {val!r}: expected a basis name")
@@ -481,7 +481,7 @@ def grid_points(grid: Grid, start: int, stop: int) -> dict[str, np.ndarray]:
 
 def grid_hash(spec: PipelineSpec) -> str:
     """sha256 over everything that determines the chunk contents (crane file bytes, grid, model, chunking)."""
-    from freqmap.variants.schema import crane_path
+    from freqmap.variants import crane_path
 
     crane_sha = hashlib.sha256(Path(crane_path(spec.crane_ref)).read_bytes()).hexdigest()
     doc = {"engine": ENGINE_VERSION, "crane": spec.crane_name, "crane_sha256": crane_sha,
@@ -521,7 +521,7 @@ def make_analytic_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes
     n_modes : int
         Number of frequencies returned (higher modes are fixed multiples of f1).
     """
-    from freqmap.variants.schema import load_crane
+    from freqmap.variants import load_crane
 
     unknown = set(fidelity) - set(_ANALYTIC_KEYS)
     if unknown:
@@ -551,7 +551,7 @@ def make_analytic_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes
 
 
 def make_exudyn_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes: int) -> Callable:
-    """Evaluator on the Exudyn model of :mod:`freqmap.model.build` / :mod:`freqmap.model.linearize` (one model per worker).
+    """Evaluator on the Exudyn model of :mod:`freqmap.model.build` / :mod:`freqmap.model.analysis` (one model per worker).
 
     ``fidelity`` is passed to ``freqmap.model.build.Fidelity(**fidelity)``, except the evaluator option ``damped``
     (default true: damping ratios from the complex eigenproblem, about half of the per-point cost; false
@@ -568,11 +568,11 @@ def make_exudyn_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes: 
     """
     try:
         model_mod = importlib.import_module("freqmap.model.build")
-        importlib.import_module("freqmap.model.linearize")
+        importlib.import_module("freqmap.model.analysis")
     except ImportError as exc:
-        raise FreqmapError(f"the Exudyn evaluator needs freqmap.model.build and freqmap.model.linearize ({exc}); "
+        raise FreqmapError(f"the Exudyn evaluator needs freqmap.model.build and freqmap.model.analysis ({exc}); "
                            "use model.evaluator = \"analytic\" or --evaluator analytic") from exc
-    from freqmap.variants.schema import load_crane
+    from freqmap.variants import load_crane
 
     crane = load_crane(crane_ref)
     fidelity = dict(fidelity)
@@ -709,8 +709,7 @@ def run_chunk(task: ChunkTask) -> dict[str, list]:
     Points outside the workspace are ``skipped`` (not evaluated); an exception of the evaluator marks the point
     ``failed`` with its message; a failure to build the evaluator propagates (a configuration error).
     """
-    from freqmap.variants.schema import load_crane
-    from freqmap.variants.kinematics import workspace_check
+    from freqmap.variants import load_crane, workspace_check
 
     cranes = getattr(_WORKER, "cranes", None)
     if cranes is None:
@@ -833,7 +832,7 @@ def mac(a: Sequence[float], b: Sequence[float]) -> float:
 def mode_family(label: str) -> str:
     """Family of a mode label: the part before ``/`` (``'lift-cylinder/tip bounce'`` -> ``'lift-cylinder'``).
 
-    :mod:`freqmap.model.linearize` labels modes ``'<strain part>/<moving part> <bounce|sway>'``; the moving part and
+    :mod:`freqmap.model.analysis` labels modes ``'<strain part>/<moving part> <bounce|sway>'``; the moving part and
     the direction change smoothly over the grid (e.g. jib -> tip as the tip mass grows), the part holding
     most strain energy is what identifies the physical mode.
     """
@@ -970,7 +969,7 @@ def _worker_init() -> None:  # pragma: no cover - runs in worker processes
             delattr(_WORKER, name)
     for k, v in WORKER_ENV.items():
         os.environ.setdefault(k, v)
-    lin = sys.modules.get("freqmap.model.linearize")
+    lin = sys.modules.get("freqmap.model.analysis")
     if lin is not None:
         lin.single_thread_blas().__enter__()
 
@@ -1297,10 +1296,8 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict,
     table : pandas.DataFrame
         The eigendata table.
     """
-    from freqmap.fit.coefficient_file import coeffs_from_fit, sha256_file
-    from freqmap.variants.schema import load_crane
-    from freqmap.fit.surface import fit_surface, read_eigendata
-    from freqmap.variants.kinematics import extension_jib_stroke_range_m
+    from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata, sha256_file
+    from freqmap.variants import extension_jib_stroke_range_m, load_crane
 
     table = read_eigendata(eigendata_path)
     crane = load_crane(spec.crane_ref)
@@ -1361,7 +1358,7 @@ def run_pipeline(spec: PipelineSpec, *, out_dir: str | Path | None = None, repor
     dict
         ``{"sweep": ..., "fit": ..., "files": {...}}`` (JSON-safe).
     """
-    from freqmap.fit.coefficient_file import export_c_header, save_coeffs
+    from freqmap.fit import export_c_header, save_coeffs
 
     out = Path(out_dir or spec.out_dir)
     t0 = time.perf_counter()
@@ -1372,7 +1369,7 @@ def run_pipeline(spec: PipelineSpec, *, out_dir: str | Path | None = None, repor
     save_coeffs(coeffs, out / "coeffs.json")
     (out / "coeffs.h").write_text(export_c_header(coeffs), encoding="utf-8")
     if report:
-        from freqmap.report.surfaces import write_report
+        from freqmap.report import write_report
 
         files["report"] = str(write_report(out, table, coeffs, sw.summary, fit_summary))
     fit_summary = {k: v for k, v in fit_summary.items() if k != "fitted_point_ids"}
@@ -1386,7 +1383,7 @@ def run_pipeline(spec: PipelineSpec, *, out_dir: str | Path | None = None, repor
 def _bench_spec(crane: str, n_points: int, evaluator: str, fidelity: Mapping[str, Any] | None,
                 chunk_points: int) -> PipelineSpec:
     """The benchmark grid: a square-ish X x Y grid at 4 tip masses, about ``n_points`` points."""
-    from freqmap.variants.schema import load_crane
+    from freqmap.variants import load_crane
 
     c = load_crane(crane)
     n_side = max(2, int(round(math.sqrt(max(n_points, 8) / 4))))
@@ -1412,8 +1409,7 @@ def bench_evaluator(crane: str = "tj71f72", n_points: int = 400, evaluator: str 
     dict
         ``ms_per_point`` [ms], ``n_points`` timed, ``build_s`` [s] (factory, not included).
     """
-    from freqmap.variants.schema import load_crane
-    from freqmap.variants.kinematics import workspace_check
+    from freqmap.variants import load_crane, workspace_check
 
     spec = _bench_spec(crane, n_points, evaluator, fidelity, DEFAULT_CHUNK_POINTS)
     pts = grid_points(spec.grid, 0, spec.grid.n_points)

@@ -53,8 +53,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from freqmap.variants.schema import CraneVariant
 from freqmap.errors import ValidationError
+from freqmap.variants.schema import CraneVariant
 
 ArrayLike = float | np.ndarray
 

@@ -36,10 +36,10 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sparse
 
-from freqmap.variants import kinematics as kin
-from freqmap.variants.schema import CraneVariant, load_crane
 from freqmap.errors import SolverError, ValidationError
 from freqmap.model.build import CraneModel, Fidelity, OperatingPoint, chamber_pressures_pa, quiet_exudyn
+from freqmap.variants import CraneVariant, load_crane
+from freqmap.variants import kinematics as kin
 
 
 # --------------------------------------------------------------------------------------------------
