@@ -974,7 +974,7 @@ def _worker_init() -> None:  # pragma: no cover - runs in worker processes
         lin.single_thread_blas().__enter__()
 
 
-class _LocalExecutor:
+class LocalExecutor:
     """In-process (workers == 1) or a process pool (see :func:`_start_method`; one BLAS thread each)."""
 
     def __init__(self, workers: int):
@@ -1193,7 +1193,7 @@ def run_sweep(spec: PipelineSpec, *, out_dir: str | Path | None = None, workers:
     if dask or scheduler:
         ex: Any = _DaskExecutor(n_workers, scheduler, processes=dask_processes)
     else:
-        ex = _LocalExecutor(n_workers)
+        ex = LocalExecutor(n_workers)
     counts = dict.fromkeys(STATUSES, 0)
     prog = _progress(progress, n_todo_points, spec.crane_name)
     t_eval = time.perf_counter()

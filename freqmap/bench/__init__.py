@@ -1,0 +1,1 @@
+"""Benchmarks behind `freqmap bench ...`: they print figures, tests never time anything."""
