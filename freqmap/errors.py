@@ -18,3 +18,11 @@ class UnknownNameError(FreqmapError, KeyError):
 
 class SolverError(FreqmapError, RuntimeError):
     """A numerical procedure (static equilibrium, eigen solve) did not converge."""
+
+
+def where(origin: str, field: str) -> str:
+    """Location prefix of an error message: ``"<origin>: field '<field>'"`` (origin = file or argument)."""
+    return f"{origin}: field '{field}'"
+
+
+__all__ = ["FreqmapError", "ValidationError", "UnknownNameError", "SolverError", "where"]
