@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow.parquet as pq
 
 __all__ = [
     "atomic_write_bytes",
@@ -68,8 +69,6 @@ def atomic_write_json(path: str | Path, doc: Any, indent: int = 2) -> Path:
 
 def atomic_write_table(table, path: str | Path, metadata: Mapping[str, str] | None = None) -> Path:
     """Write a pyarrow ``table`` as Parquet to ``path`` atomically, ``metadata`` added to its schema."""
-    import pyarrow.parquet as pq  # pyarrow is a dependency of the offline side only
-
     path = Path(path)
     tmp = temporary_path(path)
     if metadata:

@@ -1,1 +1,3 @@
 """Benchmarks behind `freqmap bench ...`: they print figures, tests never time anything."""
+
+__all__: list[str] = []
