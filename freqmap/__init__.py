@@ -7,8 +7,13 @@ on a controller with numpy and the standard library only. Importing this package
 but the standard library (``tests/test_architecture.py`` checks it).
 """
 
+from importlib.metadata import PackageNotFoundError, version
+
 from freqmap import _compat
 
-__version__ = "0.1.0"
+try:
+    __version__ = version("freqmap")  # one source of truth: pyproject.toml, through the installed metadata
+except PackageNotFoundError:  # pragma: no cover - running from a source tree that was never installed
+    __version__ = "0+unknown"
 
 _compat.install()
