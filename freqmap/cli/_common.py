@@ -1,42 +1,192 @@
-"""Helpers shared by the CLI commands: JSON vs. rich-table output, one-line errors."""
+"""Helpers shared by the CLI commands: one JSON document or tables on stdout, one way to write numbers.
+
+Tables never cut a cell. On a terminal they are rich tables whose text columns wrap and whose number
+columns keep their width (the console grows past the terminal rather than ellipsise); piped to a file or
+another program they are plain aligned text, one line per row, so ``grep`` and ``awk`` see whole values.
+A table of one row prints as a vertical key/value record. Numbers carry 5 significant digits here and
+full precision in ``--json``.
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import sys
-from collections.abc import Callable, Iterable, Sequence
-from typing import Any
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any, TextIO
 
 import numpy as np
+from rich import box
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
 
-from freqmap.jsonable import to_jsonable  # noqa: F401  (re-exported for the commands)
+from freqmap._io import to_jsonable
 
-JsonOption = "--json"
+__all__ = ["SIGNIFICANT_DIGITS", "emit", "fmt", "print_json", "print_record", "print_table", "render_table",
+           "to_jsonable", "unit_of"]
+
+#: digits shown in tables: resolves 0.1 mHz at 1 Hz and 1 Pa at 10 kPa; --json keeps every digit
+SIGNIFICANT_DIGITS = 5
+
+#: key suffix -> unit, longest first (``f1_hz_range`` is in Hz, ``k_e_hz_per_m`` in Hz/m)
+_UNIT_SUFFIXES = (
+    ("_hz_per_m", "Hz/m"), ("_n_per_m", "N/m"), ("_n_m", "N/m"), ("_rad_s", "rad/s"), ("_evals_per_s", "1/s"),
+    ("_per_s", "1/s"), ("_us_per_call", "us"), ("_ms_per_point", "ms"), ("_us", "us"), ("_ms", "ms"),
+    ("_hz", "Hz"), ("_kg", "kg"), ("_pa", "Pa"), ("_deg", "deg"), ("_m3", "m^3"), ("_m2", "m^2"), ("_m", "m"),
+    ("_s", "s"), ("_v", "V"),
+)
+
+
+def unit_of(key: str) -> str:
+    """The unit a snake_case key names by its suffix (``lift_stroke_m`` -> ``m``); ``""`` when it names none.
+
+    Counts such as ``vector_n`` or ``samples`` have no unit; a trailing ``_range`` is skipped.
+    """
+    k = key.removesuffix("_range")
+    for suffix, unit in _UNIT_SUFFIXES:
+        if k.endswith(suffix):
+            return unit
+    return ""
 
 
 def print_json(data: Any) -> None:
-    """Print one JSON document to stdout."""
+    """Print one JSON document to stdout (full float precision; non-finite numbers as null)."""
     sys.stdout.write(json.dumps(to_jsonable(data), indent=2) + "\n")
 
 
-def print_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
-    """Print a rich table to stdout."""
-    from rich.console import Console
-    from rich.table import Table
+def fmt(v: Any, unit: str = "") -> str:
+    """Format a value for a table cell: numbers to :data:`SIGNIFICANT_DIGITS`, ``unit`` appended to numbers."""
+    if v is None:
+        return "n/a"
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (list, tuple, np.ndarray)):
+        text = "[" + ", ".join(fmt(x) for x in v) + "]"
+    elif isinstance(v, (int, np.integer)):
+        text = str(int(v))
+    elif isinstance(v, (float, np.floating)):
+        text = f"{float(v):.{SIGNIFICANT_DIGITS}g}" if math.isfinite(v) else ("n/a" if math.isnan(v) else str(v))
+    else:
+        return str(v)
+    return f"{text} {unit}" if unit and text != "n/a" else text
 
-    table = Table(title=title)
-    for col in columns:
-        table.add_column(col)
-    for row in rows:
-        table.add_row(*[fmt(v) for v in row])
-    Console().print(table)
+
+def _is_number(v: Any) -> bool:
+    return v is None or (isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)))
 
 
-def fmt(v: Any) -> str:
-    """Format a value for a table cell."""
-    if isinstance(v, (float, np.floating)):
-        return f"{v:.6g}"
-    return str(v)
+def _plain(title: str, columns: Sequence[str], cells: list[list[str]], numeric: list[bool], header: bool) -> str:
+    """Aligned text, one line per row, nothing wrapped or cut (lines are as long as their cells)."""
+    head = [list(columns)] if header else []
+    widths = [max(len(r[i]) for r in head + cells) if head + cells else 0 for i in range(len(columns))]
+
+    def line(row: Sequence[str]) -> str:
+        parts = [c.rjust(w) if num else c.ljust(w) for c, w, num in zip(row, widths, numeric, strict=True)]
+        return "  ".join(parts).rstrip()
+
+    out = [title] if title else []
+    if header:
+        # the rule under a long last text column stops with its header, not with its longest cell
+        rule = [w if i < len(widths) - 1 or numeric[-1] else len(columns[-1]) for i, w in enumerate(widths)]
+        out += [line(columns), "  ".join("-" * w for w in rule)]
+    out += [line(r) for r in cells]
+    return "\n".join(out) + "\n"
+
+
+#: a word longer than this may be folded across lines in a text column other than the first (never cut)
+_FOLD_AT = 16
+
+
+def _fit_widths(natural: list[int], least: list[int], room: int) -> list[int]:
+    """Column widths within ``room``: the widest columns give way first, none below its ``least``.
+
+    Water filling: the largest cap ``c`` with ``sum(min(natural, max(least, c))) <= room``; when even the
+    ``least`` widths do not fit they are returned (the caller widens the console instead of cutting).
+    """
+    if sum(natural) <= room:
+        return natural
+    lo, hi = 0, max(natural)
+    while lo < hi:  # bisection on the integer cap
+        mid = (lo + hi + 1) // 2
+        if sum(min(n, max(m, mid)) for n, m in zip(natural, least, strict=True)) <= room:
+            lo = mid
+        else:
+            hi = mid - 1
+    return [min(n, max(m, lo)) for n, m in zip(natural, least, strict=True)]
+
+
+def _rich(title: str, columns: Sequence[str], cells: list[list[str]], numeric: list[bool], header: bool,
+          width: int | None, file: TextIO) -> None:
+    """A rich table whose columns are sized here, so that rich never has to cut a cell to fit."""
+    rows = ([list(columns)] if header else []) + cells
+    natural = [max(len(r[i]) for r in rows) for i in range(len(columns))]
+    # a number keeps its width; the first column (the key a reader looks for) wraps between words only;
+    # other text wraps between words and folds a word longer than _FOLD_AT characters
+    words = [max([len(w) for r in rows for w in r[i].split()] or [1]) for i in range(len(columns))]
+    least = [n if num else (w if i == 0 else min(w, _FOLD_AT))
+             for i, (n, w, num) in enumerate(zip(natural, words, numeric, strict=True))]
+    console = Console(file=file, width=width, force_terminal=True, highlight=False)
+    frame = 3 * len(columns) - 3  # one separator and two padding spaces between columns, none at the edges
+    widths = _fit_widths(natural, least, console.width - frame)
+    if sum(widths) + frame > console.width:
+        console = Console(file=file, width=sum(widths) + frame, force_terminal=True, highlight=False)
+    table = Table(show_header=header,
+                  box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False)
+    for col, num, w in zip(columns, numeric, widths, strict=True):
+        # Text, not markup: a header "x [m]" would lose its unit to rich's [style] tags
+        table.add_column(Text(col), justify="right" if num else "left", width=w, no_wrap=num, overflow="fold")
+    for row in cells:
+        table.add_row(*[Text(c) for c in row])
+    if title:  # above the table, not as its title: a title is wrapped to the table's width
+        console.print(Text(title, style="bold"))
+    console.print(table)
+
+
+def render_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]], *, terminal: bool,
+                 width: int | None = None, file: TextIO | None = None, vertical: bool | None = None) -> None:
+    """Write a table to ``file`` (default stdout): rich for a terminal, plain text otherwise.
+
+    ``vertical`` (default: when there is exactly one row of more than two columns) prints the row as
+    ``column  value`` lines without a header.
+    """
+    rows = [list(r) for r in rows]
+    if vertical is None:
+        vertical = len(rows) == 1 and len(columns) > 2
+    if vertical:
+        rows = [[c, v] for r in rows for c, v in zip(columns, r, strict=True)]
+        columns = ["field", "value"]
+    _render(title, columns, rows, header=not vertical, terminal=terminal, width=width, file=file)
+
+
+def _render(title: str, columns: Sequence[str], rows: list[list[Any]], *, header: bool, terminal: bool,
+            width: int | None, file: TextIO | None) -> None:
+    file = sys.stdout if file is None else file
+    numeric = [bool(rows) and all(_is_number(r[i]) for r in rows) for i in range(len(columns))]
+    cells = [[fmt(v) for v in r] for r in rows]
+    if terminal:
+        _rich(title, columns, cells, numeric, header, width, file)
+    else:
+        file.write(_plain(title, columns, cells, numeric, header))
+
+
+def print_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[Any]], *,
+                vertical: bool | None = None) -> None:
+    """Print a table to stdout (see :func:`render_table`); one row of more than two columns prints vertically."""
+    render_table(title, columns, rows, terminal=sys.stdout.isatty(), vertical=vertical)
+
+
+def print_record(title: str, record: Mapping[str, Any] | Iterable[tuple[str, Any, str]], *,
+                 terminal: bool | None = None, width: int | None = None, file: TextIO | None = None) -> None:
+    """Print one record as ``field  value unit`` lines (no header).
+
+    ``record`` is a mapping (the unit is read from each key's suffix, see :func:`unit_of`) or
+    ``(label, value, unit)`` triples.
+    """
+    items = [(k, v, unit_of(k)) for k, v in record.items()] if isinstance(record, Mapping) else list(record)
+    rows = [[label, fmt(v, unit)] for label, v, unit in items]
+    _render(title, ["field", "value"], rows, header=False,
+            terminal=sys.stdout.isatty() if terminal is None else terminal, width=width, file=file)
 
 
 def emit(data: Any, as_json: bool, human: Callable[[], None]) -> None:

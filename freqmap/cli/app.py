@@ -1,17 +1,28 @@
 """freqmap command line. Thin: every command lives in ``freqmap.cli.<area>``.
 
-Conventions for every command: human-readable rich tables by default, ``--json`` for one JSON document
-on stdout; exit code 0 on success, 2 with a one-line ``error: ...`` on stderr for bad input.
+Conventions for every command: tables by default (plain text when stdout is not a terminal), ``--json`` for
+one JSON document on stdout; exit code 0 on success, 2 with a one-line ``error: ...`` on stderr for bad input
+and bad usage alike (usage errors add one ``hint:`` line), 130 on Ctrl-C.
 """
 
 from __future__ import annotations
 
 import importlib
 import sys
+import typing
+from collections.abc import Iterator, Sequence
 
 import typer
+from typer.core import TyperGroup
 
 from freqmap.errors import FreqmapError
+
+try:  # typer >= 0.26 carries its own copy of click
+    from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+except ImportError:  # pragma: no cover - older typer runs on click itself
+    from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+
+__all__ = ["COMMAND_MODULES", "app", "build_cli", "walk_commands"]
 
 _app = typer.Typer(
     name="freqmap",
@@ -19,6 +30,8 @@ _app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # plain help: rich markup would read the units in brackets ("[m]", "[kg]") as style tags and drop them
+    rich_markup_mode=None,
 )
 
 # One module per area; each defines register(app). Add a line here for a new area.
@@ -35,29 +48,79 @@ COMMAND_MODULES = [
 for _name in COMMAND_MODULES:
     importlib.import_module(_name).register(_app)
 
+INTERRUPTED = ("interrupted: the work finished so far is on disk; `freqmap run` and `freqmap sweep` continue it "
+               "with --resume")
 
-def app() -> None:
-    """Console-script entry point: run the typer app, turning FreqmapError into a one-line error."""
+
+def walk_commands(cmd, path: tuple[str, ...] = ("freqmap",)) -> Iterator[tuple[tuple[str, ...], object]]:
+    """Every command and group below ``cmd`` (itself first) with its command path, e.g. ``("freqmap", "bench")``."""
+    yield path, cmd
+    if isinstance(cmd, TyperGroup):
+        for name, sub in cmd.commands.items():
+            yield from walk_commands(sub, (*path, name))
+
+
+def _element_metavar(param) -> str | None:
+    """``<str>`` for a repeatable option and ``<float> <float>`` for a pair, instead of typer's ``<list[str]>``
+    and ``<float,float>`` (which read as one value written as a Python list or a comma list)."""
+    desc = getattr(param, "type_descriptor", None)  # typer >= 0.26; older typer prints click's TEXT, FLOAT
+    if desc is None or param.param_type_name != "option" or param.metavar is not None:
+        return None
+    args = typing.get_args(desc.annotation)
+    if getattr(param, "multiple", False) and len(args) == 1:
+        return f"<{_type_name(args[0])}>"
+    if param.nargs > 1 and len(args) == param.nargs:
+        return " ".join(f"<{_type_name(a)}>" for a in args)
+    return None
+
+
+def _type_name(annotation) -> str:
+    return annotation.__name__.lower() if isinstance(annotation, type) else str(annotation)
+
+
+def build_cli():
+    """The click command tree of the freqmap app, with plain help and value-only metavars on every command."""
+    cli = typer.main.get_command(_app)
+    for _path, cmd in walk_commands(cli):
+        # sub-apps (bench) are separate typer.Typer objects with their own markup mode
+        cmd.rich_markup_mode = None
+        for param in cmd.params:
+            metavar = _element_metavar(param)
+            if metavar is not None:
+                param.metavar = metavar
+    return cli
+
+
+def _usage_error(exc: UsageError) -> int:
+    """One ``error:`` line and one ``hint:`` line on stderr (click prints Usage / Try / Error)."""
+    message = " ".join(exc.format_message().split())
+    path = exc.ctx.command_path if exc.ctx is not None else "freqmap"
+    sys.stderr.write(f"error: {message}\nhint: {path} --help\n")
+    return exc.exit_code
+
+
+def app(argv: Sequence[str] | None = None) -> None:
+    """Console-script entry point: run the commands; errors of every kind end as one ``error:`` line."""
     try:
-        rc = _app(standalone_mode=False)  # returns the code of typer.Exit / Ctrl-C (130) instead of exiting
+        rc = build_cli().main(args=argv, prog_name="freqmap", standalone_mode=False)
     except FreqmapError as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(2)
+    except NoArgsIsHelpError as exc:  # `freqmap` or `freqmap bench` alone: the help, as a usage error
+        sys.stdout.write(exc.format_message() + "\n")
+        sys.exit(exc.exit_code)
+    except UsageError as exc:
+        sys.exit(_usage_error(exc))
+    except ClickException as exc:
+        sys.stderr.write(f"error: {' '.join(exc.format_message().split())}\n")
+        sys.exit(exc.exit_code)
     except (typer.Exit, SystemExit) as exc:  # pragma: no cover - normal exits
         code = getattr(exc, "exit_code", getattr(exc, "code", 0))
         sys.exit(code or 0)
-    except Exception as exc:
-        # usage errors of the (vendored) click inside typer: print usage/help and exit with their code
-        show, code = getattr(exc, "show", None), getattr(exc, "exit_code", None)
-        if callable(show) and isinstance(code, int):
-            show()
-            sys.exit(code)
-        if type(exc).__name__ == "Abort":
-            sys.stderr.write("aborted\n")
-            sys.exit(130)
-        raise
+    except typer.Abort:
+        sys.stderr.write("aborted\n")
+        sys.exit(130)
     if isinstance(rc, int) and not isinstance(rc, bool) and rc != 0:
         if rc == 130:
-            sys.stderr.write("interrupted: the work finished so far is on disk; `freqmap run` and `freqmap sweep` "
-                             "continue it with --resume\n")
+            sys.stderr.write(INTERRUPTED + "\n")
         sys.exit(rc)
