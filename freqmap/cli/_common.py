@@ -13,9 +13,10 @@ import json
 import math
 import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from typing import Any, TextIO
+from typing import Annotated, Any, TextIO
 
 import numpy as np
+import typer
 from rich import box
 from rich.console import Console
 from rich.table import Table
@@ -23,8 +24,12 @@ from rich.text import Text
 
 from freqmap._io import to_jsonable
 
-__all__ = ["SIGNIFICANT_DIGITS", "emit", "fmt", "print_json", "print_record", "print_table", "render_table",
+__all__ = ["JSON_HELP", "SIGNIFICANT_DIGITS", "JsonFlag", "emit", "fmt", "print_json", "print_record", "print_table", "render_table",
            "to_jsonable", "unit_of"]
+
+JSON_HELP = "Print one JSON document (full precision) instead of tables."
+#: the ``--json`` flag every command takes
+JsonFlag = Annotated[bool, typer.Option("--json", help=JSON_HELP)]
 
 #: digits shown in tables: resolves 0.1 mHz at 1 Hz and 1 Pa at 10 kPa; --json keeps every digit
 SIGNIFICANT_DIGITS = 5

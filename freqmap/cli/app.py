@@ -8,6 +8,7 @@ and bad usage alike (usage errors add one ``hint:`` line), 130 on Ctrl-C.
 from __future__ import annotations
 
 import importlib
+import inspect
 import sys
 import typing
 from collections.abc import Iterator, Sequence
@@ -84,11 +85,20 @@ def build_cli():
     for _path, cmd in walk_commands(cli):
         # sub-apps (bench) are separate typer.Typer objects with their own markup mode
         cmd.rich_markup_mode = None
+        if cmd.help and not cmd.short_help:
+            # the whole first sentence in command lists (click cuts it at the width with "...")
+            cmd.short_help = _first_sentence(cmd.help)
         for param in cmd.params:
             metavar = _element_metavar(param)
             if metavar is not None:
                 param.metavar = metavar
     return cli
+
+
+def _first_sentence(text: str) -> str:
+    paragraph = " ".join(inspect.cleandoc(text).split("\n\n")[0].split())
+    head, dot, _rest = paragraph.partition(". ")
+    return head + dot.strip()
 
 
 def _usage_error(exc: UsageError) -> int:

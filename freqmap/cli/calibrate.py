@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from freqmap.cli._common import emit, print_table
+from freqmap.cli._common import JsonFlag, emit, print_table
 
 
 def _parse_bounds(items: list[str] | None) -> dict[str, tuple[float, float]]:
@@ -76,7 +76,8 @@ def calibrate_cmd(
                                          "'all', 'file' (keep the variant's) or a comma list of both,piston,rod.")] = "all",
     holdout_mass: Annotated[list[float] | None, typer.Option("--holdout-mass", help="Tip mass [kg] held out for "
                                                              "validation (repeat); default the middle mass.")] = None,
-    bounds: Annotated[list[str] | None, typer.Option("--bounds", help="PATH=LO:HI overriding a plausible range.")] = None,
+    bounds: Annotated[list[str] | None, typer.Option("--bounds", help="PATH=LO:HI overriding a plausible range, "
+                                                      "in the figure's own unit (repeat).")] = None,
     reference: Annotated[Path | None, typer.Option("--reference", help="Reference eigendata (default thesis Appendix A).")] = None,
     reference_crane: Annotated[str | None, typer.Option("--reference-crane", help="Crane key in the reference file.")] = None,
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Calibrated variant to write (default "
@@ -88,12 +89,12 @@ def calibrate_cmd(
     f_scale_hz: Annotated[float, typer.Option("--f-scale-hz", help="Scale of the robust loss [Hz].")] = 0.03,
     max_nfev: Annotated[int, typer.Option("--max-nfev", min=2, help="Residual evaluations per fit stage.")] = 40,
     no_progress: Annotated[bool, typer.Option("--no-progress", help="No progress display.")] = False,
-    as_json: Annotated[bool, typer.Option("--json")] = False,
+    as_json: JsonFlag = False,
 ) -> None:
     """Fit variant figures to reference f1 data; compare trapped-chamber options; validate on held-out masses."""
     import numpy as np
 
-    from freqmap.calibration import calibrate as cal
+    from freqmap import calibration as cal
     from freqmap.errors import ValidationError
     from freqmap.paths import CRANES_DIR
     from freqmap.variants import TRAPPED_CHOICES, crane_path, load_crane
@@ -132,7 +133,7 @@ def calibrate_cmd(
         pr.stage(f"{variant.name}: prior")
         prior_f = pool.evaluate([{}])[0]["f1_hz"]
         prior_r = prior_f - ref["f1_hz"].to_numpy()
-        prior_metrics = cal._stats(prior_r)
+        prior_metrics = cal.residual_stats(prior_r)
         prior_metrics["n_failed"] = int((~np.isfinite(prior_r)).sum())
         if len(choices) > 1:
             pr.stage(f"{variant.name}: trapped chambers {choices}")
@@ -192,7 +193,7 @@ def calibrate_cmd(
                       f["residual_hz"], f["reason"]] for f in best.flagged])
         if best.failed:
             print_table(f"failed in the model: {len(best.failed)} (excluded)", ["X [m]", "Y [m]", "m [kg]", "error"],
-                        [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["error"][:100]] for f in best.failed])
+                        [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["error"]] for f in best.failed])
         if written:
             typer.echo(f"wrote {written}")
         typer.echo(f"wrote {files['report']} (+ {', '.join(Path(i).name for i in files['images'])})")

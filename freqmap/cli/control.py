@@ -8,7 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from freqmap.cli._common import emit, print_table
+from freqmap.cli._common import JsonFlag, emit, print_record
 from freqmap.errors import ValidationError
 
 #: Columns of a controller log. ``tip_mass_kg`` may replace the two pressures (bypasses the estimator).
@@ -136,12 +136,13 @@ def register(app: typer.Typer) -> None:
         output: Annotated[Path, typer.Option("-o", "--output", help="CSV to write.")],
         crane: Annotated[str | None, typer.Option("--crane", help="Variant name or TOML; default: the "
                                                   "coefficient file's crane.")] = None,
-        tuning: Annotated[float, typer.Option("--tuning", help="Filter frequency / f1.")] = 0.25,
-        zeta: Annotated[float, typer.Option("--zeta", help="Filter damping ratio.")] = 0.95,
+        tuning: Annotated[float, typer.Option("--tuning", help="Filter frequency as a fraction of f1 [-].")] = 0.25,
+        zeta: Annotated[float, typer.Option("--zeta", help="Filter damping ratio [-].")] = 0.95,
         no_damping: Annotated[bool, typer.Option("--no-damping", help="Disable semi-active damping.")] = False,
-        damping_gain: Annotated[float, typer.Option("--damping-gain")] = 1.0,
+        damping_gain: Annotated[float, typer.Option("--damping-gain", help="Semi-active damping gain, eq. 3.61 "
+                                                    "[-] (test drives: 1 and 2).")] = 1.0,
         plot: Annotated[Path | None, typer.Option("--plot", help="PNG with commands, f1 and mass.")] = None,
-        as_json: Annotated[bool, typer.Option("--json")] = False,
+        as_json: JsonFlag = False,
     ) -> None:
         """Run the adaptive filter (with payload estimate and damping) over a log; write the commands."""
         from freqmap.fit import load_coeffs
@@ -160,6 +161,4 @@ def register(app: typer.Typer) -> None:
                    "tip_mass_kg_range": [float(out["tip_mass_estimate_kg"].min()),
                                          float(out["tip_mass_estimate_kg"].max())],
                    "clamped_samples": int(out["clamped"].sum()), "holding_samples": int(out["holding"].sum())}
-        emit(summary, as_json, lambda: print_table(
-            f"freqmap filter: {log} -> {output}", ["quantity", "value"],
-            [(k, v) for k, v in summary.items()]))
+        emit(summary, as_json, lambda: print_record(f"freqmap filter: {log} -> {output}", summary))

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import typer
 
-from freqmap.cli._common import emit, print_table
+from freqmap.cli._common import JSON_HELP, emit, fmt, print_record, print_table
 
 CraneArg = typer.Argument(..., help="Registered crane name (see `freqmap cranes`) or path to a TOML file.")
-JSON = typer.Option(False, "--json", help="Print one JSON document instead of tables.")
+JSON = typer.Option(False, "--json", help=JSON_HELP)
 
 
 def register(app: typer.Typer) -> None:
@@ -82,15 +82,15 @@ def register(app: typer.Typer) -> None:
         }
 
         def human() -> None:
-            print_table(f"{c.name} at X = {lift_stroke} m, Y = {jib_stroke} m, s_E = {extension} m",
-                        ["quantity", "value", "unit"],
-                        [("lift angle", data["lift_angle_deg"], "deg"), ("jib angle (rel. lift boom)",
-                                                                         data["jib_angle_deg"], "deg"),
-                         ("jib angle (absolute)", data["jib_absolute_angle_deg"], "deg"),
-                         ("tip x", data["tip_position_m"][0], "m"), ("tip y", data["tip_position_m"][1], "m"),
-                         ("lift-cylinder moment arm", data["lift_moment_arm_m"], "m"),
-                         ("force transmission angle beta", data["lift_transmission_angle_deg"], "deg"),
-                         ("in workspace", "yes" if ok else f"no: {data['workspace_note']}", "")])
+            print_record(f"{c.name} at X = {fmt(lift_stroke, 'm')}, Y = {fmt(jib_stroke, 'm')}, "
+                         f"s_E = {fmt(extension, 'm')}",
+                         [("lift angle", data["lift_angle_deg"], "deg"),
+                          ("jib angle (rel. lift boom)", data["jib_angle_deg"], "deg"),
+                          ("jib angle (absolute)", data["jib_absolute_angle_deg"], "deg"),
+                          ("tip x", data["tip_position_m"][0], "m"), ("tip y", data["tip_position_m"][1], "m"),
+                          ("lift-cylinder moment arm", data["lift_moment_arm_m"], "m"),
+                          ("force transmission angle beta", data["lift_transmission_angle_deg"], "deg"),
+                          ("in workspace", "yes" if ok else f"no: {data['workspace_note']}", "")])
             print_table("joint and CM positions (global frame)", ["point", "x [m]", "y [m]"],
                         [(k, v[0], v[1]) for k, v in data["points_m"].items()])
 
@@ -98,12 +98,8 @@ def register(app: typer.Typer) -> None:
 
 
 def _rng(r: list) -> str:
-    return f"{r[0]:g} .. {r[1]:g}"
+    return f"{fmt(r[0])} .. {fmt(r[1])}"
 
 
 def _val(v) -> str:
-    if isinstance(v, list):
-        return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return str(v)
+    return fmt(v)

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from freqmap.cli._common import emit, print_table
+from freqmap.cli._common import JsonFlag, emit, print_record, print_table
 from freqmap.errors import UnknownNameError, ValidationError
 
 EXPORT_FORMATS = ("c-header",)
@@ -73,8 +73,10 @@ def fit_cmd(
     eigendata: Annotated[Path, typer.Argument(help="Tidy eigendata table (CSV or Parquet).")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Coefficient file to write.")] = None,
     crane: Annotated[str | None, typer.Option("--crane", help="Crane to fit if the table holds several.")] = None,
-    stage1_basis: Annotated[str, typer.Option("--stage1-basis")] = "thesis-quadratic",
-    stage2_basis: Annotated[str, typer.Option("--stage2-basis")] = "thesis",
+    stage1_basis: Annotated[str, typer.Option("--stage1-basis", help="Stage-1 basis over the strokes: "
+                                              "thesis-quadratic (eq. 3.16), linear or cubic.")] = "thesis-quadratic",
+    stage2_basis: Annotated[str, typer.Option("--stage2-basis", help="Stage-2 basis over the mass: thesis "
+                                              "(eq. 3.18), inverse-sqrt, inverse or quadratic.")] = "thesis",
     mass_offset_kg: Annotated[float | None, typer.Option("--mass-offset-kg", help="m_e = m + offset [kg].")] = None,
     extension_slope: Annotated[
         float | None, typer.Option("--extension-slope-hz-per-m", help="k_E if no extension data [Hz/m].")
@@ -87,13 +89,14 @@ def fit_cmd(
         tuple[float, float] | None,
         typer.Option("--extension-range", help="LO HI validity range of the extension stroke [m]."),
     ] = None,
-    exclude_glitches: Annotated[bool, typer.Option("--exclude-glitches")] = False,
+    exclude_glitches: Annotated[bool, typer.Option("--exclude-glitches", help="Leave the flagged glitch points "
+                                                   "out of the fit.")] = False,
     variant: Annotated[
         str | None,
         typer.Option("--variant", help="Crane variant (name or TOML) for the extension ranges; "
                      "defaults to --crane when that is a registered variant."),
     ] = None,
-    as_json: Annotated[bool, typer.Option("--json")] = False,
+    as_json: JsonFlag = False,
 ) -> None:
     """Fit the two-stage frequency surface and print its error table and glitch list.
 
@@ -133,7 +136,7 @@ def eval_cmd(
     jib_stroke: Annotated[float, typer.Option("--jib-stroke", help="Jib cylinder stroke [m].")],
     mass: Annotated[float, typer.Option("--mass", help="Total tip mass, gripper + rotator + payload [kg].")],
     extension: Annotated[float, typer.Option("--extension", help="Extension stroke [m].")] = 0.0,
-    as_json: Annotated[bool, typer.Option("--json")] = False,
+    as_json: JsonFlag = False,
 ) -> None:
     """Evaluate f1 [Hz] at one operating point (inputs outside the validity box are clamped)."""
     from freqmap.fit import load_coeffs
@@ -154,13 +157,13 @@ def eval_cmd(
         "clamped": fm.last_clamped,
         "floored": fm.last_floored,
     }
-    emit(out, as_json, lambda: print_table(f"{fm.crane}: lowest natural frequency", list(out), [list(out.values())]))
+    emit(out, as_json, lambda: print_record(f"{fm.crane}: lowest natural frequency", out))
 
 
 def export_cmd(
     coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-1 JSON).")],
     fmt: Annotated[str, typer.Option("--format", help="Export format: c-header.")] = "c-header",
-    output: Annotated[Path | None, typer.Option("-o", "--output")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="File to write (default: stdout).")] = None,
 ) -> None:
     """Export a coefficient file (C99 header); stdout without -o."""
     from freqmap.fit import export_c_header, load_coeffs

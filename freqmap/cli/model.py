@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from freqmap.cli._common import emit, print_table
+from freqmap.cli._common import JSON_HELP, emit, print_table
 
 
 def _plot(result, model, path: Path) -> None:
@@ -47,15 +47,18 @@ def _plot(result, model, path: Path) -> None:
 def register(app: typer.Typer) -> None:
     @app.command("linearize")
     def linearize_cmd(
-        crane: str = typer.Argument(..., help="crane variant name or TOML path"),
-        lift_stroke: float = typer.Option(..., "--lift-stroke", help="lift cylinder stroke X [m]"),
-        jib_stroke: float = typer.Option(..., "--jib-stroke", help="jib cylinder stroke Y [m]"),
-        extension: float = typer.Option(0.0, "--extension", help="extension s_E [m]"),
-        mass: float = typer.Option(None, "--mass", help="total tip mass (gripper + rotator + payload) [kg]"),
-        modes: int = typer.Option(6, "--modes", min=1, help="number of modes shown"),
-        elements: int = typer.Option(None, "--elements", min=1, help="elements per boom (default: Fidelity)"),
-        as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout"),
-        plot: Annotated[Path | None, typer.Option("--plot", help="write the static pose and the f1 mode shape (PNG)")] = None,
+        crane: str = typer.Argument(..., help="Registered crane name (see `freqmap cranes`) or path to a TOML file."),
+        lift_stroke: float = typer.Option(..., "--lift-stroke", help="Lift cylinder stroke X [m]."),
+        jib_stroke: float = typer.Option(..., "--jib-stroke", help="Jib cylinder stroke Y [m]."),
+        extension: float = typer.Option(0.0, "--extension", help="Extension s_E [m]."),
+        mass: float = typer.Option(None, "--mass", help="Total tip mass, gripper + rotator + payload [kg] "
+                                   "(default: gripper and rotator only)."),
+        modes: int = typer.Option(6, "--modes", min=1, help="Number of modes shown."),
+        elements: int = typer.Option(None, "--elements", min=1, help="Beam elements per boom (default: the "
+                                     "model's standard fidelity)."),
+        as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
+        plot: Annotated[Path | None, typer.Option("--plot", help="Write the static pose and the f1 mode shape "
+                                                  "(PNG file).")] = None,
     ) -> None:
         """Static equilibrium and eigenfrequencies [Hz] of CRANE at one operating point."""
         from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from freqmap.cli._common import emit, print_table
+from freqmap.cli._common import JsonFlag, emit, print_table
 
 SpecArg = Annotated[Path, typer.Argument(help="Pipeline spec, e.g. pipelines/tj71f72.toml.")]
 ResumeOpt = Annotated[bool, typer.Option("--resume", help="Continue an interrupted sweep (same grid hash).")]
@@ -18,12 +18,13 @@ SchedOpt = Annotated[str | None, typer.Option("--scheduler", help="Dask schedule
 OutOpt = Annotated[Path | None, typer.Option("--out", help="Output directory (default: the spec's out_dir).")]
 EvalOpt = Annotated[str | None, typer.Option("--evaluator", help="Override model.evaluator: exudyn, analytic, module:factory.")]
 NoProgOpt = Annotated[bool, typer.Option("--no-progress", help="No progress bar.")]
-JsonOpt = Annotated[bool, typer.Option("--json")]
+JsonOpt = JsonFlag
 
 
 def _load(spec: Path, evaluator: str | None):
     from freqmap.errors import ValidationError
-    from freqmap.sweep import EVALUATORS, load_spec
+    from freqmap.pipeline import load_spec
+    from freqmap.sweep import EVALUATORS
 
     s = load_spec(spec)
     if evaluator is not None:
@@ -46,7 +47,7 @@ def _print_sweep(s: dict) -> None:
     if s.get("failed_points"):
         print_table("failed points (first 20)", ["point", "X [m]", "Y [m]", "s_E [m]", "m [kg]", "error"],
                     [[f["point_id"], f["lift_stroke_m"], f["jib_stroke_m"], f["extension_m"], f["tip_mass_kg"],
-                      f["error"][:100]] for f in s["failed_points"][:20]])
+                      f["error"]] for f in s["failed_points"][:20]])
     typer.echo(f"wrote {s['eigendata']}")
 
 
@@ -66,7 +67,7 @@ def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fals
             dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
             no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
     """Sweep -> fit -> eigendata.parquet, coeffs.json, coeffs.h and report.md with plots."""
-    from freqmap.sweep import run_pipeline
+    from freqmap.pipeline import run_pipeline
 
     s = _load(spec, evaluator)
     r = run_pipeline(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
