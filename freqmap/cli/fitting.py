@@ -22,11 +22,11 @@ def _range(v) -> tuple[float, float] | None:
 def _print_fit(d: dict, out: Path | None) -> None:
     e = d["fit_errors"]
     rows = [
-        (p["tip_mass_kg"], p["count"], p["min_hz"], p["max_hz"], p["rms_hz"], "n/a" if p["cv_rms_hz"] is None else p["cv_rms_hz"])
+        (p["tip_mass_kg"], p["count"], p["min_hz"], p["max_hz"], p["rms_hz"], p["cv_rms_hz"])  # None prints as n/a
         for p in e["per_mass"]
     ]
     o = e["overall"]
-    rows.append(("all", o["count"], o["min_hz"], o["max_hz"], o["rms_hz"], "n/a" if e["cv_rms_hz"] is None else e["cv_rms_hz"]))
+    rows.append(("all", o["count"], o["min_hz"], o["max_hz"], o["rms_hz"], e["cv_rms_hz"]))
     print_table(
         f"{d['crane']}: fit error, residual = fitted - simulated [Hz] "
         f"(stage 1 {d['stage1_basis']['name']}, stage 2 {d['stage2_basis']['name']}, m_offset {d['m_offset_kg']:g} kg)",
