@@ -2,25 +2,15 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from freqmap.bench.runtime import bench_runtime
 from freqmap.cli._common import emit, print_table
 
 bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True)
-
-
-def _patu_map():
-    from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata, sha256_file
-    from freqmap.paths import REFERENCE_DIR
-    from freqmap.runtime import FrequencyMap
-
-    path = REFERENCE_DIR / "thesis_appendix_a.csv"
-    res = fit_surface(read_eigendata(path), crane="patu655")
-    return FrequencyMap.from_dict(coeffs_from_fit(res, source_sha256=sha256_file(path), source_name=path.name))
 
 
 @bench_app.command("runtime")
@@ -31,64 +21,9 @@ def runtime_cmd(
     repeat: Annotated[int, typer.Option("--repeat", min=1)] = 5,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
-    """Time the scalar and vectorised runtime evaluation of f1."""
-    import numpy as np
-
-    from freqmap.fit import load_coeffs
-    from freqmap.runtime import FrequencyMap
-
-    fm = FrequencyMap.from_dict(load_coeffs(coeffs)) if coeffs else _patu_map()
-    (xl, xh), (yl, yh), (ml, mh) = (fm.box[k] for k in ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg"))
-    rng = np.random.default_rng(0)
-    xs, ys, ms = rng.uniform(xl, xh, n_vector), rng.uniform(yl, yh, n_vector), rng.uniform(ml, mh, n_vector)
-    f = fm.lowest_frequency_hz_scalar
-    pts = list(zip(xs[:1000].tolist(), ys[:1000].tolist(), ms[:1000].tolist(), strict=True))
-    best_s = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for i in range(n_scalar):
-            x, y, m = pts[i % 1000]
-            f(x, y, m)
-        best_s = min(best_s, (time.perf_counter() - t0) / n_scalar)
-    fm.lowest_frequency_hz(xs, ys, ms)
-    best_v = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fm.lowest_frequency_hz(xs, ys, ms)
-        best_v = min(best_v, time.perf_counter() - t0)
-    out = {
-        "crane": fm.crane,
-        "scalar_us_per_call": best_s * 1e6,
-        "scalar_evals_per_s": 1.0 / best_s,
-        "vector_n": n_vector,
-        "vector_evals_per_s": n_vector / best_v,
-    }
-    out.update(_controller_bench(fm, repeat))
+    """Time the scalar and vectorised runtime evaluation of f1, the filter blocks and a controller step."""
+    out = bench_runtime(coeffs, n_scalar=n_scalar, n_vector=n_vector, repeat=repeat)
     emit(out, as_json, lambda: print_table("runtime benchmark (best of repeats)", list(out), [list(out.values())]))
-
-
-def _controller_bench(fm, repeat: int, n: int = 20_000, sample_time_s: float = 0.001) -> dict:
-    """Microseconds per adaptive-filter step and per full controller step (estimator + map + filters + damping)."""
-    from freqmap.runtime import Controller, bench_filter_step
-    from freqmap.variants import available_cranes, load_crane
-
-    blocks = bench_filter_step(n=n, repeats=repeat, sample_time_s=sample_time_s)
-    res = {k: v for k, v in blocks.items() if k.endswith("_us")}
-    if fm.crane not in available_cranes():
-        return res
-    crane = load_crane(fm.crane)
-    ctl = Controller(fm, crane, sample_time_s)
-    x0 = sum(fm.box["lift_stroke_m"]) / 2
-    y0 = sum(fm.box["jib_stroke_m"]) / 2
-    p_a = 1.2e5 / crane.lift_cylinder.piston_area_m2
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for k in range(n):
-            ctl.step(1.0, 0.5, x0 + 1e-7 * k, y0, 0.0, p_a, 1e5)
-        best = min(best, (time.perf_counter() - t0) / n)
-    res["controller_step_us"] = best * 1e6
-    return res
 
 
 @bench_app.command("model")

@@ -1,39 +1,111 @@
-"""What goes onto a controller: numpy and the standard library only."""
+"""What goes onto a controller: numpy and the standard library only (plus ``freqmap.errors``, ``freqmap._checks``).
+
+Modules: ``frequency_map`` (evaluate a coefficient file, eq. 3.22-3.23), ``lowpass`` (the adaptive
+second-order filter, eq. 3.12, 3.26-3.28), ``first_order`` (eq. 3.11), ``ramp`` (section 4.2),
+``signals`` (offline helpers), ``damping`` (section 3.3), ``payload`` (section 3.2.4, 4.3),
+``scalar_kinematics`` (the per-sample geometry) and ``controller`` (all of it per sample).
+``filters`` re-exports the four filter modules for older imports.
+"""
 
 from freqmap.runtime.controller import (
     Controller,
+    ControllerOutput,
 )
-from freqmap.runtime.filters import (
-    RAMP_TIME_NORMAL_S,
-    RAMP_TIME_SLOW_S,
-    AdaptiveLowPass2,
+from freqmap.runtime.damping import (
+    DEFAULT_CUTOFF_HZ,
+    GAIN_RECOMMENDED,
+    HighPass2,
+    SemiActiveDamper,
+    highpass_tustin_coefficients,
+)
+from freqmap.runtime.first_order import (
     FirstOrderLowPass,
-    RampLimiter,
-    bench_filter_step,
-    derivatives,
-    simulate,
-    tustin_coefficients,
+    first_order_tustin_coefficients,
 )
 from freqmap.runtime.frequency_map import (
     FrequencyMap,
+)
+from freqmap.runtime.lowpass import (
+    REALISATIONS,
+    TUNING_ALLOWED_OPEN,
+    TUNING_RECOMMENDED,
+    ZETA_RECOMMENDED,
+    AdaptiveLowPass2,
+    tustin_coefficients,
+)
+from freqmap.runtime.payload import (
+    AVERAGE_FORMS,
+    DEFAULT_EFFICIENCY,
+    DEFAULT_MAX_VELOCITY_M_S,
+    VIBRATION_LIMIT_N,
+    PayloadEstimator,
+    RunningAverage,
+    StrokeDifferentiator,
+    VibrationHold,
+    cylinder_force_n,
+    dynamic_tip_mass_kg,
+    static_tip_mass_kg,
+)
+from freqmap.runtime.ramp import (
+    RAMP_TIME_NORMAL_S,
+    RAMP_TIME_SLOW_S,
+    RampLimiter,
 )
 from freqmap.runtime.scalar_kinematics import (
     G_M_S2,
     ScalarGeometry,
 )
+from freqmap.runtime.signals import (
+    Derivatives,
+    derivatives,
+    simulate,
+)
 
 __all__ = [
+    "AVERAGE_FORMS",
     "AdaptiveLowPass2",
     "Controller",
+    "ControllerOutput",
+    "DEFAULT_CUTOFF_HZ",
+    "DEFAULT_EFFICIENCY",
+    "DEFAULT_MAX_VELOCITY_M_S",
+    "Derivatives",
     "FirstOrderLowPass",
     "FrequencyMap",
+    "GAIN_RECOMMENDED",
     "G_M_S2",
+    "HighPass2",
+    "PayloadEstimator",
     "RAMP_TIME_NORMAL_S",
     "RAMP_TIME_SLOW_S",
+    "REALISATIONS",
     "RampLimiter",
+    "RunningAverage",
     "ScalarGeometry",
-    "bench_filter_step",
+    "SemiActiveDamper",
+    "StrokeDifferentiator",
+    "TUNING_ALLOWED_OPEN",
+    "TUNING_RECOMMENDED",
+    "VIBRATION_LIMIT_N",
+    "VibrationHold",
+    "ZETA_RECOMMENDED",
+    "cylinder_force_n",
     "derivatives",
+    "dynamic_tip_mass_kg",
+    "first_order_tustin_coefficients",
+    "highpass_tustin_coefficients",
     "simulate",
+    "static_tip_mass_kg",
     "tustin_coefficients",
 ]
+
+#: names that left the runtime (the controller side runs no benchmarks) -> where they are now
+_MOVED = {"bench_filter_step": "freqmap.bench.runtime"}
+
+
+def __getattr__(name: str):
+    # ImportError, not AttributeError: `from freqmap.runtime import bench_filter_step` would replace an
+    # AttributeError's message with a generic one, and this one names the new path
+    if name in _MOVED:
+        raise ImportError(f"freqmap.runtime.{name} moved to {_MOVED[name]}.{name}; import it from there")
+    raise AttributeError(f"module 'freqmap.runtime' has no attribute {name!r}")

@@ -19,9 +19,11 @@ from __future__ import annotations
 import math
 
 from freqmap.runtime.damping import SemiActiveDamper
-from freqmap.runtime.filters import AdaptiveLowPass2
 from freqmap.runtime.frequency_map import FrequencyMap
+from freqmap.runtime.lowpass import AdaptiveLowPass2
 from freqmap.runtime.payload import PayloadEstimator
+
+__all__ = ["Controller", "ControllerOutput"]
 
 
 class ControllerOutput:
@@ -122,19 +124,3 @@ class Controller:
                            and e0 <= extension_m <= e1)
         return out
 
-
-def bench_controller_step(coeffs_path, crane, n: int = 20000, sample_time_s: float = 0.001) -> dict:
-    """Microseconds per :meth:`Controller.step` with pressures (estimator on) [us]."""
-    import time
-
-    ctl = Controller(coeffs_path, crane, sample_time_s)
-    x0 = sum(crane.lift_cylinder.stroke_range_m) / 2
-    y0 = sum(crane.jib_cylinder.stroke_range_m) / 2
-    a1 = crane.lift_cylinder.piston_area_m2
-    best = math.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for k in range(n):
-            ctl.step(1.0, 0.5, x0 + 1e-6 * k, y0, 0.0, 1.2e5 / a1, 1e5)
-        best = min(best, (time.perf_counter() - t0) / n)
-    return {"controller_step_us": best * 1e6, "n": n}

@@ -36,16 +36,16 @@ import warnings
 
 import numpy as np
 
-from freqmap.errors import ValidationError
-from freqmap.runtime.filters import (
-    TWO_PI,
-    _bad_input,
-    _check_finite,
-    _check_max_omega_h,
-    _check_positive,
-    _check_sample_time,
-    _check_zeta,
+from freqmap._checks import (
+    bad_input,
+    check_finite,
+    check_max_omega_h,
+    check_positive,
+    check_sample_time,
+    check_zeta,
 )
+from freqmap.errors import ValidationError
+from freqmap.runtime.lowpass import TWO_PI
 
 __all__ = ["HighPass2", "SemiActiveDamper", "highpass_tustin_coefficients", "DEFAULT_CUTOFF_HZ", "GAIN_RECOMMENDED"]
 
@@ -77,9 +77,9 @@ def highpass_tustin_coefficients(omega_rad_s: float, zeta: float, sample_time_s:
     b, a : numpy.ndarray
         ``scipy.signal.lfilter`` convention, ``a[0] = 1``.
     """
-    w = _check_positive("omega_rad_s", omega_rad_s, "rad/s")
-    z = _check_zeta(zeta, recommended=None)
-    h = _check_sample_time(sample_time_s)
+    w = check_positive("omega_rad_s", omega_rad_s, "rad/s")
+    z = check_zeta(zeta, recommended=None)
+    h = check_sample_time(sample_time_s)
     ca = 2.0 / h
     ca2 = ca * ca
     b_star = ca2 + w * w + 2.0 * z * w * ca
@@ -118,10 +118,10 @@ class HighPass2:
         max_omega_h: float = 0.5,
         initial_input: float = 0.0,
     ) -> None:
-        self._h = _check_sample_time(sample_time_s)
-        f = _check_positive("cutoff_hz", cutoff_hz, "Hz")
-        z = _check_zeta(zeta, recommended=None)
-        wh_max = _check_max_omega_h(max_omega_h)
+        self._h = check_sample_time(sample_time_s)
+        f = check_positive("cutoff_hz", cutoff_hz, "Hz")
+        z = check_zeta(zeta, recommended=None)
+        wh_max = check_max_omega_h(max_omega_h)
         w = TWO_PI * f
         if w * self._h > wh_max:
             raise ValidationError(
@@ -154,7 +154,7 @@ class HighPass2:
         value : float
             Constant input level [input unit].
         """
-        v = _check_finite("value", value)
+        v = check_finite("value", value)
         self._e1 = v
         self._e2 = v
         self._y1 = 0.0
@@ -163,7 +163,7 @@ class HighPass2:
     def step(self, value: float) -> float:
         """Filter one sample; ``value`` finite [any unit]. Returns the high-passed sample [same unit]."""
         if not _isfinite(value):
-            raise _bad_input("value", value)
+            raise bad_input("value", value)
         e = float(value)
         b0 = self._b0
         # eq. 3.24 form with the high-pass coefficients: b = b0 [1, -2, 1]
@@ -258,25 +258,25 @@ class SemiActiveDamper:
         active_band_v: float = 2.0,
         zeta: float = 0.707,
     ) -> None:
-        self._h = _check_sample_time(sample_time_s)
+        self._h = check_sample_time(sample_time_s)
         self._inv_h = 1.0 / self._h
-        self._a1 = _check_positive("piston_area_m2", piston_area_m2, "m^2")
-        a2 = _check_positive("rod_side_area_m2", rod_side_area_m2, "m^2")
+        self._a1 = check_positive("piston_area_m2", piston_area_m2, "m^2")
+        a2 = check_positive("rod_side_area_m2", rod_side_area_m2, "m^2")
         if a2 > self._a1:
             raise ValidationError(
                 f"rod_side_area_m2 must be in (0, piston_area_m2={self._a1}] (annulus area), got {rod_side_area_m2!r}"
             )
         self._a2 = a2
-        g = _check_finite("gain", gain)
+        g = check_finite("gain", gain)
         if g < 0.0:
             raise ValidationError(f"gain must be >= 0 (recommended 1-2, sections 3.3/4.5), got {gain!r}")
         if not GAIN_RECOMMENDED[0] <= g <= GAIN_RECOMMENDED[1]:
             warnings.warn(f"gain={g} is outside the 1-2 used in the test drives (sections 3.3, 4.5)", stacklevel=2)
         self._gain = g
-        f_hpmax = _check_positive("f_hpmax_n", f_hpmax_n, "N")
+        f_hpmax = check_positive("f_hpmax_n", f_hpmax_n, "N")
         self._scale = -g / f_hpmax  # eq. 3.61 with the extra gain
-        self._sat = _check_positive("saturation_v", saturation_v, "V")
-        band = _check_finite("active_band_v", active_band_v)
+        self._sat = check_positive("saturation_v", saturation_v, "V")
+        band = check_finite("active_band_v", active_band_v)
         if band < 0.0:
             raise ValidationError(f"active_band_v must be >= 0 V, got {active_band_v!r}")
         self._band = band
@@ -330,7 +330,7 @@ class SemiActiveDamper:
                 ("pressure_b_pa", pressure_b_pa),
             ):
                 if not _isfinite(val):
-                    raise _bad_input(name, val)
+                    raise bad_input(name, val)
         x = float(stroke_m)
         force = self._a1 * pressure_a_pa - self._a2 * pressure_b_pa  # eq. 3.58
         if not self._primed:

@@ -19,7 +19,11 @@ import numpy as np
 
 from freqmap.errors import ValidationError
 
+__all__ = ["FrequencyMap", "SCHEMA_MAJOR", "INPUTS"]
+
+#: Major version of the ``coeffs-1`` coefficient-file schema this module reads.
 SCHEMA_MAJOR = 1
+#: Inputs of the map, in the order of the validity box and of the C header.
 INPUTS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m")
 _REQUIRED = (
     "schema_version",
@@ -207,40 +211,94 @@ class FrequencyMap:
         self.last_clamped, self.last_floored = c, fl
         return f
 
-    def lowest_frequency_hz(
-        self,
-        lift_stroke_m,
-        jib_stroke_m,
-        mass_kg,
-        extension_m=0.0,
-        *,
-        out_of_box: str = "clamp",
-        return_mask: bool = False,
-    ):
-        """Lowest natural frequency f1 [Hz] for scalars or broadcastable numpy arrays.
+    def lowest_frequency_hz(self, lift_stroke_m, jib_stroke_m, mass_kg, extension_m=0.0, *,
+                            out_of_box: str = "clamp", return_mask: bool = False):
+        r"""Lowest natural frequency f1 [Hz] of the crane at a pose and tip mass (scalars or arrays).
 
         Parameters
         ----------
         lift_stroke_m, jib_stroke_m : float or array_like
-            Lift and jib cylinder strokes [m].
+            Lift cylinder stroke X and jib cylinder stroke Y [m].
         mass_kg : float or array_like
-            Total tip mass (gripper + rotator + payload) [kg].
-        extension_m : float or array_like
-            Extension stroke [m]; eq. 3.23 applies only inside the stored jib-stroke interval.
-        out_of_box : {"clamp", "raise"}
-            Clamp inputs to the validity box (reported) or raise ValueError.
-        return_mask : bool
-            Also return the boolean mask of clamped points.
+            Total tip mass m = gripper + rotator + payload [kg].
+        extension_m : float or array_like, default 0.0
+            Extension cylinder stroke s_E [m]. All four inputs broadcast against each other.
+        out_of_box : {"clamp", "raise"}, default "clamp"
+            Clamp inputs to the validity box (reported in ``last_clamped``) or raise ValueError.
+        return_mask : bool, default False
+            Also return the mask of clamped points (bool or bool array).
 
         Returns
         -------
-        float or ndarray, or (f, clamped_mask)
-            Frequency [Hz], finite and >= f_min_hz > 0.
+        float or numpy.ndarray
+            f1 [Hz], finite and >= ``f_min_hz`` > 0; a float when every input is a scalar.
+
+        Notes
+        -----
+        The two-stage surface of [1]_ (eq. 3.22), with the stage-1 basis :math:`p_j = X^{e^x_j} Y^{e^y_j}`
+        (eq. 3.16: thesis ``[1, X, Y, X^2, XY, Y^2]``), the stage-2 basis :math:`M_k = m_e^{e_k}` (eq. 3.19:
+        thesis ``[1, 1/m_e, m_e^2]``) and the matrix :math:`a` [Hz] (eq. 3.20) read from the file:
+
+        .. math::
+
+           F(X, Y, m) = p(X, Y) \cdot (M(m_e)\, a) = \sum_k M_k(m_e) \sum_j a_{kj}\, p_j(X, Y),
+           \quad m_e = m + m_{offset}                                                    \qquad (3.22)
+
+           F_E = F - k_E\, s_E \ \text{ if } Y_{lo} \le Y \le Y_{hi} \text{, else } F,
+           \qquad f_1 = \max(F_E, f_{min})                                               \qquad (3.23)
+
+        :math:`m_{offset}` [kg] (``m_offset_kg``) keeps :math:`1/m_e` finite at m = 0 kg;
+        :math:`k_E` [Hz/m] (``extension.k_e_hz_per_m``; 0.15 Hz/m for TJ71F100 in [1]_) applies only on
+        :math:`[Y_{lo}, Y_{hi}]` [m] (``extension.jib_stroke_range_m``, jib angles 0 to -90 deg);
+        :math:`f_{min}` [Hz] (``f_min_hz``) keeps f1 positive. :meth:`lowest_frequency_hz_scalar` and
+        the C header of :func:`freqmap.fit.export_c_header` compute the same.
+
+        References
+        ----------
+        .. [1] Kovanen, J., 2003, "Improving dynamic characteristics of open-loop controlled log crane",
+           doctoral thesis, Lappeenranta University of Technology, section 3.2.2 and Appendix A.
+
+        Examples
+        --------
+        Stage 1 ``(1, X)``, stage 2 ``(1, 1/m_e)``, m_offset 56 kg: at m = 200 kg, F = (2 - X) + 256 / 256.
+
+        >>> t = lambda *e: {"name": "t", "exponents": list(e)}
+        >>> fmap = FrequencyMap.from_dict({"schema_version": "1.0", "crane": "demo", "validity_box": {
+        ...     "lift_stroke_m": [0, 1], "jib_stroke_m": [0, 1], "tip_mass_kg": [0, 800], "extension_m": [0, 2]},
+        ...     "stage1_basis": {"name": "x", "variables": ["X", "Y"], "terms": [t(0, 0), t(1, 0)]},
+        ...     "stage2_basis": {"name": "m", "variables": ["m_e"], "terms": [t(0), t(-1)]},
+        ...     "coefficients": [[2.0, -1.0], [256.0, 0.0]], "m_offset_kg": 56.0, "f_min_hz": 0.5,
+        ...     "extension": {"k_e_hz_per_m": 0.25, "jib_stroke_range_m": [0.0, 0.5]}})
+        >>> fmap.lowest_frequency_hz(0.5, 0.3, 200.0)                  # eq. 3.22: 3 - 0.5
+        2.5
+        >>> fmap.lowest_frequency_hz(0.5, 0.3, 200.0, extension_m=1.0)  # eq. 3.23: 2.5 - 0.25 * 1.0
+        2.25
+        >>> fmap.lowest_frequency_hz(0.5, 0.8, 200.0, extension_m=1.0)  # Y outside [0, 0.5]: no eq. 3.23
+        2.5
+        >>> fmap.lowest_frequency_hz([0.5, 2.0], 0.3, 200.0, return_mask=True)  # X = 2 clamped to 1
+        (array([2.5, 2. ]), array([False,  True]))
+        """
+        x, y, m, s, clamped = self._box_inputs((lift_stroke_m, jib_stroke_m, mass_kg, extension_m), out_of_box)
+        f = self._surface(x.ravel(), y.ravel(), m.ravel()).reshape(x.shape)
+        lo, hi = self.ext_y
+        if self.k_e_hz_per_m != 0.0:
+            f -= np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
+        floored = ~(f > self.f_min_hz)
+        if floored.any():
+            f = np.where(floored, self.f_min_hz, f)
+        if x.ndim == 0:
+            f, clamped, floored = float(f), bool(clamped), bool(floored)
+        self.last_clamped, self.last_floored = clamped, floored
+        return (f, clamped) if return_mask else f
+
+    def _box_inputs(self, values, out_of_box: str):
+        """Broadcast the four inputs to float arrays, check them finite and clamp them to the box.
+
+        Returns ``(x, y, m, s_e, clamped)``, ``clamped`` the bool mask of points with a clamped input.
         """
         if out_of_box not in ("clamp", "raise"):
             raise ValueError(f"out_of_box must be 'clamp' or 'raise', got {out_of_box!r}")
-        arrs = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lift_stroke_m, jib_stroke_m, mass_kg, extension_m)))
-        scalar = arrs[0].ndim == 0
+        arrs = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
         clamped = np.zeros(arrs[0].shape, dtype=bool)
         vals = []
         for name, v in zip(INPUTS, arrs, strict=True):
@@ -255,18 +313,7 @@ class FrequencyMap:
                 clamped |= out
                 v = np.clip(v, lo, hi)
             vals.append(v)
-        x, y, m, s = vals
-        f = self._surface(x.ravel(), y.ravel(), m.ravel()).reshape(x.shape)
-        lo, hi = self.ext_y
-        if self.k_e_hz_per_m != 0.0:
-            f -= np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
-        floored = ~(f > self.f_min_hz)
-        if floored.any():
-            f = np.where(floored, self.f_min_hz, f)
-        if scalar:
-            f, clamped, floored = float(f), bool(clamped), bool(floored)
-        self.last_clamped, self.last_floored = clamped, floored
-        return (f, clamped) if return_mask else f
+        return (*vals, clamped)
 
     def _surface(self, x: np.ndarray, y: np.ndarray, m: np.ndarray) -> np.ndarray:
         """eq. 3.22 on 1-D arrays: ``sum_j p_j(x, y) * sum_k a_kj M_k(m_e)``."""

@@ -22,8 +22,9 @@ import math
 
 import numpy as np
 
+from freqmap._checks import bad_input, check_finite, check_positive, check_sample_time
 from freqmap.errors import ValidationError
-from freqmap.runtime.filters import _bad_input, _check_finite, _check_positive, _check_sample_time
+from freqmap.runtime.scalar_kinematics import ScalarGeometry
 
 __all__ = [
     "cylinder_force_n",
@@ -101,14 +102,14 @@ def cylinder_force_n(
     float or numpy.ndarray
         Cylinder force F_c [N]: a float for scalar inputs, otherwise an array of the broadcast shape.
     """
-    a1 = _check_positive("piston_area_m2", piston_area_m2, "m^2")
-    a2 = _check_positive("rod_side_area_m2", rod_side_area_m2, "m^2")
+    a1 = check_positive("piston_area_m2", piston_area_m2, "m^2")
+    a2 = check_positive("rod_side_area_m2", rod_side_area_m2, "m^2")
     if a2 > a1:
         raise ValidationError(f"rod_side_area_m2 must be in (0, piston_area_m2={a1}], got {rod_side_area_m2!r}")
-    eta = _check_finite("efficiency", efficiency)
+    eta = check_finite("efficiency", efficiency)
     if not 0.0 < eta <= 1.0:
         raise ValidationError(f"efficiency must be in (0, 1], got {efficiency!r}")
-    vmax = _check_positive("max_velocity_m_s", max_velocity_m_s, "m/s")
+    vmax = check_positive("max_velocity_m_s", max_velocity_m_s, "m/s")
     if (
         isinstance(pressure_a_pa, _SCALAR_TYPES)
         and isinstance(pressure_b_pa, _SCALAR_TYPES)
@@ -186,8 +187,8 @@ class RunningAverage:
         form : {"window", "thesis"}
             See the class docstring.
         """
-        w = _check_positive("window_s", window_s, "s")
-        h = _check_sample_time(sample_time_s)
+        w = check_positive("window_s", window_s, "s")
+        h = check_sample_time(sample_time_s)
         return cls(max(1, round(w / h)), initial_kg, form)
 
     @property
@@ -207,7 +208,7 @@ class RunningAverage:
 
     def reset(self, value_kg: float) -> None:
         """Fill the window (or the thesis sum) with ``value_kg`` [kg]."""
-        v = _check_finite("value_kg", value_kg)
+        v = check_finite("value_kg", value_kg)
         buf = self._buf
         for i in range(len(buf)):
             buf[i] = v
@@ -219,7 +220,7 @@ class RunningAverage:
     def step(self, mass_kg: float) -> float:
         """Add one load value m_4 [kg] and return the average m_avg [kg] (eq. 4.2)."""
         if not _isfinite(mass_kg):
-            raise _bad_input("mass_kg", mass_kg)
+            raise bad_input("mass_kg", mass_kg)
         m = float(mass_kg)
         if self._form_thesis:
             self._sum = self._sum - self._avg + m  # eq. 4.1 as printed
@@ -329,10 +330,10 @@ class VibrationHold:
         initial_kg: float | None = None,
         raise_while_holding: bool = True,
     ) -> None:
-        h = _check_sample_time(sample_time_s)
-        self._limit = _check_positive("limit_n", limit_n, "N")
+        h = check_sample_time(sample_time_s)
+        self._limit = check_positive("limit_n", limit_n, "N")
         self._raise = bool(raise_while_holding)
-        w = _check_positive("window_s", window_s, "s")
+        w = check_positive("window_s", window_s, "s")
         if w < h * (1.0 - 1e-9):
             raise ValidationError(f"window_s must be >= sample_time_s={h} s, got {window_s!r}")
         self._w = max(1, round(w / h))
@@ -341,7 +342,7 @@ class VibrationHold:
         self._max_v = [0.0] * self._cap
         self._min_i = [0] * self._cap
         self._min_v = [0.0] * self._cap
-        self._initial = None if initial_kg is None else _check_finite("initial_kg", initial_kg)
+        self._initial = None if initial_kg is None else check_finite("initial_kg", initial_kg)
         self._mean = RunningAverage(self._w, 0.0 if self._initial is None else self._initial)
         self.reset()
 
@@ -385,9 +386,9 @@ class VibrationHold:
             True while the last good value is held.
         """
         if not _isfinite(mass_estimate_kg):
-            raise _bad_input("mass_estimate_kg", mass_estimate_kg)
+            raise bad_input("mass_estimate_kg", mass_estimate_kg)
         if not _isfinite(force_n):
-            raise _bad_input("force_n", force_n)
+            raise bad_input("force_n", force_n)
         f = float(force_n)
         k = self._k
         cap = self._cap
@@ -488,8 +489,8 @@ class StrokeDifferentiator:
     __slots__ = ("_h", "_w", "_y", "_v", "_a", "_u", "_init")
 
     def __init__(self, sample_time_s: float, cutoff_hz: float = 5.0) -> None:
-        _check_sample_time(sample_time_s)
-        _check_positive("cutoff_hz", cutoff_hz)
+        check_sample_time(sample_time_s)
+        check_positive("cutoff_hz", cutoff_hz)
         w = 2.0 * math.pi * cutoff_hz
         if w * sample_time_s > 0.5:
             raise ValidationError(f"cutoff_hz = {cutoff_hz!r} Hz is too high for sample_time_s = "
@@ -502,7 +503,7 @@ class StrokeDifferentiator:
     def step(self, stroke_m: float) -> tuple[float, float, float]:
         """Feed one stroke sample [m]; return (stroke [m], velocity [m/s], acceleration [m/s^2])."""
         if not _isfinite(stroke_m):
-            _bad_input("stroke_m", stroke_m)
+            raise bad_input("stroke_m", stroke_m)
         if not self._init:
             self._y, self._v, self._a, self._u, self._init = float(stroke_m), 0.0, 0.0, float(stroke_m), True
             return self._y, 0.0, 0.0
@@ -553,8 +554,6 @@ class PayloadEstimator:
                  dynamic: bool = True, derivative_cutoff_hz: float = 5.0,
                  efficiency: float = DEFAULT_EFFICIENCY, max_velocity_m_s: float = DEFAULT_MAX_VELOCITY_M_S,
                  initial_kg: float | None = None) -> None:
-        from freqmap.runtime.scalar_kinematics import ScalarGeometry
-
         self.geom = ScalarGeometry.from_crane(crane)
         self._a1 = crane.lift_cylinder.piston_area_m2
         self._a2 = crane.lift_cylinder.rod_side_area_m2

@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+__all__ = ["G_M_S2", "ScalarGeometry"]
+
 #: Gravitational acceleration [m/s^2] used by the estimators (the thesis's 9.81, eq. 3.54).
 G_M_S2 = 9.81
 

@@ -1,8 +1,11 @@
 """Static (eq. 3.30) and Newton-Euler (eq. 3.54) tip-mass estimates against independent computations."""
 
+import math
+
 import numpy as np
 import pytest
 
+from freqmap.errors import ValidationError
 from freqmap.runtime import G_M_S2, ScalarGeometry
 from freqmap.runtime.payload import (
     PayloadEstimator,
@@ -119,3 +122,10 @@ def test_payload_estimator_recovers_mass_from_pressures(tj71f72):
     tail = np.array(out[800:])
     print(f"\nPayloadEstimator: tip mass {tail.min():.1f} .. {tail.max():.1f} kg (true {m_true})")
     assert np.all(np.abs(tail - m_true) < 0.03 * m_true)
+
+
+def test_stroke_differentiator_rejects_non_finite_strokes():
+    """A NaN stroke is an error, not a silently poisoned filter state."""
+    d = StrokeDifferentiator(0.001)
+    with pytest.raises(ValidationError, match="stroke_m must be finite"):
+        d.step(math.nan)

@@ -1,4 +1,4 @@
-"""Tests of freqmap.runtime.filters against scipy, analytic responses, and property tests (hypothesis)."""
+"""Command filters (freqmap.runtime: lowpass, first_order, ramp, signals) vs scipy, analytic responses, hypothesis."""
 
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ import scipy.signal as sg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from freqmap.runtime.filters import (
+from freqmap.bench.runtime import bench_filter_step
+from freqmap.runtime import (
     REALISATIONS,
     AdaptiveLowPass2,
     FirstOrderLowPass,
     RampLimiter,
-    bench_filter_step,
     derivatives,
     first_order_tustin_coefficients,
     simulate,
@@ -178,7 +178,7 @@ def _cases(h):
     }
 
 
-# excursion outside the input range, h = 0.01 s, zeta = 0.95 (the table in the filters docstring)
+# excursion outside the input range, h = 0.01 s, zeta = 0.95 (the table in the freqmap.runtime.lowpass docstring)
 _TABLE_H10MS = {
     "const_toggle": {"direct": 0.0, "physical": 0.0, "warped": 0.0},
     "step_20_to_2": {"direct": 0.965, "physical": 0.951, "warped": 7.10e-5},

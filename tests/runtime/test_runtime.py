@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import doctest
 import json
 import math
 import subprocess
@@ -15,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
+import freqmap.runtime.frequency_map as frequency_map_module
 from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata, save_coeffs, sha256_file
 from freqmap.paths import REFERENCE_DIR
 from freqmap.runtime import FrequencyMap
@@ -195,3 +197,14 @@ def test_cli_eval_and_bench(fits, tmp_path):
     b = json.loads(r.stdout)
     print("\nbench (tiny, not a measurement):", b)
     assert b["scalar_us_per_call"] > 0 and b["vector_evals_per_s"] > 0  # figures only, no timing asserts
+
+
+def test_lowest_frequency_hz_docstring_examples_run():
+    """The eq. 3.22/3.23 examples in FrequencyMap.lowest_frequency_hz are executed (doctest)."""
+    res = doctest.testmod(frequency_map_module, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted >= 5 and res.failed == 0
+
+
+def test_moved_benchmark_names_the_new_path():
+    with pytest.raises(ImportError, match=r"moved to freqmap\.bench\.runtime\.bench_filter_step"):
+        from freqmap.runtime import bench_filter_step  # noqa: F401
