@@ -173,7 +173,7 @@ def calibrate_cmd(
                     ["figure", "unit", "prior", "plausible", "fitted", "std error", "rel."],
                     [[p.path, p.unit, p.prior, f"[{p.lo:g}, {p.hi:g}]", best.fitted[p.path],
                       best.std_error[p.path]["std_error"], f"{100 * best.std_error[p.path]['rel_std_error']:.2f} %"]
-                     for p in best.parameters])
+                     for p in best.parameters], vertical=False)
         print_table("correlations", ["", *[p.path for p in best.parameters]],
                     [[p.path, *[f"{c:+.3f}" for c in row]] for p, row in zip(best.parameters, best.correlation,
                                                                              strict=True)])
@@ -190,10 +190,10 @@ def calibrate_cmd(
         print_table(f"flagged reference points: {len(best.flagged)} (excluded from the headline)",
                     ["X [m]", "Y [m]", "m [kg]", "ref f1 [Hz]", "model f1 [Hz]", "residual [Hz]", "reason"],
                     [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["f1_ref_hz"], f["f1_model_hz"],
-                      f["residual_hz"], f["reason"]] for f in best.flagged])
+                      f["residual_hz"], f["reason"]] for f in best.flagged], vertical=False)
         if best.failed:
             print_table(f"failed in the model: {len(best.failed)} (excluded)", ["X [m]", "Y [m]", "m [kg]", "error"],
-                        [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["error"]] for f in best.failed])
+                        [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["error"]] for f in best.failed], vertical=False)
         if written:
             typer.echo(f"wrote {written}")
         typer.echo(f"wrote {files['report']} (+ {', '.join(Path(i).name for i in files['images'])})")

@@ -40,6 +40,7 @@ def _print_fit(d: dict, out: Path | None) -> None:
         f"glitches: {len(g)} flagged" + (" (excluded from the fit)" if e["excluded_glitch_points"] else ""),
         ["tip mass [kg]", "lift stroke [m]", "jib stroke [m]", "f1 [Hz]", "LOO residual [Hz]", "robust z"],
         [(x["tip_mass_kg"], x["lift_stroke_m"], x["jib_stroke_m"], x["f1_hz"], x["residual_hz"], x["robust_z"]) for x in g],
+        vertical=False,
     )
     ext = d["extension"]
     typer.echo(

@@ -84,7 +84,7 @@ def register(app: typer.Typer) -> None:
                 lab = r.mode_label if i == r.mode_index else ""
                 rows.append([i + 1, f, z, k, lab])
             print_table(f"{c.name}: f1 = {r.f1_hz:.4f} Hz ({r.mode_label})",
-                        ["mode", "f [Hz]", "damping ratio [-]", "kind", "label"], rows)
+                        ["mode", "f [Hz]", "damping ratio [-]", "kind", "label"], rows, vertical=False)
             print_table("static cylinders", ["cylinder", "push force [N]", "p1 [Pa]", "p2 [Pa]", "k [N/m]"],
                         [[n, r.static_cylinder_forces_n[n], r.static_pressures_pa[f"{n}_p1_pa"],
                           r.static_pressures_pa[f"{n}_p2_pa"], r.cylinder_stiffness_n_m[n]]

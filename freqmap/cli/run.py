@@ -43,11 +43,11 @@ def _print_sweep(s: dict) -> None:
     if s.get("mode_flagged"):
         print_table("mode-tracking flags (first 20)", ["point", "X [m]", "Y [m]", "s_E [m]", "m [kg]", "f1 [Hz]", "flag"],
                     [[f["point_id"], f["lift_stroke_m"], f["jib_stroke_m"], f["extension_m"], f["tip_mass_kg"],
-                      f["f1_hz"], f["mode_flag"]] for f in s["mode_flagged"][:20]])
+                      f["f1_hz"], f["mode_flag"]] for f in s["mode_flagged"][:20]], vertical=False)
     if s.get("failed_points"):
         print_table("failed points (first 20)", ["point", "X [m]", "Y [m]", "s_E [m]", "m [kg]", "error"],
                     [[f["point_id"], f["lift_stroke_m"], f["jib_stroke_m"], f["extension_m"], f["tip_mass_kg"],
-                      f["error"]] for f in s["failed_points"][:20]])
+                      f["error"]] for f in s["failed_points"][:20]], vertical=False)
     typer.echo(f"wrote {s['eigendata']}")
 
 
