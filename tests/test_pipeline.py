@@ -1,8 +1,7 @@
-"""``freqmap run`` / ``freqmap sweep`` end to end: eigendata -> coefficient file -> runtime evaluation."""
+"""The pipeline (``freqmap run`` / ``freqmap sweep`` end to end): eigendata -> coefficient file -> runtime evaluation."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -13,8 +12,9 @@ import pandas as pd
 import pytest
 
 from freqmap.fit import load_coeffs
+from freqmap.pipeline import fit_eigendata, parse_spec, run_pipeline
 from freqmap.runtime import FrequencyMap
-from freqmap.sweep.run import fit_eigendata, parse_spec, run_pipeline
+from freqmap.sweep import run_sweep
 
 FREQMAP = str(Path(sys.executable).parent / "freqmap")
 
@@ -140,13 +140,10 @@ def test_fit_gets_only_ok_rows_and_mode_flagged_can_be_excluded(tmp_path):
     assert summ["n_fitted"] == 96 and summ["n_mode_flagged_excluded"] == 2
 
 
-@pytest.mark.skipif(importlib.util.find_spec("freqmap.model.analysis") is None, reason="freqmap.model.analysis not available")
 def test_exudyn_evaluator_smoke(tmp_path):
     doc = {"crane": "tj71f72", "model": {"evaluator": "exudyn", "n_modes": 4},
            "grid": {"lift_stroke_m": [0.33, 0.49], "jib_stroke_m": [0.417], "tip_mass_kg": [0, 400]},
            "sweep": {"chunk_points": 2}}
-    from freqmap.sweep import run_sweep
-
     spec = parse_spec(doc)
     r = run_sweep(spec, out_dir=tmp_path, workers=1)
     t = pd.read_parquet(r.eigendata_path).sort_values("point_id")

@@ -1,0 +1,146 @@
+"""The pipeline of a spec file: sweep -> fit -> ``coeffs.json``, ``coeffs.h`` and ``report.md``.
+
+``freqmap run pipelines/<crane>.toml`` is :func:`run_pipeline` of :func:`load_spec`. This module joins the
+sweep (:mod:`freqmap.sweep`), the surface fit and coefficient files (:mod:`freqmap.fit`) and the report
+(:mod:`freqmap.report`); none of those imports another.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from freqmap._io import atomic_write_text
+from freqmap.errors import FreqmapError
+from freqmap.fit import (
+    coeffs_from_fit,
+    export_c_header,
+    fit_surface,
+    get_basis,
+    read_eigendata,
+    save_coeffs,
+    sha256_file,
+)
+from freqmap.report import write_report
+from freqmap.sweep import AXES, PipelineSpec, run_sweep
+from freqmap.sweep import load_spec as _load_sweep_spec
+from freqmap.sweep import parse_spec as _parse_sweep_spec
+from freqmap.variants import extension_jib_stroke_range_m, load_crane
+
+__all__ = ["fit_eigendata", "load_spec", "parse_spec", "run_pipeline"]
+
+
+def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | Path = ".") -> PipelineSpec:
+    """:func:`freqmap.sweep.parse_spec` with the ``[fit]`` basis names checked against :func:`freqmap.fit.get_basis`.
+
+    Raises
+    ------
+    ValidationError
+        As :func:`freqmap.sweep.parse_spec`, and for an unknown stage-1 or stage-2 basis name.
+    """
+    return _parse_sweep_spec(doc, origin, base_dir, check_basis=get_basis)
+
+
+def load_spec(path: str | Path) -> PipelineSpec:
+    """:func:`freqmap.sweep.load_spec` with the ``[fit]`` basis names checked (see :func:`parse_spec`)."""
+    return _load_sweep_spec(path, check_basis=get_basis)
+
+
+def _fit_kwargs(fit: Mapping[str, Any]) -> dict[str, Any]:
+    """The spec's optional fit options under the names of :func:`freqmap.fit.fit_surface` (None: its default)."""
+    names = {"mass_offset_kg": "m_offset_kg", "extension_slope_hz_per_m": "extension_slope_hz_per_m",
+             "glitch_threshold": "glitch_threshold"}
+    return {arg: fit[key] for key, arg in names.items() if fit.get(key) is not None}
+
+
+def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict, dict, pd.DataFrame]:
+    """Fit the eigendata of a sweep with the spec's fit options.
+
+    Only rows with status ``ok`` enter the fit (failed and skipped rows are counted, never fitted); with
+    ``fit.exclude_mode_flagged`` also the mode-flagged rows are left out.
+
+    Returns
+    -------
+    coeffs : dict
+        Coefficient-file dict (validated).
+    fit_summary : dict
+        Counts of fitted and excluded rows, the overall fit error [Hz] and k_E [Hz/m].
+    table : pandas.DataFrame
+        The eigendata table.
+
+    Raises
+    ------
+    FreqmapError
+        If no point of the sweep has status ok.
+    """
+    table = read_eigendata(eigendata_path)
+    crane = load_crane(spec.crane_ref)
+    status = table["status"].astype(str)
+    use = status == "ok"
+    n_flag_excl = 0
+    if spec.fit.get("exclude_mode_flagged"):
+        flagged = table["mode_flag"].astype(str) != ""
+        n_flag_excl = int((use & flagged).sum())
+        use &= ~flagged
+    ext_range = None
+    if (table.loc[use, "extension_m"] > 0).any():
+        ext_range = (float(table["extension_m"].min()), float(table["extension_m"].max()))
+    fit_in = table.loc[use, ["crane", *AXES, "f1_hz", "status"]]
+    if fit_in.empty:
+        raise FreqmapError(f"no point of the sweep has status ok ({int((status == 'failed').sum())} failed, "
+                           f"{int((status == 'skipped').sum())} skipped): nothing to fit")
+    res = fit_surface(fit_in, crane=spec.crane_name, stage1_basis=spec.fit["stage1_basis"],
+                      stage2_basis=spec.fit["stage2_basis"],
+                      extension_jib_stroke_range_m=extension_jib_stroke_range_m(crane),
+                      extension_range_m=ext_range, exclude_glitches=bool(spec.fit["exclude_glitches"]),
+                      **_fit_kwargs(spec.fit))
+    coeffs = coeffs_from_fit(res, source_sha256=sha256_file(eigendata_path), source_name=Path(eigendata_path).name)
+    coeffs["fit_errors"]["excluded_status_rows"] = int((~(status == "ok")).sum())
+    o = res.diagnostics.overall
+    summary = {"n_fitted": int(use.sum()), "n_failed": int((status == "failed").sum()),
+               "n_skipped": int((status == "skipped").sum()), "n_mode_flagged_excluded": n_flag_excl,
+               "fit_rms_hz": o.rms_hz, "fit_max_abs_hz": max(abs(o.min_hz), abs(o.max_hz)),
+               "extension_rms_hz": res.diagnostics.extension.rms_hz, "k_e_hz_per_m": res.k_e_hz_per_m,
+               "fitted_point_ids": table.loc[use, "point_id"].tolist(), "spec": spec.path,
+               "evaluator": spec.evaluator}
+    return coeffs, summary, table
+
+
+def run_pipeline(spec: PipelineSpec, *, out_dir: str | Path | None = None, report: bool = True,
+                 **sweep_kw: Any) -> dict:
+    """Sweep -> fit -> ``eigendata.parquet``, ``coeffs.json``, ``coeffs.h`` and ``report.md`` (+ PNGs).
+
+    Parameters
+    ----------
+    spec : PipelineSpec
+        Validated spec.
+    out_dir : str or Path, optional
+        Output directory (default ``spec.out_dir``).
+    report : bool
+        Write the plots and ``report.md``.
+    **sweep_kw
+        Passed to :func:`freqmap.sweep.run_sweep` (``workers``, ``resume``, ``restart``, ``dask``,
+        ``scheduler``, ``progress``).
+
+    Returns
+    -------
+    dict
+        ``{"sweep": ..., "fit": ..., "files": {...}, "sweep_s": ..., "total_s": ...}`` (JSON-safe; times [s]).
+    """
+    out = Path(out_dir or spec.out_dir)
+    t0 = time.perf_counter()
+    sw = run_sweep(spec, out_dir=out, **sweep_kw)
+    t_sweep = time.perf_counter() - t0
+    coeffs, fit_summary, table = fit_eigendata(spec, sw.eigendata_path)
+    files = {"eigendata": str(sw.eigendata_path), "coeffs": str(out / "coeffs.json"), "c_header": str(out / "coeffs.h")}
+    save_coeffs(coeffs, out / "coeffs.json")
+    atomic_write_text(out / "coeffs.h", export_c_header(coeffs))
+    if report:
+        files["report"] = str(write_report(out, table, coeffs, sw.summary, fit_summary))
+    fit_summary = {k: v for k, v in fit_summary.items() if k != "fitted_point_ids"}
+    return {"sweep": sw.summary, "fit": fit_summary, "files": files, "sweep_s": t_sweep,
+            "total_s": time.perf_counter() - t0}

@@ -1,0 +1,434 @@
+"""Pipeline specs: ``pipelines/<crane>.toml`` parsed and validated into a :class:`PipelineSpec`.
+
+File format (see :func:`load_spec`)::
+
+    spec_version = "1.0"
+    crane = "tj71f72"                 # registered name or a variant TOML path (relative to this file)
+
+    [grid]                            # explicit lists or { start, stop, count } ranges
+    lift_stroke_m = [0.185, 0.33, 0.49, 0.61]
+    jib_stroke_m = { start = 0.134, stop = 0.73, count = 5 }
+    extension_m = [0.0]
+    tip_mass_kg = [0, 200, 400, 600, 800]
+
+    [model]
+    evaluator = "exudyn"              # "exudyn", "analytic" or "package.module:factory"
+    n_modes = 6
+    fidelity = { }                    # passed to the evaluator factory (it validates the keys)
+
+    [sweep]
+    chunk_points = 16                 # points per chunk (part of the grid hash)
+    mac_min = 0.8                     # mode tracking: MAC with the previous point below this -> flag
+    f1_jump_max_ratio = 0.35          # |f1 - f1_prev| / f1_prev above this -> flag
+
+    [fit]                             # options of freqmap.fit.fit_surface
+    stage1_basis = "thesis-quadratic"
+    stage2_basis = "thesis"
+    mass_offset_kg = 250.0
+    extension_slope_hz_per_m = 0.15
+    exclude_glitches = false
+    exclude_mode_flagged = false
+
+    [output]
+    out_dir = "out/tj71f72"           # relative to the current directory
+
+Every section and key except ``crane`` is optional; missing grid axes default to the thesis's
+Appendix A grids (:data:`THESIS_GRIDS`) for the shipped variants, else to the variant's ranges.
+
+The ``[fit]`` basis names are the fit package's vocabulary and the sweep does not import it: pass
+``check_basis`` (``freqmap.pipeline.parse_spec`` and ``load_spec`` pass ``freqmap.fit.get_basis``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from freqmap.errors import FreqmapError, ValidationError, where
+from freqmap.sweep.evaluators import EVALUATORS
+from freqmap.sweep.grid import AXES, AXIS_UNITS, Grid
+from freqmap.variants import CraneVariant, available_cranes, load_crane
+
+__all__ = [
+    "BasisCheck",
+    "DEFAULT_CHUNK_POINTS",
+    "DEFAULT_F1_JUMP_MAX_RATIO",
+    "DEFAULT_MAC_MIN",
+    "DEFAULT_N_MODES",
+    "FIT_DEFAULTS",
+    "SPEC_VERSION",
+    "THESIS_GRIDS",
+    "PipelineSpec",
+    "default_grid",
+    "load_spec",
+    "parse_axis",
+    "parse_spec",
+    "resolve_crane_ref",
+]
+
+SPEC_VERSION = "1.0"
+DEFAULT_CHUNK_POINTS = 16
+DEFAULT_N_MODES = 6
+DEFAULT_MAC_MIN = 0.8
+DEFAULT_F1_JUMP_MAX_RATIO = 0.35
+
+#: Appendix A grids (thesis) of the shipped variants; extension grid of TJ71F100 added so k_E can be fitted.
+THESIS_GRIDS: dict[str, dict[str, list[float]]] = {
+    "patu655": {
+        "lift_stroke_m": [0.03, 0.07, 0.134, 0.20, 0.264, 0.30, 0.40, 0.45, 0.50],
+        "jib_stroke_m": [0.00001, 0.19, 0.39, 0.59, 0.65],
+        "extension_m": [0.0],
+        "tip_mass_kg": [0.0, 200.0, 400.0],
+    },
+    "tj71f72": {
+        "lift_stroke_m": [0.185, 0.33, 0.49, 0.61],
+        "jib_stroke_m": [0.134, 0.323, 0.417, 0.59, 0.73],
+        "extension_m": [0.0],
+        "tip_mass_kg": [0.0, 200.0, 400.0, 600.0, 800.0],
+    },
+    "tj71f100": {
+        "lift_stroke_m": [0.185, 0.33, 0.49, 0.61],
+        "jib_stroke_m": [0.134, 0.323, 0.417, 0.59, 0.73],
+        "extension_m": [0.0, 0.5, 1.0, 1.5, 2.0],
+        "tip_mass_kg": [300.0, 600.0, 800.0, 1000.0],
+    },
+}
+
+#: Options of the ``[fit]`` section and their defaults (None: the fit's own default).
+FIT_DEFAULTS: dict[str, Any] = {
+    "stage1_basis": "thesis-quadratic",
+    "stage2_basis": "thesis",
+    "mass_offset_kg": None,
+    "extension_slope_hz_per_m": None,
+    "exclude_glitches": False,
+    "glitch_threshold": None,
+    "exclude_mode_flagged": False,
+}
+
+_SPEC_KEYS: dict[str, dict[str, str]] = {
+    "grid": {a: "list of numbers or { start, stop, count }" for a in AXES},
+    "model": {"evaluator": "string", "n_modes": "integer 1..50", "fidelity": "table"},
+    "sweep": {"chunk_points": "integer 1..100000", "mac_min": "number in [0, 1]",
+              "f1_jump_max_ratio": "number > 0"},
+    "fit": {"stage1_basis": "string", "stage2_basis": "string", "mass_offset_kg": "number >= 0",
+            "extension_slope_hz_per_m": "number", "exclude_glitches": "true/false",
+            "glitch_threshold": "number > 0", "exclude_mode_flagged": "true/false"},
+    "output": {"out_dir": "string (path)"},
+}
+_TOP_KEYS = ("spec_version", "crane", *_SPEC_KEYS)
+
+#: ``check_basis(stage, name)`` raises a FreqmapError for a basis name unknown to the fit.
+BasisCheck = Callable[[int, str], object]
+
+
+@dataclass(frozen=True)
+class PipelineSpec:
+    """A validated pipeline spec (see the module docstring for the file format).
+
+    ``crane_ref`` is a registered variant name or an absolute path; ``out_dir`` an absolute path; ``evaluator``
+    the string as written in the spec (part of the grid hash).
+    """
+
+    crane_ref: str
+    crane_name: str
+    grid: Grid
+    evaluator: str = "exudyn"
+    n_modes: int = DEFAULT_N_MODES
+    fidelity: dict = field(default_factory=dict)
+    chunk_points: int = DEFAULT_CHUNK_POINTS
+    mac_min: float = DEFAULT_MAC_MIN
+    f1_jump_max_ratio: float = DEFAULT_F1_JUMP_MAX_RATIO
+    fit: dict = field(default_factory=lambda: dict(FIT_DEFAULTS))
+    out_dir: str = ""
+    path: str = ""
+
+    def replace(self, **kw: Any) -> PipelineSpec:
+        """Copy with fields replaced."""
+        return dataclasses.replace(self, **kw)
+
+
+# ------------------------------------------------------------------------------------- scalar checks
+def _number(v: Any, at: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise ValidationError(f"{at} = {v!r}: expected a finite number")
+    return float(v)
+
+
+def _integer(v: Any, at: str, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise ValidationError(f"{at} = {v!r}: expected an integer in [{lo}, {hi}]")
+    return int(v)
+
+
+def _bool(v: Any, at: str) -> bool:
+    if not isinstance(v, bool):
+        raise ValidationError(f"{at} = {v!r}: expected true or false")
+    return v
+
+
+# ------------------------------------------------------------------------------------------ grid axes
+def parse_axis(raw: Any, name: str, origin: str = "<spec>") -> tuple[float, ...]:
+    """One grid axis from a list of numbers or a ``{ start, stop, count }`` range (stop included).
+
+    Parameters
+    ----------
+    raw : list or dict
+        The TOML value [m or kg].
+    name : str
+        Field name for messages, e.g. ``"grid.jib_stroke_m"``.
+    origin : str
+        File name for messages.
+
+    Returns
+    -------
+    tuple of float
+        Sorted unique values [m or kg].
+
+    Raises
+    ------
+    ValidationError
+        Naming the field, its value and what is allowed.
+    """
+    def w(sub: str = "") -> str:
+        return where(origin, name + sub)
+
+    if isinstance(raw, dict):
+        extra = set(raw) - {"start", "stop", "count"}
+        missing = {"start", "stop", "count"} - set(raw)
+        if extra or missing:
+            raise ValidationError(f"{w()} = {raw!r}: a range needs exactly the keys start, stop, count"
+                                  + (f" (unknown: {sorted(extra)})" if extra else "")
+                                  + (f" (missing: {sorted(missing)})" if missing else ""))
+        start, stop = _number(raw["start"], w(".start")), _number(raw["stop"], w(".stop"))
+        count = _integer(raw["count"], w(".count"), 1, 10_000_000)
+        if count == 1 and start != stop:
+            raise ValidationError(f"{w()}: count = 1 needs start == stop, got {start!r} and {stop!r}")
+        if stop < start:
+            raise ValidationError(f"{w()}: stop = {stop!r} must not be below start = {start!r}")
+        vals = np.linspace(start, stop, count).tolist()
+    elif isinstance(raw, list):
+        if not raw:
+            raise ValidationError(f"{w()} = []: expected at least one value")
+        vals = [_number(v, w(f"[{i}]")) for i, v in enumerate(raw)]
+        if len(set(vals)) != len(vals):
+            dup = sorted({v for v in vals if vals.count(v) > 1})
+            raise ValidationError(f"{w()}: duplicate value(s) {dup}")
+    else:
+        raise ValidationError(f"{w()} = {raw!r}: expected a list of numbers or {{ start, stop, count }}")
+    return tuple(sorted(float(v) for v in vals))
+
+
+def default_grid(crane: CraneVariant) -> dict[str, list[float]]:
+    """The default grid of a variant: :data:`THESIS_GRIDS` if listed, else 5 strokes x 3 masses [m, kg]."""
+    if crane.name in THESIS_GRIDS:
+        return {k: list(v) for k, v in THESIS_GRIDS[crane.name].items()}
+    (xl, xh), (yl, yh) = crane.lift_cylinder.stroke_range_m, crane.jib_cylinder.stroke_range_m
+    ml, mh = crane.tip.tip_mass_range_kg
+    return {"lift_stroke_m": np.linspace(xl, xh, 5).tolist(), "jib_stroke_m": np.linspace(yl, yh, 5).tolist(),
+            "extension_m": [0.0], "tip_mass_kg": np.linspace(ml, mh, 3).tolist()}
+
+
+def _parse_grid(g: Mapping[str, Any], crane: CraneVariant, origin: str) -> Grid:
+    dflt = default_grid(crane)
+    axes = {a: parse_axis(g[a], "grid." + a, origin) if a in g else tuple(sorted(dflt[a])) for a in AXES}
+    ranges = {"lift_stroke_m": crane.lift_cylinder.stroke_range_m, "jib_stroke_m": crane.jib_cylinder.stroke_range_m,
+              "extension_m": crane.extension.extension_range_m, "tip_mass_kg": crane.tip.tip_mass_range_kg}
+    for a in AXES:
+        lo, hi = ranges[a]
+        bad = [v for v in axes[a] if v < lo - 1e-9 or v > hi + 1e-9]
+        if bad and len(bad) == len(axes[a]):
+            raise ValidationError(f"{where(origin, 'grid.' + a)} = {list(axes[a])}: no value lies in the range "
+                                  f"[{lo:g}, {hi:g}] {AXIS_UNITS[a]} of crane '{crane.name}'")
+    return Grid(**axes)
+
+
+# ------------------------------------------------------------------------------------------- sections
+def resolve_crane_ref(raw: Any, base: str | Path, origin: str) -> str:
+    """The crane reference of a spec: a registered name, or a variant TOML path made absolute.
+
+    Parameters
+    ----------
+    raw : str
+        The ``crane`` value: a registered name, or a path (``.toml`` or with a directory part).
+    base : str or Path
+        Directory a relative path is resolved against (the spec file's directory).
+    origin : str
+        File name for messages.
+
+    Returns
+    -------
+    str
+        The registered name, or the resolved absolute path of an existing file.
+
+    Raises
+    ------
+    ValidationError
+        For a missing file or an unknown name (the message lists the registered names).
+    """
+    if not isinstance(raw, str) or not raw.strip():
+        raise ValidationError(f"{where(origin, 'crane')} = {raw!r}: expected a registered crane name "
+                              f"({', '.join(available_cranes())}) or a path to a variant TOML file")
+    p = Path(raw)
+    if p.suffix == ".toml" or len(p.parts) > 1:
+        p = p if p.is_absolute() else (Path(base) / p)
+        if not p.is_file():
+            raise ValidationError(f"{where(origin, 'crane')} = {raw!r}: file {p} does not exist")
+        return str(p.resolve())
+    if raw not in available_cranes():
+        raise ValidationError(f"{where(origin, 'crane')} = {raw!r}: unknown crane; valid names are "
+                              f"{available_cranes()} (or a path to a variant TOML file)")
+    return raw
+
+
+def _check_top(doc: Mapping[str, Any], origin: str) -> None:
+    """Top-level keys, ``spec_version`` and the presence of ``crane`` checked."""
+    for key in doc:
+        if key not in _TOP_KEYS:
+            raise ValidationError(f"{where(origin, key)}: unknown key; allowed keys are {list(_TOP_KEYS)}")
+    ver = doc.get("spec_version", SPEC_VERSION)
+    if not isinstance(ver, str) or ver.split(".")[0] != SPEC_VERSION.split(".")[0]:
+        raise ValidationError(f"{where(origin, 'spec_version')} = {ver!r}: this freqmap reads \"{SPEC_VERSION}\"")
+    if "crane" not in doc:
+        raise ValidationError(f"{where(origin, 'crane')}: missing (a registered crane name or a variant TOML path)")
+
+
+def _sections(doc: Mapping[str, Any], origin: str) -> dict[str, dict]:
+    """Section keys checked; every section as a dict (empty when missing)."""
+    sections: dict[str, dict] = {}
+    for sec, allowed in _SPEC_KEYS.items():
+        table = doc.get(sec, {})
+        if not isinstance(table, dict):
+            raise ValidationError(f"{where(origin, sec)} = {table!r}: expected a table")
+        for key in table:
+            if key not in allowed:
+                raise ValidationError(f"{where(origin, sec + '.' + key)}: unknown key; allowed keys are "
+                                      f"{list(allowed)}")
+        sections[sec] = table
+    return sections
+
+
+def _parse_model(m: Mapping[str, Any], origin: str) -> dict[str, Any]:
+    evaluator = m.get("evaluator", "exudyn")
+    if not isinstance(evaluator, str) or (evaluator not in EVALUATORS and ":" not in evaluator):
+        raise ValidationError(f"{where(origin, 'model.evaluator')} = {evaluator!r}: allowed values are "
+                              f"{sorted(EVALUATORS)} or 'package.module:factory'")
+    n_modes = _integer(m.get("n_modes", DEFAULT_N_MODES), where(origin, "model.n_modes"), 1, 50)
+    fidelity = m.get("fidelity", {})
+    if not isinstance(fidelity, dict):
+        raise ValidationError(f"{where(origin, 'model.fidelity')} = {fidelity!r}: expected a table")
+    return {"evaluator": evaluator, "n_modes": n_modes, "fidelity": dict(fidelity)}
+
+
+def _parse_sweep(s: Mapping[str, Any], origin: str) -> dict[str, Any]:
+    chunk = _integer(s.get("chunk_points", DEFAULT_CHUNK_POINTS), where(origin, "sweep.chunk_points"), 1, 100_000)
+    mac_min = _number(s.get("mac_min", DEFAULT_MAC_MIN), where(origin, "sweep.mac_min"))
+    if not 0.0 <= mac_min <= 1.0:
+        raise ValidationError(f"{where(origin, 'sweep.mac_min')} = {mac_min!r}: allowed range is [0, 1]")
+    jump = _number(s.get("f1_jump_max_ratio", DEFAULT_F1_JUMP_MAX_RATIO), where(origin, "sweep.f1_jump_max_ratio"))
+    if jump <= 0:
+        raise ValidationError(f"{where(origin, 'sweep.f1_jump_max_ratio')} = {jump!r}: must be > 0")
+    return {"chunk_points": chunk, "mac_min": mac_min, "f1_jump_max_ratio": jump}
+
+
+def _parse_fit(f: Mapping[str, Any], origin: str, check_basis: BasisCheck | None) -> dict[str, Any]:
+    fit = dict(FIT_DEFAULTS)
+    for key, val in f.items():
+        w = where(origin, "fit." + key)
+        if key in ("exclude_glitches", "exclude_mode_flagged"):
+            fit[key] = _bool(val, w)
+        elif key in ("stage1_basis", "stage2_basis"):
+            if not isinstance(val, str):
+                raise ValidationError(f"{w} = {val!r}: expected a basis name")
+            if check_basis is not None:
+                try:
+                    check_basis(1 if key == "stage1_basis" else 2, val)
+                except FreqmapError as exc:
+                    raise ValidationError(f"{w} = {val!r}: {exc}") from None
+            fit[key] = val
+        else:
+            x = _number(val, w)
+            if key == "mass_offset_kg" and x < 0:
+                raise ValidationError(f"{w} = {x!r}: must be >= 0 kg")
+            if key == "glitch_threshold" and x <= 0:
+                raise ValidationError(f"{w} = {x!r}: must be > 0")
+            fit[key] = x
+    return fit
+
+
+def _parse_out_dir(o: Mapping[str, Any], crane_name: str, origin: str) -> str:
+    out_dir = o.get("out_dir", f"out/{crane_name}")
+    if not isinstance(out_dir, str) or not out_dir.strip():
+        raise ValidationError(f"{where(origin, 'output.out_dir')} = {out_dir!r}: expected a path string")
+    return str(Path(out_dir).absolute())
+
+
+def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | Path = ".", *,
+               check_basis: BasisCheck | None = None) -> PipelineSpec:
+    """Validate a parsed pipeline-spec document.
+
+    Parameters
+    ----------
+    doc : mapping
+        Parsed TOML.
+    origin : str
+        Name used in error messages (the file path).
+    base_dir : str or Path
+        Directory against which a relative crane path is resolved (the spec file's directory).
+    check_basis : callable, optional
+        ``check_basis(stage, name)`` raising a FreqmapError for an unknown fit basis name; without it
+        the ``[fit]`` basis names are checked to be strings only (``freqmap.pipeline.parse_spec`` passes
+        ``freqmap.fit.get_basis``).
+
+    Returns
+    -------
+    PipelineSpec
+
+    Raises
+    ------
+    ValidationError
+        For unknown keys, wrong types, values outside the allowed range or outside the crane's workspace
+        ranges; the message names the field, the value and what is allowed.
+    """
+    _check_top(doc, origin)
+    crane_ref = resolve_crane_ref(doc["crane"], base_dir, origin)
+    crane = load_crane(crane_ref)
+    sections = _sections(doc, origin)
+    grid = _parse_grid(sections["grid"], crane, origin)
+    model = _parse_model(sections["model"], origin)
+    sweep = _parse_sweep(sections["sweep"], origin)
+    fit = _parse_fit(sections["fit"], origin, check_basis)
+    out_dir = _parse_out_dir(sections["output"], crane.name, origin)
+    return PipelineSpec(crane_ref=crane_ref, crane_name=crane.name, grid=grid, **model, **sweep, fit=fit,
+                        out_dir=out_dir, path=origin)
+
+
+def load_spec(path: str | Path, *, check_basis: BasisCheck | None = None) -> PipelineSpec:
+    """Load and validate a pipeline spec TOML file (a relative crane path is resolved against its directory).
+
+    Parameters
+    ----------
+    path : str or Path
+        The spec file.
+    check_basis : callable, optional
+        See :func:`parse_spec`.
+
+    Raises
+    ------
+    ValidationError
+        If the file is missing, not TOML, or invalid (the message names field, value and allowed values).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValidationError(f"pipeline spec {path} does not exist")
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ValidationError(f"{path}: not valid TOML: {exc}") from None
+    return parse_spec(doc, origin=str(path), base_dir=path.resolve().parent, check_basis=check_basis)

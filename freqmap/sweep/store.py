@@ -1,0 +1,273 @@
+"""The chunk store of a sweep: chunk files, their schema, the manifest and grid hash, resume, consolidation.
+
+Files (``<out>/``): ``eigendata.parts/manifest.json`` (grid hash), ``eigendata.parts/chunk-00000.parquet`` ...
+(each written to a temporary file and ``os.replace``-d, so a killed run leaves only complete chunks), and at
+the end ``eigendata.parquet`` (consolidated chunk by chunk, also atomically, with the mode-tracking columns
+``mac_prev`` and ``mode_flag`` of :mod:`freqmap.sweep.tracking`); the parts directory is then removed.
+
+The grid hash covers everything that determines the chunk contents: the crane file's bytes, the grid, the
+evaluator string as written in the spec, ``n_modes``, ``fidelity`` and the chunking. A resume is refused
+when it differs, so chunks of two different sweeps are never mixed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from freqmap._io import atomic_write_json, atomic_write_table, sha256_file, temporary_path
+from freqmap.errors import FreqmapError
+from freqmap.sweep.grid import AXES
+from freqmap.sweep.spec import PipelineSpec
+from freqmap.sweep.tracking import ModeTracker, TrackedPoint
+from freqmap.variants import crane_path
+
+__all__ = [
+    "ENGINE_VERSION",
+    "MAX_LISTED_POINTS",
+    "STATUSES",
+    "ResumeState",
+    "chunk_columns",
+    "chunk_path",
+    "completed_eigendata_hash",
+    "consolidate",
+    "eigendata_schema",
+    "grid_hash",
+    "manifest",
+    "open_store",
+    "parts_dir",
+    "read_status_counts",
+    "write_chunk",
+]
+
+ENGINE_VERSION = 1  # part of the grid hash: bump when the point order or the chunk contents change
+STATUSES = ("ok", "failed", "skipped")
+MAX_LISTED_POINTS = 50  # flagged and failed points listed in a consolidation's summary
+
+
+# ---------------------------------------------------------------------------------------- chunk files
+def chunk_columns(n_modes: int) -> list[str]:
+    """Column names of a chunk, in file order."""
+    return (["point_id", "chunk_id", "crane", *AXES, "status", "error"]
+            + [f"f{i + 1}_hz" for i in range(n_modes)] + [f"damping_ratio_{i + 1}" for i in range(n_modes)]
+            + ["mode_label", "mode_shape", "solver_path", "elapsed_s"])
+
+
+def eigendata_schema(n_modes: int, consolidated: bool = False) -> pa.Schema:
+    """pyarrow schema of a chunk file (``consolidated`` adds ``mac_prev`` [-] and ``mode_flag``).
+
+    Frequencies in Hz, strokes and extension in m, tip mass in kg, damping ratios [-], ``elapsed_s`` in s.
+    """
+    types = {"point_id": pa.int64(), "chunk_id": pa.int32(), "crane": pa.string(), "status": pa.string(),
+             "error": pa.string(), "mode_label": pa.string(), "mode_shape": pa.list_(pa.float64()),
+             "solver_path": pa.string()}
+    fields = [pa.field(c, types.get(c, pa.float64())) for c in chunk_columns(n_modes)]
+    if consolidated:
+        fields += [pa.field("mac_prev", pa.float64()), pa.field("mode_flag", pa.string())]
+    return pa.schema(fields)
+
+
+def parts_dir(out_dir: str | Path) -> Path:
+    """Directory of the chunk files of a sweep."""
+    return Path(out_dir) / "eigendata.parts"
+
+
+def chunk_path(out_dir: str | Path, chunk_id: int) -> Path:
+    """Path of chunk ``chunk_id``."""
+    return parts_dir(out_dir) / f"chunk-{chunk_id:05d}.parquet"
+
+
+def write_chunk(out_dir: str | Path, chunk_id: int, cols: Mapping[str, list], n_modes: int) -> Path:
+    """Write one chunk's rows (column lists, see :func:`chunk_columns`) atomically."""
+    table = pa.Table.from_pydict(dict(cols), schema=eigendata_schema(n_modes))
+    return atomic_write_table(table, chunk_path(out_dir, chunk_id))
+
+
+# ------------------------------------------------------------------------------- manifest and resume
+def grid_hash(spec: PipelineSpec) -> str:
+    """sha256 over everything that determines the chunk contents (crane file bytes, grid, model, chunking)."""
+    doc = {"engine": ENGINE_VERSION, "crane": spec.crane_name, "crane_sha256": sha256_file(crane_path(spec.crane_ref)),
+           "grid": spec.grid.to_dict(), "evaluator": spec.evaluator, "n_modes": spec.n_modes,
+           "fidelity": spec.fidelity, "chunk_points": spec.chunk_points}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=repr).encode()).hexdigest()
+
+
+def manifest(spec: PipelineSpec, ghash: str, n_chunks: int) -> dict[str, Any]:
+    """The manifest of a sweep's parts directory (also stored in the consolidated file's metadata)."""
+    return {"format": "freqmap-eigendata-parts-1", "grid_hash": ghash, "crane": spec.crane_name,
+            "crane_ref": spec.crane_ref, "grid": spec.grid.to_dict(), "axes_order": list(AXES),
+            "n_points": spec.grid.n_points, "chunk_points": spec.chunk_points, "n_chunks": n_chunks,
+            "evaluator": spec.evaluator, "fidelity": spec.fidelity, "n_modes": spec.n_modes}
+
+
+def completed_eigendata_hash(path: Path) -> str | None:
+    """Grid hash in the metadata of a consolidated ``eigendata.parquet`` (None if unreadable or absent)."""
+    try:
+        meta = pq.read_schema(path).metadata or {}
+    except Exception:  # noqa: BLE001 - unreadable -> not complete
+        return None
+    v = meta.get(b"freqmap_grid_hash")
+    return None if v is None else v.decode()
+
+
+@dataclass(frozen=True)
+class ResumeState:
+    """What :func:`open_store` found: the chunk ids already written, or a sweep that is already complete."""
+
+    done_chunks: frozenset[int] = field(default_factory=frozenset)
+    complete: bool = False
+
+
+def open_store(out: Path, spec: PipelineSpec, ghash: str, n_chunks: int, *, resume: bool,
+               restart: bool) -> ResumeState:
+    """Prepare the parts directory of a sweep: keep the chunks of a matching interrupted run, or start over.
+
+    Parameters
+    ----------
+    out : Path
+        Output directory (exists).
+    spec, ghash, n_chunks
+        The sweep, its :func:`grid_hash` and its number of chunks (for a new manifest).
+    resume, restart : bool
+        Keep the chunks of an interrupted run with the same grid hash / discard them.
+
+    Returns
+    -------
+    ResumeState
+
+    Raises
+    ------
+    FreqmapError
+        Unfinished chunks without ``resume``/``restart``, or a missing or different manifest on ``resume``.
+    """
+    parts, final = parts_dir(out), out / "eigendata.parquet"
+    man_path = parts / "manifest.json"
+    if parts.exists() and not restart:
+        if not resume:
+            n_have = len(list(parts.glob("chunk-*.parquet")))
+            raise FreqmapError(f"{parts} holds {n_have} chunk(s) of an unfinished sweep; pass --resume to continue "
+                               "it or --restart to discard it")
+        try:
+            old = json.loads(man_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise FreqmapError(f"cannot resume: {man_path} is missing or unreadable ({exc}); use --restart") from exc
+        if old.get("grid_hash") != ghash:
+            raise FreqmapError(f"cannot resume: {man_path} belongs to a different grid/model/chunking (grid hash "
+                               f"{str(old.get('grid_hash'))[:12]} != {ghash[:12]}); use --restart to start over")
+        for p in parts.glob(".*.tmp-*"):  # a chunk write killed half-way
+            p.unlink(missing_ok=True)
+        return ResumeState(frozenset(int(p.stem.split("-")[1]) for p in parts.glob("chunk-*.parquet")))
+    if resume and not parts.exists() and final.is_file() and completed_eigendata_hash(final) == ghash:
+        return ResumeState(complete=True)
+    if parts.exists():
+        shutil.rmtree(parts)
+    parts.mkdir(parents=True)
+    atomic_write_json(man_path, manifest(spec, ghash, n_chunks))
+    return ResumeState()
+
+
+def read_status_counts(path: Path) -> dict[str, int]:
+    """Rows, rows per status and mode-flagged rows of a consolidated eigendata file."""
+    t = pq.read_table(path, columns=["status", "mode_flag"])
+    st = t.column("status").to_pylist()
+    fl = t.column("mode_flag").to_pylist()
+    return {"n_points": len(st), **{s: st.count(s) for s in STATUSES}, "n_mode_flagged": sum(1 for f in fl if f)}
+
+
+# ------------------------------------------------------------------------------------- consolidation
+@dataclass
+class _Tally:
+    """Counts per status and the first flagged and failed points of a consolidation."""
+
+    counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STATUSES, 0))
+    n_flagged: int = 0
+    flagged: list[dict] = field(default_factory=list)
+    failed: list[dict] = field(default_factory=list)
+
+
+def _track_chunk(k: int, d: Mapping[str, list], first_id: int, tracker: ModeTracker,
+                 tally: _Tally) -> tuple[list[float], list[str]]:
+    """The ``mac_prev`` and ``mode_flag`` columns of chunk ``k`` (rows ``d``, whose first id must be ``first_id``)."""
+    macs, flags = [], []
+    for j, pid in enumerate(d["point_id"]):
+        if pid != first_id + j:
+            raise FreqmapError(f"chunk {k}: point {pid} where {first_id + j} was expected (corrupt parts)")
+        st = d["status"][j]
+        tally.counts[st] += 1
+        m_prev, flag = math.nan, ""
+        if st == "failed" and len(tally.failed) < MAX_LISTED_POINTS:
+            tally.failed.append({"point_id": pid, **{a: d[a][j] for a in AXES}, "error": d["error"][j]})
+        if st == "ok":
+            m_prev, flag = tracker.step(TrackedPoint(
+                point_id=pid, shape=d["mode_shape"][j], f1_hz=d["f1_hz"][j], label=d["mode_label"][j],
+                tip_mass_kg=d["tip_mass_kg"][j], pose=(d["lift_stroke_m"][j], d["jib_stroke_m"][j], d["extension_m"][j])))
+        if flag:
+            tally.n_flagged += 1
+            if len(tally.flagged) < MAX_LISTED_POINTS:
+                tally.flagged.append({"point_id": pid, **{a: d[a][j] for a in AXES}, "f1_hz": d["f1_hz"][j],
+                                      "mode_flag": flag})
+        macs.append(m_prev)
+        flags.append(flag)
+    return macs, flags
+
+
+def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: float, f1_jump_max_ratio: float,
+                metadata: Mapping[str, str]) -> dict[str, Any]:
+    """Stream the chunk files into ``eigendata.parquet`` (atomically) adding the mode-tracking columns.
+
+    Only one chunk is held in memory at a time; see :class:`freqmap.sweep.tracking.ModeTracker` for the flags.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output directory holding ``eigendata.parts``.
+    n_chunks, n_modes : int
+        Chunks to read (all of the grid) and frequency columns per row.
+    mac_min, f1_jump_max_ratio : float
+        Mode-tracking thresholds [-].
+    metadata : mapping
+        Schema metadata of the consolidated file (grid hash, manifest).
+
+    Returns
+    -------
+    dict
+        Counts per status, the flagged points and the failed points (at most :data:`MAX_LISTED_POINTS` listed
+        each), the path written.
+
+    Raises
+    ------
+    FreqmapError
+        If the chunks do not hold the point ids 0, 1, 2, ... in order (corrupt parts).
+    """
+    out = Path(out_dir) / "eigendata.parquet"
+    tmp = temporary_path(out)
+    schema = eigendata_schema(n_modes, consolidated=True).with_metadata(dict(metadata))
+    tracker = ModeTracker(mac_min, f1_jump_max_ratio)
+    tally = _Tally()
+    next_id = 0
+    try:
+        with pq.ParquetWriter(tmp, schema) as writer:
+            for k in range(n_chunks):
+                t = pq.read_table(chunk_path(out_dir, k))
+                macs, flags = _track_chunk(k, t.to_pydict(), next_id, tracker, tally)
+                next_id += t.num_rows
+                t = t.append_column("mac_prev", pa.array(macs, pa.float64())).append_column(
+                    "mode_flag", pa.array(flags, pa.string()))
+                writer.write_table(t.cast(schema))
+                del t
+        os.replace(tmp, out)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return {"counts": tally.counts, "n_flagged": tally.n_flagged, "flagged": tally.flagged, "failed": tally.failed,
+            "path": str(out)}

@@ -1,0 +1,28 @@
+"""Spec documents and table helpers shared by the sweep tests (not a test module)."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+VOLATILE = ["elapsed_s"]  # wall-clock columns differ between runs
+
+
+def small_doc(**over):
+    doc = {
+        "crane": "tj71f72",
+        "grid": {"lift_stroke_m": [0.185, 0.33, 0.49, 0.61], "jib_stroke_m": {"start": 0.134, "stop": 0.73, "count": 5},
+                 "extension_m": [0.0], "tip_mass_kg": [0, 400, 800]},
+        "model": {"evaluator": "analytic"},
+        "sweep": {"chunk_points": 7},
+    }
+    for k, v in over.items():
+        doc[k] = {**doc.get(k, {}), **v} if isinstance(v, dict) else v
+    return doc
+
+
+def slow_doc(delay_s: float):
+    return small_doc(model={"fidelity": {"delay_s": delay_s, "fail_point_ids": [9]}}, sweep={"chunk_points": 4})
+
+
+def table(path) -> pd.DataFrame:
+    return pd.read_parquet(path).sort_values("point_id").reset_index(drop=True)

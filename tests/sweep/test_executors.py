@@ -1,0 +1,101 @@
+"""Executors: Dask LocalCluster == local pool == in-process, worker environment, forked and spawned Exudyn
+workers equal in-process, Ctrl-C handled once by the parent."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+from _sweep_cases import VOLATILE, slow_doc, small_doc, table
+
+from freqmap.sweep import parse_spec, run_sweep
+from freqmap.sweep.executors import WORKER_ENV, _WorkerEnv
+
+
+def test_dask_local_cluster_gives_the_same_table_as_the_local_pool(tmp_path):
+    pytest.importorskip("distributed")
+    spec = parse_spec(small_doc(model={"fidelity": {"fail_point_ids": [5]}}))
+    pool = table(run_sweep(spec, out_dir=tmp_path / "pool", workers=2).eigendata_path)
+    dsk = run_sweep(spec, out_dir=tmp_path / "dask", workers=2, dask=True, dask_processes=False)
+    assert dsk.summary["executor"] == "dask"
+    pd.testing.assert_frame_equal(table(dsk.eigendata_path).drop(columns=VOLATILE), pool.drop(columns=VOLATILE))
+    inproc = table(run_sweep(spec, out_dir=tmp_path / "one", workers=1).eigendata_path)
+    pd.testing.assert_frame_equal(inproc.drop(columns=VOLATILE), pool.drop(columns=VOLATILE))
+
+
+def test_worker_env_is_set_for_workers_and_restored(monkeypatch):
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    env = _WorkerEnv()
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "1" and os.environ["OMP_NUM_THREADS"] == "3"  # a user value is kept
+    env.restore()
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
+    assert set(WORKER_ENV) >= {"OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"}
+
+
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_exudyn_sweep_with_a_process_pool_equals_in_process(tmp_path, monkeypatch, method):
+    """Forked workers drop the parent's cached evaluator and build their own model; forked or spawned,
+    the table equals the in-process one exactly (every chunk starts from a reset model)."""
+    if method not in mp.get_all_start_methods():
+        pytest.skip(f"no {method} start method here")
+    doc = {"crane": "tj71f72", "model": {"evaluator": "exudyn", "n_modes": 3},
+           "grid": {"lift_stroke_m": [0.33, 0.49], "jib_stroke_m": [0.323, 0.417], "tip_mass_kg": [0, 400]},
+           "sweep": {"chunk_points": 2}}
+    spec = parse_spec(doc)
+    one = run_sweep(spec, out_dir=tmp_path / "one", workers=1)
+    monkeypatch.setenv("FREQMAP_START_METHOD", method)
+    two = run_sweep(spec, out_dir=tmp_path / "two", workers=2)
+    assert two.summary["executor"] == "process-pool"
+    pd.testing.assert_frame_equal(table(one.eigendata_path).drop(columns=VOLATILE),
+                                  table(two.eigendata_path).drop(columns=VOLATILE))
+
+
+def test_ctrl_c_exits_130_with_a_resume_hint_and_keeps_finished_chunks(tmp_path):
+    """SIGINT to the whole process group (what a terminal's Ctrl-C does) during `freqmap sweep`."""
+    spec_path = tmp_path / "slow.toml"
+    doc = slow_doc(0.03)
+    out = tmp_path / "interrupted"
+    lines = [f'crane = "{doc["crane"]}"', "[grid]"]
+    def toml_value(v):
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {json.dumps(x)}" for k, x in v.items()) + " }"
+        return json.dumps(v)
+
+    lines += [f"{k} = {toml_value(v)}" for k, v in doc["grid"].items()]
+    lines += ["[model]", f'evaluator = "{doc["model"]["evaluator"]}"',
+              "fidelity = { delay_s = 0.03, fail_point_ids = [9] }", "[sweep]", "chunk_points = 4"]
+    spec_path.write_text("\n".join(lines) + "\n")
+
+    def restore_sigint():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)  # a background test runner may ignore SIGINT
+
+    proc = subprocess.Popen([sys.executable, "-c", "from freqmap.cli.app import app; app()", "sweep", str(spec_path),
+                             "--out", str(out), "--workers", "2", "--no-progress"],
+                            start_new_session=True, preexec_fn=restore_sigint,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    parts = out / "eigendata.parts"
+    t0 = time.monotonic()
+    try:
+        while len(list(parts.glob("chunk-*.parquet"))) < 2:
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() - t0 < 60, "sweep subprocess wrote no chunks"
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "--resume" in err and "Traceback" not in err
+    n_kept = len(list(parts.glob("chunk-*.parquet")))
+    assert 2 <= n_kept < 15
+    r = run_sweep(parse_spec(doc), out_dir=out, workers=1, resume=True)
+    assert r.summary["resumed_chunks"] == n_kept and len(table(r.eigendata_path)) == 60
