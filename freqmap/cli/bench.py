@@ -68,7 +68,7 @@ def sweep_cmd(
     """
     import os
 
-    from freqmap.sweep import bench_evaluator, bench_sweep
+    from freqmap.bench.sweep import bench_evaluator, bench_sweep
 
     fidelity = {"damped": False} if (undamped and evaluator == "exudyn") else {}
     ncpu = os.cpu_count() or 1
