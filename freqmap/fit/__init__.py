@@ -1,25 +1,81 @@
-"""Two-stage polynomial surface fit (eq. 3.14-3.23), the coefficient file and its C header."""
+"""Two-stage polynomial surface fit (eq. 3.14-3.23), the coefficient file and its C header.
 
+Modules: ``basis`` (bases as data, eq. 3.16, 3.18), ``stages`` (stage 1 / stage 2 least squares and the
+evaluation, eq. 3.17, 3.20, 3.22, 3.23), ``diagnostics`` (errors, cross validation, glitches),
+``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``validation``, ``coefficient_file``
+and ``c_header``.
+"""
+
+from freqmap._io import sha256_file
+from freqmap.fit.basis import (
+    STAGE1_BASES,
+    STAGE2_BASES,
+    Basis,
+    get_basis,
+)
+from freqmap.fit.c_header import (
+    export_c_header,
+)
 from freqmap.fit.coefficient_file import (
     coeffs_from_fit,
-    export_c_header,
     load_coeffs,
     save_coeffs,
-    sha256_file,
+)
+from freqmap.fit.diagnostics import (
+    Diagnostics,
+    Glitch,
+    MassDiagnostics,
+)
+from freqmap.fit.eigendata import (
+    read_eigendata,
+    select_crane,
+)
+from freqmap.fit.stages import (
+    evaluate_surface,
+    fit_extension_slope,
+    fit_stage1,
+    fit_stage2,
+    loo_residuals,
 )
 from freqmap.fit.surface import (
+    DEFAULT_EXTENSION_SLOPE_HZ_PER_M,
+    DEFAULT_GLITCH_THRESHOLD,
+    DEFAULT_MASS_OFFSET_KG,
+    SurfaceFit,
     fit_surface,
-    get_basis,
-    read_eigendata,
+)
+from freqmap.fit.validation import (
+    SCHEMA_PATH,
+    SCHEMA_VERSION,
+    validate_coeffs,
 )
 
 __all__ = [
+    "Basis",
+    "DEFAULT_EXTENSION_SLOPE_HZ_PER_M",
+    "DEFAULT_GLITCH_THRESHOLD",
+    "DEFAULT_MASS_OFFSET_KG",
+    "Diagnostics",
+    "Glitch",
+    "MassDiagnostics",
+    "SCHEMA_PATH",
+    "SCHEMA_VERSION",
+    "STAGE1_BASES",
+    "STAGE2_BASES",
+    "SurfaceFit",
     "coeffs_from_fit",
+    "evaluate_surface",
     "export_c_header",
+    "fit_extension_slope",
+    "fit_stage1",
+    "fit_stage2",
     "fit_surface",
     "get_basis",
     "load_coeffs",
+    "loo_residuals",
     "read_eigendata",
     "save_coeffs",
+    "select_crane",
     "sha256_file",
+    "validate_coeffs",
 ]

@@ -44,177 +44,56 @@ Error convention: residual = fitted - simulated [Hz].
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from freqmap.errors import UnknownNameError, ValidationError
+from freqmap._stats import ErrorStats
+from freqmap.errors import ValidationError
+from freqmap.fit.basis import STAGE1_BASES, STAGE2_BASES, Basis, get_basis
+from freqmap.fit.diagnostics import Diagnostics, Glitch, MassDiagnostics, detect_glitches, diagnose
+from freqmap.fit.eigendata import (
+    NUMERIC_COLUMNS,
+    REQUIRED_COLUMNS,
+    eigendata_columns,
+    read_eigendata,
+    select_crane,
+)
+from freqmap.fit.stages import evaluate_surface, fit_extension_slope, fit_stage1, fit_stage2, loo_residuals
 
+__all__ = [
+    "DEFAULT_MASS_OFFSET_KG",
+    "DEFAULT_EXTENSION_SLOPE_HZ_PER_M",
+    "DEFAULT_GLITCH_THRESHOLD",
+    "SurfaceFit",
+    "fit_surface",
+    "fit_extension",
+    # the pieces fit_surface is built from, importable here as before the package split
+    "Basis",
+    "STAGE1_BASES",
+    "STAGE2_BASES",
+    "get_basis",
+    "fit_stage1",
+    "fit_stage2",
+    "evaluate_surface",
+    "fit_extension_slope",
+    "loo_residuals",
+    "Diagnostics",
+    "MassDiagnostics",
+    "Glitch",
+    "REQUIRED_COLUMNS",
+    "NUMERIC_COLUMNS",
+    "read_eigendata",
+    "select_crane",
+]
+
+#: Stage-2 mass offset [kg]: m_e = m + 250 kg (see "Mass offset" above).
 DEFAULT_MASS_OFFSET_KG = 250.0
-DEFAULT_EXTENSION_SLOPE_HZ_PER_M = 0.15  # eq. 3.23, TJ71F100
+#: k_E of eq. 3.23 [Hz/m] when no row has an extension (the thesis value for TJ71F100).
+DEFAULT_EXTENSION_SLOPE_HZ_PER_M = 0.15
+#: Glitch threshold k of |t - median| > k * 1.4826 MAD [-].
 DEFAULT_GLITCH_THRESHOLD = 3.5
-MAD_TO_SIGMA = 1.4826
-REQUIRED_COLUMNS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "f1_hz", "status")
-NUMERIC_COLUMNS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m", "f1_hz")
-
-
-# --------------------------------------------------------------------------------------------- bases
-@dataclass(frozen=True)
-class Basis:
-    """A basis described as data: each term is a product of ``variable ** exponent``.
-
-    Parameters
-    ----------
-    name : str
-        Registry name.
-    variables : tuple of str
-        Variable names, e.g. ``("lift_stroke_m", "jib_stroke_m")`` or ``("effective_mass_kg",)``.
-    terms : tuple of (str, tuple of float)
-        Term name and one exponent per variable.
-    """
-
-    name: str
-    variables: tuple[str, ...]
-    terms: tuple[tuple[str, tuple[float, ...]], ...]
-
-    @property
-    def size(self) -> int:
-        """Number of terms."""
-        return len(self.terms)
-
-    @property
-    def exponents(self) -> np.ndarray:
-        """Exponent matrix, shape (n_terms, n_variables)."""
-        return np.array([e for _, e in self.terms], dtype=float).reshape(self.size, len(self.variables))
-
-    def design(self, *values: np.ndarray) -> np.ndarray:
-        """Design matrix, shape (n_points, n_terms), for 1-D arrays of the variables."""
-        cols = [np.asarray(v, dtype=float) for v in values]
-        out = np.ones((cols[0].size, self.size))
-        for j, (_, exps) in enumerate(self.terms):
-            for col, e in zip(cols, exps, strict=True):
-                if e != 0:
-                    out[:, j] *= col**e
-        return out
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description ``{name, variables, terms: [{name, exponents}]}``."""
-        return {
-            "name": self.name,
-            "variables": list(self.variables),
-            "terms": [{"name": n, "exponents": [float(x) for x in e]} for n, e in self.terms],
-        }
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> Basis:
-        """Inverse of :meth:`to_dict`."""
-        return cls(
-            name=str(d["name"]),
-            variables=tuple(d["variables"]),
-            terms=tuple((str(t["name"]), tuple(float(x) for x in t["exponents"])) for t in d["terms"]),
-        )
-
-
-_XY = ("lift_stroke_m", "jib_stroke_m")
-_ME = ("effective_mass_kg",)
-
-
-def _poly2d(name: str, degree: int) -> Basis:
-    terms = []
-    for total in range(degree + 1):  # graded order: 1, X, Y, X^2, XY, Y^2, ... as eq. 3.16
-        for ey in range(total + 1):
-            ex = total - ey
-            label = "*".join(s for s in (_mono("X", ex), _mono("Y", ey)) if s) or "1"
-            terms.append((label, (float(ex), float(ey))))
-    return Basis(name, _XY, tuple(terms))
-
-
-def _mono(sym: str, e: float) -> str:
-    return "" if e == 0 else sym if e == 1 else f"{sym}^{e:g}"
-
-
-def _mass_basis(name: str, exps: Sequence[float]) -> Basis:
-    return Basis(name, _ME, tuple((_mono("m_e", e) or "1", (float(e),)) for e in exps))
-
-
-STAGE1_BASES: dict[str, Basis] = {
-    "thesis-quadratic": _poly2d("thesis-quadratic", 2),  # eq. 3.14/3.16
-    "linear": _poly2d("linear", 1),
-    "cubic": _poly2d("cubic", 3),
-}
-STAGE2_BASES: dict[str, Basis] = {
-    "thesis": _mass_basis("thesis", (0, -1, 2)),  # eq. 3.18
-    "inverse-sqrt": _mass_basis("inverse-sqrt", (0, -0.5, -1)),  # f ~ (m0 + m)^-1/2 physics
-    "inverse": _mass_basis("inverse", (0, -1)),
-    "quadratic": _mass_basis("quadratic", (0, 1, 2)),
-}
-
-
-def get_basis(stage: int, name: str) -> Basis:
-    """Look up a named basis for stage 1 or 2; unknown names raise UnknownNameError listing valid ones."""
-    reg = STAGE1_BASES if stage == 1 else STAGE2_BASES
-    if name not in reg:
-        raise UnknownNameError(f"unknown stage-{stage} basis {name!r}; valid: {', '.join(sorted(reg))}")
-    return reg[name]
-
-
-# ------------------------------------------------------------------------------------------- results
-@dataclass(frozen=True)
-class ErrorStats:
-    """Residual statistics (residual = fitted - simulated) [Hz]."""
-
-    count: int
-    min_hz: float
-    max_hz: float
-    rms_hz: float
-
-    @classmethod
-    def of(cls, r: np.ndarray) -> ErrorStats:
-        """Statistics of a residual vector [Hz] (NaN for an empty vector)."""
-        r = np.asarray(r, dtype=float)
-        if r.size == 0:
-            return cls(0, math.nan, math.nan, math.nan)
-        return cls(int(r.size), float(r.min()), float(r.max()), float(np.sqrt(np.mean(r * r))))
-
-
-@dataclass(frozen=True)
-class MassDiagnostics:
-    """Fit and leave-one-mass-out errors for one tip mass [kg, Hz]."""
-
-    tip_mass_kg: float
-    stats: ErrorStats
-    cv_rms_hz: float
-    cv_max_abs_hz: float
-
-
-@dataclass(frozen=True)
-class Glitch:
-    """A suspicious eigendata point of one mass surface.
-
-    ``robust_z`` is its standardized stage-1 residual ``(t - median(t)) / (1.4826 MAD(t))``;
-    ``residual_hz`` its deleted residual (fitted without the point - simulated) [Hz].
-    """
-
-    tip_mass_kg: float
-    lift_stroke_m: float
-    jib_stroke_m: float
-    f1_hz: float
-    residual_hz: float
-    robust_z: float
-
-
-@dataclass(frozen=True)
-class Diagnostics:
-    """Overall and per-mass fit errors, cross validation and extension-fit errors [Hz]."""
-
-    overall: ErrorStats
-    per_mass: tuple[MassDiagnostics, ...]
-    cv_rms_hz: float
-    cv_note: str
-    extension: ErrorStats
 
 
 @dataclass(frozen=True)
@@ -252,162 +131,17 @@ class SurfaceFit:
         return f - np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * np.asarray(s_e, float), 0.0)
 
 
-# ------------------------------------------------------------------------------------- pure maths
-def fit_stage1(x: np.ndarray, y: np.ndarray, f: np.ndarray, basis: Basis) -> np.ndarray:
-    """Least-squares stage-1 coefficients ``c_i = p_i \\ R_i`` (eq. 3.17) for one mass.
 
-    Parameters
-    ----------
-    x, y : ndarray
-        Lift and jib cylinder strokes [m].
-    f : ndarray
-        Simulated lowest natural frequencies [Hz].
-    basis : Basis
-        Stage-1 basis (eq. 3.16 for ``thesis-quadratic``).
+class _Stages(NamedTuple):
+    """One pass of the fit over a set of rows."""
 
-    Returns
-    -------
-    ndarray
-        Coefficients, shape (n_stage1,).
-    """
-    p = basis.design(x, y)  # eq. 3.16
-    c, _, rank, _ = np.linalg.lstsq(p, f, rcond=None)  # eq. 3.17
-    if rank < basis.size:
-        raise ValidationError(
-            f"stage-1 design matrix is rank deficient ({rank} < {basis.size} terms of {basis.name!r}); "
-            "the strokes do not span the basis"
-        )
-    return c
+    c: np.ndarray  # stage-1 coefficients per mass, eq. 3.17
+    a: np.ndarray  # stage-2 matrix, eq. 3.20
+    k_e_hz_per_m: float  # eq. 3.23
+    k_e_source: str
+    diagnostics: Diagnostics
 
 
-def fit_stage2(masses_kg: np.ndarray, c: np.ndarray, basis: Basis, m_offset_kg: float) -> np.ndarray:
-    """Stage-2 matrix ``a = M \\ C`` (eq. 3.20) from per-mass coefficients C (eq. 3.21).
-
-    Parameters
-    ----------
-    masses_kg : ndarray
-        Tip masses [kg], shape (n_masses,).
-    c : ndarray
-        Stage-1 coefficients, shape (n_masses, n_stage1).
-    basis : Basis
-        Stage-2 basis evaluated at ``m_e = m + m_offset_kg`` (eq. 3.18/3.19).
-    m_offset_kg : float
-        Mass offset [kg].
-
-    Returns
-    -------
-    ndarray
-        Matrix ``a``, shape (n_stage2, n_stage1).
-    """
-    mm = basis.design(np.asarray(masses_kg, float) + m_offset_kg)  # eq. 3.19
-    scale = np.max(np.abs(mm), axis=0)  # equilibrate: 1/m_e and m_e^2 differ by ~1e8 in size
-    scale[scale == 0] = 1.0
-    a, _, rank, _ = np.linalg.lstsq(mm / scale, c, rcond=None)  # eq. 3.20
-    a = a / scale[:, None]
-    if rank < basis.size:
-        raise ValidationError(f"stage-2 design matrix is rank deficient ({rank} < {basis.size} terms)")
-    return a
-
-
-def evaluate_surface(a, stage1: Basis, stage2: Basis, m_offset_kg: float, x, y, m) -> np.ndarray:
-    """``F(X, Y, m) = p(X, Y) . (M(m_e) a)`` [Hz] (eq. 3.22), no extension term, no clamping."""
-    x, y, m = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, m)))
-    shape = x.shape
-    p = stage1.design(x.ravel(), y.ravel())
-    mm = stage2.design(m.ravel() + m_offset_kg)
-    return np.einsum("ij,ij->i", p, mm @ a).reshape(shape)
-
-
-def fit_extension_slope(df_hz: np.ndarray, s_e_m: np.ndarray) -> float:
-    """Least-squares ``k_E`` [Hz/m] of eq. 3.23 from ``df = F(X, Y, m) - f1`` at extensions ``s_e``."""
-    s = np.asarray(s_e_m, float)
-    return float(np.dot(s, df_hz) / np.dot(s, s))
-
-
-def loo_residuals(x: np.ndarray, y: np.ndarray, f: np.ndarray, basis: Basis) -> tuple[np.ndarray, np.ndarray]:
-    """Deleted and standardized residuals of one stage-1 surface [Hz].
-
-    Returns ``(d, t)`` with the deleted (leave-one-out) residual ``d_i = r_i / (1 - h_ii)`` -- the
-    prediction error of point i from the surface fitted without it -- and the standardized residual
-    ``t_i = r_i / sqrt(1 - h_ii)``, which has the same variance at every point (``r = fitted - simulated``,
-    ``h`` the leverages). A corner point has high leverage and pulls the surface towards itself; ``t``
-    undoes that without inflating the noise at corners.
-    """
-    p = basis.design(x, y)
-    c, *_ = np.linalg.lstsq(p, f, rcond=None)
-    q, _ = np.linalg.qr(p)
-    h = np.clip(np.einsum("ij,ij->i", q, q), 0.0, 1.0)
-    r = p @ c - f
-    ok = h < 1.0 - 1e-9
-    one_minus = np.where(ok, 1.0 - h, 1.0)
-    return np.where(ok, r / one_minus, 0.0), np.where(ok, r / np.sqrt(one_minus), 0.0)
-
-
-def robust_outliers(r: np.ndarray, threshold: float) -> tuple[np.ndarray, np.ndarray]:
-    """Flag ``|r - median| > threshold * 1.4826 * MAD``; returns (mask, robust z-scores)."""
-    med = np.median(r)
-    sigma = MAD_TO_SIGMA * np.median(np.abs(r - med))
-    # Floor the spread: exact (noise-free) data has sigma ~ 1e-16 and must not flag rounding noise.
-    sigma = max(sigma, 1e-9 * max(1.0, float(np.max(np.abs(r)))), 1e-12)
-    z = (r - med) / sigma
-    return np.abs(z) > threshold, z
-
-
-# ------------------------------------------------------------------------------------- table input
-def read_eigendata(path: str | Path):
-    """Read a tidy eigendata table (CSV or Parquet) into a pandas DataFrame."""
-    import pandas as pd
-
-    path = Path(path)
-    if not path.is_file():
-        raise ValidationError(f"eigendata file not found: {path}")
-    try:
-        if path.suffix.lower() in (".parquet", ".pq"):
-            return pd.read_parquet(path)
-        return pd.read_csv(path)
-    except Exception as exc:  # noqa: BLE001 - any parser failure is bad input
-        raise ValidationError(f"cannot read eigendata table {path}: {exc}") from exc
-
-
-def select_crane(table, crane: str | None):
-    """Rows of one crane; ``crane=None`` is allowed only for a single-crane table."""
-    if "crane" not in table.columns:
-        return table, crane or "unnamed"
-    names = sorted(str(c) for c in table["crane"].unique())
-    if crane is None:
-        if len(names) != 1:
-            raise ValidationError(f"the table holds several cranes; select one with --crane (crane=): {', '.join(names)}")
-        crane = names[0]
-    if crane not in names:
-        raise UnknownNameError(f"crane {crane!r} not in the table; valid: {', '.join(names)}")
-    return table[table["crane"].astype(str) == crane], crane
-
-
-def _columns(table) -> dict[str, np.ndarray]:
-    missing = [c for c in REQUIRED_COLUMNS if c not in table.columns]
-    if missing:
-        raise ValidationError(
-            f"eigendata table lacks column(s) {', '.join(missing)}; required: {', '.join(REQUIRED_COLUMNS)}"
-        )
-    ok = np.asarray(table["status"].astype(str) == "ok")
-    cols: dict[str, np.ndarray] = {}
-    for name in NUMERIC_COLUMNS:
-        if name not in table.columns:
-            cols[name] = np.zeros(int(ok.sum()))
-            continue
-        try:
-            v = np.asarray(table[name], dtype=float)[ok]
-        except (TypeError, ValueError) as exc:
-            raise ValidationError(f"column {name} is not numeric: {exc}") from exc
-        bad = ~np.isfinite(v)
-        if bad.any():
-            raise ValidationError(f"column {name} has {int(bad.sum())} non-finite value(s) in rows with status ok")
-        cols[name] = v
-    cols["n_excluded_status"] = np.array(int((~ok).sum()))
-    return cols
-
-
-# ------------------------------------------------------------------------------------------ driver
 def fit_surface(
     table,
     *,
@@ -452,9 +186,46 @@ def fit_surface(
     b1, b2 = get_basis(1, stage1_basis), get_basis(2, stage2_basis)
     if not (math.isfinite(m_offset_kg) and m_offset_kg >= 0):
         raise ValidationError(f"m_offset_kg must be finite and >= 0, got {m_offset_kg}")
-    sub, crane = select_crane(table, crane)
-    cols = _columns(sub)
+    crane, cols, masses = _eigendata(table, crane, b1, b2, m_offset_kg)
     x, y, m, s, f = (cols[k] for k in NUMERIC_COLUMNS)
+    base = s == 0
+    keep = base.copy()
+    glitches = detect_glitches(x, y, m, f, keep, masses, b1, glitch_threshold)
+    ext_lo_hi = tuple(map(float, extension_jib_stroke_range_m or (y.min(), y.max())))
+    if not ext_lo_hi[0] <= ext_lo_hi[1]:
+        raise ValidationError(f"extension_jib_stroke_range_m must have lo <= hi, got {ext_lo_hi}")
+    fit_args = (x, y, m, s, f, masses, b1, b2, m_offset_kg, ext_lo_hi, extension_slope_hz_per_m)
+    res = _fit_rows(keep, *fit_args)
+    before = None
+    if exclude_glitches and glitches:
+        before = res.diagnostics
+        keep = _without_glitches(keep, glitches, x, y, m, f, masses, b1)
+        res = _fit_rows(keep, *fit_args)
+    options = {  # as given (None: the default), for the coefficient file's provenance
+        "stage1_basis": b1.name,
+        "stage2_basis": b2.name,
+        "m_offset_kg": float(m_offset_kg),
+        "extension_slope_hz_per_m": float(extension_slope_hz_per_m),
+        "extension_jib_stroke_range_m": None if extension_jib_stroke_range_m is None else list(ext_lo_hi),
+        "extension_range_m": None if extension_range_m is None else [float(v) for v in extension_range_m],
+        "exclude_glitches": bool(exclude_glitches),
+        "glitch_threshold": float(glitch_threshold),
+    }
+    return SurfaceFit(
+        crane=crane, stage1=b1, stage2=b2, a=res.a, m_offset_kg=float(m_offset_kg),
+        k_e_hz_per_m=res.k_e_hz_per_m, k_e_source=res.k_e_source, extension_jib_stroke_range_m=ext_lo_hi,
+        box=_validity_box(x, y, s, masses, extension_range_m), f_min_hz=0.5 * float(f.min()),
+        masses_kg=tuple(float(v) for v in masses), stage1_coeffs=res.c, diagnostics=res.diagnostics,
+        glitches=glitches, n_excluded_status=int(cols["n_excluded_status"]),
+        n_excluded_glitches=int(base.sum() - keep.sum()), diagnostics_before_exclusion=before, options=options,
+    )
+
+
+def _eigendata(table, crane: str | None, b1: Basis, b2: Basis, m_offset_kg: float):
+    """The crane's ok rows as arrays, checked against the bases: ``(crane, columns, masses at extension 0)``."""
+    sub, crane = select_crane(table, crane)
+    cols = eigendata_columns(sub)
+    m, s, f = cols["tip_mass_kg"], cols["extension_m"], cols["f1_hz"]
     if f.size and np.any(f <= 0):
         raise ValidationError("column f1_hz must be > 0 [Hz]")
     if np.any(s < 0):
@@ -478,35 +249,31 @@ def fit_surface(
             raise ValidationError(
                 f"tip mass {mi:g} kg has {n} point(s) but stage-1 basis {b1.name!r} has {b1.size} terms"
             )
-    keep = base.copy()
-    glitches = _detect_glitches(x, y, m, f, keep, masses, b1, glitch_threshold)
-    ext_lo_hi = tuple(map(float, extension_jib_stroke_range_m or (y.min(), y.max())))
-    if not ext_lo_hi[0] <= ext_lo_hi[1]:
-        raise ValidationError(f"extension_jib_stroke_range_m must have lo <= hi, got {ext_lo_hi}")
+    return crane, cols, masses
 
-    def run(use: np.ndarray):
-        c = np.array([fit_stage1(x[use & (m == mi)], y[use & (m == mi)], f[use & (m == mi)], b1) for mi in masses])
-        a = fit_stage2(masses, c, b2, m_offset_kg)
-        return c, a
 
-    c_all, a_all = run(keep)
-    k_e, k_src, ext_stats = _extension(a_all, b1, b2, m_offset_kg, x, y, m, s, f, ext_lo_hi, extension_slope_hz_per_m)
-    diag = _diagnostics(x, y, m, f, keep, masses, c_all, a_all, b1, b2, m_offset_kg, ext_stats)
-    before = None
-    n_glitch_excl = 0
-    if exclude_glitches and glitches:
-        before = diag
-        for g in glitches:
-            keep &= ~((m == g.tip_mass_kg) & (x == g.lift_stroke_m) & (y == g.jib_stroke_m) & (f == g.f1_hz))
-        n_glitch_excl = int(base.sum() - keep.sum())
-        for mi in masses:
-            if np.sum(keep & (m == mi)) < b1.size:
-                raise ValidationError(f"excluding glitches leaves too few points at tip mass {mi:g} kg")
-        c_all, a_all = run(keep)
-        k_e, k_src, ext_stats = _extension(
-            a_all, b1, b2, m_offset_kg, x, y, m, s, f, ext_lo_hi, extension_slope_hz_per_m
-        )
-        diag = _diagnostics(x, y, m, f, keep, masses, c_all, a_all, b1, b2, m_offset_kg, ext_stats)
+def _fit_rows(use, x, y, m, s, f, masses, b1, b2, m_offset_kg, ext_lo_hi, default_k) -> _Stages:
+    """Stage 1 per mass (eq. 3.17) and stage 2 (eq. 3.20) on the rows in ``use``, then k_E and the errors."""
+    c = np.array([fit_stage1(x[use & (m == mi)], y[use & (m == mi)], f[use & (m == mi)], b1) for mi in masses])
+    a = fit_stage2(masses, c, b2, m_offset_kg)
+    k_e, k_src, ext_stats = fit_extension(a, b1, b2, m_offset_kg, x, y, m, s, f, ext_lo_hi, default_k)
+    diag = diagnose(x, y, m, f, use, masses, c, a, b1, b2, m_offset_kg, ext_stats)
+    return _Stages(c, a, k_e, k_src, diag)
+
+
+def _without_glitches(keep, glitches, x, y, m, f, masses, b1: Basis) -> np.ndarray:
+    """``keep`` without the glitch points; every mass must keep as many points as stage 1 has terms."""
+    keep = keep.copy()
+    for g in glitches:
+        keep &= ~((m == g.tip_mass_kg) & (x == g.lift_stroke_m) & (y == g.jib_stroke_m) & (f == g.f1_hz))
+    for mi in masses:
+        if np.sum(keep & (m == mi)) < b1.size:
+            raise ValidationError(f"excluding glitches leaves too few points at tip mass {mi:g} kg")
+    return keep
+
+
+def _validity_box(x, y, s, masses, extension_range_m) -> dict[str, tuple[float, float]]:
+    """Box of the data [m, kg]: every input's (min, max); only the extension may be a single value."""
     e_range = extension_range_m or (float(s.min()), float(s.max()))
     box = {
         "lift_stroke_m": (float(x.min()), float(x.max())),
@@ -518,82 +285,33 @@ def fit_surface(
         ok = lo <= hi if k == "extension_m" else lo < hi
         if not ok:
             raise ValidationError(f"validity box of {k} is empty or degenerate: [{lo}, {hi}]")
-    options = {
-        "stage1_basis": b1.name,
-        "stage2_basis": b2.name,
-        "m_offset_kg": float(m_offset_kg),
-        "extension_slope_hz_per_m": float(extension_slope_hz_per_m),
-        "extension_jib_stroke_range_m": None if extension_jib_stroke_range_m is None else list(ext_lo_hi),
-        "extension_range_m": None if extension_range_m is None else [float(v) for v in extension_range_m],
-        "exclude_glitches": bool(exclude_glitches),
-        "glitch_threshold": float(glitch_threshold),
-    }
-    return SurfaceFit(
-        crane=crane,
-        stage1=b1,
-        stage2=b2,
-        a=a_all,
-        m_offset_kg=float(m_offset_kg),
-        k_e_hz_per_m=k_e,
-        k_e_source=k_src,
-        extension_jib_stroke_range_m=ext_lo_hi,
-        box=box,
-        f_min_hz=0.5 * float(f.min()),
-        masses_kg=tuple(float(v) for v in masses),
-        stage1_coeffs=c_all,
-        diagnostics=diag,
-        glitches=glitches,
-        n_excluded_status=int(cols["n_excluded_status"]),
-        n_excluded_glitches=n_glitch_excl,
-        diagnostics_before_exclusion=before,
-        options=options,
-    )
+    return box
 
 
-def _detect_glitches(x, y, m, f, use, masses, b1, threshold) -> tuple[Glitch, ...]:
-    out = []
-    for mi in masses:
-        sel = use & (m == mi)
-        if sel.sum() <= b1.size:  # no redundancy: leave-one-out residuals are undefined
-            continue
-        r, t = loo_residuals(x[sel], y[sel], f[sel], b1)
-        flag, z = robust_outliers(t, threshold)
-        for i in np.flatnonzero(flag):
-            out.append(
-                Glitch(float(mi), float(x[sel][i]), float(y[sel][i]), float(f[sel][i]), float(r[i]), float(z[i]))
-            )
-    return tuple(out)
+def fit_extension(a, b1: Basis, b2: Basis, off: float, x, y, m, s, f, ylohi, default_k: float):
+    """``k_E`` of eq. 3.23 [Hz/m] by least squares from the rows with ``s_E > 0`` inside ``ylohi``.
 
+    Parameters
+    ----------
+    a, b1, b2, off
+        The fitted zero-extension surface (eq. 3.20, 3.22) and its mass offset [kg].
+    x, y, m, s, f : ndarray
+        Strokes [m], tip masses [kg], extension strokes [m] and simulated f1 [Hz] of every row.
+    ylohi : (float, float)
+        Jib-stroke interval [m] where eq. 3.23 applies.
+    default_k : float
+        ``k_E`` [Hz/m] used when no row qualifies.
 
-def _extension(a, b1, b2, off, x, y, m, s, f, ylohi, default_k):
+    Returns
+    -------
+    k_e_hz_per_m : float
+    source : {"fitted", "default"}
+    stats : ErrorStats
+        Residuals of the extension rows after the fit [Hz] (empty for the default).
+    """
     ext = (s > 0) & (y >= ylohi[0]) & (y <= ylohi[1])
     if not ext.any():
         return float(default_k), "default", ErrorStats.of(np.empty(0))
     df = evaluate_surface(a, b1, b2, off, x[ext], y[ext], m[ext]) - f[ext]
     k = fit_extension_slope(df, s[ext])  # eq. 3.23
     return k, "fitted", ErrorStats.of(df - k * s[ext])
-
-
-def _diagnostics(x, y, m, f, use, masses, c, a, b1, b2, off, ext_stats) -> Diagnostics:
-    fitted = evaluate_surface(a, b1, b2, off, x[use], y[use], m[use])
-    r = fitted - f[use]
-    mu = m[use]
-    can_cv = masses.size >= b2.size + 1
-    per, cv_all = [], []
-    for i, mi in enumerate(masses):
-        cv_rms = cv_max = math.nan
-        if can_cv:
-            others = np.arange(masses.size) != i
-            a_i = fit_stage2(masses[others], c[others], b2, off)
-            rc = evaluate_surface(a_i, b1, b2, off, x[use & (m == mi)], y[use & (m == mi)], mi) - f[use & (m == mi)]
-            cv_rms, cv_max = float(np.sqrt(np.mean(rc * rc))), float(np.max(np.abs(rc)))
-            cv_all.append(rc)
-        per.append(MassDiagnostics(float(mi), ErrorStats.of(r[mu == mi]), cv_rms, cv_max))
-    if can_cv:
-        cv = np.concatenate(cv_all)
-        cv_rms_all = float(np.sqrt(np.mean(cv * cv)))
-        note = "leave-one-mass-out: stage 2 refitted without each mass, which is then predicted"
-    else:
-        cv_rms_all = math.nan
-        note = f"n/a: {masses.size} masses, leave-one-mass-out needs >= {b2.size + 1} (stage-2 terms + 1)"
-    return Diagnostics(ErrorStats.of(r), tuple(per), cv_rms_all, note, ext_stats)

@@ -17,17 +17,15 @@ from typing import Any
 
 import numpy as np
 
+from freqmap._io import atomic_write_text
+from freqmap.report.plotting import pyplot
+from freqmap.runtime import FrequencyMap
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
+__all__ = ["plot_surfaces", "plot_residuals", "plot_extension", "error_table_md", "write_report"]
 
 
 def _ok_base(table):
+    """The status-ok rows, and those of them at zero extension."""
     t = table[table["status"].astype(str) == "ok"]
     return t, t[t["extension_m"] == 0]
 
@@ -46,7 +44,7 @@ def plot_surfaces(table, fmap, path: str | Path, crane: str) -> Path:
     crane : str
         Crane name for the title.
     """
-    plt = _plt()
+    plt = pyplot()
     _, base = _ok_base(table)
     masses = sorted(base["tip_mass_kg"].unique())
     n = max(1, len(masses))
@@ -79,7 +77,7 @@ def plot_surfaces(table, fmap, path: str | Path, crane: str) -> Path:
 
 def plot_residuals(table, fmap, path: str | Path, crane: str) -> Path:
     """Residual map (fitted - simulated [Hz]) over (X, Y) for each tip mass (extension 0)."""
-    plt = _plt()
+    plt = pyplot()
     _, base = _ok_base(table)
     masses = sorted(base["tip_mass_kg"].unique())
     n = max(1, len(masses))
@@ -115,7 +113,7 @@ def plot_extension(table, fmap, path: str | Path, crane: str) -> Path | None:
     ok, _ = _ok_base(table)
     if not (ok["extension_m"] > 0).any():
         return None
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     mid = ok[ok["tip_mass_kg"] == sorted(ok["tip_mass_kg"].unique())[len(ok["tip_mass_kg"].unique()) // 2]]
     for (x, y), g in mid.groupby(["lift_stroke_m", "jib_stroke_m"]):
@@ -180,8 +178,6 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     Path
         ``report.md``.
     """
-    from freqmap.runtime import FrequencyMap
-
     out = Path(out_dir)
     crane = coeffs["crane"]
     fmap = FrequencyMap.from_dict(coeffs)
@@ -189,13 +185,16 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     plot_surfaces(fit_rows, fmap, out / "f1_surfaces.png", crane)
     plot_residuals(fit_rows, fmap, out / "residuals.png", crane)
     ext = plot_extension(fit_rows, fmap, out / "extension.png", crane)
-    s = sweep_summary
-    ext_d = coeffs["extension"]
-    lines = [
-        f"# freqmap run: {crane}",
-        "",
-        f"Spec `{fit_summary.get('spec', '')}`, evaluator `{fit_summary.get('evaluator', '')}`.",
-        "",
+    lines = [f"# freqmap run: {crane}", "", f"Spec `{fit_summary.get('spec', '')}`, evaluator "
+             f"`{fit_summary.get('evaluator', '')}`.", ""]
+    lines += _sweep_lines(sweep_summary) + _fit_lines(coeffs, fit_summary) + _plot_lines(ext is not None)
+    lines += _point_tables(sweep_summary)
+    return atomic_write_text(out / "report.md", "\n".join(lines))
+
+
+def _sweep_lines(s: Mapping[str, Any]) -> list[str]:
+    """The report's "Sweep" section: point counts, mode-tracking flags, time and executor."""
+    return [
         "## Sweep",
         "",
         f"- points: {s.get('n_points')} (ok {s.get('ok')}, failed {s.get('failed')}, skipped {s.get('skipped')} "
@@ -204,6 +203,13 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
         f"- time: {_fmt(s.get('elapsed_s'))} s, {_fmt(s.get('points_per_s'))} points/s, executor "
         f"{s.get('executor', 'n/a')} with {s.get('workers', 'n/a')} worker(s)",
         "",
+    ]
+
+
+def _fit_lines(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> list[str]:
+    """The report's "Fit" section: rows used, bases, k_E (eq. 3.23), glitches and the error table."""
+    ext_d = coeffs["extension"]
+    return [
         "## Fit",
         "",
         f"- rows fitted: {fit_summary.get('n_fitted')}; excluded: {fit_summary.get('n_failed')} failed, "
@@ -219,6 +225,12 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
         "",
         error_table_md(coeffs),
         "",
+    ]
+
+
+def _plot_lines(with_extension: bool) -> list[str]:
+    """The report's "Plots" section (the extension plot only when the data have s_E > 0)."""
+    lines = [
         "## Plots",
         "",
         "Simulated vs fitted f1 (thesis Figure 3.7):",
@@ -230,8 +242,14 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
         "![residuals](residuals.png)",
         "",
     ]
-    if ext is not None:
+    if with_extension:
         lines += ["Extension:", "", "![extension](extension.png)", ""]
+    return lines
+
+
+def _point_tables(s: Mapping[str, Any]) -> list[str]:
+    """Tables of the mode-flagged and of the failed points (the first 50 of each), when there are any."""
+    lines: list[str] = []
     flagged = s.get("mode_flagged") or []
     if flagged:
         lines += ["## Mode-tracking flags", "", "| point | X [m] | Y [m] | s_E [m] | m [kg] | f1 [Hz] | flag |",
@@ -245,6 +263,4 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
         lines += [f"| {f['point_id']} | {f['lift_stroke_m']:g} | {f['jib_stroke_m']:g} | {f['extension_m']:g} | "
                   f"{f['tip_mass_kg']:g} | {f['error'][:120]} |" for f in failed[:50]]
         lines.append("")
-    path = out / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
-    return path
+    return lines

@@ -335,7 +335,7 @@ def test_cli_fit_takes_extension_ranges_from_the_crane_variant(tmp_path):
     out = tmp_path / "c.json"
     r = subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", "fit",
                         "data/reference/thesis_appendix_a.csv", "--crane", "tj71f100", "-o", str(out), "--json"],
-                       capture_output=True, text=True, timeout=120, cwd=Path(__file__).resolve().parent.parent)
+                       capture_output=True, text=True, timeout=120, cwd=Path(__file__).resolve().parents[2])
     assert r.returncode == 0, r.stderr
     d = json.loads(out.read_text())
     crane = load_crane("tj71f100")

@@ -1,0 +1,106 @@
+"""The tidy eigendata table the fit reads: one row per operating point (CSV or Parquet).
+
+Required columns ``lift_stroke_m, jib_stroke_m, tip_mass_kg, f1_hz, status``; optional ``crane`` and
+``extension_m`` (0 when absent). Rows with a status other than ``ok`` are excluded and counted.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from freqmap.errors import UnknownNameError, ValidationError
+
+__all__ = ["REQUIRED_COLUMNS", "NUMERIC_COLUMNS", "read_eigendata", "select_crane", "eigendata_columns"]
+
+#: Columns every eigendata table must have.
+REQUIRED_COLUMNS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "f1_hz", "status")
+#: Numeric columns the fit uses, in the order :func:`eigendata_columns` returns them.
+NUMERIC_COLUMNS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m", "f1_hz")
+
+
+def read_eigendata(path: str | Path) -> pd.DataFrame:
+    """Read a tidy eigendata table into a pandas DataFrame.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.parquet`` / ``.pq`` files are read as Parquet, anything else as CSV.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The table as stored (no column checks; :func:`eigendata_columns` does those).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValidationError(f"eigendata file not found: {path}")
+    try:
+        if path.suffix.lower() in (".parquet", ".pq"):
+            return pd.read_parquet(path)
+        return pd.read_csv(path)
+    except Exception as exc:  # noqa: BLE001 - any parser failure is bad input
+        raise ValidationError(f"cannot read eigendata table {path}: {exc}") from exc
+
+
+def select_crane(table: pd.DataFrame, crane: str | None) -> tuple[pd.DataFrame, str]:
+    """Rows of one crane.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Eigendata, with or without a ``crane`` column.
+    crane : str or None
+        Crane to select; None is allowed only for a single-crane table (or one without ``crane``).
+
+    Returns
+    -------
+    rows : pandas.DataFrame
+        The crane's rows.
+    crane : str
+        Its name (``"unnamed"`` for a table without a ``crane`` column and no name given).
+    """
+    if "crane" not in table.columns:
+        return table, crane or "unnamed"
+    names = sorted(str(c) for c in table["crane"].unique())
+    if crane is None:
+        if len(names) != 1:
+            raise ValidationError(f"the table holds several cranes; select one with --crane (crane=): {', '.join(names)}")
+        crane = names[0]
+    if crane not in names:
+        raise UnknownNameError(f"crane {crane!r} not in the table; valid: {', '.join(names)}")
+    return table[table["crane"].astype(str) == crane], crane
+
+
+def eigendata_columns(table: pd.DataFrame) -> dict[str, np.ndarray]:
+    """The numeric columns of the ``status == "ok"`` rows as float arrays, checked finite.
+
+    Returns
+    -------
+    dict
+        One array per name in :data:`NUMERIC_COLUMNS` (``extension_m`` zeros when the column is absent;
+        strokes [m], tip mass [kg], f1 [Hz]) and ``n_excluded_status``, the number of rows not ok.
+    """
+    missing = [c for c in REQUIRED_COLUMNS if c not in table.columns]
+    if missing:
+        raise ValidationError(
+            f"eigendata table lacks column(s) {', '.join(missing)}; required: {', '.join(REQUIRED_COLUMNS)}"
+        )
+    ok = np.asarray(table["status"].astype(str) == "ok")
+    cols: dict[str, np.ndarray] = {}
+    for name in NUMERIC_COLUMNS:
+        if name not in table.columns:
+            cols[name] = np.zeros(int(ok.sum()))
+            continue
+        try:
+            v = np.asarray(table[name], dtype=float)[ok]
+        except (TypeError, ValueError) as exc:
+            raise ValidationError(f"column {name} is not numeric: {exc}") from exc
+        bad = ~np.isfinite(v)
+        if bad.any():
+            raise ValidationError(f"column {name} has {int(bad.sum())} non-finite value(s) in rows with status ok")
+        cols[name] = v
+    cols["n_excluded_status"] = np.array(int((~ok).sum()))
+    return cols
