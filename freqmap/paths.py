@@ -1,7 +1,12 @@
-"""Where freqmap finds its shipped data (standard library only)."""
+"""Where freqmap finds its shipped data (standard library only).
+
+``FREQMAP_DATA_DIR`` moves the data folder (crane variants, reference eigendata), e.g. to a copy in a test.
+"""
 
 import os
 from pathlib import Path
+
+__all__ = ["CRANES_DIR", "DATA_DIR", "PACKAGE_DIR", "REFERENCE_DIR", "REPO_DIR", "SCHEMAS_DIR"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 REPO_DIR = PACKAGE_DIR.parent

@@ -1,37 +1,61 @@
-"""Crane variants as data: schema, registry, loading and the vectorised kinematics of a variant."""
+"""Crane variants as data: schema, loading, registry, writing, and the vectorised kinematics of a variant.
+
+Standard library and numpy only (plus ``freqmap.errors``, ``freqmap.paths`` and ``freqmap._io`` for writing),
+so a controller can load a variant file without the offline stack.
+"""
 
 from freqmap.variants.kinematics import (
     extension_jib_stroke_range_m,
     require_in_workspace,
     workspace_check,
 )
+from freqmap.variants.loading import (
+    parse_crane,
+    read_document,
+    validate_calibration,
+)
+from freqmap.variants.registry import (
+    available_cranes,
+    crane_path,
+    crane_ref,
+    load_crane,
+)
 from freqmap.variants.schema import (
     TRAPPED_CHOICES,
     CraneVariant,
     Cylinder,
+    Figure,
     Hydraulics,
-    available_cranes,
-    crane_path,
     figure_table,
     figure_value,
-    load_crane,
-    parse_crane,
+)
+from freqmap.variants.writing import (
+    calibrated_document,
+    dump_variant,
     replace_figure,
+    write_variant,
 )
 
 __all__ = [
     "CraneVariant",
     "Cylinder",
+    "Figure",
     "Hydraulics",
     "TRAPPED_CHOICES",
     "available_cranes",
+    "calibrated_document",
     "crane_path",
+    "crane_ref",
+    "dump_variant",
     "extension_jib_stroke_range_m",
     "figure_table",
     "figure_value",
     "load_crane",
     "parse_crane",
+    "read_document",
     "replace_figure",
     "require_in_workspace",
+    "validate_calibration",
     "workspace_check",
+    "write_variant",
 ]

@@ -23,8 +23,8 @@ Conventions
   body's rotation into the *next* matrix (T_12 carries theta_1 but its translation 1-2 is not rotated),
   which would leave J2 fixed while the boom turns; the printed numbers are kept, the order is fixed.
 
-Interpretation of the printed TJ71F72 geometry (tested in ``tests/test_kinematics.py``)
----------------------------------------------------------------------------------------
+Interpretation of the printed TJ71F72 geometry (tested in ``tests/variants/test_kinematics.py``)
+-----------------------------------------------------------------------------------------------
 Appendix A's stroke grids were evidently generated from target angles with the author's kinematics,
 so they are the strongest evidence of the geometry behind the eigendata:
 
@@ -55,6 +55,26 @@ import numpy as np
 
 from freqmap.errors import ValidationError
 from freqmap.variants.schema import CraneVariant
+
+__all__ = [
+    "EXTENSION_ANGLE_TOL_DEG",
+    "Pose",
+    "circle_intersection",
+    "extension_jib_stroke_range_m",
+    "fourbar_lift_frame",
+    "jib_angle_rad",
+    "jib_stroke_from_angle_m",
+    "jib_stroke_interval_for_angles_m",
+    "lift_angle_rad",
+    "lift_moment_arm_m",
+    "lift_stroke_from_angle_m",
+    "lift_transmission_angle_rad",
+    "pose",
+    "pose_from_angles",
+    "require_in_workspace",
+    "rot",
+    "workspace_check",
+]
 
 ArrayLike = float | np.ndarray
 
@@ -297,17 +317,13 @@ def lift_transmission_angle_rad(crane: CraneVariant, lift_stroke_m: ArrayLike) -
 def lift_moment_arm_m(crane: CraneVariant, lift_stroke_m: ArrayLike) -> np.ndarray:
     """Exact moment arm [m] of the lift-cylinder force about J1: |J1 J7| sin(beta).
 
-    A cylinder force F [N] (positive pushing) gives the moment F * arm [N m] lifting the boom.
+    A cylinder force F [N] (positive pushing) gives the moment F * arm [N m] lifting the boom; by virtual work
+    the arm also equals d(cylinder length)/d(theta_1) [m/rad].
     The thesis's eq. 3.53 uses F sin(beta) (J7_x - J1_x) instead, an approximation of the same.
     """
     p = pose_from_angles(crane, lift_angle_rad(crane, lift_stroke_m), 0.0)
     e = (p.j7 - p.j6) / _norm(p.j7 - p.j6)[..., None]
     return _cross(p.j7 - p.j1, e)
-
-
-def lift_cylinder_length_rate(crane: CraneVariant, lift_stroke_m: ArrayLike) -> np.ndarray:
-    """d(stroke)/d(theta_1) [m/rad], equal to the moment arm by virtual work."""
-    return lift_moment_arm_m(crane, lift_stroke_m)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Crane variants as data: schema, validation, registry and loading.
+"""Crane variants as data: the schema (one frozen dataclass per section, field metadata with units and ranges).
 
 A crane variant is one TOML file in ``data/cranes/<name>.toml`` (or any path a user gives). Every
 number in it is a *figure with a source*::
@@ -13,7 +13,7 @@ why it was changed::
 
 A scalar figure that is a calibration candidate may state its *plausible* range ``[lo, hi]`` (same unit);
 the reason for the range goes into ``note`` (required then), and the value must lie inside it.
-:mod:`freqmap.calibration.calibrate` takes its bounds from there::
+:mod:`freqmap.calibration` takes its bounds from there::
 
     beta_eff_pa = { value = 8.0e8, plausible = [5.0e8, 1.5e9], source = "assumption: ...",
                     note = "plausible: oil 1.4-1.8 GPa softened by hoses ..." }
@@ -21,7 +21,8 @@ the reason for the range goes into ``note`` (required then), and the value must 
 A calibrated variant (written by ``freqmap calibrate``) also has an optional top-level ``[calibration]``
 table: ``reference``, ``date`` (ISO 8601), ``method`` (strings) and ``parameters`` (one table per fitted
 dotted path with at least ``prior`` and ``fitted``; ``fitted`` must equal the figure's value), plus free-form
-metrics. It is kept as a plain dict in :attr:`CraneVariant.calibration` (see :func:`validate_calibration`).
+metrics. It is kept as a plain dict in :attr:`CraneVariant.calibration` (checked by
+:func:`freqmap.variants.loading.validate_calibration`).
 
 A bare number is rejected: a figure without a source is not a figure. Units are part of every key
 (``_m``, ``_kg``, ``_pa``, ``_m3`` ...). Points are planar ``[x, y]`` in the body's own frame:
@@ -33,22 +34,43 @@ A bare number is rejected: a figure without a source is not a figure. Units are 
   down; Appendix B uses -theta_2 with theta_2 > 0 for the same);
 * the extension slides along the jib-frame x axis.
 
-The loader validates everything on load and names the offending field, its value and the allowed range.
-``load_crane(name_or_path)`` accepts a registered name or a path to a TOML file.
+This module declares the data; :mod:`freqmap.variants.loading` validates a document against it (naming the
+offending field, its value and the allowed range), :mod:`freqmap.variants.registry` finds and loads variants by
+name or path, :mod:`freqmap.variants.writing` changes figures and writes variant files.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-from freqmap.errors import UnknownNameError, ValidationError
-from freqmap.paths import CRANES_DIR
+from freqmap.errors import ValidationError
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "SUPPORTED_MAJOR",
+    "SECTIONS",
+    "TRAPPED_CHOICES",
+    "q",
+    "Figure",
+    "BeamSection",
+    "Pillar",
+    "LiftBoom",
+    "FourBar",
+    "JibBoom",
+    "Extension",
+    "Cylinder",
+    "Hydraulics",
+    "Tip",
+    "Damping",
+    "Workspace",
+    "CraneVariant",
+    "figure_value",
+    "figure_table",
+]
 
 SCHEMA_VERSION = "1.0"
 SUPPORTED_MAJOR = 1
@@ -71,6 +93,13 @@ def q(unit: str, lo: float | None = None, hi: float | None = None, *, shape: str
         ``point`` is ``[x, y]``; ``range`` is ``[min, max]`` with min <= max.
     optional : bool
         Field may be absent (then ``None``).
+    doc : str
+        What the figure is (shown in error messages for a missing field).
+
+    Returns
+    -------
+    dataclasses.Field
+        A field defaulting to ``None`` whose metadata the loader validates against.
     """
     return field(default=None, metadata={"unit": unit, "lo": lo, "hi": hi, "shape": shape,
                                          "lo_open": lo_open, "optional": optional, "doc": doc})
@@ -229,7 +258,7 @@ class Workspace:
 
 @dataclass(frozen=True)
 class CraneVariant:
-    """One crane variant, validated. Build with :func:`load_crane`."""
+    """One crane variant, validated. Build with :func:`freqmap.variants.load_crane`."""
 
     name: str
     title: str
@@ -276,192 +305,8 @@ TRAPPED_CHOICES = ("both", "piston", "rod")
 
 
 # --------------------------------------------------------------------------------------------------
-# Validation
+# Introspection (for `freqmap show`, calibration and overrides)
 # --------------------------------------------------------------------------------------------------
-def _where(origin: str, path: str) -> str:
-    return f"{origin}: field '{path}'"
-
-
-def _parse_value(raw: Any, meta: dict, origin: str, path: str) -> Any:
-    shape = meta["shape"]
-    lo, hi = meta["lo"], meta["hi"]
-    where = _where(origin, path)
-    if shape == "bool":
-        if not isinstance(raw, bool):
-            raise ValidationError(f"{where} = {raw!r}: expected true or false")
-        return raw
-    if shape == "str":
-        if not isinstance(raw, str):
-            raise ValidationError(f"{where} = {raw!r}: expected a string")
-        return raw
-    if shape == "int":
-        if not isinstance(raw, int) or isinstance(raw, bool) or raw not in (-1, 1):
-            raise ValidationError(f"{where} = {raw!r}: expected +1 or -1")
-        return raw
-
-    def number(x: Any, label: str) -> float:
-        if isinstance(x, bool) or not isinstance(x, (int, float)):
-            raise ValidationError(f"{where}{label} = {x!r}: expected a number")
-        x = float(x)
-        if not math.isfinite(x):
-            raise ValidationError(f"{where}{label} = {x!r}: expected a finite number")
-        return x
-
-    def check_range(x: float, label: str) -> None:
-        unit = meta["unit"]
-        if lo is not None and (x < lo or (meta["lo_open"] and x == lo)):
-            brk = "(" if meta["lo_open"] else "["
-            raise ValidationError(f"{where}{label} = {x:.6g} {unit} is outside the allowed range "
-                                  f"{brk}{lo:g}, {hi:g}] {unit}")
-        if hi is not None and x > hi:
-            brk = "(" if meta["lo_open"] else "["
-            raise ValidationError(f"{where}{label} = {x:.6g} {unit} is outside the allowed range "
-                                  f"{brk}{lo:g}, {hi:g}] {unit}")
-
-    if shape == "scalar":
-        x = number(raw, "")
-        check_range(x, "")
-        return x
-    if shape in ("point", "range"):
-        if not isinstance(raw, list) or len(raw) != 2:
-            raise ValidationError(f"{where} = {raw!r}: expected a list of two numbers "
-                                  f"({'[x, y]' if shape == 'point' else '[min, max]'})")
-        vals = tuple(number(x, f"[{i}]") for i, x in enumerate(raw))
-        if shape == "point":
-            for i, x in enumerate(vals):
-                if abs(x) > 50.0:
-                    raise ValidationError(f"{where}[{i}] = {x!r} m is outside the allowed range [-50, 50] m")
-        else:
-            for i, x in enumerate(vals):
-                check_range(x, f"[{i}]")
-            if vals[0] > vals[1]:
-                raise ValidationError(f"{where} = {list(vals)!r}: min must not exceed max")
-        return vals
-    raise AssertionError(shape)  # pragma: no cover
-
-
-def _build(cls: type, table: Any, origin: str, prefix: str, figures: dict) -> Any:
-    if not isinstance(table, dict):
-        raise ValidationError(f"{_where(origin, prefix)}: expected a table, got {table!r}")
-    kwargs: dict[str, Any] = {}
-    known = {f.name for f in dataclasses.fields(cls)}
-    for key in table:
-        if key not in known:
-            raise ValidationError(f"{_where(origin, prefix + '.' + key)}: unknown field; "
-                                  f"valid fields are {sorted(known)}")
-    for f in dataclasses.fields(cls):
-        path = f"{prefix}.{f.name}"
-        if f.name == "section":
-            sub = table.get("section")
-            kwargs["section"] = None if sub is None else _build(BeamSection, sub, origin, path, figures)
-            continue
-        meta = f.metadata
-        if f.name not in table:
-            if meta.get("optional"):
-                kwargs[f.name] = None
-                continue
-            raise ValidationError(f"{_where(origin, path)}: missing (unit {meta['unit']}; {meta['doc'] or 'required'})")
-        entry = table[f.name]
-        if not isinstance(entry, dict) or "value" not in entry or "source" not in entry:
-            raise ValidationError(f"{_where(origin, path)} = {entry!r}: every figure must be a table "
-                                  "{{ value = ..., source = \"...\" }} (optional: printed, note)")
-        extra = set(entry) - {"value", "source", "printed", "note", "plausible"}
-        if extra:
-            raise ValidationError(f"{_where(origin, path)}: unknown keys {sorted(extra)}; "
-                                  "allowed: value, source, printed, note, plausible")
-        src = entry["source"]
-        if not isinstance(src, str) or not src.strip():
-            raise ValidationError(f"{_where(origin, path)}.source = {src!r}: expected a non-empty string "
-                                  "('thesis Table 3.2', 'public PATU 655 model' or 'assumption: <reason>')")
-        if "printed" in entry and not entry.get("note"):
-            raise ValidationError(f"{_where(origin, path)}: a corrected figure (with 'printed') needs a 'note' "
-                                  "saying why it was changed")
-        kwargs[f.name] = _parse_value(entry["value"], meta, origin, path)
-        plausible = None
-        if "plausible" in entry:
-            plausible = _parse_plausible(entry, kwargs[f.name], meta, origin, path)
-        figures[path] = Figure(source=src, printed=entry.get("printed"), note=entry.get("note", ""),
-                               plausible=plausible)
-    return cls(**kwargs)
-
-
-def _parse_plausible(entry: dict, value: Any, meta: dict, origin: str, path: str) -> tuple[float, float]:
-    """Validate ``plausible = [lo, hi]`` of a scalar figure: inside the field's range, containing the value."""
-    where = _where(origin, path + ".plausible")
-    unit = meta["unit"]
-    if meta["shape"] != "scalar":
-        raise ValidationError(f"{where}: a plausible range is only allowed on scalar figures "
-                              f"(this one is a {meta['shape']})")
-    if not entry.get("note"):
-        raise ValidationError(f"{_where(origin, path)}: a figure with 'plausible' needs a 'note' giving the "
-                              "reason for the range")
-    raw = entry["plausible"]
-    if not isinstance(raw, list) or len(raw) != 2:
-        raise ValidationError(f"{where} = {raw!r}: expected a list of two numbers [lo, hi] in {unit}")
-    lo, hi = (_parse_value(x, meta, origin, f"{path}.plausible[{i}]") for i, x in enumerate(raw))
-    if not lo < hi:
-        raise ValidationError(f"{where} = {list(raw)!r} {unit}: lo must be below hi")
-    if not lo <= value <= hi:
-        raise ValidationError(f"{_where(origin, path)} = {value:.6g} {unit} lies outside its stated plausible "
-                              f"range [{lo:g}, {hi:g}] {unit}")
-    return lo, hi
-
-
-CALIBRATION_REQUIRED = ("reference", "date", "method", "parameters")
-
-
-def validate_calibration(table: Any, crane: CraneVariant, origin: str) -> dict:
-    """Check the ``[calibration]`` table of a calibrated variant against the figures it describes.
-
-    Required: ``reference``, ``date`` (ISO 8601 date), ``method`` (strings) and ``parameters``: one table
-    per fitted dotted figure path with numbers ``prior`` and ``fitted``; ``fitted`` must equal the figure's
-    value (relative 1e-9) and lie inside the figure's plausible range when one is stated. Other keys
-    (metrics, flagged points, comparisons) are free-form.
-
-    Returns
-    -------
-    dict
-        The table, unchanged.
-
-    Raises
-    ------
-    ValidationError
-        Naming the key and what is expected.
-    """
-    import datetime
-
-    if not isinstance(table, dict):
-        raise ValidationError(f"{_where(origin, 'calibration')}: expected a table")
-    for key in CALIBRATION_REQUIRED:
-        if key not in table:
-            raise ValidationError(f"{_where(origin, 'calibration.' + key)}: missing; a [calibration] table needs "
-                                  f"{list(CALIBRATION_REQUIRED)}")
-    for key in ("reference", "date", "method"):
-        if not isinstance(table[key], str) or not table[key].strip():
-            raise ValidationError(f"{_where(origin, 'calibration.' + key)} = {table[key]!r}: expected a non-empty "
-                                  "string")
-    try:
-        datetime.date.fromisoformat(table["date"][:10])
-    except ValueError:
-        raise ValidationError(f"{_where(origin, 'calibration.date')} = {table['date']!r}: expected an ISO 8601 "
-                              "date (YYYY-MM-DD...)") from None
-    params = table["parameters"]
-    if not isinstance(params, dict) or not params:
-        raise ValidationError(f"{_where(origin, 'calibration.parameters')}: expected a non-empty table of "
-                              "fitted figures")
-    for path, rec in params.items():
-        w = _where(origin, f"calibration.parameters.{path}")
-        if path not in crane.figures:
-            raise ValidationError(f"{w}: no such figure in this variant")
-        if not isinstance(rec, dict) or not all(isinstance(rec.get(k), (int, float)) and not isinstance(rec.get(k), bool)
-                                                for k in ("prior", "fitted")):
-            raise ValidationError(f"{w} = {rec!r}: expected a table with numbers 'prior' and 'fitted'")
-        value = figure_value(crane, path)
-        if not math.isclose(float(rec["fitted"]), float(value), rel_tol=1e-9, abs_tol=0.0):
-            raise ValidationError(f"{w}.fitted = {rec['fitted']!r} differs from the figure's value {value!r}")
-    return table
-
-
 def figure_value(crane: CraneVariant, path: str) -> Any:
     """Value of the figure at dotted ``path`` (e.g. ``'hydraulics.beta_eff_pa'``).
 
@@ -480,127 +325,6 @@ def figure_value(crane: CraneVariant, path: str) -> Any:
     return obj
 
 
-def _cross_checks(c: CraneVariant, origin: str) -> None:
-    """Checks that involve several fields."""
-    for cname in ("lift_cylinder", "jib_cylinder"):
-        cyl: Cylinder = getattr(c, cname)
-        if cyl.rod_diameter_m >= cyl.bore_diameter_m:
-            raise ValidationError(f"{_where(origin, cname + '.rod_diameter_m')} = {cyl.rod_diameter_m!r} m "
-                                  f"must be smaller than bore_diameter_m = {cyl.bore_diameter_m!r} m")
-        lo, hi = cyl.stroke_range_m
-        if hi > cyl.stroke_max_m:
-            raise ValidationError(f"{_where(origin, cname + '.stroke_range_m')} = {[lo, hi]!r} m must lie "
-                                  f"within [0, stroke_max_m = {cyl.stroke_max_m!r}] m")
-    if c.hydraulics.trapped_chambers not in TRAPPED_CHOICES:
-        raise ValidationError(f"{_where(origin, 'hydraulics.trapped_chambers')} = "
-                              f"{c.hydraulics.trapped_chambers!r}: allowed values are {list(TRAPPED_CHOICES)}")
-    if c.pillar.flexible and c.pillar.section is None:
-        raise ValidationError(f"{_where(origin, 'pillar.section')}: missing, but pillar.flexible is true")
-    for name in ("lift_boom", "jib_boom", "extension"):
-        if getattr(c, name).section is None:
-            raise ValidationError(f"{_where(origin, name + '.section')}: missing (EI, EA, mass per length)")
-    ext = c.extension
-    if ext.rear_bearing_from_tip_m > ext.length_m:
-        raise ValidationError(f"{_where(origin, 'extension.rear_bearing_from_tip_m')} = "
-                              f"{ext.rear_bearing_from_tip_m!r} m must not exceed extension.length_m = "
-                              f"{ext.length_m!r} m")
-
-
-def parse_crane(doc: dict, origin: str = "<crane>") -> CraneVariant:
-    """Validate a parsed TOML document and build a :class:`CraneVariant`.
-
-    Raises
-    ------
-    ValidationError
-        Naming the field, its value and what is allowed.
-    """
-    ver = doc.get("schema_version")
-    if not isinstance(ver, str):
-        raise ValidationError(f"{_where(origin, 'schema_version')}: missing; expected \"{SCHEMA_VERSION}\"")
-    try:
-        major = int(ver.split(".")[0])
-    except ValueError:
-        raise ValidationError(f"{_where(origin, 'schema_version')} = {ver!r}: expected \"MAJOR.MINOR\"") from None
-    if major != SUPPORTED_MAJOR:
-        raise ValidationError(f"{_where(origin, 'schema_version')} = {ver!r}: this freqmap reads major "
-                              f"version {SUPPORTED_MAJOR} only")
-    meta = doc.get("meta")
-    if not isinstance(meta, dict):
-        raise ValidationError(f"{_where(origin, 'meta')}: missing table with name, title, description")
-    for key in ("name", "title", "description"):
-        if not isinstance(meta.get(key), str) or not meta[key].strip():
-            raise ValidationError(f"{_where(origin, 'meta.' + key)}: missing or not a non-empty string")
-    allowed_top = {"schema_version", "meta", "calibration", *SECTIONS}
-    for key in doc:
-        if key not in allowed_top:
-            raise ValidationError(f"{_where(origin, key)}: unknown section; valid sections are "
-                                  f"{sorted(allowed_top)}")
-    figures: dict[str, Figure] = {}
-    parts: dict[str, Any] = {}
-    for sname, cls in SECTIONS.items():
-        if sname not in doc:
-            raise ValidationError(f"{_where(origin, sname)}: missing section")
-        parts[sname] = _build(cls, doc[sname], origin, sname, figures)
-    crane = CraneVariant(name=meta["name"], title=meta["title"], description=meta["description"],
-                         figures=figures, path=origin, **parts)
-    _cross_checks(crane, origin)
-    if "calibration" in doc:
-        crane = dataclasses.replace(crane, calibration=validate_calibration(doc["calibration"], crane, origin))
-    return crane
-
-
-# --------------------------------------------------------------------------------------------------
-# Registry and loading
-# --------------------------------------------------------------------------------------------------
-def available_cranes() -> list[str]:
-    """Names of the shipped crane variants (``data/cranes/*.toml``)."""
-    return sorted(p.stem for p in CRANES_DIR.glob("*.toml"))
-
-
-def crane_path(name_or_path: str | Path) -> Path:
-    """Resolve a registered name or a file path to the variant file.
-
-    Raises
-    ------
-    UnknownNameError
-        If it is neither a registered name nor an existing file; the message lists the valid names.
-    """
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists() or len(p.parts) > 1:
-        if not p.is_file():
-            raise UnknownNameError(f"crane file '{p}' does not exist")
-        return p
-    cand = CRANES_DIR / f"{name_or_path}.toml"
-    if cand.is_file():
-        return cand
-    raise UnknownNameError(f"unknown crane '{name_or_path}'; valid names are {available_cranes()} "
-                           "(or give the path to a TOML file)")
-
-
-def load_crane(name_or_path: str | Path) -> CraneVariant:
-    """Load and validate a crane variant by registered name or TOML path.
-
-    Parameters
-    ----------
-    name_or_path : str or Path
-        ``'tj71f72'`` or ``'path/to/my_crane.toml'``.
-
-    Returns
-    -------
-    CraneVariant
-    """
-    path = crane_path(name_or_path)
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValidationError(f"{path}: not valid TOML: {exc}") from None
-    return parse_crane(doc, origin=str(path))
-
-
-# --------------------------------------------------------------------------------------------------
-# Introspection (for `freqmap show`)
-# --------------------------------------------------------------------------------------------------
 def _iter_leaves(obj: Any, prefix: str, figures: dict) -> Iterator[tuple[str, Any, str, Figure]]:
     for f in dataclasses.fields(obj):
         if f.name in ("figures", "path", "name", "title", "description", "calibration"):
@@ -619,27 +343,3 @@ def figure_table(crane: CraneVariant) -> list[dict]:
              "source": fig.source, "printed": fig.printed, "note": fig.note,
              "plausible": None if fig.plausible is None else list(fig.plausible)}
             for path, val, unit, fig in crane.iter_figures()]
-
-
-def replace_figure(crane: CraneVariant, path: str, value: Any) -> CraneVariant:
-    """Return a copy of ``crane`` with the figure at dotted ``path`` replaced (validated).
-
-    Used by calibration and sensitivity studies. The provenance becomes ``'override'``; a stated plausible
-    range is kept (not enforced here: calibration bounds its parameters by it).
-    """
-    parts = path.split(".")
-    objs = [crane]
-    for p in parts[:-1]:
-        objs.append(getattr(objs[-1], p))
-    leaf_owner = objs[-1]
-    fmeta = {f.name: f.metadata for f in dataclasses.fields(leaf_owner)}
-    if parts[-1] not in fmeta:
-        raise ValidationError(f"field '{path}' does not exist")
-    parsed = _parse_value(list(value) if isinstance(value, tuple) else value, fmeta[parts[-1]], "<override>", path)
-    new = dataclasses.replace(leaf_owner, **{parts[-1]: parsed})
-    for obj, name in zip(reversed(objs[:-1]), reversed(parts[:-1]), strict=True):
-        new = dataclasses.replace(obj, **{name: new})
-    figs = dict(crane.figures)
-    old = figs.get(path, Figure(""))
-    figs[path] = Figure(source=f"override (was {old.source})", plausible=old.plausible)
-    return dataclasses.replace(new, figures=figs)

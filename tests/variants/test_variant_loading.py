@@ -1,27 +1,20 @@
-"""Crane variant schema: shipped files load, bad files are rejected with messages naming the field."""
+"""Variant loading: shipped files load, bad files are rejected with messages naming the field; plausible
+ranges and the ``[calibration]`` table are checked against the figures."""
 
-import subprocess
-import sys
 import tomllib
-from pathlib import Path
 
 import pytest
 
-from freqmap.errors import UnknownNameError, ValidationError
-from freqmap.variants import available_cranes, figure_table, load_crane, parse_crane, replace_figure
+from freqmap.errors import ValidationError
+from freqmap.paths import CRANES_DIR
+from freqmap.variants import figure_table, load_crane, parse_crane
 
 SHIPPED = ["patu655", "patu655-calibrated", "tj71f100", "tj71f100-calibrated", "tj71f72", "tj71f72-calibrated"]
 
 
 def _doc(name="tj71f72"):
-    from freqmap.paths import CRANES_DIR
-
     with open(CRANES_DIR / f"{name}.toml", "rb") as fh:
         return tomllib.load(fh)
-
-
-def test_registry_lists_the_three_variants():
-    assert available_cranes() == SHIPPED
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -37,23 +30,6 @@ def test_shipped_variant_loads_and_every_figure_has_a_source(name):
     cyl = c.lift_cylinder
     assert cyl.piston_area_m2 == pytest.approx(3.141592653589793 / 4 * cyl.bore_diameter_m**2, rel=1e-15)
     assert 0 < cyl.rod_side_area_m2 < cyl.piston_area_m2
-
-
-def test_unknown_name_lists_valid_names():
-    with pytest.raises(UnknownNameError) as ei:
-        load_crane("tj99")
-    msg = str(ei.value)
-    for n in SHIPPED:
-        assert n in msg
-
-
-def test_user_file_by_path(tmp_path):
-    src = Path(load_crane("tj71f72").path).read_text()
-    p = tmp_path / "my_crane.toml"
-    p.write_text(src.replace('name = "tj71f72"', 'name = "my_crane"'))
-    assert load_crane(str(p)).name == "my_crane"
-    with pytest.raises(UnknownNameError, match="does not exist"):
-        load_crane(str(tmp_path / "missing.toml"))
 
 
 def _set(doc, path, value):
@@ -106,46 +82,46 @@ def test_invalid_toml_syntax(tmp_path):
         load_crane(str(p))
 
 
-def test_replace_figure_validates_and_records_override(tj71f72):
-    c2 = replace_figure(tj71f72, "hydraulics.beta_eff_pa", 1.0e9)
-    assert c2.hydraulics.beta_eff_pa == 1.0e9
-    assert tj71f72.hydraulics.beta_eff_pa == 8.0e8  # original untouched
-    assert c2.figure("hydraulics.beta_eff_pa").source.startswith("override")
-    c3 = replace_figure(tj71f72, "lift_boom.section.ei_n_m2", 3e7)
-    assert c3.lift_boom.section.ei_n_m2 == 3e7
-    with pytest.raises(ValidationError, match="outside the allowed range"):
-        replace_figure(tj71f72, "hydraulics.beta_eff_pa", -1.0)
-    with pytest.raises(ValidationError, match="does not exist"):
-        replace_figure(tj71f72, "hydraulics.nope", 1.0)
+def test_plausible_ranges_load_and_are_validated():
+    c = load_crane("tj71f72")
+    fig = c.figure("hydraulics.beta_eff_pa")
+    assert fig.plausible == (5.0e8, 1.5e9)
+    assert "plausible" in fig.note
+    doc = _doc()
+    doc["hydraulics"]["beta_eff_pa"]["plausible"] = [1.0e9, 1.5e9]  # value 8e8 outside
+    with pytest.raises(ValidationError, match=r"hydraulics.beta_eff_pa.*outside its stated plausible range"):
+        parse_crane(doc)
+    doc = _doc()
+    doc["hydraulics"]["beta_eff_pa"]["plausible"] = [1.5e9, 5.0e8]
+    with pytest.raises(ValidationError, match="lo must be below hi"):
+        parse_crane(doc)
+    doc = _doc()
+    doc["hydraulics"]["beta_eff_pa"]["plausible"] = [5.0e8, 3.0e9]  # above the field's hard range
+    with pytest.raises(ValidationError, match=r"plausible\[1\].*outside the allowed range"):
+        parse_crane(doc)
+    doc = _doc()
+    del doc["hydraulics"]["beta_eff_pa"]["note"]
+    with pytest.raises(ValidationError, match="needs a 'note'"):
+        parse_crane(doc)
+    doc = _doc()
+    doc["lift_boom"]["jib_pin_m"]["plausible"] = [0.0, 1.0]
+    doc["lift_boom"]["jib_pin_m"]["note"] = "x"
+    with pytest.raises(ValidationError, match="only allowed on scalar figures"):
+        parse_crane(doc)
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", *args],
-                          capture_output=True, text=True, timeout=120)
-
-
-def test_cli_cranes_json_and_show():
-    import json
-
-    r = _cli("cranes", "--json")
-    assert r.returncode == 0, r.stderr
-    assert [c["name"] for c in json.loads(r.stdout)["cranes"]] == SHIPPED
-    r = _cli("show", "tj71f72", "--json")
-    assert r.returncode == 0, r.stderr
-    figs = {f["field"]: f for f in json.loads(r.stdout)["figures"]}
-    assert figs["pillar.lift_cylinder_pin_m"]["printed"] == [0.192, 0.6]
-    assert figs["lift_boom.mass_kg"]["unit"] == "kg"
-
-
-def test_cli_bad_input_one_line_error_exit_2():
-    r = _cli("show", "nosuch")
-    assert r.returncode == 2
-    assert r.stderr.strip().count("\n") == 0 and r.stderr.startswith("error: unknown crane 'nosuch'")
-    assert "Traceback" not in r.stderr
-
-
-def test_cli_usage_errors_print_usage_not_a_traceback():
-    r = _cli()
-    assert "Usage:" in r.stdout + r.stderr and "Traceback" not in r.stderr
-    r = _cli("show", "tj71f72", "--bogus")
-    assert r.returncode == 2 and "No such option" in r.stderr and "Traceback" not in r.stderr
+def test_calibration_section_is_checked_against_the_figures():
+    doc = _doc()
+    doc["calibration"] = {"reference": "thesis Appendix A", "date": "2024-01-01", "method": "test",
+                          "parameters": {"hydraulics.beta_eff_pa": {"prior": 8e8, "fitted": 8e8}}}
+    c = parse_crane(doc)
+    assert c.calibration["parameters"]["hydraulics.beta_eff_pa"]["fitted"] == 8e8
+    doc["calibration"]["parameters"]["hydraulics.beta_eff_pa"]["fitted"] = 9e8
+    with pytest.raises(ValidationError, match="differs from the figure's value"):
+        parse_crane(doc)
+    doc["calibration"]["parameters"] = {"hydraulics.nope": {"prior": 1.0, "fitted": 1.0}}
+    with pytest.raises(ValidationError, match="no such figure"):
+        parse_crane(doc)
+    del doc["calibration"]["date"]
+    with pytest.raises(ValidationError, match=r"calibration.date.*missing"):
+        parse_crane(doc)

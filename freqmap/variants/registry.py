@@ -1,0 +1,107 @@
+"""Registry of crane variants: the shipped files in ``data/cranes/`` by name, or any variant file by path.
+
+Like PyBaMM's parameter sets, a failed lookup names every valid choice. This module is the one place where a
+crane reference (a registered name or a path) is resolved; the sweep's spec parser and the calibration both
+resolve through :func:`crane_path` / :func:`crane_ref`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from freqmap.errors import UnknownNameError
+from freqmap.paths import CRANES_DIR
+from freqmap.variants.loading import parse_crane, read_document
+from freqmap.variants.schema import CraneVariant
+
+__all__ = ["available_cranes", "crane_path", "crane_ref", "load_crane"]
+
+
+def available_cranes() -> list[str]:
+    """Names of the shipped crane variants (``data/cranes/*.toml``), sorted."""
+    return sorted(p.stem for p in CRANES_DIR.glob("*.toml"))
+
+
+def crane_path(name_or_path: str | Path, base_dir: str | Path | None = None) -> Path:
+    """Resolve a registered name or a file path to the variant file.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        ``'tj71f72'`` (registered) or a path; anything ending in ``.toml``, with a folder part, or naming an
+        existing file is taken as a path.
+    base_dir : str or Path, optional
+        Folder a relative path is taken from (e.g. the folder of the spec file that names the crane); default
+        the working directory.
+
+    Returns
+    -------
+    Path
+        The variant file (as given or joined to ``base_dir``; not resolved).
+
+    Raises
+    ------
+    UnknownNameError
+        If it is neither a registered name nor an existing file; the message lists the valid names.
+    """
+    raw = Path(name_or_path)
+    p = raw if base_dir is None or raw.is_absolute() else Path(base_dir) / raw
+    if raw.suffix == ".toml" or p.exists() or len(raw.parts) > 1:
+        if not p.is_file():
+            raise UnknownNameError(f"crane file '{p}' does not exist")
+        return p
+    cand = CRANES_DIR / f"{name_or_path}.toml"
+    if cand.is_file():
+        return cand
+    raise UnknownNameError(f"unknown crane '{name_or_path}'; valid names are {available_cranes()} "
+                           "(or give the path to a TOML file)")
+
+
+def crane_ref(name_or_path: str | Path, base_dir: str | Path | None = None) -> str:
+    """A crane reference that any process can load with :func:`load_crane`.
+
+    A registered name stays the name; a path becomes the absolute path of the file, so that worker processes
+    with another working directory find it.
+
+    Parameters
+    ----------
+    name_or_path, base_dir
+        As for :func:`crane_path`.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    UnknownNameError
+        As :func:`crane_path`.
+    """
+    p = crane_path(name_or_path, base_dir)
+    if p == CRANES_DIR / f"{name_or_path}.toml":  # found by its registered name
+        return str(name_or_path)
+    return str(p.resolve())
+
+
+def load_crane(name_or_path: str | Path) -> CraneVariant:
+    """Load and validate a crane variant by registered name or TOML path.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        ``'tj71f72'`` or ``'path/to/my_crane.toml'``.
+
+    Returns
+    -------
+    CraneVariant
+        With ``path`` set to the file it was read from.
+
+    Raises
+    ------
+    UnknownNameError
+        Unknown name or missing file (the message lists the valid names).
+    ValidationError
+        Invalid TOML or a figure that breaks the schema (the message names the file and the field).
+    """
+    path = crane_path(name_or_path)
+    return parse_crane(read_document(path), origin=str(path))
