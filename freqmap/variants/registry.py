@@ -1,8 +1,8 @@
 """Registry of crane variants: the shipped files in ``data/cranes/`` by name, or any variant file by path.
 
-Like PyBaMM's parameter sets, a failed lookup names every valid choice. This module is the one place where a
-crane reference (a registered name or a path) is resolved; the sweep's spec parser and the calibration both
-resolve through :func:`crane_path` / :func:`crane_ref`.
+Like PyBaMM's parameter sets, a failed lookup names every valid choice. A crane reference (a registered name
+or a path) is resolved here: :func:`crane_path` gives the file, :func:`crane_ref` the string a worker process
+loads (the calibration's pool uses it; a spec parser can wrap it to put the spec file into its messages).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ from freqmap.errors import ValidationError
 from freqmap.variants.loading import parse_crane, parse_field_value
 from freqmap.variants.schema import CraneVariant, Figure
 
-__all__ = ["calibrated_document", "dump_variant", "replace_figure", "write_variant"]
+__all__ = ["CALIBRATED_TITLE_SUFFIX", "calibrated_document", "dump_variant", "replace_figure", "write_variant"]
 
 #: Suffix of the title of a calibrated variant.
 CALIBRATED_TITLE_SUFFIX = " (calibrated)"
