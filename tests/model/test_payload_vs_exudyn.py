@@ -10,7 +10,7 @@ uses the rigid kinematics, so it cannot be exact).
 import numpy as np
 import pytest
 
-from freqmap.model import CraneModel, Fidelity, OperatingPoint
+from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
 from freqmap.runtime import ScalarGeometry
 from freqmap.runtime.payload import PayloadEstimator, cylinder_force_n, static_tip_mass_kg
 from freqmap.variants import load_crane
@@ -36,7 +36,8 @@ def test_static_estimate_recovers_tip_mass_from_exudyn_pressures(name, n_x, n_y,
         point = OperatingPoint(x, y, 0.0, m)
         if model is None:
             model = CraneModel(crane, Fidelity(), point)
-        res = model.linearize(point, n_modes=2, damped=False)
+        model.set_point(point)
+        res = linearize_model(model, n_modes=2, damped=False)
         p = res.static_pressures_pa
         force = cylinder_force_n(p["lift_cylinder_p1_pa"], p["lift_cylinder_p2_pa"], cyl.piston_area_m2,
                                  cyl.rod_side_area_m2, 0.0, 1.0)

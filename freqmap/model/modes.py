@@ -1,0 +1,239 @@
+"""Modal analysis at the static state: eigen solve, damping ratios, mode classification and labels.
+
+* **Eigen**: the generalised symmetric problem K v = lambda M v of the constraint-projected matrices
+  (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes).
+* **Damping**: when the variant has damping, the complex eigenvalues of the first-order form (eq. 3.10),
+  matched to the undamped modes: damping ratio zeta = -Re(sigma)/|sigma|.
+* **Mode identification** by the modal energy shares (:mod:`freqmap.model.energy`). Modes below
+  ``F_MIN_HZ`` (rigid-body/zero) and modes whose strain energy sits mainly in the stiff attachment springs
+  (spurious: more than ``SPURIOUS_SHARE`` in 'pins_links') are excluded; the lowest remaining mode is f1,
+  labelled '<strain part>/<moving part> <bounce|sway>' (e.g. 'lift-cylinder/tip bounce').
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import exudyn as exu
+import numpy as np
+import scipy.linalg as sla
+
+from freqmap.errors import SolverError
+from freqmap.model.blas import single_thread_blas
+from freqmap.model.energy import energy_shares
+from freqmap.model.interface import StructuralModel
+from freqmap.model.linear_system import linear_system, project
+
+__all__ = ["F_MIN_HZ", "SPURIOUS_SHARE", "damping_ratios", "lowest_eigenpairs", "modal_analysis"]
+
+#: Modes below this frequency [Hz] count as rigid-body/zero modes.
+F_MIN_HZ = 0.01
+#: A mode with more than this share of its strain energy in stiff attachment springs is spurious.
+SPURIOUS_SHARE = 0.5
+#: Modes solved beyond the requested ones, so that f1 is found even behind spurious/rigid modes.
+EXTRA_MODES = 6
+
+
+def _label(shares: dict, direction: str) -> str:
+    s = {k: v for k, v in shares["strain"].items()}
+    k = shares["kinetic"]
+    top_s = max(s, key=s.get).replace("_", "-").replace("-boom", "")
+    top_k = max(k, key=k.get).replace("_", "-").replace("-boom", "")
+    return f"{top_s}/{top_k} {direction}"
+
+
+def _tip_direction(model: StructuralModel, phi: np.ndarray) -> str:
+    """'bounce' if the tip (or the extension's last node) moves more vertically than horizontally, else 'sway'."""
+    groups = model.coordinate_groups()
+    key = "tip" if "tip" in groups and len(groups["tip"]) else "extension"
+    if key not in groups:
+        key = next(iter(groups))
+    ix = groups[key]
+    if key == "tip":
+        dx, dy = phi[ix[0]], phi[ix[1]]
+    else:
+        beam = model.beams[key]
+        i0 = model.mbs.GetNodeODE2Index(beam.nodes[-1])
+        dx, dy = phi[i0], phi[i0 + 1]
+    return "bounce" if abs(dy) >= abs(dx) else "sway"
+
+
+def _classify(model: StructuralModel, M: np.ndarray, K: np.ndarray, N: np.ndarray, V: np.ndarray,
+              lam: np.ndarray, q_static: np.ndarray, rigid: list, n: int, all_shares: bool,
+              phis: np.ndarray) -> tuple[list, list, int | None, np.ndarray]:
+    """Kinds ('rigid', 'spurious', 'structural', 'unclassified'), energy shares and the f1 index of the modes.
+
+    Shares are computed in batches: up to ``n`` modes at once (``all_shares``) or one mode at a time until
+    f1 is found (fast path). Returns the kinds, the shares, the f1 index (None if no structural mode) and
+    the full-coordinate shapes (more columns than ``n`` if f1 lies beyond them).
+    """
+    n_cls = len(rigid)
+    kinds: list = [None] * n_cls
+    shares: list = [None] * n_cls
+    idx = None
+    j = 0
+    while j < n_cls and not (j >= n and idx is not None):
+        # the next batch of modes that need shares: up to n (all_shares) or just the next one
+        stop = min(n_cls, max(n, j + 1)) if all_shares else j + 1
+        todo = [i for i in range(j, stop) if not rigid[i]]
+        if stop > phis.shape[1]:
+            phis = N.T @ V[:, :stop]
+        sh = dict(zip(todo, energy_shares(model, M, K, phis[:, todo], q_static, lam[todo]), strict=True)) \
+            if todo else {}
+        for i in range(j, stop):
+            if i >= n and idx is not None:
+                break
+            if rigid[i]:
+                kinds[i], shares[i] = "rigid", {"kinetic": {}, "strain": {}}
+            elif not all_shares and idx is not None:  # fast path: classify only up to f1
+                kinds[i], shares[i] = "unclassified", {"kinetic": {}, "strain": {}}
+            else:
+                spurious = sh[i]["strain"].get("pins_links", 0.0) > SPURIOUS_SHARE
+                kinds[i], shares[i] = ("spurious" if spurious else "structural"), sh[i]
+                if idx is None and not spurious:
+                    idx = i
+            j = i + 1
+        if not all_shares and idx is not None:
+            break
+    for i in range(n):  # modes after f1 on the fast path
+        if kinds[i] is None:
+            kinds[i], shares[i] = ("rigid", {"kinetic": {}, "strain": {}}) if rigid[i] else \
+                ("unclassified", {"kinetic": {}, "strain": {}})
+    return kinds, shares, idx, phis
+
+
+def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True, all_shares: bool = True) -> dict:
+    """Eigen analysis at the current (static) state of ``model``.
+
+    Parameters
+    ----------
+    model : StructuralModel
+        At its static state (:func:`freqmap.model.solve_static`).
+    n_modes : int
+        Number of modes returned.
+    damped : bool
+        Also compute damping ratios (zeros otherwise).
+    all_shares : bool
+        False: modes after f1 are left 'unclassified' (no energy shares; the fast path of the sweeps).
+
+    Returns
+    -------
+    dict
+        'frequencies_hz' [Hz], 'damping_ratios' [-], 'mode_shapes' (full coordinates, mass-normalised),
+        'kinds', 'shares', 'f1_index', 'f1_hz' [Hz], 'label', 'f1_shares', the DOF counts 'n_ode2' and
+        'n_dof', 't_eigh_s' (the bare dense eigen solve [s]), 'k_asymmetry' [-] (NaN on the fast path) and
+        the reduced matrices 'Mr', 'Kr'.
+
+    Raises
+    ------
+    SolverError
+        If the eigen solve fails, gives non-finite values or no structural mode.
+    """
+    mbs = model.mbs
+    q_static = np.asarray(mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
+    M, K, D, N = linear_system(model, damped=damped)
+    Mr, Kr = project(model, N, M), project(model, N, K)
+    # K is symmetric to round-off (k_asymmetry ~1e-16: conservative forces at an equilibrium) and the
+    # eigen solve reads only the lower triangles, so no symmetrised copies are formed; the check itself is
+    # a diagnostic of the full analysis (NaN on the fast path)
+    asym = float("nan")
+    if all_shares:
+        asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
+    t0 = time.perf_counter()
+    n_want = min(Mr.shape[0], max(n_modes, 6) + EXTRA_MODES)
+    try:
+        lam, V = lowest_eigenpairs(Kr, Mr, n_want)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f"eigen solve failed at {model.point}: {exc}") from None
+    t_eig = time.perf_counter() - t0
+    lam_l = lam.tolist()  # a dozen values: plain floats are cheaper than numpy calls here
+    if not all(math.isfinite(x) for x in lam_l):
+        raise SolverError(f"non-finite eigenvalues at {model.point}")
+    n = min(n_modes, len(lam_l))
+    neg_tol = -1e-6 * max(1.0, max(abs(x) for x in lam_l))
+    omega_l = [math.sqrt(x) if x > 0.0 else 0.0 for x in lam_l]
+    rigid = [w / (2 * math.pi) < F_MIN_HZ or x < neg_tol for w, x in zip(omega_l, lam_l, strict=True)]
+    omega = np.array(omega_l)
+    freqs = omega / (2 * np.pi)
+    # full-coordinate shapes of the returned modes; more columns only if f1 lies beyond them
+    kinds, shares, idx, phis = _classify(model, M, K, N, V, lam, q_static, rigid, n, all_shares, N.T @ V[:, :n])
+    if idx is None:
+        raise SolverError(f"no structural mode among the lowest {len(lam_l)} at {model.point}")
+    label = _label(shares[idx], _tip_direction(model, phis[:, idx]))
+    zeta = np.zeros(n)
+    if damped and D is not None and np.any(D):
+        Dr = project(model, N, D)
+        zeta = damping_ratios(0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T), Dr, omega[:n])
+    return {"frequencies_hz": freqs[:n], "damping_ratios": zeta, "mode_shapes": phis[:, :n],
+            "kinds": kinds[:n], "shares": shares[:n], "f1_index": idx, "f1_hz": float(freqs[idx]),
+            "label": label, "n_ode2": M.shape[0], "n_dof": Mr.shape[0], "t_eigh_s": t_eig,
+            "k_asymmetry": asym, "f1_shares": shares[idx], "Mr": Mr, "Kr": Kr}
+
+
+def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest ``n`` eigenpairs of K v = lambda M v (dense, LAPACK sygvd; reads the lower triangles).
+
+    The subset driver sygvx was faster (0.63 vs 0.82 ms at 97 DOF) but gave f1 2e-5 off, the stiff
+    attachment springs (1e10 N/m against omega^2 ~ 400) defeat its default tolerance; sygvd agrees with
+    sygv to 1e-8.
+
+    Parameters
+    ----------
+    K, M : ndarray
+        Reduced stiffness [N/m, ...] and mass [kg, ...] matrices (symmetric; M positive definite).
+    n : int
+        Number of eigenpairs.
+
+    Returns
+    -------
+    lam : ndarray
+        Eigenvalues omega^2 [rad^2/s^2], ascending.
+    V : ndarray
+        M-normalised eigenvectors (columns).
+    """
+    with single_thread_blas():
+        w, v = sla.eigh(K, M, driver="gvd", check_finite=False)
+    return w[:n], v[:, :n]
+
+
+def damping_ratios(Mr: np.ndarray, Kr: np.ndarray, Dr: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Damping ratios [-] from the complex eigenvalues of the first-order form (eq. 3.10), matched by |sigma|.
+
+    Standard eigenproblem of [[0, I], [-M^-1 K, -M^-1 D]] (M by Cholesky), about twice as fast as the QZ
+    of the pencil (A, blockdiag(I, M)); the ratios agree to the pencil's own round-off sensitivity (~1e-5:
+    a 1e-15 relative perturbation of D moves them as much).
+
+    Parameters
+    ----------
+    Mr, Kr, Dr : ndarray
+        Reduced mass [kg, ...], stiffness [N/m, ...] and damping [N s/m, ...] matrices.
+    omega : ndarray
+        Undamped angular frequencies [rad/s] of the modes to match.
+    """
+    n = Mr.shape[0]
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    try:
+        c = sla.cho_factor(Mr, check_finite=False)
+        A[n:, :n] = -sla.cho_solve(c, Kr, check_finite=False)
+        A[n:, n:] = -sla.cho_solve(c, Dr, check_finite=False)
+        sig = sla.eigvals(A, check_finite=False, overwrite_a=True)
+    except np.linalg.LinAlgError:  # pragma: no cover - M not positive definite: the pencil's QZ
+        A = np.zeros((2 * n, 2 * n))
+        B = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -Kr
+        A[n:, n:] = -Dr
+        B[:n, :n] = np.eye(n)
+        B[n:, n:] = Mr
+        sig = sla.eig(A, B, right=False)
+    sig = sig[np.isfinite(sig) & (np.imag(sig) >= 0)]
+    mag = np.abs(sig)
+    zeta = np.zeros(len(omega))
+    for i, w in enumerate(omega):
+        if w <= 0:
+            continue
+        j = int(np.argmin(np.abs(mag - w) / w))
+        zeta[i] = float(-np.real(sig[j]) / max(mag[j], 1e-300))
+    return zeta
