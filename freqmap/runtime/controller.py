@@ -99,6 +99,12 @@ class Controller:
             Lift-cylinder piston- and rod-side pressures [Pa] (needed unless ``tip_mass_kg`` is given).
         tip_mass_kg : float, optional
             Known total tip mass [kg]; bypasses the estimator.
+
+        Returns
+        -------
+        ControllerOutput
+            The same object every call: valve commands [V], tip mass [kg], f1 [Hz], omega [rad/s],
+            damping term [V] and the clamped / holding flags of this sample.
         """
         out = self.out
         if tip_mass_kg is None:

@@ -432,6 +432,7 @@ def static_tip_mass_kg(geom, lift_stroke_m: float, jib_stroke_m: float, extensio
     Parameters
     ----------
     geom : freqmap.runtime.scalar_kinematics.ScalarGeometry
+        The crane's constants.
     lift_stroke_m, jib_stroke_m, extension_m : float
         Strokes X, Y and extension s_E [m].
     lift_force_n : float
@@ -456,6 +457,21 @@ def dynamic_tip_mass_kg(geom, lift_stroke_m: float, jib_stroke_m: float, extensi
     (eq. 3.52-3.53); solving for the tip mass gives eq. 3.54. ``thesis_denominator=True`` uses the
     thesis's G_1 = -(9.81 (J_p5,x - J_p1,x))^-1 (with the printing-error correction J_p4 -> J_p5),
     which neglects the tip's own acceleration; the default keeps it.
+
+    Parameters
+    ----------
+    geom : freqmap.runtime.scalar_kinematics.ScalarGeometry
+        The crane's constants.
+    lift_stroke_m, jib_stroke_m, extension_m : float
+        Strokes X, Y and extension s_E [m].
+    lift_velocity_m_s, jib_velocity_m_s, extension_velocity_m_s : float
+        Their rates [m/s].
+    lift_accel_m_s2, jib_accel_m_s2, extension_accel_m_s2 : float
+        Their second derivatives [m/s^2].
+    lift_force_n : float
+        Lift-cylinder force F_c [N], positive pushing (eq. 3.55-3.57).
+    thesis_denominator : bool, default False
+        Use the thesis's G_1 (tip acceleration neglected in the denominator).
 
     Returns
     -------
@@ -571,7 +587,21 @@ class PayloadEstimator:
 
     def step(self, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
              lift_pressure_a_pa: float, lift_pressure_b_pa: float) -> float:
-        """Feed one sample of strokes [m] and lift-cylinder chamber pressures [Pa]; return the tip mass [kg]."""
+        """Feed one sample; return the averaged total tip mass [kg] (also in ``mass_kg``).
+
+        Parameters
+        ----------
+        lift_stroke_m, jib_stroke_m, extension_m : float
+            Measured strokes X, Y and extension s_E [m].
+        lift_pressure_a_pa, lift_pressure_b_pa : float
+            Lift-cylinder piston- and rod-side pressures p1, p2 [Pa].
+
+        Returns
+        -------
+        float
+            Tip mass after the vibration hold and the running average [kg]. The cylinder force [N], the raw
+            estimate [kg] and the hold flag of this sample are left in ``force_n``, ``raw_kg``, ``holding``.
+        """
         x, xd, xdd = self._dx.step(lift_stroke_m)
         y, yd, ydd = self._dy.step(jib_stroke_m)
         s, sd, sdd = self._ds.step(extension_m)
