@@ -8,18 +8,19 @@ from typing import Annotated
 import typer
 
 from freqmap.bench.runtime import bench_runtime
-from freqmap.cli._common import emit, print_table
+from freqmap.cli._common import JsonFlag, emit, print_table
 
 bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True)
 
 
 @bench_app.command("runtime")
 def runtime_cmd(
-    coeffs: Annotated[Path | None, typer.Option("--coeffs", help="Coefficient file; default: PATU 655 fit.")] = None,
-    n_scalar: Annotated[int, typer.Option("--n-scalar", min=1)] = 200_000,
-    n_vector: Annotated[int, typer.Option("--n-vector", min=1)] = 1_000_000,
-    repeat: Annotated[int, typer.Option("--repeat", min=1)] = 5,
-    as_json: Annotated[bool, typer.Option("--json")] = False,
+    coeffs: Annotated[Path | None, typer.Option("--coeffs", help="Coefficient file; default: PATU 655 fitted to "
+                                                "the thesis's Appendix A.")] = None,
+    n_scalar: Annotated[int, typer.Option("--n-scalar", min=1, help="Scalar f1 calls per timing run.")] = 200_000,
+    n_vector: Annotated[int, typer.Option("--n-vector", min=1, help="Points of the vectorised f1 call.")] = 1_000_000,
+    repeat: Annotated[int, typer.Option("--repeat", min=1, help="Timing runs; the best is shown.")] = 5,
+    as_json: JsonFlag = False,
 ) -> None:
     """Time the scalar and vectorised runtime evaluation of f1, the filter blocks and a controller step."""
     out = bench_runtime(coeffs, n_scalar=n_scalar, n_vector=n_vector, repeat=repeat)
