@@ -110,10 +110,10 @@ def _marker_layout(mbs: exu.MainSystem, marker: int) -> tuple[list, float, tuple
     """Position of ``marker``: terms (node, c, S_k, S'_k) over the node's coordinate pairs (c, c + 1), the
     lateral offset t [m] and a constant part [m].
 
-    Node marker: the node's (x, y) (a ground node: the constant part only). Marker on an ANCF cable element at local (x, t): the cubic Hermite
-    interpolation r(x) of the element's positions and slopes, offset by t along the normal
-    (r = sum S_k q_k, r' = sum S'_k q_k, p = r + t * rot90(r' / |r'|), Exudyn's definition, checked in
-    ``tests/model/test_energy.py``).
+    Node marker: the node's (x, y) (a ground node: the constant part only). Marker on an ANCF cable
+    element at local (x, t): the cubic Hermite interpolation r(x) of the element's positions and slopes,
+    offset by t along the normal (r = sum S_k q_k, r' = sum S'_k q_k, p = r + t * rot90(r' / |r'|);
+    docs/exudyn-notes.md, "Offset markers on ANCF elements").
     """
     md = mbs.GetMarker(marker)
     if md["markerType"] == "NodePosition":

@@ -30,7 +30,7 @@ class SystemCache:
     ----------
     static_solver, linear_solver : exudyn.MainSolverStatic
         One solver object each for the static solves and the linearisation, reused (Exudyn re-initialises
-        a solver from the system at every call).
+        a solver from the system at every call: docs/exudyn-notes.md, "Solver objects").
     zeros : ndarray or None
         ODE2-sized zero vector [m or -] for resetting the initial state.
     absolute_tolerance_n : float or None

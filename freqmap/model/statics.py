@@ -151,7 +151,7 @@ def _solve_once(solver: exu.MainSolverStatic, mbs: exu.MainSystem, sim: exu.Simu
     with quiet_exudyn():
         try:
             ok = bool(solver.SolveSystem(mbs, sim))
-        except Exception:  # Exudyn raises on singular/failed Newton
+        except Exception:  # a failed Newton raises (docs/exudyn-notes.md, "Static solver settings")
             ok = False
     return ok and bool(solver.conv.newtonConverged)
 
