@@ -9,11 +9,13 @@ from typing import Annotated
 import typer
 
 from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.errors import ValidationError
+
+#: robust losses of scipy.optimize.least_squares offered by --loss
+LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 
 
 def _parse_bounds(items: list[str] | None) -> dict[str, tuple[float, float]]:
-    from freqmap.errors import ValidationError
-
     out = {}
     for it in items or []:
         path, _, rng = it.partition("=")
@@ -23,6 +25,25 @@ def _parse_bounds(items: list[str] | None) -> dict[str, tuple[float, float]]:
         except ValueError:
             raise ValidationError(f"--bounds {it!r}: expected PATH=LO:HI, e.g. hydraulics.beta_eff_pa=5e8:1.5e9") from None
     return out
+
+
+def _check_loss(loss: str, f_scale_hz: float) -> None:
+    if loss not in LOSSES:
+        raise ValidationError(f"--loss {loss!r}: allowed values are {', '.join(LOSSES)}")
+    if f_scale_hz <= 0:
+        raise ValidationError(f"--f-scale-hz {f_scale_hz!r}: must be > 0 Hz")
+
+
+def _trapped_choices(trapped: str, in_file: str, valid) -> list[str]:
+    """``--trapped``: 'all' options, 'file' (the variant's own) or a comma list of ``valid`` ones."""
+    if trapped == "all":
+        return list(valid)
+    if trapped == "file":
+        return [in_file]
+    choices = [c.strip() for c in trapped.split(",") if c.strip()]
+    if not choices or any(c not in valid for c in choices):
+        raise ValidationError(f"--trapped {trapped!r}: give 'all', 'file' or a comma list of {list(valid)}")
+    return choices
 
 
 class _Progress:
@@ -95,15 +116,11 @@ def calibrate_cmd(
     import numpy as np
 
     from freqmap import calibration as cal
-    from freqmap.errors import ValidationError
     from freqmap.paths import CRANES_DIR
     from freqmap.variants import TRAPPED_CHOICES, crane_path, load_crane
 
     t0 = time.perf_counter()
-    if loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
-        raise ValidationError(f"--loss {loss!r}: allowed values are linear, soft_l1, huber, cauchy, arctan")
-    if f_scale_hz <= 0:
-        raise ValidationError(f"--f-scale-hz {f_scale_hz!r}: must be > 0 Hz")
+    _check_loss(loss, f_scale_hz)
     variant = load_crane(crane)
     src = crane_path(crane).resolve()
     base = cal.reference_name_for(variant)
@@ -111,15 +128,7 @@ def calibrate_cmd(
     ref = cal.load_reference(ref_key, reference)
     bnds = _parse_bounds(bounds)
     cal.resolve_parameters(variant, param, bounds=bnds)  # fail fast on bad paths / missing plausible ranges
-    if trapped == "all":
-        choices = list(TRAPPED_CHOICES)
-    elif trapped == "file":
-        choices = [variant.hydraulics.trapped_chambers]
-    else:
-        choices = [c.strip() for c in trapped.split(",") if c.strip()]
-        bad = [c for c in choices if c not in TRAPPED_CHOICES]
-        if bad or not choices:
-            raise ValidationError(f"--trapped {trapped!r}: give 'all', 'file' or a comma list of {list(TRAPPED_CHOICES)}")
+    choices = _trapped_choices(trapped, variant.hydraulics.trapped_chambers, TRAPPED_CHOICES)
     masses = sorted(set(float(m) for m in ref["tip_mass_kg"]))
     hold = [float(m) for m in (holdout_mass or [masses[len(masses) // 2]])]
     out_dir = out or Path("out") / "calibrate" / base
@@ -157,50 +166,56 @@ def calibrate_cmd(
                        "fitted": ho.fitted, **{k: ho.metrics[k] for k in ("holdout_all", "holdout_unflagged")}},
            "variant": written, "files": files, "total_s": time.perf_counter() - t0}
 
-    def human() -> None:
-        m = best.metrics
-        typer.echo(f"prior {variant.name}: RMS {prior_metrics['rms_hz']:.4f} Hz, max {prior_metrics['max_hz']:.4f} Hz "
-                   f"on {prior_metrics['n']} points")
-        if table:
-            print_table("hydraulics.trapped_chambers: each option calibrated (RMS on the points no option flagged)",
-                        ["option", "rank", "RMS common [Hz]", "RMS unflagged [Hz]", "max unflagged [Hz]",
-                         "RMS all [Hz]", "flagged"],
-                        [[t["trapped_chambers"], t["rank"], t["common"]["rms_hz"], t["unflagged"]["rms_hz"],
-                          t["unflagged"]["max_hz"], t["all"]["rms_hz"], t["n_flagged"]]
-                         for t in sorted(table, key=lambda t: t["rank"])])
-        print_table(f"{variant.name}: fitted parameters (trapped_chambers = "
-                    f"{best.fixed_overrides.get(cal.TRAPPED_PATH)})",
-                    ["figure", "unit", "prior", "plausible", "fitted", "std error", "rel."],
-                    [[p.path, p.unit, p.prior, f"[{p.lo:g}, {p.hi:g}]", best.fitted[p.path],
-                      best.std_error[p.path]["std_error"], f"{100 * best.std_error[p.path]['rel_std_error']:.2f} %"]
-                     for p in best.parameters], vertical=False)
-        print_table("correlations", ["", *[p.path for p in best.parameters]],
-                    [[p.path, *[f"{c:+.3f}" for c in row]] for p, row in zip(best.parameters, best.correlation,
-                                                                             strict=True)])
-        for w in best.warnings:
-            typer.echo(f"warning: {w}")
-        print_table("error, model - reference f1 [Hz]", ["set", "n", "RMS [Hz]", "max [Hz]"],
-                    [["unflagged (headline)", m["fit_unflagged"]["n"], m["fit_unflagged"]["rms_hz"],
-                      m["fit_unflagged"]["max_hz"]],
-                     ["all points", m["fit_all"]["n"], m["fit_all"]["rms_hz"], m["fit_all"]["max_hz"]],
-                     [f"held out {ho.holdout_masses_kg} kg (fit on {ho.fit_masses_kg} kg), all",
-                      ho.metrics["holdout_all"]["n"], ho.metrics["holdout_all"]["rms_hz"], ho.metrics["holdout_all"]["max_hz"]],
-                     ["held out, unflagged", ho.metrics["holdout_unflagged"]["n"], ho.metrics["holdout_unflagged"]["rms_hz"],
-                      ho.metrics["holdout_unflagged"]["max_hz"]]])
-        print_table(f"flagged reference points: {len(best.flagged)} (excluded from the headline)",
-                    ["X [m]", "Y [m]", "m [kg]", "ref f1 [Hz]", "model f1 [Hz]", "residual [Hz]", "reason"],
-                    [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["f1_ref_hz"], f["f1_model_hz"],
-                      f["residual_hz"], f["reason"]] for f in best.flagged], vertical=False)
-        if best.failed:
-            print_table(f"failed in the model: {len(best.failed)} (excluded)", ["X [m]", "Y [m]", "m [kg]", "error"],
-                        [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["error"]] for f in best.failed], vertical=False)
-        if written:
-            typer.echo(f"wrote {written}")
-        typer.echo(f"wrote {files['report']} (+ {', '.join(Path(i).name for i in files['images'])})")
-        times = ", ".join(f"{t['trapped_chambers']} {t['time_s']:.1f} s" for t in table) if table else f"{best.time_s:.1f} s"
-        typer.echo(f"time per calibration: {times}; held-out calibration {ho.time_s:.1f} s; total {doc['total_s']:.1f} s")
+    emit(doc, as_json, lambda: _print_calibration(variant.name, prior_metrics, best, table, ho,
+                                                  best.fixed_overrides.get(cal.TRAPPED_PATH), written, files,
+                                                  doc["total_s"]))
 
-    emit(doc, as_json, human)
+
+def _print_calibration(variant_name: str, prior_metrics: dict, best, table, ho, trapped_chambers,
+                       written: str | None, files: dict, total_s: float) -> None:
+    """The human-readable calibration result: prior, trapped-chamber ranking, parameters, errors, flags."""
+    m = best.metrics
+    typer.echo(f"prior {variant_name}: RMS {prior_metrics['rms_hz']:.4f} Hz, max {prior_metrics['max_hz']:.4f} Hz "
+               f"on {prior_metrics['n']} points")
+    if table:
+        print_table("hydraulics.trapped_chambers: each option calibrated (RMS on the points no option flagged)",
+                    ["option", "rank", "RMS common [Hz]", "RMS unflagged [Hz]", "max unflagged [Hz]",
+                     "RMS all [Hz]", "flagged"],
+                    [[t["trapped_chambers"], t["rank"], t["common"]["rms_hz"], t["unflagged"]["rms_hz"],
+                      t["unflagged"]["max_hz"], t["all"]["rms_hz"], t["n_flagged"]]
+                     for t in sorted(table, key=lambda t: t["rank"])])
+    print_table(f"{variant_name}: fitted parameters (trapped_chambers = "
+                f"{trapped_chambers})",
+                ["figure", "unit", "prior", "plausible", "fitted", "std error", "rel."],
+                [[p.path, p.unit, p.prior, f"[{p.lo:g}, {p.hi:g}]", best.fitted[p.path],
+                  best.std_error[p.path]["std_error"], f"{100 * best.std_error[p.path]['rel_std_error']:.2f} %"]
+                 for p in best.parameters], vertical=False)
+    print_table("correlations", ["", *[p.path for p in best.parameters]],
+                [[p.path, *[f"{c:+.3f}" for c in row]] for p, row in zip(best.parameters, best.correlation,
+                                                                         strict=True)])
+    for w in best.warnings:
+        typer.echo(f"warning: {w}")
+    print_table("error, model - reference f1 [Hz]", ["set", "n", "RMS [Hz]", "max [Hz]"],
+                [["unflagged (headline)", m["fit_unflagged"]["n"], m["fit_unflagged"]["rms_hz"],
+                  m["fit_unflagged"]["max_hz"]],
+                 ["all points", m["fit_all"]["n"], m["fit_all"]["rms_hz"], m["fit_all"]["max_hz"]],
+                 [f"held out {ho.holdout_masses_kg} kg (fit on {ho.fit_masses_kg} kg), all",
+                  ho.metrics["holdout_all"]["n"], ho.metrics["holdout_all"]["rms_hz"], ho.metrics["holdout_all"]["max_hz"]],
+                 ["held out, unflagged", ho.metrics["holdout_unflagged"]["n"], ho.metrics["holdout_unflagged"]["rms_hz"],
+                  ho.metrics["holdout_unflagged"]["max_hz"]]])
+    print_table(f"flagged reference points: {len(best.flagged)} (excluded from the headline)",
+                ["X [m]", "Y [m]", "m [kg]", "ref f1 [Hz]", "model f1 [Hz]", "residual [Hz]", "reason"],
+                [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["f1_ref_hz"], f["f1_model_hz"],
+                  f["residual_hz"], f["reason"]] for f in best.flagged], vertical=False)
+    if best.failed:
+        print_table(f"failed in the model: {len(best.failed)} (excluded)", ["X [m]", "Y [m]", "m [kg]", "error"],
+                    [[f["lift_stroke_m"], f["jib_stroke_m"], f["tip_mass_kg"], f["error"]] for f in best.failed], vertical=False)
+    if written:
+        typer.echo(f"wrote {written}")
+    typer.echo(f"wrote {files['report']} (+ {', '.join(Path(i).name for i in files['images'])})")
+    times = ", ".join(f"{t['trapped_chambers']} {t['time_s']:.1f} s" for t in table) if table else f"{best.time_s:.1f} s"
+    typer.echo(f"time per calibration: {times}; held-out calibration {ho.time_s:.1f} s; total {total_s:.1f} s")
+
 
 
 def register(app: typer.Typer) -> None:
