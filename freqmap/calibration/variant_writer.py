@@ -11,10 +11,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from freqmap._io import atomic_write_text
 from freqmap.calibration.least_squares import CalibrationResult
 from freqmap.calibration.parameters import TRAPPED_PATH
 from freqmap.calibration.reference import CALIBRATED_SUFFIX, reference_name_for
-from freqmap.variants import calibrated_document, read_document, write_variant
+from freqmap.variants import calibrated_document, read_document, render_variant
 
 __all__ = ["calibration_table", "calibrated_variant_document", "write_calibrated_variant"]
 
@@ -150,7 +151,7 @@ def calibrated_variant_document(result: CalibrationResult, trapped_table: list[d
 
 def write_calibrated_variant(result: CalibrationResult, path: str | Path, trapped_table: list[dict] | None = None,
                              holdout: CalibrationResult | None = None) -> Path:
-    """Write the calibrated variant TOML to ``path`` (named after the file; validated by loading it back).
+    """Write the calibrated variant TOML to ``path`` (named after the file; validated first; written atomically).
 
     Returns
     -------
@@ -162,5 +163,7 @@ def write_calibrated_variant(result: CalibrationResult, path: str | Path, trappe
               f"{Path(result.crane_path).name}.\nThe fitted figures say 'calibrated to ...' in their source and keep "
               "the prior in their note; [calibration] at the end\nholds the reference, fit figures, standard errors, "
               "correlations and the flagged reference points.")
-    return write_variant(doc, path, header)
+    text = render_variant(doc, origin=str(path), header=header)  # fails before anything invalid is written
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return atomic_write_text(path, text)
 

@@ -1,7 +1,7 @@
 """Crane variants as data: schema, loading, registry, writing, and the vectorised kinematics of a variant.
 
-Standard library and numpy only (plus ``freqmap.errors``, ``freqmap.paths`` and ``freqmap._io`` for writing),
-so a controller can load a variant file without the offline stack.
+Standard library and numpy only (plus ``freqmap.errors`` and ``freqmap.paths``), so a controller can load a
+variant file without the offline stack.
 """
 
 from freqmap.variants.kinematics import (
@@ -32,8 +32,8 @@ from freqmap.variants.schema import (
 from freqmap.variants.writing import (
     calibrated_document,
     dump_variant,
+    render_variant,
     replace_figure,
-    write_variant,
 )
 
 __all__ = [
@@ -53,9 +53,9 @@ __all__ = [
     "load_crane",
     "parse_crane",
     "read_document",
+    "render_variant",
     "replace_figure",
     "require_in_workspace",
     "validate_calibration",
     "workspace_check",
-    "write_variant",
 ]

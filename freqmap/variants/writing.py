@@ -1,4 +1,4 @@
-"""Changing variants: one figure in memory, a calibrated document, and the TOML file written from it.
+"""Changing variants: one figure in memory, a calibrated document, and the TOML text of a variant file.
 
 The TOML emitter writes what :mod:`tomllib` reads back to the same document: every figure on one line as an
 inline table (``beta_eff_pa = { value = 1.1e9, source = "...", note = "..." }``), sections as ``[tables]``,
@@ -14,17 +14,15 @@ import json
 import math
 import tomllib
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from freqmap._io import atomic_write_text
 from freqmap.errors import ValidationError
 from freqmap.variants.loading import parse_crane, parse_field_value
 from freqmap.variants.schema import CraneVariant, Figure
 
-__all__ = ["CALIBRATED_TITLE_SUFFIX", "calibrated_document", "dump_variant", "replace_figure", "write_variant"]
+__all__ = ["CALIBRATED_TITLE_SUFFIX", "calibrated_document", "dump_variant", "render_variant", "replace_figure"]
 
 #: Suffix of the title of a calibrated variant.
 CALIBRATED_TITLE_SUFFIX = " (calibrated)"
@@ -182,28 +180,29 @@ def calibrated_document(source: Mapping[str, Any], *, name: str, description: st
     return doc
 
 
-def write_variant(doc: Mapping[str, Any], path: str | Path, header: str = "") -> Path:
-    """Write the variant document ``doc`` to ``path`` as TOML, after checking that it loads.
+def render_variant(doc: Mapping[str, Any], origin: str = "<variant>", header: str = "") -> str:
+    """The TOML text of the variant document ``doc``, checked to load as a variant.
+
+    Writing the text to a file is the caller's (the offline side writes atomically with
+    :func:`freqmap._io.atomic_write_text`; this package stays importable on a controller).
 
     Parameters
     ----------
     doc : mapping
-    path : str or Path
-        Target file (its folder is created); written atomically.
+    origin : str
+        File name for error messages (the file the text is meant for).
     header : str
         Comment lines at the top.
 
     Returns
     -------
-    Path
+    str
 
     Raises
     ------
     ValidationError
-        If the text would not load as a variant (nothing is written then).
+        If the text would not load as a variant.
     """
-    path = Path(path)
     text = dump_variant(doc, header)
-    parse_crane(tomllib.loads(text), origin=str(path))  # fail before writing anything invalid
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return atomic_write_text(path, text)
+    parse_crane(tomllib.loads(text), origin=origin)
+    return text

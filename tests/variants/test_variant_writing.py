@@ -12,8 +12,8 @@ from freqmap.variants import (
     dump_variant,
     load_crane,
     read_document,
+    render_variant,
     replace_figure,
-    write_variant,
 )
 
 
@@ -36,7 +36,7 @@ def test_dump_variant_reads_back_to_the_same_document(name):
     assert tomllib.loads(dump_variant(doc, "a header\nof two lines")) == doc
 
 
-def test_calibrated_document_and_write_variant(tmp_path):
+def test_calibrated_document_and_render_variant(tmp_path):
     src = read_document(CRANES_DIR / "tj71f72.toml")
     cal = {"reference": "test", "date": "2024-01-01", "method": "by hand",
            "parameters": {"hydraulics.beta_eff_pa": {"prior": 8e8, "fitted": 9e8}}}
@@ -45,12 +45,13 @@ def test_calibrated_document_and_write_variant(tmp_path):
                               calibration=cal)
     assert src["hydraulics"]["beta_eff_pa"]["value"] == 8e8  # the source is not changed
     assert doc["meta"]["title"].endswith(" (calibrated)") and list(doc)[-1] == "calibration"
-    p = write_variant(doc, tmp_path / "out" / "mine-calibrated.toml", header="generated")
+    text = render_variant(doc, origin="mine-calibrated.toml", header="generated")
+    assert text.startswith("# generated\n")
+    p = tmp_path / "mine-calibrated.toml"
+    p.write_text(text)
     c = load_crane(str(p))
     assert c.name == "mine-calibrated" and c.hydraulics.beta_eff_pa == 9e8
     assert c.figure("hydraulics.beta_eff_pa").source == "fitted"
-    assert p.read_text().startswith("# generated\n")
     doc["calibration"]["parameters"]["hydraulics.beta_eff_pa"]["fitted"] = 1e9  # disagrees with the figure
-    with pytest.raises(ValidationError, match="differs from the figure's value"):
-        write_variant(doc, tmp_path / "bad.toml")
-    assert not (tmp_path / "bad.toml").exists()
+    with pytest.raises(ValidationError, match=r"^bad\.toml: .*differs from the figure's value"):
+        render_variant(doc, origin="bad.toml")
