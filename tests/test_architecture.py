@@ -220,7 +220,8 @@ def test_module_conventions(module):
     leaf = module.rsplit(".", 1)[-1]
     public = not leaf.startswith("_") or path.name == "__init__.py"
     if public and module != "freqmap":
-        has_all = any(isinstance(n, ast.Assign) and any(getattr(t, "id", None) == "__all__" for t in n.targets)
+        has_all = any((isinstance(n, ast.Assign) and any(getattr(t, "id", None) == "__all__" for t in n.targets))
+                      or (isinstance(n, ast.AnnAssign) and getattr(n.target, "id", None) == "__all__")
                       for n in tree.body)
         assert has_all, f"{path}: public module without __all__"
     deferred = []
