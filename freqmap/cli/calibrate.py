@@ -11,6 +11,8 @@ import typer
 from freqmap.cli._common import JsonFlag, emit, print_table
 from freqmap.errors import ValidationError
 
+__all__ = ["LOSSES", "calibrate_cmd", "register"]
+
 #: robust losses of scipy.optimize.least_squares offered by --loss
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 

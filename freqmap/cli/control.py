@@ -11,6 +11,8 @@ import typer
 from freqmap.cli._common import JsonFlag, emit, print_record
 from freqmap.errors import ValidationError
 
+__all__ = ["OPTIONAL", "REQUIRED", "plot_log", "read_log", "register", "run_log"]
+
 #: Columns of a controller log. ``tip_mass_kg`` may replace the two pressures (bypasses the estimator).
 REQUIRED = ("time_s", "joystick_lift_v", "lift_stroke_m", "jib_stroke_m")
 OPTIONAL = ("joystick_jib_v", "extension_m", "lift_pressure_a_pa", "lift_pressure_b_pa", "tip_mass_kg")

@@ -9,6 +9,8 @@ import typer
 
 from freqmap.cli._common import JSON_HELP, emit, fmt, print_record, print_table
 
+__all__ = ["register"]
+
 CraneArg = typer.Argument(..., help="Registered crane name (see `freqmap cranes`) or path to a TOML file.")
 JSON = typer.Option(False, "--json", help=JSON_HELP)
 
@@ -81,20 +83,21 @@ def register(app: typer.Typer) -> None:
             "points_m": {k: v.tolist() for k, v in p.points().items()},
         }
 
-        def human() -> None:
-            print_record(f"{c.name} at X = {fmt(lift_stroke, 'm')}, Y = {fmt(jib_stroke, 'm')}, "
-                         f"s_E = {fmt(extension, 'm')}",
-                         [("lift angle", data["lift_angle_deg"], "deg"),
-                          ("jib angle (rel. lift boom)", data["jib_angle_deg"], "deg"),
-                          ("jib angle (absolute)", data["jib_absolute_angle_deg"], "deg"),
-                          ("tip x", data["tip_position_m"][0], "m"), ("tip y", data["tip_position_m"][1], "m"),
-                          ("lift-cylinder moment arm", data["lift_moment_arm_m"], "m"),
-                          ("force transmission angle beta", data["lift_transmission_angle_deg"], "deg"),
-                          ("in workspace", "yes" if ok else f"no: {data['workspace_note']}", "")])
-            print_table("joint and CM positions (global frame)", ["point", "x [m]", "y [m]"],
-                        [(k, v[0], v[1]) for k, v in data["points_m"].items()])
+        emit(data, as_json, lambda: _print_kinematics(c.name, data))
 
-        emit(data, as_json, human)
+
+def _print_kinematics(name: str, data: dict) -> None:
+    print_record(f"{name} at X = {fmt(data['lift_stroke_m'], 'm')}, Y = {fmt(data['jib_stroke_m'], 'm')}, "
+                 f"s_E = {fmt(data['extension_m'], 'm')}",
+                 [("lift angle", data["lift_angle_deg"], "deg"),
+                  ("jib angle (rel. lift boom)", data["jib_angle_deg"], "deg"),
+                  ("jib angle (absolute)", data["jib_absolute_angle_deg"], "deg"),
+                  ("tip x", data["tip_position_m"][0], "m"), ("tip y", data["tip_position_m"][1], "m"),
+                  ("lift-cylinder moment arm", data["lift_moment_arm_m"], "m"),
+                  ("force transmission angle beta", data["lift_transmission_angle_deg"], "deg"),
+                  ("in workspace", "yes" if data["in_workspace"] else f"no: {data['workspace_note']}", "")])
+    print_table("joint and CM positions (global frame)", ["point", "x [m]", "y [m]"],
+                [(k, v[0], v[1]) for k, v in data["points_m"].items()], vertical=False)
 
 
 def _rng(r: list) -> str:

@@ -10,6 +10,8 @@ import typer
 from freqmap.cli._common import JsonFlag, emit, print_record, print_table
 from freqmap.errors import UnknownNameError, ValidationError
 
+__all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
+
 EXPORT_FORMATS = ("c-header",)
 
 

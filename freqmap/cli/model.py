@@ -9,6 +9,8 @@ import typer
 
 from freqmap.cli._common import JSON_HELP, emit, print_table
 
+__all__ = ["register"]
+
 
 def _plot(result, model, path: Path) -> None:
     """Crane in its static pose (grey) with the f1 mode shape (red) overlaid; axes in metres."""

@@ -9,6 +9,8 @@ import typer
 
 from freqmap.cli._common import JsonFlag, emit, print_table
 
+__all__ = ["register", "run_cmd", "sweep_cmd"]
+
 SpecArg = Annotated[Path, typer.Argument(help="Pipeline spec, e.g. pipelines/tj71f72.toml.")]
 ResumeOpt = Annotated[bool, typer.Option("--resume", help="Continue an interrupted sweep (same grid hash).")]
 RestartOpt = Annotated[bool, typer.Option("--restart", help="Discard the chunks of an interrupted sweep.")]
