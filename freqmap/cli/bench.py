@@ -10,7 +10,11 @@ import typer
 from freqmap.bench.runtime import bench_runtime
 from freqmap.cli._common import JsonFlag, emit, print_table
 
-bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True)
+__all__ = ["bench_app", "model_cmd", "register", "runtime_cmd", "sweep_cmd"]
+
+# plain help like the main app: rich markup would drop the units in brackets
+bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True,
+                        rich_markup_mode=None)
 
 
 @bench_app.command("runtime")
@@ -29,11 +33,12 @@ def runtime_cmd(
 
 @bench_app.command("model")
 def model_cmd(
-    crane: Annotated[list[str] | None, typer.Option("--crane", help="Variant(s); default: all shipped.")] = None,
-    n_points: Annotated[int, typer.Option("--n-points", min=1)] = 30,
+    crane: Annotated[list[str] | None, typer.Option("--crane", help="Variant to time (repeat for several); "
+                                                    "default: all shipped.")] = None,
+    n_points: Annotated[int, typer.Option("--n-points", min=1, help="Operating points per pass.")] = 30,
     # = linearize.BENCH_REPEATS, not imported at module level: the CLI must start without loading Exudyn
     repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes over the points.")] = 5,
-    as_json: Annotated[bool, typer.Option("--json")] = False,
+    as_json: JsonFlag = False,
 ) -> None:
     """Per variant: ms per operating point (re-pose + static + eigen) on one core, DOF, ratio to bare eigh.
 
@@ -54,12 +59,15 @@ def model_cmd(
 
 @bench_app.command("sweep")
 def sweep_cmd(
-    crane: Annotated[str, typer.Option("--crane")] = "tj71f72",
-    n_points: Annotated[int, typer.Option("--n-points", min=8)] = 400,
-    evaluator: Annotated[str, typer.Option("--evaluator", help="exudyn | analytic | module:factory")] = "exudyn",
-    chunk_points: Annotated[int, typer.Option("--chunk-points", min=1)] = 16,
-    undamped: Annotated[bool, typer.Option("--undamped", help="exudyn evaluator without damping ratios")] = False,
-    as_json: Annotated[bool, typer.Option("--json")] = False,
+    crane: Annotated[str, typer.Option("--crane", help="Variant to sweep.")] = "tj71f72",
+    n_points: Annotated[int, typer.Option("--n-points", min=8, help="About this many grid points (a square "
+                                          "X x Y grid at 4 tip masses).")] = 400,
+    evaluator: Annotated[str, typer.Option("--evaluator", help="Evaluator: exudyn, analytic or "
+                                           "package.module:factory.")] = "exudyn",
+    chunk_points: Annotated[int, typer.Option("--chunk-points", min=1, help="Grid points per chunk.")] = 16,
+    undamped: Annotated[bool, typer.Option("--undamped", help="Exudyn evaluator without damping "
+                                           "ratios.")] = False,
+    as_json: JsonFlag = False,
 ) -> None:
     """Points/s with 1 worker and with all cores; engine overhead against the bare evaluator.
 
