@@ -45,7 +45,7 @@ def model_cmd(
     Best of --repeats passes (the median pass is shown too). Each pass is followed by its reference, the
     bare eigen solve on the same matrices; the ratio is the median over the passes of pass / reference.
     """
-    from freqmap.model import bench_model
+    from freqmap.bench.model import bench_model
     from freqmap.variants import available_cranes
 
     rows = bench_model(crane or available_cranes(), n_points=n_points, repeats=repeats)
@@ -93,7 +93,7 @@ def sweep_cmd(
     res["engine_overhead"] = (1e3 / one) / bare["ms_per_point"] - 1.0
     extra = []
     if evaluator == "exudyn":
-        from freqmap.model import bench_model
+        from freqmap.bench.model import bench_model
 
         res["model_ms_per_point"] = bench_model([crane], n_points=min(n_points, 60))[0]["ms_per_point"]
         extra = [("model f1 path", res["model_ms_per_point"], "ms/pt (bench model)", "", "", "")]
