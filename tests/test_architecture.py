@@ -4,7 +4,8 @@
   checked statically (ast) and by running it in a process where the offline stack cannot be imported.
 - Imports flow one way between the packages (``LAYERS``) and form no cycle, function-level imports included.
 - No module over 700 lines, no function over 80 lines, ``__all__`` in every public module, imports at module
-  top (optional dependencies in the few places listed in ``DEFERRED_IMPORTS_ALLOWED``).
+  top (optional dependencies in the few places listed in ``DEFERRED_IMPORTS_ALLOWED``; CLI commands may import
+  the freqmap subsystem they drive when they run, see ``LAZY_FREQMAP_IMPORTS_UNIT``).
 """
 
 from __future__ import annotations
@@ -50,6 +51,11 @@ DEFERRED_IMPORTS_ALLOWED = {
     ("freqmap.report.plotting", "pyplot"): "matplotlib.pyplot binds its backend when first imported",
     ("freqmap._compat", "create_module"): "the alias target is named by a string",
 }
+#: The CLI is thin and starts fast: a command imports the freqmap subsystem it drives when it runs (importing
+#: every subsystem up front costs ~1.7 s, loading Exudyn, SciPy and pandas, for `freqmap --help`). Only freqmap
+#: modules may be imported that way, and only in freqmap.cli; the standard library and third-party packages go
+#: to the top of the module like everywhere else.
+LAZY_FREQMAP_IMPORTS_UNIT = "freqmap.cli"
 #: packages the runtime must run without
 OFFLINE_STACK = ("exudyn", "scipy", "pandas", "pyarrow", "typer", "rich", "matplotlib", "dask", "jsonschema")
 
@@ -227,7 +233,11 @@ def test_module_conventions(module):
     deferred = []
     for f in _functions(tree):
         for node in ast.walk(f):
-            if isinstance(node, (ast.Import, ast.ImportFrom)) and (module, f.name) not in DEFERRED_IMPORTS_ALLOWED:
+            if not isinstance(node, (ast.Import, ast.ImportFrom)) or (module, f.name) in DEFERRED_IMPORTS_ALLOWED:
+                continue
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            lazy_ok = _unit(module) == LAZY_FREQMAP_IMPORTS_UNIT and all(n.startswith("freqmap.") for n in names)
+            if not lazy_ok:
                 deferred.append(f"{f.name}: line {node.lineno}")
     assert not deferred, f"{path}: imports inside functions (move them to the top): {deferred}"
 

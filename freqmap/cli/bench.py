@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -75,8 +76,6 @@ def sweep_cmd(
     checks, processes, files); for the exudyn evaluator the model benchmark's undamped f1 path
     (``bench model``) is shown next to it, the difference being the evaluator's damping ratios and extra modes.
     """
-    import os
-
     from freqmap.bench.sweep import bench_evaluator, bench_sweep
 
     fidelity = {"damped": False} if (undamped and evaluator == "exudyn") else {}
