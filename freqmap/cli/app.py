@@ -9,14 +9,18 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import os
 import sys
 import typing
 from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Annotated
 
 import typer
 from typer.core import TyperGroup
 
-from freqmap.errors import FreqmapError
+import freqmap
+from freqmap.errors import FreqmapError, ValidationError
 
 try:  # typer >= 0.26 carries its own copy of click
     from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
@@ -34,6 +38,30 @@ _app = typer.Typer(
     # plain help: rich markup would read the units in brackets ("[m]", "[kg]") as style tags and drop them
     rich_markup_mode=None,
 )
+
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"freqmap {freqmap.__version__}")
+        raise typer.Exit()
+
+
+@_app.callback()
+def _main(
+    version: Annotated[bool, typer.Option("--version", is_eager=True, callback=_print_version,
+                                          help="Print the freqmap version and exit.")] = False,
+    crane_dir: Annotated[list[Path] | None, typer.Option(
+        "--crane-dir", help="Folder of your own crane variant files; their names become registered crane names, "
+                            "searched before the shipped ones (repeat; adds to FREQMAP_CRANE_PATH).")] = None,
+) -> None:
+    """Lowest-natural-frequency maps of hydraulic log cranes and the adaptive command filter."""
+    for d in reversed(crane_dir or []):
+        if not d.is_dir():
+            raise ValidationError(f"--crane-dir {d}: not a folder")
+        os.environ["FREQMAP_CRANE_PATH"] = os.pathsep.join(
+            [str(d.resolve()), *filter(None, os.environ.get("FREQMAP_CRANE_PATH", "").split(os.pathsep))])
+
 
 # One module per area; each defines register(app). Add a line here for a new area.
 COMMAND_MODULES = [

@@ -1,4 +1,5 @@
-"""Registry of crane variants: the shipped files in ``data/cranes/`` by name, or any variant file by path.
+"""Registry of crane variants: the shipped files (``freqmap/data/cranes``) and the folders on
+``FREQMAP_CRANE_PATH`` by name, or any variant file by path.
 
 Like PyBaMM's parameter sets, a failed lookup names every valid choice. A crane reference (a registered name
 or a path) is resolved here: :func:`crane_path` gives the file, :func:`crane_ref` the string a worker process
@@ -10,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from freqmap.errors import UnknownNameError
-from freqmap.paths import CRANES_DIR
+from freqmap.paths import crane_dirs
 from freqmap.variants.loading import parse_crane, read_document
 from freqmap.variants.schema import CraneVariant
 
@@ -18,8 +19,17 @@ __all__ = ["available_cranes", "crane_path", "crane_ref", "load_crane"]
 
 
 def available_cranes() -> list[str]:
-    """Names of the shipped crane variants (``data/cranes/*.toml``), sorted."""
-    return sorted(p.stem for p in CRANES_DIR.glob("*.toml"))
+    """Registered crane names, sorted: the stems of ``*.toml`` in every folder of :func:`freqmap.paths.crane_dirs`."""
+    return sorted({p.stem for d in crane_dirs() if d.is_dir() for p in d.glob("*.toml")})
+
+
+def _registered(name: str) -> Path | None:
+    """The file of a registered name: the first folder of :func:`freqmap.paths.crane_dirs` that has it."""
+    for d in crane_dirs():
+        cand = d / f"{name}.toml"
+        if cand.is_file():
+            return cand
+    return None
 
 
 def crane_path(name_or_path: str | Path, base_dir: str | Path | None = None) -> Path:
@@ -50,8 +60,8 @@ def crane_path(name_or_path: str | Path, base_dir: str | Path | None = None) -> 
         if not p.is_file():
             raise UnknownNameError(f"crane file '{p}' does not exist")
         return p
-    cand = CRANES_DIR / f"{name_or_path}.toml"
-    if cand.is_file():
+    cand = _registered(str(name_or_path))
+    if cand is not None:
         return cand
     raise UnknownNameError(f"unknown crane '{name_or_path}'; valid names are {available_cranes()} "
                            "(or give the path to a TOML file)")
@@ -78,7 +88,7 @@ def crane_ref(name_or_path: str | Path, base_dir: str | Path | None = None) -> s
         As :func:`crane_path`.
     """
     p = crane_path(name_or_path, base_dir)
-    if p == CRANES_DIR / f"{name_or_path}.toml":  # found by its registered name
+    if p == _registered(str(name_or_path)):  # found by its registered name
         return str(name_or_path)
     return str(p.resolve())
 
