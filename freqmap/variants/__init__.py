@@ -26,6 +26,7 @@ from freqmap.variants.schema import (
     Cylinder,
     Figure,
     Hydraulics,
+    Valves,
     figure_table,
     figure_value,
 )
@@ -42,6 +43,7 @@ __all__ = [
     "Figure",
     "Hydraulics",
     "TRAPPED_CHOICES",
+    "Valves",
     "available_cranes",
     "calibrated_document",
     "crane_path",

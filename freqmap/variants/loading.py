@@ -15,6 +15,7 @@ from typing import Any
 
 from freqmap.errors import ValidationError, where
 from freqmap.variants.schema import (
+    OPTIONAL_SECTIONS,
     SCHEMA_VERSION,
     SECTIONS,
     SUPPORTED_MAJOR,
@@ -286,6 +287,8 @@ def parse_crane(doc: dict, origin: str = "<crane>") -> CraneVariant:
     figures: dict[str, Figure] = {}
     parts: dict[str, Any] = {}
     for sname, cls in SECTIONS.items():
+        if sname not in doc and sname in OPTIONAL_SECTIONS:
+            continue
         if sname not in doc:
             raise ValidationError(f"{where(origin, sname)}: missing section")
         parts[sname] = _build(cls, doc[sname], origin, sname, figures)

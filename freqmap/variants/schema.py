@@ -53,6 +53,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "SUPPORTED_MAJOR",
     "SECTIONS",
+    "OPTIONAL_SECTIONS",
     "TRAPPED_CHOICES",
     "q",
     "Figure",
@@ -64,6 +65,7 @@ __all__ = [
     "Extension",
     "Cylinder",
     "Hydraulics",
+    "Valves",
     "Tip",
     "Damping",
     "Workspace",
@@ -232,6 +234,26 @@ class Hydraulics:
 
 
 @dataclass(frozen=True)
+class Valves:
+    """Proportional directional valves of the lift and jib cylinders and the tank line (the time simulation).
+
+    Orifice flow (thesis eq. 3.2) scaled from the catalogue point: Q = Q_N u sqrt(dp / dp_N) per metering
+    edge, u the relative spool opening in [-1, 1]; the spool follows the command with first-order dynamics
+    of the stated bandwidth. The supply pressure is ``hydraulics.supply_pressure_pa``.
+    """
+
+    tank_pressure_pa: float = q("Pa", 0.0, 1e6, doc="return-line (tank) pressure")
+    command_range_v: tuple = q("V", -24.0, 24.0, shape="range", doc="valve command that gives full opening")
+    nominal_pressure_drop_pa: float = q("Pa", 1e5, 1e7, doc="pressure drop per metering edge at the nominal flow")
+    lift_nominal_flow_m3_s: float = q("m^3/s", 1e-5, 1e-2, lo_open=True,
+                                      doc="lift valve flow at full opening and the nominal pressure drop")
+    jib_nominal_flow_m3_s: float = q("m^3/s", 1e-5, 1e-2, lo_open=True,
+                                     doc="jib valve flow at full opening and the nominal pressure drop")
+    spool_bandwidth_hz: float = q("Hz", 0.5, 500.0, lo_open=True,
+                                  doc="-3 dB frequency of the spool position (first-order lag)")
+
+
+@dataclass(frozen=True)
 class Tip:
     """Gripper, rotator and payload at the extension tip J5."""
 
@@ -274,6 +296,8 @@ class CraneVariant:
     tip: Tip
     damping: Damping
     workspace: Workspace
+    #: Valve and tank figures for the time simulation (optional section: None if the file has none).
+    valves: Valves | None = None
     figures: dict = field(default_factory=dict, repr=False, compare=False)
     path: str = ""
     #: The ``[calibration]`` table of a calibrated variant (plain dict; empty if not calibrated).
@@ -300,7 +324,10 @@ SECTIONS: dict[str, type] = {
     "tip": Tip,
     "damping": Damping,
     "workspace": Workspace,
+    "valves": Valves,
 }
+#: Sections a variant file may leave out (then the attribute is None).
+OPTIONAL_SECTIONS = frozenset({"valves"})
 TRAPPED_CHOICES = ("both", "piston", "rod")
 
 
