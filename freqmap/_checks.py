@@ -12,7 +12,9 @@ The allowed and recommended ranges of the command filter live here because the v
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import warnings
 
 from freqmap.errors import ValidationError
@@ -21,7 +23,14 @@ __all__ = [
     "TUNING_RECOMMENDED",
     "TUNING_ALLOWED_OPEN",
     "ZETA_RECOMMENDED",
+    "SAMPLE_TIME_RANGE_S",
+    "JSON_MAX_DEPTH",
+    "CRANE_NAME_PATTERN",
     "check_finite",
+    "check_controller_sample_time",
+    "check_crane_name",
+    "check_range",
+    "parse_json_text",
     "check_positive",
     "check_sample_time",
     "check_zeta",
@@ -39,7 +48,28 @@ TUNING_ALLOWED_OPEN = (0.0, 0.5)
 #: Recommended damping factor of the second-order filter, section 3.2.1 ("critical", 0.9 ... 1.0).
 ZETA_RECOMMENDED = (0.9, 1.0)
 
+#: Sample times [s] a :class:`freqmap.runtime.Controller` (and ``freqmap filter``) accepts.
+#: Lower bound 1e-4 s (10 kHz, ten times a 1 ms dSPACE loop of section 4.1.2): the payload estimate's
+#: running average and vibration hold keep window / h samples (0.5 s and 1 s windows: 5,000 and 10,000
+#: at 1e-4 s; at 1e-9 s they would be 1e9 floats, 8 GB each, allocated before the first sample), and the
+#: damper's direct-form high-pass loses relative accuracy as eps / (omega h)^2 (6e-9 at 1e-4 s and the
+#: 0.3 Hz corner; over 60, i.e. nothing but round-off, at 1e-9 s). Upper bound 0.05 s (20 Hz): at least 4 samples per period of the
+#: highest f1 of the thesis's cranes (4.7 Hz, Figure 4.16), and the filter's Nyquist guard
+#: omega h <= 0.5 stays inactive for tunings up to 30 % of f1 <= 5.3 Hz.
+SAMPLE_TIME_RANGE_S = (1e-4, 0.05)
+#: Deepest JSON nesting a coefficient file may have. The format needs 5 levels
+#: (``fit_errors.before_glitch_exclusion.per_mass[i].<stat>``); 32 leaves room for ``options`` and
+#: keeps Python's recursive parser far from its recursion limit (a file nested 100,000 deep raised
+#: RecursionError).
+JSON_MAX_DEPTH = 32
+#: Allowed crane names in a coefficient file: they end up in C comments and identifiers, file names and
+#: messages, so letters, digits, ``_ . -`` only, 1-64 characters (``*/`` cannot close a C comment).
+CRANE_NAME_PATTERN = r"[A-Za-z0-9_.\-]{1,64}"
+
 _isfinite = math.isfinite
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+_BRACKETS = re.compile(r"[\[\]{}]")
+_CRANE_NAME = re.compile(CRANE_NAME_PATTERN)
 
 
 def check_finite(name: str, value: float) -> float:
@@ -77,6 +107,60 @@ def check_positive(name: str, value: float, unit: str = "") -> float:
 def check_sample_time(sample_time_s: float) -> float:
     """Controller sample time h [s], finite and > 0."""
     return check_positive("sample_time_s", sample_time_s, "s")
+
+
+def check_range(name: str, value: float, lo: float, hi: float, unit: str = "", why: str = "") -> float:
+    """``float(value)`` if finite and in [lo, hi], else ValidationError naming the field, value and range.
+
+    ``why`` (the reason for the bound) is appended to the message in parentheses.
+    """
+    v = check_finite(name, value)
+    if not lo <= v <= hi:
+        u = f" {unit}" if unit else ""
+        raise ValidationError(f"{name} = {value!r}{u} is outside the allowed range [{lo:g}, {hi:g}]{u}"
+                              + (f" ({why})" if why else ""))
+    return v
+
+
+def check_controller_sample_time(sample_time_s: float) -> float:
+    """Controller sample time h [s] in `SAMPLE_TIME_RANGE_S` (see there for the reasons)."""
+    lo, hi = SAMPLE_TIME_RANGE_S
+    return check_range("sample_time_s", sample_time_s, lo, hi, "s",
+                       "1e-4 s: window buffers of window/h samples and the high-pass's round-off; "
+                       "0.05 s: at least 4 samples per period of a 4.7 Hz mode")
+
+
+def check_crane_name(name: str, field: str = "crane") -> str:
+    """A crane name of `CRANE_NAME_PATTERN` (safe in C comments and identifiers, paths, messages)."""
+    if not isinstance(name, str) or not _CRANE_NAME.fullmatch(name):
+        raise ValidationError(f"{field}: {name!r} is not an allowed crane name (1-64 characters of "
+                              "A-Z a-z 0-9 _ . -; the name goes into C headers and file names)")
+    return name
+
+
+def parse_json_text(text: str, origin: str, max_depth: int = JSON_MAX_DEPTH):
+    """``json.loads(text)`` after checking the nesting depth <= ``max_depth`` without recursion.
+
+    Raises ValidationError (``origin`` starts the message) for too deep nesting or invalid JSON, so a
+    hostile file gives one line instead of a RecursionError.
+    """
+    depth = deepest = 0
+    for m in _BRACKETS.finditer(_STRING.sub("", text)):
+        if m.group() in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest = depth
+                if deepest > max_depth:
+                    raise ValidationError(f"{origin}: JSON nested deeper than {max_depth} levels; a coefficient "
+                                          f"file needs at most {max_depth}")
+        else:
+            depth -= 1
+    try:
+        return json.loads(text)
+    except RecursionError:  # not reached after the depth check; kept as a last line of defence
+        raise ValidationError(f"{origin}: JSON nested too deep") from None
+    except ValueError as exc:
+        raise ValidationError(f"{origin} is not valid JSON: {exc}") from None
 
 
 def check_zeta(zeta: float, *, recommended: tuple[float, float] | None = ZETA_RECOMMENDED) -> float:

@@ -1,9 +1,15 @@
-"""Export a coefficient file as a C99 header: the coefficients, the validity box and ``freqmap_f1_hz()``.
+"""Export a coefficient file as a C99 header: the coefficients, the validity box and ``<prefix>_f1_hz()``.
 
-The header is what goes onto a controller programmed in C. ``freqmap_f1_hz`` is
+The header is what goes onto a controller programmed in C. ``<prefix>_f1_hz`` is
 :meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz` in C: the same clamping to the validity box, the
-same eq. 3.22 sum, eq. 3.23 inside the stored jib-stroke interval and the floor at ``f_min_hz``. Floats are
-printed with ``%.17g``, so the C constants are the file's doubles exactly.
+same eq. 3.22 sum, eq. 3.23 inside the stored jib-stroke interval and the band ``[f_min_hz, f_max_hz]``.
+Floats are printed with ``%.17g``, so the C constants are the file's doubles exactly.
+
+Every identifier the header defines starts with a prefix (default: the crane name made a C identifier,
+``tj71f72-calibrated`` -> ``tj71f72_calibrated``; macros in upper case), so the headers of two cranes can be
+included in one firmware. Text from the file that goes into the opening comment is reduced to printable
+ASCII without ``/*`` or ``*/``: a crane or basis name cannot close the comment and inject code (the crane
+name is also restricted to ``[A-Za-z0-9_.-]`` by the validation).
 """
 
 from __future__ import annotations
@@ -11,22 +17,29 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from freqmap.errors import ValidationError
 from freqmap.fit.validation import validate_coeffs
+from freqmap.runtime import FrequencyMap
 
-__all__ = ["export_c_header"]
+__all__ = ["C_PREFIX_PATTERN", "default_prefix", "export_c_header"]
 
-#: Inputs in the order of ``freqmap_box_min`` / ``freqmap_box_max`` and of ``freqmap_f1_hz``'s arguments.
+#: A prefix for the generated identifiers: a C identifier of at most 40 characters that does not start with
+#: an underscore (identifiers starting with ``__`` or ``_`` + capital are reserved to the implementation).
+C_PREFIX_PATTERN = r"[A-Za-z][A-Za-z0-9_]{0,39}"
+_PREFIX = re.compile(C_PREFIX_PATTERN)
+
+#: Inputs in the order of ``<prefix>_box_min`` / ``<prefix>_box_max`` and of ``<prefix>_f1_hz``'s arguments.
 _ORDER = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m")
 
 # The evaluation: fixed C text, independent of the coefficients (they are the static arrays above it).
-_F1_FUNCTION = """static inline double freqmap_ipow_(double x, int n)
+_F1_FUNCTION = """static inline double @p@_ipow_(double x, int n)
 {
     double p = 1.0;
     for (int i = 0; i < n; ++i) p *= x;
     return p;
 }
 
-static inline double freqmap_f1_hz(double lift_stroke_m, double jib_stroke_m, double tip_mass_kg,
+static inline double @p@_f1_hz(double lift_stroke_m, double jib_stroke_m, double tip_mass_kg,
                                    double extension_m, int *clamped)
 {
     double v[4] = {lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m};
@@ -36,22 +49,23 @@ static inline double freqmap_f1_hz(double lift_stroke_m, double jib_stroke_m, do
             if (clamped) *clamped = -1;
             return NAN;
         }
-        if (v[i] < freqmap_box_min[i]) { v[i] = freqmap_box_min[i]; c = 1; }
-        else if (v[i] > freqmap_box_max[i]) { v[i] = freqmap_box_max[i]; c = 1; }
+        if (v[i] < @p@_box_min[i]) { v[i] = @p@_box_min[i]; c = 1; }
+        else if (v[i] > @p@_box_max[i]) { v[i] = @p@_box_max[i]; c = 1; }
     }
-    double p[FREQMAP_N_STAGE1];
-    for (int j = 0; j < FREQMAP_N_STAGE1; ++j)  /* eq. 3.16 */
-        p[j] = freqmap_ipow_(v[0], freqmap_stage1_exp_x[j]) * freqmap_ipow_(v[1], freqmap_stage1_exp_y[j]);
-    double me = v[2] + freqmap_m_offset_kg;
+    double p[@P@_N_STAGE1];
+    for (int j = 0; j < @P@_N_STAGE1; ++j)  /* eq. 3.16 */
+        p[j] = @p@_ipow_(v[0], @p@_stage1_exp_x[j]) * @p@_ipow_(v[1], @p@_stage1_exp_y[j]);
+    double me = v[2] + @p@_m_offset_kg;
     double f = 0.0;
-    for (int k = 0; k < FREQMAP_N_STAGE2; ++k) {  /* eq. 3.22 */
+    for (int k = 0; k < @P@_N_STAGE2; ++k) {  /* eq. 3.22 */
         double s = 0.0;
-        for (int j = 0; j < FREQMAP_N_STAGE1; ++j) s += freqmap_a[k][j] * p[j];
-        f += pow(me, freqmap_stage2_exp[k]) * s;
+        for (int j = 0; j < @P@_N_STAGE1; ++j) s += @p@_a[k][j] * p[j];
+        f += pow(me, @p@_stage2_exp[k]) * s;
     }
-    if (v[1] >= freqmap_ext_jib_stroke_min_m && v[1] <= freqmap_ext_jib_stroke_max_m)
-        f -= freqmap_k_e_hz_per_m * v[3];  /* eq. 3.23 */
-    if (!(f > freqmap_f_min_hz)) f = freqmap_f_min_hz;
+    if (v[1] >= @p@_ext_jib_stroke_min_m && v[1] <= @p@_ext_jib_stroke_max_m)
+        f -= @p@_k_e_hz_per_m * v[3];  /* eq. 3.23 */
+    if (!(f > @p@_f_min_hz)) f = @p@_f_min_hz;  /* NaN included */
+    if (f > @p@_f_max_hz) f = @p@_f_max_hz;
     if (clamped) *clamped = c;
     return f;
 }
@@ -64,20 +78,35 @@ def _c(v: float) -> str:
     return s if any(ch in s for ch in ".en") else s + ".0"
 
 
-def _comment(d: dict[str, Any]) -> str:
+def _safe(text: Any, limit: int = 80) -> str:
+    """``text`` for a C comment: printable ASCII only, no ``/*`` or ``*/``, at most ``limit`` characters."""
+    t = "".join(ch if " " <= ch <= "~" else "?" for ch in str(text))
+    while "*/" in t or "/*" in t:
+        t = t.replace("*/", "*_").replace("/*", "_*")
+    return t[:limit]
+
+
+def default_prefix(crane: str) -> str:
+    """The crane name as a C identifier: lower case, other characters ``_``, ``c_`` before a leading digit."""
+    p = re.sub(r"[^a-z0-9_]", "_", crane.lower()).strip("_") or "crane"
+    return ("c_" + p if not p[0].isalpha() else p)[:40]
+
+
+def _comment(d: dict[str, Any], prefix: str) -> str:
     """The header's opening comment: what the function computes and where the numbers come from."""
     prov = d["provenance"]
-    return f"""/* freqmap coefficient header for crane '{d["crane"]}' -- generated, do not edit.
+    return f"""/* freqmap coefficient header for crane '{_safe(d["crane"])}' -- generated, do not edit.
  * Lowest natural frequency f1 [Hz] (Kovanen 2003, eq. 3.22-3.23):
  *   F = sum_k M_k(m_e) * sum_j a[k][j] * X^ex[j] * Y^ey[j] - k_E * s_E,  m_e = m + m_offset_kg
- * stage-1 basis '{d["stage1_basis"]["name"]}', stage-2 basis '{d["stage2_basis"]["name"]}'.
- * source sha256 {prov["source_sha256"]}, created {prov["created_utc"]}, freqmap {prov["freqmap_version"]}.
+ *   f1 = min(max(F, f_min_hz), f_max_hz);  call {prefix}_f1_hz(X, Y, m, s_E, &clamped)
+ * stage-1 basis '{_safe(d["stage1_basis"]["name"])}', stage-2 basis '{_safe(d["stage2_basis"]["name"])}'.
+ * source sha256 {_safe(prov["source_sha256"])}, created {_safe(prov["created_utc"])}, freqmap {_safe(prov["freqmap_version"])}.
  * Inputs: lift_stroke_m [m], jib_stroke_m [m], tip_mass_kg [kg] (gripper + rotator + payload), extension_m [m].
  */
 """
 
 
-def _constants(d: dict[str, Any]) -> str:
+def _constants(d: dict[str, Any], f_max_hz: float) -> str:
     """The ``#define``s and ``static const`` arrays: sizes, box, offset, k_E, f_min, exponents, matrix a."""
     major, minor = d["schema_version"].split(".")
     e1 = d["stage1_basis"]["terms"]
@@ -85,48 +114,60 @@ def _constants(d: dict[str, Any]) -> str:
     box = d["validity_box"]
     ext = d["extension"]
     a_rows = ",\n".join("    {" + ", ".join(_c(v) for v in row) + "}" for row in d["coefficients"])
-    return f"""#define FREQMAP_COEFFS_SCHEMA_VERSION_MAJOR {int(major)}
-#define FREQMAP_COEFFS_SCHEMA_VERSION_MINOR {int(minor)}
-#define FREQMAP_N_STAGE1 {len(e1)}
-#define FREQMAP_N_STAGE2 {len(e2)}
+    return f"""#define @P@_COEFFS_SCHEMA_VERSION_MAJOR {int(major)}
+#define @P@_COEFFS_SCHEMA_VERSION_MINOR {int(minor)}
+#define @P@_N_STAGE1 {len(e1)}
+#define @P@_N_STAGE2 {len(e2)}
 
 /* validity box, order: lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m */
-static const double freqmap_box_min[4] = {{{", ".join(_c(box[k][0]) for k in _ORDER)}}};
-static const double freqmap_box_max[4] = {{{", ".join(_c(box[k][1]) for k in _ORDER)}}};
-static const double freqmap_m_offset_kg = {_c(d["m_offset_kg"])};
-static const double freqmap_k_e_hz_per_m = {_c(ext["k_e_hz_per_m"])};
-static const double freqmap_ext_jib_stroke_min_m = {_c(ext["jib_stroke_range_m"][0])};
-static const double freqmap_ext_jib_stroke_max_m = {_c(ext["jib_stroke_range_m"][1])};
-static const double freqmap_f_min_hz = {_c(d["f_min_hz"])};
-static const int freqmap_stage1_exp_x[FREQMAP_N_STAGE1] = {{{", ".join(str(int(t["exponents"][0])) for t in e1)}}};
-static const int freqmap_stage1_exp_y[FREQMAP_N_STAGE1] = {{{", ".join(str(int(t["exponents"][1])) for t in e1)}}};
-static const double freqmap_stage2_exp[FREQMAP_N_STAGE2] = {{{", ".join(_c(t["exponents"][0]) for t in e2)}}};
+static const double @p@_box_min[4] = {{{", ".join(_c(box[k][0]) for k in _ORDER)}}};
+static const double @p@_box_max[4] = {{{", ".join(_c(box[k][1]) for k in _ORDER)}}};
+static const double @p@_m_offset_kg = {_c(d["m_offset_kg"])};
+static const double @p@_k_e_hz_per_m = {_c(ext["k_e_hz_per_m"])};
+static const double @p@_ext_jib_stroke_min_m = {_c(ext["jib_stroke_range_m"][0])};
+static const double @p@_ext_jib_stroke_max_m = {_c(ext["jib_stroke_range_m"][1])};
+static const double @p@_f_min_hz = {_c(d["f_min_hz"])};
+static const double @p@_f_max_hz = {_c(f_max_hz)};
+static const int @p@_stage1_exp_x[@P@_N_STAGE1] = {{{", ".join(str(int(t["exponents"][0])) for t in e1)}}};
+static const int @p@_stage1_exp_y[@P@_N_STAGE1] = {{{", ".join(str(int(t["exponents"][1])) for t in e1)}}};
+static const double @p@_stage2_exp[@P@_N_STAGE2] = {{{", ".join(_c(t["exponents"][0]) for t in e2)}}};
 /* matrix a (eq. 3.20), n_stage2 x n_stage1 */
-static const double freqmap_a[FREQMAP_N_STAGE2][FREQMAP_N_STAGE1] = {{
+static const double @p@_a[@P@_N_STAGE2][@P@_N_STAGE1] = {{
 {a_rows}
 }};
 """
 
 
-def export_c_header(d: dict[str, Any]) -> str:
-    """C99 header with the coefficients (``%.17g``), the box and ``freqmap_f1_hz()``.
+def export_c_header(d: dict[str, Any], prefix: str | None = None) -> str:
+    """C99 header with the coefficients (``%.17g``), the box and ``<prefix>_f1_hz()``.
 
-    ``freqmap_f1_hz`` clamps its inputs to the validity box exactly as
+    ``<prefix>_f1_hz`` clamps its inputs to the validity box exactly as
     :meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz` does, applies eq. 3.23 inside the stored
-    jib-stroke interval and floors at ``f_min_hz``; ``*clamped`` is 1 if an input was clamped, 0 if not,
-    and -1 (with a NaN result) for a non-finite input, where the Python runtime raises ValueError.
+    jib-stroke interval, floors at ``f_min_hz`` and caps at ``f_max_hz``; ``*clamped`` is 1 if an input was
+    clamped, 0 if not, and -1 (with a NaN result) for a non-finite input, where the Python runtime raises
+    ValueError.
 
     Parameters
     ----------
     d : dict
         A coefficient-file dictionary (validated first).
+    prefix : str, optional
+        Prefix of every identifier (`C_PREFIX_PATTERN`); default :func:`default_prefix` of the crane name.
+        Functions and constants are ``<prefix>_...``, macros ``<PREFIX>_...``.
 
     Returns
     -------
     str
-        The header text; the include guard is ``FREQMAP_COEFFS_<CRANE>_H``.
+        The header text; the include guard is ``<PREFIX>_COEFFS_H``.
     """
     validate_coeffs(d)
-    guard = f"FREQMAP_COEFFS_{re.sub(r'[^A-Za-z0-9]', '_', d['crane']).upper()}_H"
-    return (f"{_comment(d)}#ifndef {guard}\n#define {guard}\n\n#include <math.h>\n\n{_constants(d)}\n"
+    p = default_prefix(d["crane"]) if prefix is None else prefix
+    if not isinstance(p, str) or not _PREFIX.fullmatch(p):
+        raise ValidationError(f"prefix = {p!r}: must be a C identifier of 1-40 characters (letters, digits, _), "
+                              "starting with a letter")
+    big = p.upper()
+    f_max = FrequencyMap.from_dict(d).f_max_hz  # stored (schema 1.1) or the 1.0 default
+    guard = f"{big}_COEFFS_H"
+    body = (f"#ifndef {guard}\n#define {guard}\n\n#include <math.h>\n\n{_constants(d, f_max)}\n"
             f"{_F1_FUNCTION}\n#endif /* {guard} */\n")
+    return _comment(d, p) + body.replace("@p@", p).replace("@P@", big)

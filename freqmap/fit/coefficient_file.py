@@ -1,7 +1,8 @@
 """Versioned coefficient files (``coeffs-1``): build from a fit, validate, save, load.
 
 The file is JSON validated against ``freqmap/schemas/coeffs-1.schema.json`` and by explicit checks
-(finite numbers, array shapes consistent with the bases, box min < max; :mod:`freqmap.fit.validation`).
+(finite numbers, array shapes consistent with the bases, box min < max, plausibility bounds;
+:mod:`freqmap.fit.validation`, :mod:`freqmap.runtime.bounds`).
 Floats are written with repr precision, so save -> load is exact. Frequencies in Hz, strokes in m, masses
 in kg. The C99 export is :mod:`freqmap.fit.c_header`.
 """
@@ -9,17 +10,18 @@ in kg. The C99 export is :mod:`freqmap.fit.c_header`.
 from __future__ import annotations
 
 import datetime as _dt
-import json
 import math
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from freqmap import __version__
+from freqmap._checks import parse_json_text
 from freqmap._io import atomic_write_json, sha256_file
 from freqmap.errors import ValidationError
 from freqmap.fit.c_header import export_c_header
 from freqmap.fit.validation import SCHEMA_PATH, SCHEMA_VERSION, validate_coeffs
+from freqmap.runtime.bounds import F_MAX_HZ_DEFAULT
 
 __all__ = [
     "INPUTS",
@@ -113,6 +115,7 @@ def coeffs_from_fit(fit, *, source_sha256: str, source_name: str | None = None) 
             "jib_stroke_range_m": list(fit.extension_jib_stroke_range_m),
         },
         "f_min_hz": fit.f_min_hz,
+        "f_max_hz": F_MAX_HZ_DEFAULT,  # upper end of the result band (schema 1.1), see freqmap.runtime.bounds
         "fit_errors": errors,
         "glitches": [dict(g.__dict__) for g in fit.glitches],
         "provenance": {
@@ -138,9 +141,9 @@ def save_coeffs(d: dict[str, Any], path: str | Path) -> Path:
 def load_coeffs(path: str | Path) -> dict[str, Any]:
     """Load and validate a coefficient file."""
     try:
-        d = json.loads(Path(path).read_text(encoding="utf-8"))
+        text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise ValidationError(f"cannot read coefficient file {path}: {exc}") from exc
-    except ValueError as exc:
-        raise ValidationError(f"coefficient file {path} is not valid JSON: {exc}") from exc
-    return validate_coeffs(d)
+    except ValueError as exc:  # invalid UTF-8
+        raise ValidationError(f"coefficient file {path} is not valid UTF-8 text: {exc}") from exc
+    return validate_coeffs(parse_json_text(text, f"coefficient file {path}"))

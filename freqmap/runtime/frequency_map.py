@@ -3,12 +3,12 @@
 Loads a coefficient file (``coeffs-1``; see ``freqmap.fit.coefficient_file``) with light validation (no jsonschema)
 and evaluates ``F(X, Y, m) = p(X, Y) . (M(m_e) a)`` (eq. 3.22) minus ``k_E s_E`` (eq. 3.23), with the
 bases read from the file as data. Inputs are clamped to the validity box (or rejected), and the result is
-floored at ``f_min_hz`` so that it is always a finite positive frequency [Hz].
+floored at ``f_min_hz`` and capped at ``f_max_hz``, so that it is always a finite frequency inside that
+band [Hz]. The file's numbers are checked against the plausibility bounds of :mod:`freqmap.runtime.bounds`.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from operator import mul
@@ -17,7 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from freqmap._checks import check_crane_name, parse_json_text
 from freqmap.errors import ValidationError
+from freqmap.runtime import bounds as B
 
 __all__ = ["FrequencyMap", "SCHEMA_MAJOR", "INPUTS"]
 
@@ -38,6 +40,11 @@ _REQUIRED = (
 )
 
 
+#: Most terms a basis may have: the cubic stage-1 basis has 10, the thesis's stage 2 has 3; 64 bounds the
+#: per-sample work of the scalar path (one multiply-add per term).
+_MAX_TERMS = 64
+
+
 def _finite(path: str, v: Any) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise ValidationError(f"{path}: expected a finite number, got {v!r}")
@@ -56,6 +63,8 @@ def _pair(path: str, v: Any, strict: bool) -> tuple[float, float]:
 def _basis(path: str, d: Any, n_vars: int, integer: bool) -> tuple[tuple[float, ...], ...]:
     try:
         terms = d["terms"]
+        if not isinstance(terms, list) or len(terms) > _MAX_TERMS:
+            raise ValidationError(f"{path}.terms: expected a list of 1 to {_MAX_TERMS} terms")
         if len(d["variables"]) != n_vars or not terms:
             raise ValidationError(f"{path}: expected {n_vars} variable(s) and at least one term")
         out = []
@@ -63,12 +72,40 @@ def _basis(path: str, d: Any, n_vars: int, integer: bool) -> tuple[tuple[float, 
             exps = tuple(_finite(f"{path}.terms[{i}].exponents[{k}]", e) for k, e in enumerate(t["exponents"]))
             if len(exps) != n_vars:
                 raise ValidationError(f"{path}.terms[{i}].exponents: expected {n_vars} exponent(s)")
-            if integer and any(e < 0 or e != int(e) for e in exps):
-                raise ValidationError(f"{path}.terms[{i}].exponents: must be non-negative integers, got {exps}")
+            if integer:
+                B.check_stage1_exponents(f"{path}.terms[{i}].exponents", exps)
+            else:
+                B.check_stage2_exponents(f"{path}.terms[{i}].exponents", exps)
             out.append(exps)
     except (KeyError, TypeError) as exc:
         raise ValidationError(f"{path}: malformed basis ({exc!r} missing or wrong type)") from exc
     return tuple(out)
+
+
+def _matrix(a: Any, n_rows: int, n_cols: int) -> np.ndarray:
+    """The coefficient matrix a (eq. 3.20), shape (stage-2 terms, stage-1 terms), finite values."""
+    if not isinstance(a, list) or len(a) != n_rows:
+        raise ValidationError(f"coefficients: expected {n_rows} rows (stage-2 terms)")
+    for i, row in enumerate(a):
+        if not isinstance(row, list) or len(row) != n_cols:
+            raise ValidationError(f"coefficients[{i}]: expected {n_cols} values (stage-1 terms)")
+    return np.array([[_finite(f"coefficients[{i}][{j}]", v) for j, v in enumerate(r)] for i, r in enumerate(a)])
+
+
+def _extension(ext: Any) -> tuple[float, tuple[float, float]]:
+    """k_E [Hz/m] and the jib-stroke interval [m] of eq. 3.23, within their plausibility bounds."""
+    try:
+        k_e = _finite("extension.k_e_hz_per_m", ext["k_e_hz_per_m"])
+        ext_y = _pair("extension.jib_stroke_range_m", ext["jib_stroke_range_m"], False)
+    except (KeyError, TypeError) as exc:
+        raise ValidationError(f"extension: missing field {exc}") from exc
+    if not abs(k_e) <= B.K_E_HZ_PER_M_LIMIT:
+        raise ValidationError(f"extension.k_e_hz_per_m = {k_e!r} Hz/m is outside the allowed range "
+                              f"[-{B.K_E_HZ_PER_M_LIMIT:g}, {B.K_E_HZ_PER_M_LIMIT:g}] Hz/m")
+    if not max(abs(ext_y[0]), abs(ext_y[1])) <= B.JIB_STROKE_LIMIT_M:
+        raise ValidationError(f"extension.jib_stroke_range_m = {list(ext_y)}: allowed within "
+                              f"[-{B.JIB_STROKE_LIMIT_M:g}, {B.JIB_STROKE_LIMIT_M:g}] m")
+    return k_e, ext_y
 
 
 def _pow(x: np.ndarray, e: float) -> np.ndarray:
@@ -80,9 +117,16 @@ class FrequencyMap:
     """A fitted lowest-natural-frequency map f1(lift stroke, jib stroke, tip mass, extension) [Hz].
 
     Use :meth:`load` or :meth:`from_dict`. After each call of :meth:`lowest_frequency_hz` or
-    :meth:`lowest_frequency_hz_scalar` the attributes ``last_clamped`` and ``last_floored`` tell whether an
-    input was clamped to the validity box and whether the result was floored at ``f_min_hz`` (a bool for
-    scalar calls, a bool array for array calls). Not thread-safe with respect to these attributes.
+    :meth:`lowest_frequency_hz_scalar` the attributes ``last_clamped``, ``last_floored`` and ``last_capped``
+    tell whether an input was clamped to the validity box and whether the result was floored at
+    ``f_min_hz`` or capped at ``f_max_hz`` (a bool for scalar calls, a bool array for array calls). Not
+    thread-safe with respect to these attributes.
+
+    The result is always finite and inside ``[f_min_hz, f_max_hz]``: the file's numbers are checked
+    against the plausibility bounds of :mod:`freqmap.runtime.bounds` at load (every term of the surface
+    bounded over the validity box, the surface below ``f_max_hz`` on a grid over the box), and the
+    evaluation floors and caps the result. ``f_max_hz`` is read from the file (schema 1.1) or is
+    :data:`freqmap.runtime.bounds.F_MAX_HZ_DEFAULT` = 10 Hz (schema 1.0 files).
     """
 
     def __init__(self, d: Mapping[str, Any]):
@@ -94,7 +138,7 @@ class FrequencyMap:
             raise ValidationError(f"schema_version: expected 'MAJOR.MINOR', got {ver!r}")
         if int(ver.split(".")[0]) != SCHEMA_MAJOR:
             raise ValidationError(f"schema_version: unsupported major version {ver!r} (this freqmap reads 1.x)")
-        self.crane = str(d["crane"])
+        self.crane = check_crane_name(d["crane"])
         box = d["validity_box"]
         if not isinstance(box, Mapping):
             raise ValidationError("validity_box: expected an object")
@@ -102,30 +146,44 @@ class FrequencyMap:
             self.box = {k: _pair(f"validity_box.{k}", box[k], k != "extension_m") for k in INPUTS}
         except KeyError as exc:
             raise ValidationError(f"validity_box.{exc.args[0]}: missing") from exc
+        B.check_box_limits(self.box)
         self.e1 = _basis("stage1_basis", d["stage1_basis"], 2, integer=True)
         self.e2 = tuple(e[0] for e in _basis("stage2_basis", d["stage2_basis"], 1, integer=False))
-        a = d["coefficients"]
-        if not isinstance(a, list) or len(a) != len(self.e2):
-            raise ValidationError(f"coefficients: expected {len(self.e2)} rows (stage-2 terms)")
-        for i, row in enumerate(a):
-            if not isinstance(row, list) or len(row) != len(self.e1):
-                raise ValidationError(f"coefficients[{i}]: expected {len(self.e1)} values (stage-1 terms)")
-        self.a = np.array([[_finite(f"coefficients[{i}][{j}]", v) for j, v in enumerate(r)] for i, r in enumerate(a)])
+        self.a = _matrix(d["coefficients"], len(self.e2), len(self.e1))
         self.m_offset_kg = _finite("m_offset_kg", d["m_offset_kg"])
+        lo, hi = B.M_OFFSET_KG_RANGE
+        if not lo <= self.m_offset_kg <= hi:
+            raise ValidationError(f"m_offset_kg = {self.m_offset_kg!r} kg is outside the allowed range "
+                                  f"[{lo:g}, {hi:g}] kg")
         if self.box["tip_mass_kg"][0] + self.m_offset_kg <= 0:
             raise ValidationError("m_offset_kg: tip mass box minimum + m_offset_kg must be > 0 (1/m_e term)")
-        ext = d["extension"]
-        try:
-            self.k_e_hz_per_m = _finite("extension.k_e_hz_per_m", ext["k_e_hz_per_m"])
-            self.ext_y = _pair("extension.jib_stroke_range_m", ext["jib_stroke_range_m"], False)
-        except (KeyError, TypeError) as exc:
-            raise ValidationError(f"extension: missing field {exc}") from exc
+        B.check_term_bounds(self.a.tolist(), B.term_sup(self.box, self.m_offset_kg, self.e1, self.e2))
+        self.k_e_hz_per_m, self.ext_y = _extension(d["extension"])
         self.f_min_hz = _finite("f_min_hz", d["f_min_hz"])
-        if self.f_min_hz <= 0:
-            raise ValidationError(f"f_min_hz: must be > 0, got {self.f_min_hz}")
+        self.f_max_hz = _finite("f_max_hz", d.get("f_max_hz", B.F_MAX_HZ_DEFAULT))
+        B.check_band(self.f_min_hz, self.f_max_hz)
         self.last_clamped: Any = False
         self.last_floored: Any = False
+        self.last_capped: Any = False
         self._prepare()
+        self._check_surface_in_band()
+
+    def _check_surface_in_band(self) -> None:
+        """Refuse a surface that exceeds ``f_max_hz`` on a grid over the box (7 values per axis, both
+        extension ends): a sound map stays well below (its fitted f1 are at most half of the default 10 Hz),
+        a wild fit is refused at load instead of being capped silently sample after sample."""
+        axes = [np.linspace(lo, hi, 7 if k != "extension_m" else 2) for k, (lo, hi) in self.box.items()]
+        grid = np.meshgrid(*axes, indexing="ij")
+        f = self._surface(grid[0].ravel(), grid[1].ravel(), grid[2].ravel())
+        lo, hi = self.ext_y
+        y, s = grid[1].ravel(), grid[3].ravel()
+        f = f - np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
+        i = int(np.argmax(f))
+        if not f[i] <= self.f_max_hz:
+            at = ", ".join(f"{k} = {float(g.ravel()[i]):.6g}" for k, g in zip(INPUTS, grid, strict=True))
+            raise ValidationError(f"coefficients: the f1 surface reaches {float(f[i]):.6g} Hz at {at}, above "
+                                  f"f_max_hz = {self.f_max_hz:g} Hz (allowed band [{self.f_min_hz:g}, "
+                                  f"{self.f_max_hz:g}] Hz)")
 
     def _prepare(self) -> None:
         """Precompute plain-Python tuples for the scalar path."""
@@ -154,10 +212,10 @@ class FrequencyMap:
     def load(cls, path: str | Path) -> FrequencyMap:
         """Load a ``coeffs-1`` JSON coefficient file [path]."""
         try:
-            d = json.loads(Path(path).read_text(encoding="utf-8"))
+            text = Path(path).read_text(encoding="utf-8")
         except (OSError, ValueError) as exc:
             raise ValidationError(f"cannot read coefficient file {path}: {exc}") from exc
-        return cls.from_dict(d)
+        return cls.from_dict(parse_json_text(text, f"coefficient file {path}"))
 
     # ---------------------------------------------------------------------------------- evaluation
     def lowest_frequency_hz_scalar(self, x: float, y: float, m: float, s_e: float = 0.0) -> float:
@@ -205,10 +263,13 @@ class FrequencyMap:
             f += me**e * sum(map(mul, row, p))
         if self._el <= y <= self._eh:
             f -= self.k_e_hz_per_m * s_e  # eq. 3.23
-        fl = not f > self.f_min_hz
+        fl = not f > self.f_min_hz  # NaN included: the floor is the safe (slow) side
         if fl:
             f = self.f_min_hz
-        self.last_clamped, self.last_floored = c, fl
+        cap = f > self.f_max_hz
+        if cap:
+            f = self.f_max_hz
+        self.last_clamped, self.last_floored, self.last_capped = c, fl, cap
         return f
 
     def lowest_frequency_hz(self, lift_stroke_m, jib_stroke_m, mass_kg, extension_m=0.0, *,
@@ -231,7 +292,7 @@ class FrequencyMap:
         Returns
         -------
         float or numpy.ndarray
-            f1 [Hz], finite and >= ``f_min_hz`` > 0; a float when every input is a scalar.
+            f1 [Hz], finite and in ``[f_min_hz, f_max_hz]``; a float when every input is a scalar.
 
         Notes
         -----
@@ -245,12 +306,13 @@ class FrequencyMap:
            \quad m_e = m + m_{offset}                                                    \qquad (3.22)
 
            F_E = F - k_E\, s_E \ \text{ if } Y_{lo} \le Y \le Y_{hi} \text{, else } F,
-           \qquad f_1 = \max(F_E, f_{min})                                               \qquad (3.23)
+           \qquad f_1 = \min(\max(F_E, f_{min}), f_{max})                                \qquad (3.23)
 
         :math:`m_{offset}` [kg] (``m_offset_kg``) keeps :math:`1/m_e` finite at m = 0 kg;
         :math:`k_E` [Hz/m] (``extension.k_e_hz_per_m``; 0.15 Hz/m for TJ71F100 in [1]_) applies only on
         :math:`[Y_{lo}, Y_{hi}]` [m] (``extension.jib_stroke_range_m``, jib angles 0 to -90 deg);
-        :math:`f_{min}` [Hz] (``f_min_hz``) keeps f1 positive. :meth:`lowest_frequency_hz_scalar` and
+        :math:`f_{min}` [Hz] (``f_min_hz``) keeps f1 positive, :math:`f_{max}` [Hz] (``f_max_hz``)
+        bounds it above. :meth:`lowest_frequency_hz_scalar` and
         the C header of :func:`freqmap.fit.export_c_header` compute the same.
 
         References
@@ -286,9 +348,12 @@ class FrequencyMap:
         floored = ~(f > self.f_min_hz)
         if floored.any():
             f = np.where(floored, self.f_min_hz, f)
+        capped = f > self.f_max_hz
+        if capped.any():
+            f = np.where(capped, self.f_max_hz, f)
         if x.ndim == 0:
-            f, clamped, floored = float(f), bool(clamped), bool(floored)
-        self.last_clamped, self.last_floored = clamped, floored
+            f, clamped, floored, capped = float(f), bool(clamped), bool(floored), bool(capped)
+        self.last_clamped, self.last_floored, self.last_capped = clamped, floored, capped
         return (f, clamped) if return_mask else f
 
     def _box_inputs(self, values, out_of_box: str):

@@ -41,7 +41,7 @@ def test_round_trip_exact(doc, tmp_path):
 
 
 def test_contents(doc):
-    assert doc["schema_version"] == "1.0"
+    assert doc["schema_version"] == "1.1" and doc["f_max_hz"] == 10.0
     assert [i["name"] for i in doc["inputs"]] == ["lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m"]
     assert doc["validity_box"]["tip_mass_kg"] == [300.0, 1000.0]
     assert doc["validity_box"]["extension_m"] == [0.0, 1.5]
@@ -117,10 +117,10 @@ int main(void) {
     double x, y, m, s;
     int c;
     while (scanf("%lf %lf %lf %lf", &x, &y, &m, &s) == 4) {
-        double f = freqmap_f1_hz(x, y, m, s, &c);
+        double f = tj71f100_f1_hz(x, y, m, s, &c);
         printf("%.17g %d\n", f, c);
     }
-    printf("%d %d\n", FREQMAP_COEFFS_SCHEMA_VERSION_MAJOR, FREQMAP_COEFFS_SCHEMA_VERSION_MINOR);
+    printf("%d %d\n", TJ71F100_COEFFS_SCHEMA_VERSION_MAJOR, TJ71F100_COEFFS_SCHEMA_VERSION_MINOR);
     return 0;
 }
 """
@@ -131,7 +131,7 @@ def test_c_header_matches_python_runtime(doc, tmp_path):
     if compiler is None:
         pytest.skip("no C compiler")
     header = C.export_c_header(doc)
-    assert "#ifndef FREQMAP_COEFFS_TJ71F100_H" in header
+    assert "#ifndef TJ71F100_COEFFS_H" in header
     for row in doc["coefficients"]:
         for v in row:
             assert f"{v:.17g}" in header
@@ -149,7 +149,7 @@ def test_c_header_matches_python_runtime(doc, tmp_path):
     stdin = "\n".join(" ".join(f"{v:.17g}" for v in p) for p in pts)
     out = subprocess.run([str(exe)], input=stdin, capture_output=True, text=True, check=True).stdout.split("\n")
     got = np.array([[float(t) for t in line.split()] for line in out[:n]])
-    assert out[n].split() == ["1", "0"]
+    assert out[n].split() == ["1", "1"]
     fm = FrequencyMap.from_dict(doc)
     f_py, mask = fm.lowest_frequency_hz(pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 3], return_mask=True)
     assert_allclose(got[:, 0], f_py, rtol=1e-12, atol=0)
