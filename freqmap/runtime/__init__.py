@@ -1,18 +1,26 @@
 """What goes onto a controller: numpy and the standard library only (plus ``freqmap.errors``, ``freqmap._checks``).
 
-Modules: ``frequency_map`` (evaluate a coefficient file, eq. 3.22-3.23), ``lowpass`` (the adaptive
+Modules: ``frequency_map`` (evaluate a coefficient file, eq. 3.22-3.23), ``bounds`` (its plausibility bounds), ``lowpass`` (the adaptive
 second-order filter, eq. 3.12, 3.26-3.28), ``first_order`` (eq. 3.11), ``ramp`` (section 4.2),
 ``signals`` (offline helpers), ``damping`` (section 3.3), ``payload`` (section 3.2.4, 4.3),
 ``scalar_kinematics`` (the per-sample geometry) and ``controller`` (all of it per sample).
 ``filters`` re-exports the four filter modules for older imports.
 """
 
+from freqmap.runtime.bounds import (
+    F_MAX_HZ_DEFAULT,
+)
 from freqmap.runtime.controller import (
+    PRESSURE_RANGE_PA,
+    VALVE_LIMIT_V,
     Controller,
     ControllerOutput,
+    same_crane,
 )
 from freqmap.runtime.damping import (
     DEFAULT_CUTOFF_HZ,
+    F_HPMAX_N,
+    FULL_SCALE_V,
     GAIN_RECOMMENDED,
     HighPass2,
     SemiActiveDamper,
@@ -70,6 +78,12 @@ __all__ = [
     "DEFAULT_EFFICIENCY",
     "DEFAULT_MAX_VELOCITY_M_S",
     "Derivatives",
+    "FULL_SCALE_V",
+    "F_HPMAX_N",
+    "F_MAX_HZ_DEFAULT",
+    "PRESSURE_RANGE_PA",
+    "VALVE_LIMIT_V",
+    "same_crane",
     "FirstOrderLowPass",
     "FrequencyMap",
     "GAIN_RECOMMENDED",

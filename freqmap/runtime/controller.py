@@ -7,35 +7,89 @@ place, so a step allocates nothing beyond float scalars). numpy and the standard
 
 Signal flow per sample (thesis sections 3.2.3, 3.2.4, 3.3):
 
-1. tip mass m: from the lift-cylinder pressures and the strokes (eq. 3.54, Figure 4.9, eq. 4.1-4.2),
+1. the sample is checked (see *Bad samples*); a bad one is rejected;
+2. tip mass m: from the lift-cylinder pressures and the strokes (eq. 3.54, Figure 4.9, eq. 4.1-4.2),
    or given directly (``tip_mass_kg``) to bypass the estimator;
-2. F = F(X, Y, m, s_E) [Hz] from the coefficient file (eq. 3.22-3.23), clamped to its validity box;
-3. each joystick channel through its own adaptive low-pass with omega = tuning 2 pi F [rad/s] (eq. 3.28);
-4. the lift valve command plus the semi-active damping term U_damp (eq. 3.61), active in the +/-2 V band.
+3. F = F(X, Y, m, s_E) [Hz] from the coefficient file (eq. 3.22-3.23), clamped to its validity box,
+   inside the map's band [f_min_hz, f_max_hz];
+4. each joystick channel through its own adaptive low-pass with omega = tuning 2 pi F [rad/s] (eq. 3.28);
+5. the lift valve command plus the semi-active damping term (eq. 3.61), active in the +/-2 V band;
+6. both valve commands clipped to the valve's range +/- ``valve_limit_v`` (flag ``valve_saturated``).
+
+Flags
+-----
+``clamped``: any input was outside the map's validity box (strokes, extension and the tip mass *before*
+it is limited to the crane's range, estimated or given). ``holding``: the estimator holds its last good
+mass (Figure 4.9). ``valve_saturated``: a valve command was clipped. ``bad_sample``: the sample was
+rejected (``bad_field`` names the first offending input).
+
+Bad samples
+-----------
+A sample is rejected when a joystick, stroke, extension or given tip mass is not finite, when a stroke
+or the extension lies more than `STROKE_MARGIN_FRACTION` of its travel (at least 0.05 m) outside the
+crane's stroke range (no cylinder can be there: a sensor glitch, and the kinematics of the payload
+estimate may not even close), when a joystick exceeds twice the valve range, or when a pressure the
+sample needs lies outside `PRESSURE_RANGE_PA` or is not finite. The pressures are needed by the estimator
+(no ``tip_mass_kg``); with a given tip mass they only feed the damping, and NaN pressures then mean "not
+measured" (no damping term) rather than a bad sample. A rejected sample touches no state: the estimator,
+the filters and the damper do not see it, the outputs of the last valid sample are held and
+``bad_sample`` is set; the next valid sample continues from the held state (the filters then advance one
+sample as if the rejected one had not existed).
 """
 
 from __future__ import annotations
 
 import math
 
-from freqmap.runtime.damping import SemiActiveDamper
+from freqmap._checks import check_controller_sample_time, check_positive
+from freqmap.errors import ValidationError
+from freqmap.runtime.damping import DEFAULT_CUTOFF_HZ, FULL_SCALE_V, SemiActiveDamper
 from freqmap.runtime.frequency_map import FrequencyMap
 from freqmap.runtime.lowpass import AdaptiveLowPass2
-from freqmap.runtime.payload import PayloadEstimator
+from freqmap.runtime.payload import DEFAULT_EFFICIENCY, PayloadEstimator
 
-__all__ = ["Controller", "ControllerOutput"]
+__all__ = ["Controller", "ControllerOutput", "VALVE_LIMIT_V", "PRESSURE_RANGE_PA", "STROKE_MARGIN_FRACTION",
+           "same_crane"]
+
+#: Valve command range +/- [V]: the proportional valves take +/-10 V ("50 % of valve's maximum input
+#: scale so that the signal always remained within the range of +/-5 volts", section 3.3).
+VALVE_LIMIT_V = 10.0
+#: Plausible chamber pressure [Pa]: below -1 bar (gauge) is vacuum; 100 MPa is about three times the
+#: 35 MPa rating of mobile hydraulics. A reading outside is a sensor fault, not a load.
+PRESSURE_RANGE_PA = (-1e5, 1e8)
+#: A stroke more than this fraction of its travel (and at least 0.05 m) outside the crane's stroke range is
+#: a sensor glitch (bad sample); inside that margin but outside the map's box it is clamped.
+STROKE_MARGIN_FRACTION = 0.25
+_STROKE_MARGIN_MIN_M = 0.05
+_SUFFIX = "-calibrated"  # freqmap.variants.writing names calibrated variants <prior>-calibrated
+_isfinite = math.isfinite
+
+
+def same_crane(map_crane: str, variant_name: str) -> bool:
+    """True when a map of ``map_crane`` belongs to the variant ``variant_name``.
+
+    A calibrated variant (``<name>-calibrated``) has its prior's geometry and masses, so the two are the
+    same crane for the payload estimate; any other difference in name is another crane.
+    """
+    return map_crane.removesuffix(_SUFFIX) == variant_name.removesuffix(_SUFFIX)
+
+
+def _plausible(lo: float, hi: float) -> tuple[float, float]:
+    m = max(STROKE_MARGIN_FRACTION * (hi - lo), _STROKE_MARGIN_MIN_M)
+    return lo - m, hi + m
 
 
 class ControllerOutput:
     """Valve commands [V] and internal signals of the latest sample (mutated in place)."""
 
     __slots__ = ("lift_valve_v", "jib_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s", "damping_v",
-                 "clamped", "holding")
+                 "clamped", "holding", "valve_saturated", "bad_sample", "bad_field")
 
     def __init__(self) -> None:
         self.lift_valve_v = self.jib_valve_v = 0.0
         self.tip_mass_kg = self.f1_hz = self.omega_rad_s = self.damping_v = 0.0
-        self.clamped = self.holding = False
+        self.clamped = self.holding = self.valve_saturated = self.bad_sample = False
+        self.bad_field = ""
 
     def as_dict(self) -> dict:
         """The signals as a plain dict (allocates; for logging, not for the per-sample loop)."""
@@ -50,9 +104,10 @@ class Controller:
     frequency_map : FrequencyMap or str
         The crane's coefficient file (or a loaded map).
     crane : freqmap.variants.schema.CraneVariant
-        The variant (kinematics, masses, lift-cylinder areas) for the payload estimate and damping.
+        The variant (kinematics, masses, lift-cylinder areas) for the payload estimate and damping. Its
+        name must match the map's ``crane`` (:func:`same_crane`) unless ``allow_crane_mismatch``.
     sample_time_s : float
-        Controller sample time h [s].
+        Controller sample time h [s], in :data:`freqmap._checks.SAMPLE_TIME_RANGE_S` (1e-4 .. 0.05 s).
     tuning : float, default 0.25
         Filter frequency as a fraction of f1 (section 4.5.1).
     zeta : float, default 0.95
@@ -61,28 +116,90 @@ class Controller:
         Add semi-active damping to the lift valve command (section 3.3).
     damping_gain : float, default 1.0
         Gain of the damping term (1-2, section 4.5).
+    damping_full_scale_v : float, default 10.0
+        Volts per unit of eq. 3.61's dimensionless U_damp [V] (the valve's full scale; 1.0 reads U_damp as
+        volts). See :mod:`freqmap.runtime.damping` for both readings.
+    damping_cutoff_hz : float, default 0.3
+        High-pass corner of the damping [Hz] (the thesis gives none; reasoning in :mod:`freqmap.runtime.damping`).
+    efficiency : float, default 1.0
+        Cylinder efficiency eta of the payload estimate (eq. 3.55-3.57); see
+        :data:`freqmap.runtime.payload.DEFAULT_EFFICIENCY` for the default and its figures.
+    valve_limit_v : float, default 10.0
+        Valve command range +/- [V] (`VALVE_LIMIT_V`).
+    estimate_mass : bool, default True
+        Build the payload estimator. False bypasses it for good: every `step` must then give
+        ``tip_mass_kg``, and sample times above 15.9 ms, which the estimator's 5 Hz stroke differentiators
+        cannot run at (2 pi f h <= 0.5), are allowed.
+    allow_crane_mismatch : bool, default False
+        Accept a map whose ``crane`` is not the variant's.
     estimator_kwargs : dict, optional
-        Passed to :class:`freqmap.runtime.payload.PayloadEstimator`.
+        Passed to :class:`freqmap.runtime.payload.PayloadEstimator` (an ``efficiency`` there wins).
     """
 
     def __init__(self, frequency_map, crane, sample_time_s: float, tuning: float = 0.25, zeta: float = 0.95,
-                 damping: bool = True, damping_gain: float = 1.0, estimator_kwargs: dict | None = None) -> None:
+                 damping: bool = True, damping_gain: float = 1.0, estimator_kwargs: dict | None = None, *,
+                 damping_full_scale_v: float = FULL_SCALE_V, damping_cutoff_hz: float = DEFAULT_CUTOFF_HZ,
+                 efficiency: float = DEFAULT_EFFICIENCY, valve_limit_v: float = VALVE_LIMIT_V,
+                 estimate_mass: bool = True, allow_crane_mismatch: bool = False) -> None:
         self.map = frequency_map if isinstance(frequency_map, FrequencyMap) else FrequencyMap.load(frequency_map)
+        if not allow_crane_mismatch and not same_crane(self.map.crane, crane.name):
+            raise ValidationError(f"crane: the coefficient file is for crane '{self.map.crane}', the variant is "
+                                  f"'{crane.name}'; use the map of this crane (or allow the mismatch explicitly)")
         self.crane = crane
-        self.sample_time_s = float(sample_time_s)
+        self.sample_time_s = check_controller_sample_time(sample_time_s)
         self.tuning = float(tuning)
         self.lift_filter = AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
         self.jib_filter = AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
-        self.estimator = PayloadEstimator(crane, sample_time_s, **(estimator_kwargs or {}))
+        self.estimator = (PayloadEstimator(crane, sample_time_s, **({"efficiency": efficiency} | (estimator_kwargs or {})))
+                          if estimate_mass else None)
         cyl = crane.lift_cylinder
         self.damper = (SemiActiveDamper(sample_time_s, piston_area_m2=cyl.piston_area_m2,
-                                        rod_side_area_m2=cyl.rod_side_area_m2, gain=damping_gain)
+                                        rod_side_area_m2=cyl.rod_side_area_m2, gain=damping_gain,
+                                        full_scale_v=damping_full_scale_v, cutoff_hz=damping_cutoff_hz)
                        if damping else None)
+        self.valve_limit_v = check_positive("valve_limit_v", valve_limit_v, "V")
         lo, hi = crane.tip.tip_mass_range_kg
         self._m_lo, self._m_hi = float(lo), float(hi)
         b = self.map.box
         self._box = (*b["lift_stroke_m"], *b["jib_stroke_m"], *b["tip_mass_kg"], *b["extension_m"])
+        self._plausible = (*_plausible(*cyl.stroke_range_m), *_plausible(*crane.jib_cylinder.stroke_range_m),
+                           *_plausible(*crane.extension.extension_range_m))
+        self._p_lo, self._p_hi = PRESSURE_RANGE_PA
         self.out = ControllerOutput()
+
+    def bad_field(self, joystick_lift_v, joystick_jib_v, lift_stroke_m, jib_stroke_m, extension_m,
+                  lift_pressure_a_pa, lift_pressure_b_pa, tip_mass_kg) -> str:
+        """Name of the first input that makes this sample bad (module docstring), ``""`` if none.
+
+        Comparisons only (NaN fails every one), no allocation: the names are constants.
+        """
+        j = 2.0 * self.valve_limit_v
+        if not -j <= joystick_lift_v <= j:
+            return "joystick_lift_v"
+        if not -j <= joystick_jib_v <= j:
+            return "joystick_jib_v"
+        x0, x1, y0, y1, s0, s1 = self._plausible
+        if not x0 <= lift_stroke_m <= x1:
+            return "lift_stroke_m"
+        if not y0 <= jib_stroke_m <= y1:
+            return "jib_stroke_m"
+        if not s0 <= extension_m <= s1:
+            return "extension_m"
+        p0, p1 = self._p_lo, self._p_hi
+        if tip_mass_kg is None:
+            if not p0 <= lift_pressure_a_pa <= p1:
+                return "lift_pressure_a_pa"
+            if not p0 <= lift_pressure_b_pa <= p1:
+                return "lift_pressure_b_pa"
+            return ""
+        if not _isfinite(tip_mass_kg):
+            return "tip_mass_kg"
+        # a given tip mass: NaN pressures are "not measured"; anything else must be plausible
+        if lift_pressure_a_pa == lift_pressure_a_pa and not p0 <= lift_pressure_a_pa <= p1:
+            return "lift_pressure_a_pa"
+        if lift_pressure_b_pa == lift_pressure_b_pa and not p0 <= lift_pressure_b_pa <= p1:
+            return "lift_pressure_b_pa"
+        return ""
 
     def step(self, joystick_lift_v: float, joystick_jib_v: float, lift_stroke_m: float, jib_stroke_m: float,
              extension_m: float = 0.0, lift_pressure_a_pa: float = math.nan, lift_pressure_b_pa: float = math.nan,
@@ -98,35 +215,55 @@ class Controller:
         lift_pressure_a_pa, lift_pressure_b_pa : float
             Lift-cylinder piston- and rod-side pressures [Pa] (needed unless ``tip_mass_kg`` is given).
         tip_mass_kg : float, optional
-            Known total tip mass [kg]; bypasses the estimator.
+            Known total tip mass [kg]; bypasses the estimator. Required without an estimator.
 
         Returns
         -------
         ControllerOutput
             The same object every call: valve commands [V], tip mass [kg], f1 [Hz], omega [rad/s],
-            damping term [V] and the clamped / holding flags of this sample.
+            damping term [V] and the clamped / holding / valve_saturated / bad_sample flags of this
+            sample. A bad sample leaves the previous values in place (module docstring).
         """
         out = self.out
+        bad = self.bad_field(joystick_lift_v, joystick_jib_v, lift_stroke_m, jib_stroke_m, extension_m,
+                             lift_pressure_a_pa, lift_pressure_b_pa, tip_mass_kg)
+        if bad:
+            out.bad_sample, out.bad_field = True, bad
+            return out
         if tip_mass_kg is None:
-            m = self.estimator.step(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa,
-                                    lift_pressure_b_pa)
+            if self.estimator is None:
+                raise ValidationError("tip_mass_kg: required by a Controller built with estimate_mass=False")
+            m_in = self.estimator.step(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa,
+                                       lift_pressure_b_pa)
+            if not _isfinite(m_in):  # the kinematics did not close at this pose: hold, as for a bad sample
+                # (the estimator's stroke differentiators have seen this sample; nothing else has)
+                lift_ok = self.estimator.geom.lift_angle_rad(lift_stroke_m) == self.estimator.geom.lift_angle_rad(
+                    lift_stroke_m)
+                out.bad_sample, out.bad_field = True, "jib_stroke_m" if lift_ok else "lift_stroke_m"
+                return out
             out.holding = self.estimator.holding
         else:
-            m = float(tip_mass_kg)
+            m_in = float(tip_mass_kg)
             out.holding = False
-        m = self._m_lo if m < self._m_lo else (self._m_hi if m > self._m_hi else m)
+        m = self._m_lo if m_in < self._m_lo else (self._m_hi if m_in > self._m_hi else m_in)
         f1 = self.map.lowest_frequency_hz_scalar(lift_stroke_m, jib_stroke_m, m, extension_m)
         omega = self.tuning * 2.0 * math.pi * f1  # rad/s only inside the filter maths
         lift = self.lift_filter.step_omega(joystick_lift_v, omega)
         jib = self.jib_filter.step_omega(joystick_jib_v, omega)
         damp = 0.0
-        if self.damper is not None and lift_pressure_a_pa == lift_pressure_a_pa:  # not NaN
+        if self.damper is not None and lift_pressure_a_pa == lift_pressure_a_pa \
+                and lift_pressure_b_pa == lift_pressure_b_pa:  # not NaN ("not measured")
             damp = self.damper.step(joystick_lift_v, lift_stroke_m, lift_pressure_a_pa, lift_pressure_b_pa)
-        out.lift_valve_v = lift + damp
-        out.jib_valve_v = jib
+        lift += damp
+        lim = self.valve_limit_v
+        sat = not (-lim <= lift <= lim and -lim <= jib <= lim)
+        if sat:
+            lift = lim if lift > lim else (-lim if lift < -lim else lift)
+            jib = lim if jib > lim else (-lim if jib < -lim else jib)
+        out.lift_valve_v, out.jib_valve_v, out.valve_saturated = lift, jib, sat
         out.tip_mass_kg, out.f1_hz, out.omega_rad_s, out.damping_v = m, f1, omega, damp
         x0, x1, y0, y1, m0, m1, e0, e1 = self._box
-        out.clamped = not (x0 <= lift_stroke_m <= x1 and y0 <= jib_stroke_m <= y1 and m0 <= m <= m1
+        out.clamped = not (x0 <= lift_stroke_m <= x1 and y0 <= jib_stroke_m <= y1 and m0 <= m_in <= m1
                            and e0 <= extension_m <= e1)
+        out.bad_sample, out.bad_field = False, ""
         return out
-

@@ -1,9 +1,34 @@
 """Semi-active damping by pressure feedback (Kovanen 2003, section 3.3, eq. 3.58-3.61; section 4.4).
 
 The cylinder force ``F_c = A1 p1 - A2 p2`` (eq. 3.58) and the cylinder velocity from stroke differences
-(eq. 3.59) pass each through a second-order high-pass. Their sum, scaled by ``-gain / F_hpmax``
-(eq. 3.61), is the damping command added to the lift-cylinder valve. It is saturated to +/- 5 V
-(50 % of a 10 V valve) and active only while the joystick is inside +/- 2 V (Figure 3.13).
+(eq. 3.59) pass each through a second-order high-pass. Their sum divided by ``F_hpmax`` is the
+dimensionless damp signal of eq. 3.61; times ``gain`` and the valve's full scale ``full_scale_v`` it is the
+damping command [V] added to the lift-cylinder valve. It is saturated to +/- 5 V (50 % of the 10 V valve
+scale) and active only while the joystick is inside +/- 2 V (Figure 3.13).
+
+Scale of eq. 3.61: which unit U_damp has
+----------------------------------------
+Eq. 3.61, ``U_damp = -(v_h + F_h) / F_hpmax``, is a force divided by a force: it has no unit. Two readings:
+
+A. *U_damp in volts* (``full_scale_v = 1``). The damping term is then at most ``gain x 1 V`` when the
+   high-passed force reaches F_hpmax = 2.2e5 N (220 kN, 14 MPa on the TJ71F72's 140 mm lift piston), so
+   the +/-5 V saturation the thesis describes could act only at five times the largest vibration the
+   preset was taken from: it would never act.
+B. *U_damp as a fraction of the valve's input scale* (``full_scale_v = 10``, the default). +/-1 is the
+   valve's full scale of +/-10 V, the scale in which the thesis states the saturation ("limited to 50 % of
+   valve's maximum input scale so that the signal always remained within the range of +/-5 volts",
+   section 3.3). The controller was a MATLAB/Simulink model on dSPACE hardware (section 4.1.2), whose
+   converter blocks map the Simulink signal +/-1 to +/-10 V: a dimensionless U_damp of eq. 3.61 leaves the
+   model on that scale. F_hpmax "has to be large enough for the damping signal not to grow too large in
+   comparison with the original range of the input signals" (section 3.3): at |F_h| = F_hpmax the signal
+   equals the full input range, which is that comparison. The "gain 1 and 2" of Table 4.2 multiply U_damp
+   (section 3.3: "multiply the damping signal, U_damp, by some gain"); with reading B, gain 2 saturates
+   at |F_h| = F_hpmax / 4 = 55 kN (a +/-3.6 MPa pressure oscillation on the TJ71F72's piston), a
+   quarter of the largest high-passed force of the vigorous drives the preset was taken from.
+
+Reading B is the default; ``full_scale_v=1.0`` gives reading A. In SI terms the force gain is
+``gain * full_scale_v / F_hpmax`` = 4.5e-5 V/N (0.045 V/kN) at gain 1 with reading B
+(:attr:`SemiActiveDamper.force_gain_v_per_n`).
 
 Per-sample code: numpy and the standard library only, ``__slots__`` state, plain float arithmetic.
 
@@ -47,12 +72,18 @@ from freqmap._checks import (
 from freqmap.errors import ValidationError
 from freqmap.runtime.lowpass import TWO_PI
 
-__all__ = ["HighPass2", "SemiActiveDamper", "highpass_tustin_coefficients", "DEFAULT_CUTOFF_HZ", "GAIN_RECOMMENDED"]
+__all__ = ["HighPass2", "SemiActiveDamper", "highpass_tustin_coefficients", "DEFAULT_CUTOFF_HZ", "GAIN_RECOMMENDED",
+           "FULL_SCALE_V", "F_HPMAX_N"]
 
 #: Default high-pass cutoff [Hz]; see the module docstring for the reasoning.
 DEFAULT_CUTOFF_HZ = 0.3
 #: Gains used in the test drives, sections 3.3 and 4.5 ("switched between one and two").
 GAIN_RECOMMENDED = (1.0, 2.0)
+#: Volts per unit of the dimensionless U_damp of eq. 3.61: the valve's full input scale, 10 V (reading B
+#: of the module docstring; section 3.3: +/-5 V is "50 % of valve's maximum input scale").
+FULL_SCALE_V = 10.0
+#: F_hpmax of eq. 3.61 [N]: "most tests were driven using the preset value, 2.2e5" (section 3.3).
+F_HPMAX_N = 2.2e5
 
 _isfinite = math.isfinite
 
@@ -182,7 +213,7 @@ class SemiActiveDamper:
 
         F_c   = A1 p1 - A2 p2                               (eq. 3.58)
         v     = (X_n - X_{n-1}) / h                         (eq. 3.59)
-        U     = -gain * (v_h + F_h) / F_hpmax               (eq. 3.61, gain as in section 4.5)
+        U     = -gain * full_scale_v * (v_h + F_h) / F_hpmax (eq. 3.61 [-] on the valve's scale [V], gain 4.5)
         U     = clip(U, -saturation_v, +saturation_v)       (Figure 3.13 saturation, 5 V = 50 % of 10 V)
         out   = U if |joystick_v| <= active_band_v else 0   (Figure 3.13 "Damp ON/OFF", +/- 2 V)
 
@@ -207,6 +238,9 @@ class SemiActiveDamper:
         issued, a negative gain is an error.
     f_hpmax_n : float, default 2.2e5
         Maximum high-passed force F_hpmax [N] (section 3.3 preset), > 0.
+    full_scale_v : float, default 10.0
+        Volts per unit of eq. 3.61's dimensionless U_damp [V], > 0: the valve's full input scale (reading B
+        of the module docstring). 1.0 reads U_damp as volts (reading A).
     saturation_v : float, default 5.0
         Saturation of the damping command [V], > 0.
     active_band_v : float, default 2.0
@@ -230,6 +264,7 @@ class SemiActiveDamper:
         "_a1",
         "_a2",
         "_gain",
+        "_full_scale",
         "_scale",
         "_sat",
         "_band",
@@ -253,10 +288,11 @@ class SemiActiveDamper:
         rod_side_area_m2: float,
         cutoff_hz: float = DEFAULT_CUTOFF_HZ,
         gain: float = 1.0,
-        f_hpmax_n: float = 2.2e5,
+        f_hpmax_n: float = F_HPMAX_N,
         saturation_v: float = 5.0,
         active_band_v: float = 2.0,
         zeta: float = 0.707,
+        full_scale_v: float = FULL_SCALE_V,
     ) -> None:
         self._h = check_sample_time(sample_time_s)
         self._inv_h = 1.0 / self._h
@@ -274,7 +310,8 @@ class SemiActiveDamper:
             warnings.warn(f"gain={g} is outside the 1-2 used in the test drives (sections 3.3, 4.5)", stacklevel=2)
         self._gain = g
         f_hpmax = check_positive("f_hpmax_n", f_hpmax_n, "N")
-        self._scale = -g / f_hpmax  # eq. 3.61 with the extra gain
+        self._full_scale = check_positive("full_scale_v", full_scale_v, "V")
+        self._scale = -g * self._full_scale / f_hpmax  # eq. 3.61 [-] times the gain, on the valve's scale [V]
         self._sat = check_positive("saturation_v", saturation_v, "V")
         band = check_finite("active_band_v", active_band_v)
         if band < 0.0:
@@ -288,6 +325,16 @@ class SemiActiveDamper:
     def gain(self) -> float:
         """Damping gain [-]."""
         return self._gain
+
+    @property
+    def full_scale_v(self) -> float:
+        """Volts per unit of eq. 3.61's U_damp [V]."""
+        return self._full_scale
+
+    @property
+    def force_gain_v_per_n(self) -> float:
+        """Damping command per newton of high-passed force, ``gain * full_scale_v / F_hpmax`` [V/N]."""
+        return -self._scale
 
     def reset(self) -> None:
         """Forget the history; the next `step` re-initialises from its own sample."""
@@ -342,7 +389,7 @@ class SemiActiveDamper:
         self._x_prev = x
         f_h = self._hp_force.step(force)
         v_h = self._hp_velocity.step(velocity)
-        u = self._scale * (v_h + f_h)  # eq. 3.61 (K_v = K_f = 1: m/s added to N as numbers), times gain
+        u = self._scale * (v_h + f_h)  # eq. 3.61 (K_v = K_f = 1: m/s added to N as numbers) x gain x full scale
         sat = self._sat
         if u > sat:
             u = sat

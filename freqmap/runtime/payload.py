@@ -46,9 +46,26 @@ _isfinite = math.isfinite
 # 1. Kinematics-independent signal processing (eq. 3.55-3.57, eq. 4.1-4.2, Figure 4.9)
 # ==================================================================================================
 
-#: Cylinder efficiency eta used by default. The thesis gives no value. This placeholder is typical of
-#: hydraulic cylinders; calibrate it per crane.
-DEFAULT_EFFICIENCY = 0.95
+#: Cylinder efficiency eta of eq. 3.55-3.57 used by default: 1.0 (no losses). The thesis names eta ("the
+#: friction force comprises of a part of the losses of the cylinder", section 3.2.4.4) but gives no value.
+#: The frequency map is fitted to a model whose cylinders are lossless, and eta < 1 can only lower the
+#: estimate (F_c = eta F_hyd at rest), i.e. raise f1: the unsafe direction (section 4.3). Measured against
+#: the Exudyn static equilibrium (lift-cylinder chamber pressures -> eq. 3.57 at rest -> eq. 3.30;
+#: ``tests/model/test_payload_vs_exudyn.py``, strokes over the lift range and jib 0.134-0.5 m):
+#:
+#: ==========  ==========================  ==========================  ==========================
+#: eta         TJ71F72, 0-600 kg (36)      TJ71F100, 300-900 kg (8)    PATU 655, 0-400 kg (12)
+#: ==========  ==========================  ==========================  ==========================
+#: 0.95        -57 .. -14 kg (-17 .. -7 %) -83 .. -31 kg (-16 .. -6 %) -27 .. -4 kg (-8 .. -5 %)
+#: 0.98        -23 .. -5 kg (-7 .. -3 %)   -37 .. -11 kg (-7 .. -2 %)  -8 .. +5 kg (-2 .. +0.1 %)
+#: 1.0         -1.3 .. +2.3 kg (+/-0.4 %)  -5.8 .. +8.3 kg (+/-0.9 %)  +0.8 .. +11 kg (+0.7 .. +5 %)
+#: ==========  ==========================  ==========================  ==========================
+#:
+#: (percentages over the loaded poses; the remaining error is the booms' deflection, which the rigid
+#: kinematics of the estimate does not see). On a real crane, whose cylinders do lose force, calibrate
+#: eta against a known load (section 4.3 calibrated a static error of +75 kg away); the option is
+#: ``efficiency`` here, ``Controller(efficiency=...)`` and ``freqmap filter --efficiency``.
+DEFAULT_EFFICIENCY = 1.0
 #: Maximum lift-cylinder velocity v_max of eq. 3.56 [m/s]. The thesis gives no value; placeholder.
 DEFAULT_MAX_VELOCITY_M_S = 0.3
 #: Force-vibration limit of section 4.3 [N] ("20 kN was observed to give the best result").
@@ -92,8 +109,8 @@ def cylinder_force_n(
         Rod-side (annulus) area A2 [m^2], in (0, A1].
     velocity_m_s : float or array_like, default 0.0
         Cylinder velocity v [m/s], positive when extending.
-    efficiency : float, default 0.95
-        Cylinder efficiency eta [-], in (0, 1]. The thesis gives no value (placeholder).
+    efficiency : float, default 1.0
+        Cylinder efficiency eta [-], in (0, 1]. The thesis gives no value; see `DEFAULT_EFFICIENCY`.
     max_velocity_m_s : float, default 0.3
         v_max [m/s], > 0. The thesis gives no value (placeholder).
 

@@ -85,8 +85,8 @@ def test_damping_acts_only_inside_the_joystick_band(coeffs):
         if expect_zero:
             assert amp == 0.0
         else:
-            # U = -(v_h + F_h) / 2.2e5 with F_h ~ A1 * 2 MPa
-            assert amp == pytest.approx(min(5.0, cyl.piston_area_m2 * 2e6 / 2.2e5), rel=0.1)
+            # U = -10 V (v_h + F_h) / 2.2e5 with F_h ~ A1 * 2 MPa (eq. 3.61 on the valve's 10 V scale)
+            assert amp == pytest.approx(min(5.0, 10.0 * cyl.piston_area_m2 * 2e6 / 2.2e5), rel=0.1)
 
 
 def test_out_of_box_input_is_reported_as_clamped(coeffs):

@@ -114,7 +114,7 @@ def test_damper_equals_eq_3_58_to_3_61_by_hand():
     zi = sg.lfilter_zi(b, a)  # steady state at the first sample, as the damper primes itself
     f_h = sg.lfilter(b, a, force, zi=zi * force[0])[0]
     v_h = sg.lfilter(b, a, vel)
-    expected = -gain * (v_h + f_h) / fmax  # eq. 3.61
+    expected = -gain * 10.0 * (v_h + f_h) / fmax  # eq. 3.61 [-] on the valve's 10 V scale (reading B)
     np.testing.assert_allclose(out, expected, rtol=0, atol=1e-9)
     assert d.force_n == pytest.approx(force[-1])
     # the thesis's point: v_h [m/s] added to F_h [N] as numbers is negligible
@@ -167,7 +167,7 @@ def test_damper_static_load_gives_no_command_and_oscillation_is_opposed():
     r = f_osc / DEFAULT_CUTOFF_HZ
     lead = math.atan2(2 * 0.707 * r, r * r - 1)  # analytic high-pass phase lead at f_osc (12 deg)
     assert corr == pytest.approx(-math.cos(lead), abs=2e-3)
-    assert np.max(np.abs(out[tail])) == pytest.approx(A1 * 1e6 / 2.2e5, rel=0.02)
+    assert np.max(np.abs(out[tail])) == pytest.approx(10.0 * A1 * 1e6 / 2.2e5, rel=0.02)  # reading B
 
 
 @settings(max_examples=60, deadline=None)
@@ -212,3 +212,23 @@ def test_damper_argument_checks():
         args[i] = float("nan")
         with pytest.raises(ValueError, match=name):
             d.step(*args)
+
+
+# ---------------------------------------------------------------------------------------------
+# issue 13, item 7: the scale of eq. 3.61 (module docstring: readings A and B)
+@pytest.mark.parametrize("gain, full_scale_v, saturates", [(2.0, 10.0, True), (2.0, 1.0, False), (1.0, 10.0, False)])
+def test_saturation_is_reached_by_a_plausible_pressure_oscillation(gain, full_scale_v, saturates):
+    """TJ71F72 lift cylinder (140 mm bore), a +/-5 MPa chamber-pressure oscillation at 2 Hz (a third of the
+    14 MPa the F_hpmax preset corresponds to on this piston): with reading B (10 V per unit of U_damp) gain 2
+    reaches the +/-5 V saturation; with reading A (1 V) the command stays at gain x 0.35 V."""
+    a1, a2 = math.pi * 0.07**2, math.pi * (0.07**2 - 0.04**2)
+    d = SemiActiveDamper(0.001, piston_area_m2=a1, rod_side_area_m2=a2, gain=gain, full_scale_v=full_scale_v)
+    t = np.arange(4000) * 0.001
+    u = np.array([d.step(0.0, 0.3, 15e6 + 5e6 * math.sin(2 * math.pi * 2.0 * x), 1e6) for x in t])
+    peak = np.max(np.abs(u[2000:]))
+    expected = gain * full_scale_v * a1 * 5e6 / 2.2e5  # high-pass gain ~1 at 2 Hz
+    assert d.force_gain_v_per_n == pytest.approx(gain * full_scale_v / 2.2e5, rel=1e-12)
+    if saturates:
+        assert peak == 5.0 and expected > 5.0
+    else:
+        assert peak == pytest.approx(expected, rel=0.03) and peak < 5.0
