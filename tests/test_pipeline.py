@@ -99,7 +99,7 @@ def test_run_end_to_end_coefficients_match_the_eigendata_within_the_fit_error(tm
     assert t.loc[t["status"] == "failed", "f1_hz"].isna().all()
 
     header = (d / "coeffs.h").read_text()
-    assert "freqmap_f1_hz" in header and "tj71f100" in header
+    assert "tj71f100_f1_hz(" in header  # the C header prefixes every identifier with the crane name
     report = (d / "report.md").read_text()
     assert "| tip mass [kg] |" in report and "f1_surfaces.png" in report and "1 failed" in report
 
@@ -129,8 +129,8 @@ def test_cli_errors_are_one_line(tmp_path, repo_dir):
 
 
 def test_fit_gets_only_ok_rows_and_mode_flagged_can_be_excluded(tmp_path):
-    doc = {"crane": "tj71f72", "model": {"evaluator": "analytic", "fidelity": {"mode_switch_point_ids": [30],
-                                                                              "fail_point_ids": [50, 51]}}}
+    doc = {"crane": "tj71f72", "grid": {"extension_m": [0.0]},
+           "model": {"evaluator": "analytic", "fidelity": {"mode_switch_point_ids": [30], "fail_point_ids": [50, 51]}}}
     spec = parse_spec(doc).replace(out_dir=str(tmp_path))
     res = run_pipeline(spec, workers=1, report=False)
     assert res["sweep"]["failed"] == 2 and res["sweep"]["n_mode_flagged"] == 2
@@ -142,7 +142,7 @@ def test_fit_gets_only_ok_rows_and_mode_flagged_can_be_excluded(tmp_path):
 
 def test_exudyn_evaluator_smoke(tmp_path):
     doc = {"crane": "tj71f72", "model": {"evaluator": "exudyn", "n_modes": 4},
-           "grid": {"lift_stroke_m": [0.33, 0.49], "jib_stroke_m": [0.417], "tip_mass_kg": [0, 400]},
+           "grid": {"lift_stroke_m": [0.33, 0.49], "jib_stroke_m": [0.417], "extension_m": [0.0], "tip_mass_kg": [0, 400]},
            "sweep": {"chunk_points": 2}}
     spec = parse_spec(doc)
     r = run_sweep(spec, out_dir=tmp_path, workers=1)

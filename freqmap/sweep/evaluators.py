@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
@@ -42,6 +43,8 @@ __all__ = [
     "ExudynEvaluator",
     "ModalResult",
     "boom_end_shape",
+    "check_evaluator",
+    "check_result",
     "linearization_to_dict",
     "make_analytic_evaluator",
     "make_exudyn_evaluator",
@@ -273,3 +276,53 @@ def resolve_factory(evaluator: str) -> EvaluatorFactory:
         raise ValidationError(f"evaluator {evaluator!r}: cannot import {target} ({exc}); allowed values are "
                               f"{sorted(EVALUATORS)} or 'package.module:factory'") from exc
     return factory
+
+
+def check_evaluator(evaluator: str) -> EvaluatorFactory:
+    """The factory of an evaluator string, refused unless it can be called as an :class:`EvaluatorFactory`.
+
+    Run before a sweep starts: a string naming any importable callable (``"math:sqrt"``) would otherwise
+    fail in every worker. The factory must be callable as ``factory(crane_ref, fidelity, n_modes)``; what it
+    returns is checked by the worker at its first point (:func:`check_result`).
+
+    Raises
+    ------
+    ValidationError
+        If the factory cannot be imported, is not callable, or does not take ``(crane_ref, fidelity, n_modes)``.
+    """
+    factory = resolve_factory(evaluator)
+    what = (f"evaluator {evaluator!r}: {getattr(factory, '__module__', '?')}.{getattr(factory, '__qualname__', '?')} "
+            "is not an evaluator factory")
+    if not callable(factory):
+        raise ValidationError(f"{what} (not callable)")
+    try:
+        sig = inspect.signature(factory)
+    except (TypeError, ValueError):  # a builtin without a signature: cannot be a factory we can check
+        raise ValidationError(f"{what} (no inspectable signature; expected factory(crane_ref, fidelity, n_modes))"
+                              ) from None
+    try:
+        sig.bind("crane", {}, 1)
+    except TypeError as exc:
+        raise ValidationError(f"{what}: it cannot be called as factory(crane_ref, fidelity, n_modes) ({exc}); "
+                              f"allowed values are {sorted(EVALUATORS)} or 'package.module:factory'") from None
+    return factory
+
+
+def check_result(evaluator: str, result: Any) -> None:
+    """Refuse an evaluator result that is not what :class:`Evaluator` promises (checked at a worker's first point).
+
+    Raises
+    ------
+    ValidationError
+        If ``result`` is not a mapping with a non-empty ``frequencies_hz`` sequence of numbers [Hz].
+    """
+    fr = result.get("frequencies_hz") if isinstance(result, Mapping) else None
+    ok = isinstance(fr, Sequence | np.ndarray) and not isinstance(fr, str | bytes) and len(fr) > 0
+    if ok:
+        try:
+            [float(v) for v in fr]  # noqa: B018 - numbers only (NaN is a point failure, not a protocol breach)
+        except (TypeError, ValueError):
+            ok = False
+    if not ok:
+        raise ValidationError(f"evaluator {evaluator!r} returned {type(result).__name__} {str(result)[:80]!r}: not an "
+                              "evaluator result (a mapping with a non-empty 'frequencies_hz' list [Hz])")

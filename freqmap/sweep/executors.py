@@ -11,6 +11,7 @@ Dask is an optional dependency (``pip install 'freqmap[dask]'``): it is imported
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import multiprocessing as mp
@@ -27,10 +28,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from freqmap.errors import FreqmapError
+from freqmap.errors import FreqmapError, ValidationError
 from freqmap.model import single_thread_blas
-from freqmap.sweep.evaluators import Evaluator, resolve_factory
+from freqmap.sweep.evaluators import Evaluator, check_result, resolve_factory
 from freqmap.sweep.grid import AXES, Grid, grid_points
+from freqmap.sweep.outdir import close_inherited_locks
 from freqmap.sweep.store import chunk_columns
 from freqmap.variants import CraneVariant, load_crane, workspace_check
 
@@ -43,6 +45,7 @@ except ImportError:  # pragma: no cover - dask is an optional dependency
 __all__ = [
     "DEAD_WORKER_ERRORS",
     "MAX_ERROR_CHARS",
+    "PARENT_WATCH_INTERVAL_S",
     "WORKER_ENV",
     "ChunkTask",
     "DaskExecutor",
@@ -58,6 +61,10 @@ WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THRE
 MAX_ERROR_CHARS = 500  # of a failed point's error message
 #: What an executor raises when a worker process died (a resume then continues from the chunks written).
 DEAD_WORKER_ERRORS: tuple[type[BaseException], ...] = (BrokenProcessPool, KilledWorker)
+#: A worker polls its parent's pid this often [s] and exits when the parent is gone (the fallback of
+#: PR_SET_PDEATHSIG, which Linux only offers).
+PARENT_WATCH_INTERVAL_S = 0.5
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 # ---------------------------------------------------------------------------------------- worker side
@@ -84,6 +91,7 @@ class _WorkerCache(threading.local):
 
     def __init__(self) -> None:
         self.evaluators: dict[tuple, Evaluator] = {}
+        self.checked: set[tuple] = set()  # evaluators whose first result passed check_result
         self.cranes: dict[str, CraneVariant] = {}
 
 
@@ -95,8 +103,21 @@ def _worker_evaluator(task: ChunkTask) -> Evaluator:
     cache = _WORKER.evaluators
     if key not in cache:
         cache.clear()  # one model per worker
-        cache[key] = resolve_factory(task.evaluator)(task.crane_ref, dict(task.fidelity), task.n_modes)
+        _WORKER.checked.clear()
+        evaluate = resolve_factory(task.evaluator)(task.crane_ref, dict(task.fidelity), task.n_modes)
+        if not callable(evaluate):
+            raise ValidationError(f"evaluator {task.evaluator!r}: the factory returned {type(evaluate).__name__} "
+                                  f"{str(evaluate)[:80]!r}, not an evaluator (a callable evaluate(point, reset))")
+        cache[key] = evaluate
     return cache[key]
+
+
+def _checked_once(task: ChunkTask, res: Any) -> None:
+    """:func:`check_result` on the first result of this worker's evaluator (a protocol breach aborts the sweep)."""
+    key = (task.evaluator, task.crane_ref)
+    if key not in _WORKER.checked:
+        check_result(task.evaluator, res)
+        _WORKER.checked.add(key)
 
 
 def _worker_crane(crane_ref: str) -> CraneVariant:
@@ -107,10 +128,16 @@ def _worker_crane(crane_ref: str) -> CraneVariant:
     return cranes[crane_ref]
 
 
-def _evaluate_point(evaluate: Evaluator, point: Mapping[str, Any], reset: bool) -> tuple[str, str, dict | None]:
-    """(status, error, result) of one point inside the workspace; every failure is recorded, never raised."""
+def _evaluate_point(evaluate: Evaluator, point: Mapping[str, Any], reset: bool,
+                    task: ChunkTask) -> tuple[str, str, dict | None]:
+    """(status, error, result) of one point inside the workspace; every failure of the point is recorded, never
+    raised; a result that breaks the evaluator protocol raises (a configuration error, :func:`_checked_once`)."""
     try:
         res = evaluate(point, reset)
+    except Exception as exc:  # noqa: BLE001 - every point failure is recorded, never lost
+        return "failed", f"{type(exc).__name__}: {exc}"[:MAX_ERROR_CHARS], None
+    _checked_once(task, res)
+    try:
         fr = [float(v) for v in res["frequencies_hz"]]
         if not fr or not all(math.isfinite(v) and v > 0 for v in fr[:1]):
             raise FreqmapError(f"evaluator returned a non-positive or non-finite f1: {fr[:1]}")
@@ -159,7 +186,7 @@ def run_chunk(task: ChunkTask) -> dict[str, list]:
         if not ok[j]:
             status, err, res = "skipped", str(reason[j]), None
         else:
-            status, err, res = _evaluate_point(evaluate, point, reset)
+            status, err, res = _evaluate_point(evaluate, point, reset, task)
             reset = status != "ok"
         _append_row(cols, task, crane.name, point, status, err, res, time.perf_counter() - t0)
     return cols
@@ -197,13 +224,41 @@ def _start_method() -> str:
     return "spawn"
 
 
-def _worker_init() -> None:  # pragma: no cover - runs in worker processes
-    """Worker start: drop evaluators/cranes inherited from a forked parent (each worker builds its own
-    model), one BLAS thread for the worker's lifetime (the environment only acts on a fresh BLAS load)."""
+def _exit_with_parent(parent_pid: int) -> None:  # pragma: no cover - runs in worker processes
+    """End this worker when ``parent_pid`` dies (SIGKILL or SIGTERM of the parent left idle workers for ever).
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGTERM)``, so the kernel signals the worker when the parent's thread that
+    started it ends. Everywhere: a daemon thread that polls the parent pid every
+    :data:`PARENT_WATCH_INTERVAL_S` and calls ``os._exit`` once the worker was re-parented.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):  # no prctl: the watchdog below still works
+            pass
+    if os.getppid() != parent_pid:  # the parent died before the signal was armed
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(PARENT_WATCH_INTERVAL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="freqmap-parent-watch", daemon=True).start()
+
+
+def _worker_init(parent_pid: int | None = None) -> None:  # pragma: no cover - runs in worker processes
+    """Worker start: exit with the parent (:func:`_exit_with_parent`), close inherited out-dir locks, drop
+    evaluators/cranes inherited from a forked parent (each worker builds its own model), one BLAS thread for
+    the worker's lifetime (the environment only acts on a fresh BLAS load)."""
+    if parent_pid is not None:
+        _exit_with_parent(parent_pid)
+    close_inherited_locks()
     # Ctrl-C is the parent's to handle (it stops submitting, lets running chunks finish and exits 130);
     # workers that took it too would print a KeyboardInterrupt traceback each
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _WORKER.evaluators.clear()
+    _WORKER.checked.clear()
     _WORKER.cranes.clear()
     for k, v in WORKER_ENV.items():
         os.environ.setdefault(k, v)
@@ -243,7 +298,7 @@ class LocalExecutor:
             self.start_method = _start_method()
             self.env = _WorkerEnv()  # spawned workers start on the first submits, inside map_unordered
             self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(self.start_method),
-                                            initializer=_worker_init)
+                                            initializer=_worker_init, initargs=(os.getpid(),))
             if self.start_method == "fork":  # fork all workers now, before a progress bar starts its thread
                 self.pool.submit(os.getpid).result()
 

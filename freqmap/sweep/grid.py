@@ -8,6 +8,7 @@ neighbours. The grid is never materialised: :func:`grid_points` turns an id rang
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -46,7 +47,7 @@ class Grid:
     @property
     def n_points(self) -> int:
         """Number of grid points."""
-        return int(np.prod(self.shape))
+        return math.prod(self.shape)  # Python ints: no int64 overflow
 
     def to_dict(self) -> dict[str, list[float]]:
         """Plain lists per axis (JSON-safe), in :data:`AXES` order."""
@@ -73,7 +74,7 @@ def snake_indices(point_id: np.ndarray, shape: Sequence[int]) -> tuple[np.ndarra
     """
     i = np.asarray(point_id, dtype=np.int64)
     out = []
-    stride = int(np.prod(shape))
+    stride = math.prod(int(n) for n in shape)
     for n in shape:
         stride //= n
         raw = (i // stride) % n

@@ -7,9 +7,7 @@ See :mod:`freqmap.sweep` for the pieces: the grid order (:mod:`~freqmap.sweep.gr
 
 from __future__ import annotations
 
-import contextlib
 import json
-import math
 import os
 import shutil
 import time
@@ -17,27 +15,21 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TaskProgressColumn,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-from rich.text import Text
-
-from freqmap.errors import FreqmapError
+from freqmap.errors import FreqmapError, ValidationError
+from freqmap.sweep.evaluators import check_evaluator
 from freqmap.sweep.executors import DEAD_WORKER_ERRORS, ChunkTask, DaskExecutor, Executor, LocalExecutor
-from freqmap.sweep.spec import PipelineSpec
+from freqmap.sweep.grid import AXES
+from freqmap.sweep.outdir import out_dir_lock, prepare_out_dir, remove_stale_temporaries
+from freqmap.sweep.progress import DEFAULT_PROGRESS_INTERVAL_S, make_progress
+from freqmap.sweep.spec import PipelineSpec, check_grid_size
 from freqmap.sweep.store import (
     STATUSES,
+    ResumeState,
     consolidate,
     grid_hash,
     manifest,
     open_store,
+    parts_dir,
     read_status_counts,
     write_chunk,
 )
@@ -54,23 +46,6 @@ class SweepResult:
     summary: dict
 
 
-class _Rate(TextColumn):
-    """Progress column: points per second."""
-
-    def render(self, task) -> Text:
-        s = task.finished_speed or task.speed
-        return Text(f"{s:.1f} pt/s" if s else "- pt/s")
-
-
-def _progress(enabled: bool) -> contextlib.AbstractContextManager[Progress | None]:
-    """A rich progress bar on stderr (rate, ETA), or a context yielding None."""
-    if not enabled:
-        return contextlib.nullcontext()
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TaskProgressColumn(),
-                    _Rate(""), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                    console=Console(stderr=True), transient=False)
-
-
 def _chunk_tasks(spec: PipelineSpec, todo: list[int]) -> Iterator[ChunkTask]:
     n_points, cp = spec.grid.n_points, spec.chunk_points
     for k in todo:
@@ -78,7 +53,8 @@ def _chunk_tasks(spec: PipelineSpec, todo: list[int]) -> Iterator[ChunkTask]:
                         spec.fidelity, spec.n_modes)
 
 
-def _compute(ex: Executor, spec: PipelineSpec, out: Path, todo: list[int], progress: bool) -> dict[str, int]:
+def _compute(ex: Executor, spec: PipelineSpec, out: Path, todo: list[int], progress: bool,
+             progress_interval_s: float) -> dict[str, int]:
     """Run the chunks ``todo`` on ``ex`` and write each as it completes; returns counts per status.
 
     Raises
@@ -89,20 +65,17 @@ def _compute(ex: Executor, spec: PipelineSpec, out: Path, todo: list[int], progr
     n_points, cp = spec.grid.n_points, spec.chunk_points
     n_todo_points = sum(min(cp, n_points - k * cp) for k in todo)
     counts = dict.fromkeys(STATUSES, 0)
+    bar = make_progress(progress, f"sweep {spec.crane_name}", n_todo_points, interval_s=progress_interval_s)
     try:
-        with _progress(progress) as bar:
-            task_id = bar.add_task("sweep", total=n_todo_points) if bar else None
-            for task, cols in ex.map_unordered(_chunk_tasks(spec, todo)):
-                write_chunk(out, task.chunk_id, cols, spec.n_modes)
-                for st in cols["status"]:
-                    counts[st] += 1
-                if bar:
-                    bar.update(task_id, advance=len(cols["status"]),
-                               description=f"{spec.crane_name}: ok {counts['ok']} failed {counts['failed']} "
-                                           f"skipped {counts['skipped']}")
+        for task, cols in ex.map_unordered(_chunk_tasks(spec, todo)):
+            write_chunk(out, task.chunk_id, cols, spec.n_modes)
+            for st in cols["status"]:
+                counts[st] += 1
+            bar.advance(len(cols["status"]), counts)
     except DEAD_WORKER_ERRORS as exc:
         raise FreqmapError(f"a sweep worker died ({exc}); chunks written so far are kept: rerun with --resume") from exc
     finally:
+        bar.close()
         ex.close()
     return counts
 
@@ -112,14 +85,34 @@ def _already_complete(spec: PipelineSpec, final: Path, n_chunks: int) -> SweepRe
     summary = {"crane": spec.crane_name, "eigendata": str(final), "n_points": c["n_points"],
                **{s: c[s] for s in STATUSES}, "n_mode_flagged": c["n_mode_flagged"], "mode_flagged": [],
                "failed_points": []}
-    summary.update(resumed_chunks=n_chunks, computed_chunks=0, elapsed_s=0.0, points_per_s=math.nan,
+    summary.update(resumed_chunks=n_chunks, computed_chunks=0, elapsed_s=0.0, points_per_s=None,
                    note="already complete; nothing to do")
     return SweepResult(final, summary)
 
 
+def _rate(n: int, seconds: float) -> float | None:
+    """Points per second, or None when nothing was evaluated (never NaN in a summary)."""
+    return n / seconds if n and seconds > 0 else None
+
+
+def _check_request(spec: PipelineSpec, resume: bool, restart: bool) -> None:
+    """What can be refused before the output folder is touched: flags, grid size, the evaluator factory."""
+    if resume and restart:
+        raise ValidationError("--resume and --restart exclude each other: --resume continues the unfinished sweep, "
+                              "--restart discards it")
+    check_grid_size(dict(zip(AXES, spec.grid.shape, strict=True)), spec.evaluator, spec.path or "<spec>")
+    check_evaluator(spec.evaluator)
+
+
+def _resume_notes(state: ResumeState) -> dict:
+    """The summary's account of what resume found unusable (bad chunks recomputed, stray files ignored)."""
+    return {"recomputed_bad_chunks": list(state.bad_chunks), "stray_files": list(state.stray_files)}
+
+
 def run_sweep(spec: PipelineSpec, *, out_dir: str | Path | None = None, workers: int | None = None,
               resume: bool = False, restart: bool = False, dask: bool = False, scheduler: str | None = None,
-              dask_processes: bool = True, progress: bool = False, max_chunks: int | None = None) -> SweepResult:
+              dask_processes: bool = True, progress: bool = False, max_chunks: int | None = None,
+              progress_interval_s: float = DEFAULT_PROGRESS_INTERVAL_S) -> SweepResult:
     """Run (or resume) the sweep of ``spec`` and write ``<out>/eigendata.parquet``.
 
     Parameters
@@ -127,36 +120,52 @@ def run_sweep(spec: PipelineSpec, *, out_dir: str | Path | None = None, workers:
     spec : PipelineSpec
         Validated spec.
     out_dir : str or Path, optional
-        Output directory (default ``spec.out_dir``).
+        Output directory (default ``spec.out_dir``); locked for the run (:func:`freqmap.sweep.outdir.out_dir_lock`).
     workers : int, optional
         Worker processes (default: all cores); 1 runs in this process. With ``dask`` the LocalCluster size.
     resume : bool
-        Keep the chunks already written by an interrupted run with the same grid hash and compute the rest.
+        Keep the chunks already written by an interrupted run with the same grid hash and compute the rest;
+        chunk files that are unreadable, of another schema or with the wrong point ids are computed again.
     restart : bool
-        Discard the chunks of an interrupted run and start over.
+        Discard the chunks of an interrupted run (or a finished sweep) and start over.
     dask, scheduler : bool, str
         Run on a Dask LocalCluster (``dask``) or on the cluster of scheduler address ``scheduler``.
     dask_processes : bool
         LocalCluster with worker processes (else threads in this process).
     progress : bool
-        Show a rich progress bar (rate, ETA) on stderr.
+        Show progress on stderr: a rich bar on a terminal, else a plain line every ``progress_interval_s``.
     max_chunks : int, optional
         Stop after this many newly computed chunks, without consolidating (for tests and benchmarks).
+    progress_interval_s : float
+        Seconds between plain progress lines [s].
 
     Returns
     -------
     SweepResult
         ``summary["elapsed_s"]`` [s] wall time, ``summary["points_per_s"]`` evaluated points per second of
-        evaluation wall time.
+        evaluation wall time (None when nothing was evaluated).
 
     Raises
     ------
     FreqmapError
-        Unfinished chunks without ``resume``/``restart``, a manifest of a different grid on ``resume``, a worker
+        ``resume`` with ``restart``, a grid above the size limit, an evaluator string that names no evaluator
+        factory, an output folder that cannot be written or is locked by another run, unfinished chunks
+        without ``resume``/``restart``, a manifest or finished sweep of a different grid on ``resume``, a worker
         that died, or an evaluator that cannot be built.
     """
-    out = Path(out_dir or spec.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    _check_request(spec, resume, restart)
+    out = prepare_out_dir(out_dir or spec.out_dir)
+    with out_dir_lock(out):
+        remove_stale_temporaries(out)
+        return _run_locked(spec, out, workers=workers, resume=resume, restart=restart, dask=dask,
+                           scheduler=scheduler, dask_processes=dask_processes, progress=progress,
+                           max_chunks=max_chunks, progress_interval_s=progress_interval_s)
+
+
+def _run_locked(spec: PipelineSpec, out: Path, *, workers: int | None, resume: bool, restart: bool, dask: bool,
+                scheduler: str | None, dask_processes: bool, progress: bool, max_chunks: int | None,
+                progress_interval_s: float) -> SweepResult:
+    """:func:`run_sweep` once the output folder is checked and locked."""
     n_points, cp = spec.grid.n_points, spec.chunk_points
     n_chunks = (n_points + cp - 1) // cp
     ghash = grid_hash(spec)
@@ -172,22 +181,22 @@ def run_sweep(spec: PipelineSpec, *, out_dir: str | Path | None = None, workers:
     use_dask = dask or bool(scheduler)
     ex: Executor = DaskExecutor(n_workers, scheduler, dask_processes) if use_dask else LocalExecutor(n_workers)
     t_eval = time.perf_counter()
-    counts = _compute(ex, spec, out, todo, progress)
+    counts = _compute(ex, spec, out, todo, progress, progress_interval_s)
     eval_s = time.perf_counter() - t_eval
     n_eval = counts["ok"] + counts["failed"]
     if max_chunks is not None and len(state.done_chunks) + len(todo) < n_chunks:
-        return SweepResult(out / "eigendata.parts", {
+        return SweepResult(parts_dir(out), {
             "partial": True, "computed_chunks": len(todo), "counts": counts, "elapsed_s": eval_s,
-            "points_per_s": n_eval / eval_s if eval_s > 0 else math.nan})
+            "points_per_s": _rate(n_eval, eval_s), **_resume_notes(state)})
     cons = consolidate(out, n_chunks, spec.n_modes, mac_min=spec.mac_min, f1_jump_max_ratio=spec.f1_jump_max_ratio,
                        metadata={"freqmap_grid_hash": ghash, "freqmap_crane": spec.crane_name,
                                  "freqmap_manifest": json.dumps(manifest(spec, ghash, n_chunks))})
-    shutil.rmtree(out / "eigendata.parts")
+    shutil.rmtree(parts_dir(out))
     summary = {"crane": spec.crane_name, "eigendata": cons["path"], "n_points": n_points, **cons["counts"],
                "n_mode_flagged": cons["n_flagged"], "mode_flagged": cons["flagged"], "failed_points": cons["failed"],
                "n_chunks": n_chunks, "resumed_chunks": len(state.done_chunks), "computed_chunks": len(todo),
-               "workers": ex.workers,
+               **_resume_notes(state), "workers": ex.workers,
                "executor": "dask" if use_dask else ("in-process" if n_workers == 1 else "process-pool"),
                "elapsed_s": time.perf_counter() - t_start, "evaluated_points": n_eval,
-               "points_per_s": n_eval / eval_s if eval_s > 0 and n_eval else math.nan, "grid_hash": ghash}
+               "points_per_s": _rate(n_eval, eval_s), "grid_hash": ghash}
     return SweepResult(Path(cons["path"]), summary)

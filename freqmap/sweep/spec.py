@@ -54,10 +54,16 @@ import numpy as np
 from freqmap.errors import FreqmapError, ValidationError, where
 from freqmap.sweep.evaluators import EVALUATORS
 from freqmap.sweep.grid import AXES, AXIS_UNITS, Grid
+from freqmap.sweep.outdir import safe_path_name
 from freqmap.variants import CraneVariant, available_cranes, load_crane
 
 __all__ = [
     "BasisCheck",
+    "DISK_BYTES_PER_POINT",
+    "MAX_AXIS_VALUES",
+    "MAX_GRID_POINTS",
+    "POINT_COST_S",
+    "check_grid_size",
     "DEFAULT_CHUNK_POINTS",
     "DEFAULT_F1_JUMP_MAX_RATIO",
     "DEFAULT_MAC_MIN",
@@ -78,8 +84,20 @@ DEFAULT_CHUNK_POINTS = 16
 DEFAULT_N_MODES = 6
 DEFAULT_MAC_MIN = 0.8
 DEFAULT_F1_JUMP_MAX_RATIO = 0.35
+#: Largest grid a spec may describe [points]: 1e7 points are ~100 core-hours of the Exudyn model and ~10 GB.
+MAX_GRID_POINTS = 10_000_000
+#: Most values one grid axis may have.
+MAX_AXIS_VALUES = 100_000
+#: Evaluation cost [s per point and core] for the time estimate of a refused grid; the Exudyn figure is
+#: ``freqmap bench sweep`` on TJ71F72 (about 30 points/s per core), unknown evaluators count as Exudyn.
+POINT_COST_S = {"exudyn": 0.035, "analytic": 2e-5}
+#: Disk [bytes per point] of a sweep: chunk files plus the consolidated table (~530 B per row each).
+DISK_BYTES_PER_POINT = 1100
 
-#: Appendix A grids (thesis) of the shipped variants; extension grid of TJ71F100 added so k_E can be fitted.
+#: Appendix A grids (thesis) of the shipped variants. Appendix A has no extension; the extension axes are
+#: added and span each variant's whole extension range (s_E > 0 is swept only where the jib angle allows it,
+#: the rest is skipped by the workspace rule), so the map's extension box is the variant's and k_E (eq. 3.23)
+#: is fitted.
 THESIS_GRIDS: dict[str, dict[str, list[float]]] = {
     "patu655": {
         "lift_stroke_m": [0.03, 0.07, 0.134, 0.20, 0.264, 0.30, 0.40, 0.45, 0.50],
@@ -90,13 +108,13 @@ THESIS_GRIDS: dict[str, dict[str, list[float]]] = {
     "tj71f72": {
         "lift_stroke_m": [0.185, 0.33, 0.49, 0.61],
         "jib_stroke_m": [0.134, 0.323, 0.417, 0.59, 0.73],
-        "extension_m": [0.0],
+        "extension_m": [0.0, 0.625, 1.25],
         "tip_mass_kg": [0.0, 200.0, 400.0, 600.0, 800.0],
     },
     "tj71f100": {
         "lift_stroke_m": [0.185, 0.33, 0.49, 0.61],
         "jib_stroke_m": [0.134, 0.323, 0.417, 0.59, 0.73],
-        "extension_m": [0.0, 0.5, 1.0, 1.5, 2.0],
+        "extension_m": [0.0, 0.55, 1.1, 1.65, 2.2],
         "tip_mass_kg": [300.0, 600.0, 800.0, 1000.0],
     },
 }
@@ -207,7 +225,7 @@ def parse_axis(raw: Any, name: str, origin: str = "<spec>") -> tuple[float, ...]
                                   + (f" (unknown: {sorted(extra)})" if extra else "")
                                   + (f" (missing: {sorted(missing)})" if missing else ""))
         start, stop = _number(raw["start"], w(".start")), _number(raw["stop"], w(".stop"))
-        count = _integer(raw["count"], w(".count"), 1, 10_000_000)
+        count = _integer(raw["count"], w(".count"), 1, MAX_AXIS_VALUES)
         if count == 1 and start != stop:
             raise ValidationError(f"{w()}: count = 1 needs start == stop, got {start!r} and {stop!r}")
         if stop < start:
@@ -216,6 +234,8 @@ def parse_axis(raw: Any, name: str, origin: str = "<spec>") -> tuple[float, ...]
     elif isinstance(raw, list):
         if not raw:
             raise ValidationError(f"{w()} = []: expected at least one value")
+        if len(raw) > MAX_AXIS_VALUES:
+            raise ValidationError(f"{w()}: {len(raw):,} values, more than the {MAX_AXIS_VALUES:,} allowed per axis")
         vals = [_number(v, w(f"[{i}]")) for i, v in enumerate(raw)]
         if len(set(vals)) != len(vals):
             dup = sorted({v for v in vals if vals.count(v) > 1})
@@ -231,12 +251,56 @@ def default_grid(crane: CraneVariant) -> dict[str, list[float]]:
         return {k: list(v) for k, v in THESIS_GRIDS[crane.name].items()}
     (xl, xh), (yl, yh) = crane.lift_cylinder.stroke_range_m, crane.jib_cylinder.stroke_range_m
     ml, mh = crane.tip.tip_mass_range_kg
+    el, eh = crane.extension.extension_range_m
     return {"lift_stroke_m": np.linspace(xl, xh, 5).tolist(), "jib_stroke_m": np.linspace(yl, yh, 5).tolist(),
-            "extension_m": [0.0], "tip_mass_kg": np.linspace(ml, mh, 3).tolist()}
+            "extension_m": [el] if eh <= el else np.linspace(el, eh, 3).tolist(),
+            "tip_mass_kg": np.linspace(ml, mh, 3).tolist()}
 
 
-def _parse_grid(g: Mapping[str, Any], crane: CraneVariant, origin: str) -> Grid:
+def _axis_count(raw: Any, name: str, origin: str) -> int:
+    """Number of values an axis will have, read without building it (``count`` checked as an integer)."""
+    if isinstance(raw, dict) and "count" in raw:
+        return _integer(raw["count"], where(origin, name + ".count"), 1, MAX_AXIS_VALUES)
+    return len(raw) if isinstance(raw, list) else 1
+
+
+def check_grid_size(counts: Mapping[str, int], evaluator: str, origin: str = "<spec>") -> int:
+    """Refuse a grid above :data:`MAX_GRID_POINTS` before anything is allocated.
+
+    Parameters
+    ----------
+    counts : mapping
+        Values per axis (Python ints, so the product cannot overflow).
+    evaluator : str
+        The spec's evaluator (its per-point cost, :data:`POINT_COST_S`, gives the time estimate).
+    origin : str
+        File name for messages.
+
+    Returns
+    -------
+    int
+        The number of grid points.
+
+    Raises
+    ------
+    ValidationError
+        With the point count, the axis lengths, an estimate of the time [core-hours] and of the disk [GB].
+    """
+    n = math.prod(int(c) for c in counts.values())
+    if n <= MAX_GRID_POINTS:
+        return n
+    cost = POINT_COST_S.get(evaluator, POINT_COST_S["exudyn"])
+    shape = " x ".join(f"{counts[a]} {a}" for a in AXES if a in counts)
+    raise ValidationError(
+        f"{where(origin, 'grid')}: {n:,} points ({shape}) is above the limit of {MAX_GRID_POINTS:,} points; "
+        f"at about {cost:g} s per point and core that is ~{n * cost / 3600:.3g} core-hours and "
+        f"~{n * DISK_BYTES_PER_POINT / 1e9:.3g} GB of eigendata: use fewer values per axis")
+
+
+def _parse_grid(g: Mapping[str, Any], crane: CraneVariant, origin: str, evaluator: str) -> Grid:
     dflt = default_grid(crane)
+    check_grid_size({a: _axis_count(g[a], "grid." + a, origin) if a in g else len(dflt[a]) for a in AXES},
+                    evaluator, origin)
     axes = {a: parse_axis(g[a], "grid." + a, origin) if a in g else tuple(sorted(dflt[a])) for a in AXES}
     ranges = {"lift_stroke_m": crane.lift_cylinder.stroke_range_m, "jib_stroke_m": crane.jib_cylinder.stroke_range_m,
               "extension_m": crane.extension.extension_range_m, "tip_mass_kg": crane.tip.tip_mass_range_kg}
@@ -363,7 +427,8 @@ def _parse_fit(f: Mapping[str, Any], origin: str, check_basis: BasisCheck | None
 
 
 def _parse_out_dir(o: Mapping[str, Any], crane_name: str, origin: str) -> str:
-    out_dir = o.get("out_dir", f"out/{crane_name}")
+    # the default folder is named after the crane: a name like "../../x" must not leave ./out
+    out_dir = o.get("out_dir", f"out/{safe_path_name(crane_name)}")
     if not isinstance(out_dir, str) or not out_dir.strip():
         raise ValidationError(f"{where(origin, 'output.out_dir')} = {out_dir!r}: expected a path string")
     return str(Path(out_dir).absolute())
@@ -400,8 +465,8 @@ def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | P
     crane_ref = resolve_crane_ref(doc["crane"], base_dir, origin)
     crane = load_crane(crane_ref)
     sections = _sections(doc, origin)
-    grid = _parse_grid(sections["grid"], crane, origin)
     model = _parse_model(sections["model"], origin)
+    grid = _parse_grid(sections["grid"], crane, origin, model["evaluator"])
     sweep = _parse_sweep(sections["sweep"], origin)
     fit = _parse_fit(sections["fit"], origin, check_basis)
     out_dir = _parse_out_dir(sections["output"], crane.name, origin)
@@ -428,7 +493,12 @@ def load_spec(path: str | Path, *, check_basis: BasisCheck | None = None) -> Pip
     if not path.is_file():
         raise ValidationError(f"pipeline spec {path} does not exist")
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        doc = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValidationError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r}); "
+                              "a pipeline spec is a UTF-8 TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ValidationError(f"{path}: not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise ValidationError(f"pipeline spec {path}: cannot read it ({exc.strerror or exc})") from None
     return parse_spec(doc, origin=str(path), base_dir=path.resolve().parent, check_basis=check_basis)

@@ -16,6 +16,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -37,6 +38,7 @@ __all__ = [
     "MAX_LISTED_POINTS",
     "STATUSES",
     "ResumeState",
+    "check_chunk",
     "chunk_columns",
     "chunk_path",
     "completed_eigendata_hash",
@@ -122,10 +124,75 @@ def completed_eigendata_hash(path: Path) -> str | None:
 
 @dataclass(frozen=True)
 class ResumeState:
-    """What :func:`open_store` found: the chunk ids already written, or a sweep that is already complete."""
+    """What :func:`open_store` found: the chunk ids already written, or a sweep that is already complete.
+
+    ``bad_chunks`` lists the chunk files found unusable at resume (``{"chunk", "file", "reason"}``; deleted, so
+    they are computed again), ``stray_files`` the names in the parts folder that are no chunk of this sweep
+    (left alone, not read).
+    """
 
     done_chunks: frozenset[int] = field(default_factory=frozenset)
     complete: bool = False
+    bad_chunks: tuple[dict, ...] = ()
+    stray_files: tuple[str, ...] = ()
+
+
+_CHUNK_NAME = re.compile(r"^chunk-(\d{5,})\.parquet$")
+
+
+def check_chunk(path: Path, chunk_id: int, n_points: int, chunk_points: int, n_modes: int) -> str:
+    """Why the chunk file ``path`` cannot be kept at resume, or ``""`` when it can.
+
+    A kept chunk is readable Parquet with exactly the schema of :func:`eigendata_schema` and holds the point ids
+    ``chunk_id * chunk_points ...`` of its chunk, in order, each once, with a known status.
+    """
+    try:
+        pf = pq.ParquetFile(path)
+        schema = pf.schema_arrow
+    except Exception as exc:  # noqa: BLE001 - truncated, empty or not Parquet: recompute
+        return f"not readable Parquet ({type(exc).__name__}: {str(exc)[:120]})"
+    want = eigendata_schema(n_modes)
+    if schema.remove_metadata() != want:
+        missing = sorted(set(want.names) - set(schema.names))
+        extra = sorted(set(schema.names) - set(want.names))
+        return (f"wrong columns (missing {missing[:5]}, unexpected {extra[:5]})" if missing or extra
+                else "wrong column types or order")
+    start = chunk_id * chunk_points
+    expected = list(range(start, min(start + chunk_points, n_points)))
+    try:
+        t = pf.read(columns=["point_id", "chunk_id", "status"])
+    except Exception as exc:  # noqa: BLE001 - damaged data pages
+        return f"unreadable data ({type(exc).__name__}: {str(exc)[:120]})"
+    if t.column("point_id").to_pylist() != expected:
+        return f"point ids are not {expected[0]}..{expected[-1]}" if expected else "chunk beyond the grid"
+    if set(t.column("chunk_id").to_pylist()) != {chunk_id}:
+        return f"chunk_id column is not {chunk_id}"
+    if not set(t.column("status").to_pylist()) <= set(STATUSES):
+        return f"unknown status values (allowed: {list(STATUSES)})"
+    return ""
+
+
+def _scan_parts(parts: Path, spec: PipelineSpec, n_chunks: int) -> ResumeState:
+    """The chunks of an interrupted run worth keeping; bad ones deleted, stray files listed."""
+    done, bad, stray = set(), [], []
+    for p in sorted(parts.iterdir()):
+        if p.name == "manifest.json":
+            continue
+        if p.name.startswith(".") and ".tmp-" in p.name:  # a chunk write killed half-way
+            p.unlink(missing_ok=True)
+            continue
+        m = _CHUNK_NAME.match(p.name)
+        k = int(m.group(1)) if m else -1
+        if not (p.is_file() and 0 <= k < n_chunks and p.name == chunk_path(parts.parent, k).name):
+            stray.append(p.name)
+            continue
+        why = check_chunk(p, k, spec.grid.n_points, spec.chunk_points, spec.n_modes)
+        if why:
+            bad.append({"chunk": k, "file": p.name, "reason": why})
+            p.unlink()
+        else:
+            done.add(k)
+    return ResumeState(frozenset(done), bad_chunks=tuple(bad), stray_files=tuple(stray))
 
 
 def open_store(out: Path, spec: PipelineSpec, ghash: str, n_chunks: int, *, resume: bool,
@@ -148,7 +215,8 @@ def open_store(out: Path, spec: PipelineSpec, ghash: str, n_chunks: int, *, resu
     Raises
     ------
     FreqmapError
-        Unfinished chunks without ``resume``/``restart``, or a missing or different manifest on ``resume``.
+        Unfinished chunks without ``resume``/``restart``, a missing or different manifest on ``resume``, or
+        ``resume`` over a finished sweep of a different grid hash (refused unless ``restart``).
     """
     parts, final = parts_dir(out), out / "eigendata.parquet"
     man_path = parts / "manifest.json"
@@ -164,11 +232,13 @@ def open_store(out: Path, spec: PipelineSpec, ghash: str, n_chunks: int, *, resu
         if old.get("grid_hash") != ghash:
             raise FreqmapError(f"cannot resume: {man_path} belongs to a different grid/model/chunking (grid hash "
                                f"{str(old.get('grid_hash'))[:12]} != {ghash[:12]}); use --restart to start over")
-        for p in parts.glob(".*.tmp-*"):  # a chunk write killed half-way
-            p.unlink(missing_ok=True)
-        return ResumeState(frozenset(int(p.stem.split("-")[1]) for p in parts.glob("chunk-*.parquet")))
-    if resume and not parts.exists() and final.is_file() and completed_eigendata_hash(final) == ghash:
-        return ResumeState(complete=True)
+        return _scan_parts(parts, spec, n_chunks)
+    if resume and not parts.exists() and final.is_file():
+        done_hash = completed_eigendata_hash(final)
+        if done_hash == ghash:
+            return ResumeState(complete=True)
+        raise FreqmapError(f"cannot resume: {final} is a finished sweep of a different grid/model/chunking (grid hash "
+                           f"{str(done_hash)[:12]} != {ghash[:12]}); pass --restart to replace it")
     if parts.exists():
         shutil.rmtree(parts)
     parts.mkdir(parents=True)

@@ -26,3 +26,13 @@ def slow_doc(delay_s: float):
 
 def table(path) -> pd.DataFrame:
     return pd.read_parquet(path).sort_values("point_id").reset_index(drop=True)
+
+
+def factory_returning_a_number(crane_ref, fidelity, n_modes):
+    """An evaluator factory by signature that returns no evaluator (for the protocol checks)."""
+    return 42.0
+
+
+def factory_of_junk_results(crane_ref, fidelity, n_modes):
+    """An evaluator factory whose evaluator returns a number instead of a result mapping."""
+    return lambda point, reset=False: 1.5

@@ -3,6 +3,7 @@ workers equal in-process, Ctrl-C handled once by the parent."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing as mp
 import os
@@ -99,3 +100,50 @@ def test_ctrl_c_exits_130_with_a_resume_hint_and_keeps_finished_chunks(tmp_path)
     assert 2 <= n_kept < 15
     r = run_sweep(parse_spec(doc), out_dir=out, workers=1, resume=True)
     assert r.summary["resumed_chunks"] == n_kept and len(table(r.eigendata_path)) == 60
+
+
+_POOL_PARENT = """
+import json, sys, time
+from freqmap.sweep import parse_spec
+from freqmap.sweep.executors import LocalExecutor, run_chunk
+from freqmap.sweep.run import _chunk_tasks
+spec = parse_spec(json.loads(sys.argv[1]))
+ex = LocalExecutor(2)
+futs = [ex.pool.submit(run_chunk, t) for t in _chunk_tasks(spec, list(range(10)))]
+time.sleep(0.5)  # spawned workers start on the first submits
+print(json.dumps(sorted(ex.pool._processes)), flush=True)
+time.sleep(300)
+"""
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")  # a zombie no longer runs
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("start_method", ["fork", "spawn"])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_pool_workers_exit_when_their_parent_is_killed(start_method, sig):
+    env = {**os.environ, "FREQMAP_START_METHOD": start_method}
+    doc = slow_doc(0.5)  # busy workers: each chunk takes 2 s
+    parent = subprocess.Popen([sys.executable, "-c", _POOL_PARENT, json.dumps(doc)], stdout=subprocess.PIPE,
+                              text=True, env=env, start_new_session=True)
+    try:
+        workers = json.loads(parent.stdout.readline())
+        assert len(workers) == 2 and not any(_gone(p) for p in workers)
+        parent.send_signal(sig)  # the parent only, not its process group
+        parent.wait(timeout=10)
+        t0 = time.monotonic()
+        while not all(_gone(p) for p in workers) and time.monotonic() - t0 < 5.0:
+            time.sleep(0.05)
+        assert all(_gone(p) for p in workers), f"workers {workers} outlived their parent ({sig.name})"
+    finally:
+        for p in workers if "workers" in locals() else []:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(p, signal.SIGKILL)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(parent.pid, signal.SIGKILL)
