@@ -1,39 +1,81 @@
-"""`freqmap filter`: run the per-sample controller over a logged CSV and write the filtered commands."""
+"""`freqmap filter`: run the per-sample controller over a logged CSV and write the filtered commands.
+
+Checks before any sample is run: the coefficient file (plausibility bounds), the crane (the file's
+``crane`` must be the variant's, see :func:`freqmap.runtime.same_crane`; ``--allow-crane-mismatch``
+overrides), the log's columns, its sample time (:data:`freqmap._checks.SAMPLE_TIME_RANGE_S`; with the
+payload estimator at most `ESTIMATOR_MAX_SAMPLE_TIME_S`), the output folder and the plot's file type.
+
+Bad samples (:mod:`freqmap.runtime.controller`): by default the first one stops the run with an error that
+names its row and column; ``--on-bad-sample hold`` runs on, the controller holds its last output for the
+sample and the output CSV flags it in ``bad_sample``.
+"""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
 import numpy as np
+import pandas as pd
 import typer
 
+from freqmap._checks import SAMPLE_TIME_RANGE_S
+from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record
 from freqmap.errors import ValidationError
+from freqmap.fit import load_coeffs
+from freqmap.report.plotting import pyplot
+from freqmap.runtime import (
+    DEFAULT_EFFICIENCY,
+    FULL_SCALE_V,
+    VALVE_LIMIT_V,
+    Controller,
+    FrequencyMap,
+    same_crane,
+)
+from freqmap.variants import load_crane
 
-__all__ = ["OPTIONAL", "REQUIRED", "plot_log", "read_log", "register", "run_log"]
+__all__ = ["BAD_SAMPLE_MODES", "ESTIMATOR_MAX_SAMPLE_TIME_S", "OPTIONAL", "PLOT_SUFFIXES", "REQUIRED", "plot_log",
+           "read_log", "register", "run_log"]
 
 #: Columns of a controller log. ``tip_mass_kg`` may replace the two pressures (bypasses the estimator).
 REQUIRED = ("time_s", "joystick_lift_v", "lift_stroke_m", "jib_stroke_m")
 OPTIONAL = ("joystick_jib_v", "extension_m", "lift_pressure_a_pa", "lift_pressure_b_pa", "tip_mass_kg")
+#: What ``--on-bad-sample`` accepts.
+BAD_SAMPLE_MODES = ("refuse", "hold")
+#: Longest sample time the payload estimator runs at [s]: its stroke differentiators (5 Hz, critically
+#: damped, trapezoidal) need 2 pi 5 Hz h <= 0.5, i.e. h <= 15.9 ms (>= 63 Hz). A log with ``tip_mass_kg``
+#: bypasses the estimator and may be as slow as SAMPLE_TIME_RANGE_S allows (50 ms).
+ESTIMATOR_MAX_SAMPLE_TIME_S = 0.5 / (2.0 * math.pi * 5.0)
+#: File types ``--plot`` writes (checked before the run).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+_OUT_COLUMNS = ("lift_valve_v", "jib_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s", "damping_v")
+_FLAGS = ("clamped", "holding", "valve_saturated", "bad_sample")
 
 
-def read_log(path: Path):
+def _read_csv(path: Path) -> pd.DataFrame:
+    try:
+        return pd.read_csv(path)
+    except FileNotFoundError:
+        raise ValidationError(f"log file '{path}' does not exist") from None
+    except Exception as exc:  # pandas parser errors, invalid UTF-8
+        raise ValidationError(f"{path}: not a readable CSV: {exc}") from None
+
+
+def read_log(path: Path, on_bad_sample: str = "refuse"):
     """Read and validate a controller log CSV (see README, 'Controller log format').
+
+    ``time_s`` must be finite, strictly increasing and uniform to 1 %, with a sample time in
+    :data:`freqmap._checks.SAMPLE_TIME_RANGE_S`. Other cells that are not finite numbers are an error
+    naming the column and row, or with ``on_bad_sample="hold"`` are kept as NaN for the controller to reject.
 
     Returns
     -------
     pandas.DataFrame, float
         The log and its sample time [s].
     """
-    import pandas as pd
-
-    try:
-        df = pd.read_csv(path)
-    except FileNotFoundError:
-        raise ValidationError(f"log file '{path}' does not exist") from None
-    except Exception as exc:  # pandas parser errors
-        raise ValidationError(f"{path}: not a readable CSV: {exc}") from None
+    df = _read_csv(path)
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
         raise ValidationError(f"{path}: missing column(s) {missing}; required {list(REQUIRED)}, optional "
@@ -42,13 +84,14 @@ def read_log(path: Path):
     if not has_p and "tip_mass_kg" not in df.columns:
         raise ValidationError(f"{path}: needs lift_pressure_a_pa and lift_pressure_b_pa (for the payload "
                               "estimate) or tip_mass_kg")
-    used = [c for c in (*REQUIRED, *OPTIONAL) if c in df.columns]
-    for c in used:
+    for c in [c for c in (*REQUIRED, *OPTIONAL) if c in df.columns]:
         col = pd.to_numeric(df[c], errors="coerce").to_numpy(dtype=float)
         bad = ~np.isfinite(col)
-        if bad.any():
+        if bad.any() and (c == "time_s" or on_bad_sample == "refuse"):
             i = int(np.argmax(bad))
-            raise ValidationError(f"{path}: column '{c}' row {i + 2} = {df[c].iloc[i]!r}: expected a finite number")
+            hint = "" if c == "time_s" else " (--on-bad-sample hold holds the last output for such rows)"
+            raise ValidationError(f"{path}: column '{c}' row {i + 2} = {df[c].iloc[i]!r}: expected a finite "
+                                  f"number{hint}")
         df[c] = col
     t = df["time_s"].to_numpy()
     if len(t) < 2:
@@ -62,48 +105,65 @@ def read_log(path: Path):
     if np.max(np.abs(dt - h)) > 0.01 * h:
         raise ValidationError(f"{path}: column 'time_s' is not uniformly sampled (steps {dt.min():.6g} .. "
                               f"{dt.max():.6g} s); the controller runs at a fixed sample time")
+    lo, hi = SAMPLE_TIME_RANGE_S
+    if not lo <= h <= hi:
+        raise ValidationError(
+            f"{path}: sample time {h:.6g} s is outside the allowed range [{lo:g}, {hi:g}] s (1e-4 s: the estimator's "
+            f"window buffers hold window/h samples and the damper's high-pass loses its accuracy; 0.05 s: at least "
+            f"4 samples per period of a 4.7 Hz mode)")
     return df, h
 
 
-def run_log(df, h: float, coeffs: Path, crane, tuning: float, zeta: float, damping: bool,
-            damping_gain: float):
-    """Run :class:`freqmap.runtime.controller.Controller` over a validated log; returns the output DataFrame."""
-    import pandas as pd
+def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log", tuning: float = 0.25,
+            zeta: float = 0.95, damping: bool = True, damping_gain: float = 1.0,
+            damping_full_scale_v: float = FULL_SCALE_V, efficiency: float = DEFAULT_EFFICIENCY,
+            valve_limit_v: float = VALVE_LIMIT_V, on_bad_sample: str = "refuse",
+            allow_crane_mismatch: bool = False):
+    """Run :class:`freqmap.runtime.controller.Controller` over a validated log; returns the output DataFrame.
 
-    from freqmap.runtime import Controller
-
-    ctl = Controller(coeffs, crane, h, tuning=tuning, zeta=zeta, damping=damping, damping_gain=damping_gain)
+    A log with ``tip_mass_kg`` bypasses the payload estimator (which then is not built). A bad sample
+    raises ValidationError naming ``log``, the row and the column, or with ``on_bad_sample="hold"`` is held
+    and flagged.
+    """
+    if on_bad_sample not in BAD_SAMPLE_MODES:
+        raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
+    estimate = "tip_mass_kg" not in df.columns
+    if estimate and h > ESTIMATOR_MAX_SAMPLE_TIME_S:
+        raise ValidationError(
+            f"{log}: sample time {h:.6g} s ({1 / h:.4g} Hz) is too slow for the payload estimate: its 5 Hz stroke "
+            f"differentiators need h <= {ESTIMATOR_MAX_SAMPLE_TIME_S:.4g} s (>= {1 / ESTIMATOR_MAX_SAMPLE_TIME_S:.3g} "
+            "Hz); give a tip_mass_kg column to bypass the estimator")
+    ctl = Controller(fmap, crane, h, tuning=tuning, zeta=zeta, damping=damping, damping_gain=damping_gain,
+                     damping_full_scale_v=damping_full_scale_v, efficiency=efficiency, valve_limit_v=valve_limit_v,
+                     estimate_mass=estimate, allow_crane_mismatch=allow_crane_mismatch)
     n = len(df)
-    cols = ("lift_valve_v", "jib_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s", "damping_v")
-    res = {c: np.empty(n) for c in cols}
-    res["clamped"] = np.zeros(n, dtype=bool)
-    res["holding"] = np.zeros(n, dtype=bool)
+    res = {c: np.empty(n) for c in _OUT_COLUMNS} | {c: np.zeros(n, dtype=bool) for c in _FLAGS}
     get = lambda c, d: df[c].to_numpy() if c in df.columns else np.full(n, d)  # noqa: E731
     jl, jj = get("joystick_lift_v", 0.0), get("joystick_jib_v", 0.0)
     x, y, s = get("lift_stroke_m", 0.0), get("jib_stroke_m", 0.0), get("extension_m", 0.0)
     pa, pb = get("lift_pressure_a_pa", np.nan), get("lift_pressure_b_pa", np.nan)
-    mk = df["tip_mass_kg"].to_numpy() if "tip_mass_kg" in df.columns else None
+    mk = None if estimate else df["tip_mass_kg"].to_numpy()
     for i in range(n):
         o = ctl.step(jl[i], jj[i], x[i], y[i], s[i], pa[i], pb[i], None if mk is None else mk[i])
-        for c in cols:
+        if o.bad_sample and on_bad_sample == "refuse":
+            lo, hi = ctl.allowed_range(o.bad_field)
+            v = df[o.bad_field].iloc[i] if o.bad_field in df.columns else None
+            raise ValidationError(
+                f"{log}: row {i + 2}, column '{o.bad_field}' = {v!r}: not a plausible reading (allowed a finite number "
+                f"in [{lo:.6g}, {hi:.6g}]); --on-bad-sample hold holds the last output for such rows and flags them")
+        for c in _OUT_COLUMNS:
             res[c][i] = getattr(o, c)
-        res["clamped"][i] = o.clamped
-        res["holding"][i] = o.holding
+        for c in _FLAGS:
+            res[c][i] = getattr(o, c)
     out = pd.DataFrame({"time_s": df["time_s"].to_numpy()})
-    for c in cols:
+    for c in (*_OUT_COLUMNS, *_FLAGS):
         out["tip_mass_estimate_kg" if c == "tip_mass_kg" else c] = res[c]
-    out["clamped"] = res["clamped"]
-    out["holding"] = res["holding"]
     return out
 
 
 def plot_log(df, out, path: Path) -> None:
     """Joystick vs. valve commands, f1 and filter frequency, tip mass: three panels over time."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     t = df["time_s"].to_numpy()
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     ax[0].plot(t, df["joystick_lift_v"], label="joystick lift")
@@ -128,6 +188,28 @@ def plot_log(df, out, path: Path) -> None:
     plt.close(fig)
 
 
+def _check_outputs(output: Path, plot: Path | None) -> None:
+    """Refuse before the run what would fail after it: a missing folder, a folder as file, a plot type."""
+    for p, what in ((output, "-o/--output"), (plot, "--plot")):
+        if p is None:
+            continue
+        if p.is_dir():
+            raise ValidationError(f"{what} {p}: is a folder; give a file name")
+        if not p.parent.is_dir():
+            raise ValidationError(f"{what} {p}: folder {p.parent} does not exist")
+    if plot is not None and plot.suffix.lower() not in PLOT_SUFFIXES:
+        raise ValidationError(f"--plot {plot}: file type {plot.suffix or '(none)'!r} not supported; use one of "
+                              f"{', '.join(PLOT_SUFFIXES)}")
+
+
+def _variant(d: dict, crane: str | None, coeffs: Path, allow_mismatch: bool):
+    variant = load_crane(crane or d["crane"])
+    if not allow_mismatch and not same_crane(d["crane"], variant.name):
+        raise ValidationError(f"--crane {crane}: the coefficient file {coeffs} is for crane '{d['crane']}', not "
+                              f"'{variant.name}'; use that crane's map (or --allow-crane-mismatch)")
+    return variant
+
+
 def register(app: typer.Typer) -> None:
     """Add `freqmap filter` to ``app``."""
 
@@ -137,24 +219,40 @@ def register(app: typer.Typer) -> None:
         log: Annotated[Path, typer.Argument(help="Controller log CSV (format: README).")],
         output: Annotated[Path, typer.Option("-o", "--output", help="CSV to write.")],
         crane: Annotated[str | None, typer.Option("--crane", help="Variant name or TOML; default: the "
-                                                  "coefficient file's crane.")] = None,
+                                                  "coefficient file's crane (must be the file's crane).")] = None,
         tuning: Annotated[float, typer.Option("--tuning", help="Filter frequency as a fraction of f1 [-].")] = 0.25,
         zeta: Annotated[float, typer.Option("--zeta", help="Filter damping ratio [-].")] = 0.95,
         no_damping: Annotated[bool, typer.Option("--no-damping", help="Disable semi-active damping.")] = False,
         damping_gain: Annotated[float, typer.Option("--damping-gain", help="Semi-active damping gain, eq. 3.61 "
                                                     "[-] (test drives: 1 and 2).")] = 1.0,
-        plot: Annotated[Path | None, typer.Option("--plot", help="PNG with commands, f1 and mass.")] = None,
+        damping_full_scale_v: Annotated[float, typer.Option(
+            "--damping-full-scale-v", help="Volts per unit of eq. 3.61's dimensionless damp signal [V] (the valve's "
+                                           "full scale, 10 V; 1 reads it as volts).")] = FULL_SCALE_V,
+        efficiency: Annotated[float, typer.Option("--efficiency", help="Lift-cylinder efficiency eta of the "
+                                                  "payload estimate, eq. 3.55-3.57 [-], in (0, 1].")] = DEFAULT_EFFICIENCY,
+        valve_limit_v: Annotated[float, typer.Option("--valve-limit-v", help="Valve command range +/- [V]; "
+                                                     "commands are clipped to it.")] = VALVE_LIMIT_V,
+        on_bad_sample: Annotated[str, typer.Option("--on-bad-sample", help="refuse: stop at the first bad sample "
+                                                   "(naming row and column); hold: hold the last output and flag "
+                                                   "the row in bad_sample.")] = "refuse",
+        allow_crane_mismatch: Annotated[bool, typer.Option("--allow-crane-mismatch", help="Accept a coefficient "
+                                                           "file of another crane than --crane.")] = False,
+        plot: Annotated[Path | None, typer.Option("--plot", help="PNG (or PDF, SVG) with commands, f1 and "
+                                                  "mass.")] = None,
         as_json: JsonFlag = False,
     ) -> None:
         """Run the adaptive filter (with payload estimate and damping) over a log; write the commands."""
-        from freqmap.fit import load_coeffs
-        from freqmap.variants import load_crane
-
+        if on_bad_sample not in BAD_SAMPLE_MODES:
+            raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
         d = load_coeffs(coeffs)
-        variant = load_crane(crane or d["crane"])
-        df, h = read_log(log)
-        out = run_log(df, h, coeffs, variant, tuning, zeta, not no_damping, damping_gain)
-        out.to_csv(output, index=False)
+        variant = _variant(d, crane, coeffs, allow_crane_mismatch)
+        _check_outputs(output, plot)
+        df, h = read_log(log, on_bad_sample)
+        out = run_log(df, h, FrequencyMap.from_dict(d), variant, log=log, tuning=tuning, zeta=zeta,
+                      damping=not no_damping, damping_gain=damping_gain, damping_full_scale_v=damping_full_scale_v,
+                      efficiency=efficiency, valve_limit_v=valve_limit_v, on_bad_sample=on_bad_sample,
+                      allow_crane_mismatch=allow_crane_mismatch)
+        atomic_write_text(output, out.to_csv(index=False))
         if plot is not None:
             plot_log(df, out, plot)
         summary = {"output_path": str(output), "plot_path": None if plot is None else str(plot),
@@ -162,5 +260,5 @@ def register(app: typer.Typer) -> None:
                    "f1_hz_range": [float(out["f1_hz"].min()), float(out["f1_hz"].max())],
                    "tip_mass_kg_range": [float(out["tip_mass_estimate_kg"].min()),
                                          float(out["tip_mass_estimate_kg"].max())],
-                   "clamped_samples": int(out["clamped"].sum()), "holding_samples": int(out["holding"].sum())}
+                   **{f"{c}_samples": int(out[c].sum()) for c in _FLAGS}}
         emit(summary, as_json, lambda: print_record(f"freqmap filter: {log} -> {output}", summary))

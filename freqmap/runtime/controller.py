@@ -34,7 +34,8 @@ sample needs lies outside `PRESSURE_RANGE_PA` or is not finite. The pressures ar
 measured" (no damping term) rather than a bad sample. A rejected sample touches no state: the estimator,
 the filters and the damper do not see it, the outputs of the last valid sample are held and
 ``bad_sample`` is set; the next valid sample continues from the held state (the filters then advance one
-sample as if the rejected one had not existed).
+sample as if the rejected one had not existed). Before the first valid sample the held outputs are the
+valves at 0 V, the gripper-and-rotator mass and f1 = ``f_min_hz`` (the slow end of the band).
 """
 
 from __future__ import annotations
@@ -166,6 +167,22 @@ class Controller:
                            *_plausible(*crane.extension.extension_range_m))
         self._p_lo, self._p_hi = PRESSURE_RANGE_PA
         self.out = ControllerOutput()
+        # held before the first valid sample: valves at rest, the slow end of the band
+        out = self.out
+        out.tip_mass_kg = min(max(float(crane.tip.gripper_rotator_mass_kg), self._m_lo), self._m_hi)
+        out.f1_hz = self.map.f_min_hz
+        out.omega_rad_s = self.tuning * 2.0 * math.pi * self.map.f_min_hz
+
+    def allowed_range(self, field: str) -> tuple[float, float]:
+        """The range a sample's ``field`` must lie in (see the module docstring) [the field's unit]."""
+        x0, x1, y0, y1, s0, s1 = self._plausible
+        j = 2.0 * self.valve_limit_v
+        ranges = {"joystick_lift_v": (-j, j), "joystick_jib_v": (-j, j), "lift_stroke_m": (x0, x1),
+                  "jib_stroke_m": (y0, y1), "extension_m": (s0, s1), "lift_pressure_a_pa": PRESSURE_RANGE_PA,
+                  "lift_pressure_b_pa": PRESSURE_RANGE_PA, "tip_mass_kg": (-math.inf, math.inf)}
+        if field not in ranges:
+            raise ValidationError(f"field must be one of {sorted(ranges)}, got {field!r}")
+        return ranges[field]
 
     def bad_field(self, joystick_lift_v, joystick_jib_v, lift_stroke_m, jib_stroke_m, extension_m,
                   lift_pressure_a_pa, lift_pressure_b_pa, tip_mass_kg) -> str:

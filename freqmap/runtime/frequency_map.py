@@ -287,7 +287,7 @@ class FrequencyMap:
         out_of_box : {"clamp", "raise"}, default "clamp"
             Clamp inputs to the validity box (reported in ``last_clamped``) or raise ValueError.
         return_mask : bool, default False
-            Also return the mask of clamped points (bool or bool array).
+            Also return the mask of clamped points.
 
         Returns
         -------
@@ -311,8 +311,7 @@ class FrequencyMap:
         :math:`m_{offset}` [kg] (``m_offset_kg``) keeps :math:`1/m_e` finite at m = 0 kg;
         :math:`k_E` [Hz/m] (``extension.k_e_hz_per_m``; 0.15 Hz/m for TJ71F100 in [1]_) applies only on
         :math:`[Y_{lo}, Y_{hi}]` [m] (``extension.jib_stroke_range_m``, jib angles 0 to -90 deg);
-        :math:`f_{min}` [Hz] (``f_min_hz``) keeps f1 positive, :math:`f_{max}` [Hz] (``f_max_hz``)
-        bounds it above. :meth:`lowest_frequency_hz_scalar` and
+        :math:`f_{min}`, :math:`f_{max}` [Hz] (``f_min_hz``, ``f_max_hz``) bound f1. :meth:`lowest_frequency_hz_scalar` and
         the C header of :func:`freqmap.fit.export_c_header` compute the same.
 
         References
@@ -345,12 +344,8 @@ class FrequencyMap:
         lo, hi = self.ext_y
         if self.k_e_hz_per_m != 0.0:
             f -= np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
-        floored = ~(f > self.f_min_hz)
-        if floored.any():
-            f = np.where(floored, self.f_min_hz, f)
-        capped = f > self.f_max_hz
-        if capped.any():
-            f = np.where(capped, self.f_max_hz, f)
+        floored, capped = ~(f > self.f_min_hz), f > self.f_max_hz  # NaN floored: the safe (slow) side
+        f = np.where(floored, self.f_min_hz, np.minimum(f, self.f_max_hz))
         if x.ndim == 0:
             f, clamped, floored, capped = float(f), bool(clamped), bool(floored), bool(capped)
         self.last_clamped, self.last_floored, self.last_capped = clamped, floored, capped

@@ -590,7 +590,10 @@ class PayloadEstimator:
         self.geom = ScalarGeometry.from_crane(crane)
         self._a1 = crane.lift_cylinder.piston_area_m2
         self._a2 = crane.lift_cylinder.rod_side_area_m2
-        self._eta, self._vmax = float(efficiency), float(max_velocity_m_s)
+        self._eta = check_finite("efficiency", efficiency)
+        if not 0.0 < self._eta <= 1.0:
+            raise ValidationError(f"efficiency must be in (0, 1], got {efficiency!r}")
+        self._vmax = check_positive("max_velocity_m_s", max_velocity_m_s, "m/s")
         self._dx = StrokeDifferentiator(sample_time_s, derivative_cutoff_hz)
         self._dy = StrokeDifferentiator(sample_time_s, derivative_cutoff_hz)
         self._ds = StrokeDifferentiator(sample_time_s, derivative_cutoff_hz)
