@@ -66,6 +66,8 @@ __all__ = [
     "Cylinder",
     "Hydraulics",
     "Valves",
+    "Slew",
+    "Lateral",
     "Tip",
     "Damping",
     "Workspace",
@@ -254,6 +256,58 @@ class Valves:
 
 
 @dataclass(frozen=True)
+class Slew:
+    """Slew drive of the 3D model (optional; the thesis's ADAMS model has "slew: rigid, two cylinders,
+    coupler", Table 3.1, and gives no dimensions).
+
+    The closed-valve drive is a torsional oil spring about the pillar axis: the cylinders act on a lever
+    (or a rack on a pinion) of radius r, so a slew rotation dpsi strokes each cylinder by r dpsi and
+    k_slew = beta_eff r^2 sum_c (A1^2/V1c + A2^2/V2c) over the trapped chambers
+    (:func:`freqmap.model.slew.slew_stiffness_n_m_rad`). Slew angle 0 is the middle of the stroke; with two
+    cylinders they work against each other (one extends by r psi while the other retracts).
+    """
+
+    drive_type: str = q("-", shape="str", doc="'lever' (cylinders on a lever/coupler) or 'rack-and-pinion'")
+    cylinder_count: float = q("-", 1.0, 2.0, doc="number of slew cylinders (1 or 2)")
+    bore_diameter_m: float = q("m", 0.02, 0.5, lo_open=True)
+    rod_diameter_m: float = q("m", 0.0, 0.4, doc="0 for a plunger or rack cylinder without rod")
+    stroke_max_m: float = q("m", 0.02, 2.0, lo_open=True, doc="full stroke of each cylinder")
+    lever_radius_m: float = q("m", 0.01, 1.0, lo_open=True, doc="lever arm or pinion pitch radius")
+    dead_volume_piston_m3: float = q("m^3", 0.0, 0.05)
+    dead_volume_rod_m3: float = q("m^3", 0.0, 0.05)
+    trapped_chambers: str = q("-", shape="str", doc="'both', 'piston' or 'rod': chambers closed by the valve")
+    slew_angle_range_deg: tuple = q("deg", -360.0, 360.0, shape="range", doc="usable slew angle psi")
+
+
+@dataclass(frozen=True)
+class Lateral:
+    """Out-of-plane figures of the 3D model (optional): base roll stiffness and, per boom, lateral bending
+    stiffness EI_lat (bending out of the luffing plane), torsional stiffness GJ and the mass moments the
+    planar model does not need: about the boom's long axis (torsion) and about the axis normal to the boom in
+    the luffing plane (lateral), both through the body's CM. For the pillar the torsion moment is the one
+    about the vertical (slew) axis.
+    """
+
+    base_roll_stiffness_n_m_rad: float = q("N m/rad", 1e4, 1e12, lo_open=True,
+                                           doc="base rotation about the horizontal axis in the luffing plane")
+    pillar_lateral_ei_n_m2: float = q("N m^2", 1e3, 1e11, lo_open=True)
+    pillar_torsion_gj_n_m2: float = q("N m^2", 1e3, 1e11, lo_open=True)
+    pillar_torsion_inertia_kg_m2: float = q("kg m^2", 0.0, 1e4)
+    lift_boom_lateral_ei_n_m2: float = q("N m^2", 1e3, 1e10, lo_open=True)
+    lift_boom_torsion_gj_n_m2: float = q("N m^2", 1e3, 1e10, lo_open=True)
+    lift_boom_torsion_inertia_kg_m2: float = q("kg m^2", 0.0, 1e4)
+    lift_boom_lateral_inertia_kg_m2: float = q("kg m^2", 0.0, 1e5)
+    jib_boom_lateral_ei_n_m2: float = q("N m^2", 1e3, 1e10, lo_open=True)
+    jib_boom_torsion_gj_n_m2: float = q("N m^2", 1e3, 1e10, lo_open=True)
+    jib_boom_torsion_inertia_kg_m2: float = q("kg m^2", 0.0, 1e4)
+    jib_boom_lateral_inertia_kg_m2: float = q("kg m^2", 0.0, 1e5)
+    extension_lateral_ei_n_m2: float = q("N m^2", 1e3, 1e10, lo_open=True)
+    extension_torsion_gj_n_m2: float = q("N m^2", 1e3, 1e10, lo_open=True)
+    extension_torsion_inertia_kg_m2: float = q("kg m^2", 0.0, 1e4)
+    extension_lateral_inertia_kg_m2: float = q("kg m^2", 0.0, 1e5)
+
+
+@dataclass(frozen=True)
 class Tip:
     """Gripper, rotator and payload at the extension tip J5."""
 
@@ -298,6 +352,9 @@ class CraneVariant:
     workspace: Workspace
     #: Valve and tank figures for the time simulation (optional section: None if the file has none).
     valves: Valves | None = None
+    #: Slew drive and out-of-plane figures of the 3D model (optional sections: None if absent).
+    slew: Slew | None = None
+    lateral: Lateral | None = None
     figures: dict = field(default_factory=dict, repr=False, compare=False)
     path: str = ""
     #: The ``[calibration]`` table of a calibrated variant (plain dict; empty if not calibrated).
@@ -325,9 +382,11 @@ SECTIONS: dict[str, type] = {
     "damping": Damping,
     "workspace": Workspace,
     "valves": Valves,
+    "slew": Slew,
+    "lateral": Lateral,
 }
 #: Sections a variant file may leave out (then the attribute is None).
-OPTIONAL_SECTIONS = frozenset({"valves"})
+OPTIONAL_SECTIONS = frozenset({"valves", "slew", "lateral"})
 TRAPPED_CHOICES = ("both", "piston", "rod")
 
 
