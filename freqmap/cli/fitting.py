@@ -2,17 +2,25 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record, print_table
 from freqmap.errors import UnknownNameError, ValidationError
+from freqmap.fit import coeffs_from_fit, export_c_header, load_coeffs, save_coeffs, sha256_file
+from freqmap.fit import surface as F
+from freqmap.fit.lookup_table import DEFAULT_POINTS_PER_AXIS, lookup_table, table_csv, write_mat
+from freqmap.runtime import FrequencyMap
 
 __all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
 
-EXPORT_FORMATS = ("c-header",)
+#: c-header: C99 header (freqmap.fit.c_header); csv / mat: the map on a regular grid over the validity box
+#: (freqmap.fit.lookup_table), mat for MATLAB/Simulink.
+EXPORT_FORMATS = ("c-header", "csv", "mat")
 
 
 def _range(v) -> tuple[float, float] | None:
@@ -106,9 +114,6 @@ def fit_cmd(
     The extension validity range and the jib-stroke interval where eq. 3.23 applies (jib angles
     0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly.
     """
-    from freqmap.fit import coeffs_from_fit, save_coeffs, sha256_file
-    from freqmap.fit import surface as F
-
     table = F.read_eigendata(eigendata)
     extension_jib_stroke_range, extension_range = _variant_ranges(
         variant, crane, table, extension_jib_stroke_range, extension_range)
@@ -142,14 +147,13 @@ def eval_cmd(
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate f1 [Hz] at one operating point (inputs outside the validity box are clamped)."""
-    from freqmap.fit import load_coeffs
-    from freqmap.runtime import FrequencyMap
-
     fm = FrequencyMap.from_dict(load_coeffs(coeffs))
     try:
         f = fm.lowest_frequency_hz(lift_stroke, jib_stroke, mass, extension)
     except ValueError as exc:
         raise ValidationError(str(exc)) from exc
+    if not (math.isfinite(f) and fm.f_min_hz <= f <= fm.f_max_hz):  # the runtime promises this; never print null
+        raise ValidationError(f"f1_hz = {f!r} outside the map's band [{fm.f_min_hz:g}, {fm.f_max_hz:g}] Hz")
     out = {
         "crane": fm.crane,
         "lift_stroke_m": lift_stroke,
@@ -165,19 +169,36 @@ def eval_cmd(
 
 def export_cmd(
     coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-1 JSON).")],
-    fmt: Annotated[str, typer.Option("--format", help="Export format: c-header.")] = "c-header",
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="File to write (default: stdout).")] = None,
+    fmt: Annotated[str, typer.Option("--format", help="Export format: c-header (C99), csv or mat (the map on a "
+                                     "regular grid over the validity box, for MATLAB/Simulink).")] = "c-header",
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="File to write (default: stdout; "
+                                                "required for mat).")] = None,
+    prefix: Annotated[str | None, typer.Option("--prefix", help="c-header: prefix of every C identifier "
+                                               "(default: the crane name as a C identifier).")] = None,
+    points: Annotated[int, typer.Option("--points", help="csv/mat: grid values per input [-] (an input whose "
+                                        "box is one value gets one).")] = DEFAULT_POINTS_PER_AXIS,
 ) -> None:
-    """Export a coefficient file (C99 header); stdout without -o."""
-    from freqmap.fit import export_c_header, load_coeffs
-
+    """Export a coefficient file: C99 header or lookup table (csv, mat); stdout without -o (not for mat)."""
     if fmt not in EXPORT_FORMATS:
         raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")
-    text = export_c_header(load_coeffs(coeffs))
+    if fmt == "mat" and output is None:
+        raise ValidationError("--format mat: give -o/--output (a MAT-file is binary)")
+    if output is not None and not output.parent.is_dir():
+        raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
+    d = load_coeffs(coeffs)
+    if fmt == "c-header":
+        text = export_c_header(d, prefix=prefix)
+    else:
+        table = lookup_table(d, points)
+        if fmt == "mat":
+            write_mat(table, output)
+            typer.echo(f"wrote {output}", err=True)
+            return
+        text = table_csv(table)
     if output is None:
         typer.echo(text, nl=False)
     else:
-        output.write_text(text, encoding="utf-8")
+        atomic_write_text(output, text)
         typer.echo(f"wrote {output}", err=True)
 
 

@@ -1,0 +1,88 @@
+"""The map sampled on a regular grid over its validity box: a lookup table for MATLAB/Simulink.
+
+``freqmap export --format csv|mat``. The grid has ``points_per_axis`` values per input, evenly spaced from
+the box minimum to its maximum (an input whose box is a single value, e.g. ``extension_m = [0, 0]``, gets
+one). f1 is :meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz` at each grid point (eq. 3.22-3.23,
+inside the band ``[f_min_hz, f_max_hz]``).
+
+- CSV: one row per grid point, columns ``lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m, f1_hz``
+  (the unit is the name's suffix), numbers with 17 significant digits, so they read back exactly.
+- MAT (``scipy.io.savemat``, MATLAB 5 format): the breakpoint vectors ``lift_stroke_m``, ``jib_stroke_m``,
+  ``tip_mass_kg``, ``extension_m`` and the table ``f1_hz`` of shape (n_X, n_Y, n_m, n_sE) in ``ndgrid``
+  order, as the n-D Lookup Table block and ``interpn`` take them; ``f_min_hz``, ``f_max_hz``, ``crane``
+  and ``units`` (a struct: variable -> unit). Set the block's extrapolation to "Clip": outside the box the
+  map itself clamps the inputs.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.io
+
+from freqmap._io import atomic_write_bytes, atomic_write_text
+from freqmap.errors import ValidationError
+from freqmap.fit.validation import validate_coeffs
+from freqmap.runtime import FrequencyMap
+from freqmap.runtime.frequency_map import INPUTS
+
+__all__ = ["DEFAULT_POINTS_PER_AXIS", "MAX_TABLE_POINTS", "UNITS", "lookup_table", "table_csv", "write_csv",
+           "write_mat"]
+
+#: Grid values per input by default: 11 x 11 x 11 x 11 = 14,641 points, steps of 1/10 of the box.
+DEFAULT_POINTS_PER_AXIS = 11
+#: Largest table (grid points): 1e6 doubles are 8 MB, more than a controller's lookup table should hold.
+MAX_TABLE_POINTS = 1_000_000
+#: Unit of every variable in the table.
+UNITS = {"lift_stroke_m": "m", "jib_stroke_m": "m", "tip_mass_kg": "kg", "extension_m": "m", "f1_hz": "Hz"}
+
+
+def lookup_table(d: dict[str, Any], points_per_axis: int = DEFAULT_POINTS_PER_AXIS) -> dict[str, Any]:
+    """Breakpoints and f1 table of a (validated) coefficient dictionary.
+
+    Returns
+    -------
+    dict
+        ``{input: breakpoints (1-D), "f1_hz": array (n_X, n_Y, n_m, n_sE), "crane", "f_min_hz", "f_max_hz"}``.
+    """
+    if isinstance(points_per_axis, bool) or not isinstance(points_per_axis, int) or points_per_axis < 2:
+        raise ValidationError(f"points per axis must be an integer >= 2, got {points_per_axis!r}")
+    validate_coeffs(d)
+    fm = FrequencyMap.from_dict(d)
+    sizes = [1 if lo == hi else points_per_axis for lo, hi in (fm.box[k] for k in INPUTS)]
+    total = int(np.prod(sizes, dtype=object))
+    if total > MAX_TABLE_POINTS:
+        raise ValidationError(f"points per axis = {points_per_axis}: the table would have {total:,} points "
+                              f"({8 * total / 1e6:.3g} MB); at most {MAX_TABLE_POINTS:,}")
+    axes = {k: np.linspace(*fm.box[k], n) for k, n in zip(INPUTS, sizes, strict=True)}
+    grid = np.meshgrid(*axes.values(), indexing="ij")
+    return {**axes, "f1_hz": fm.lowest_frequency_hz(*grid), "crane": fm.crane, "f_min_hz": fm.f_min_hz,
+            "f_max_hz": fm.f_max_hz}
+
+
+def table_csv(table: dict[str, Any]) -> str:
+    """The table as CSV text: one row per grid point (ndgrid order, the first input varying slowest)."""
+    grid = np.meshgrid(*(table[k] for k in INPUTS), indexing="ij")
+    cols = [g.ravel() for g in grid] + [np.asarray(table["f1_hz"]).ravel()]
+    lines = [",".join((*INPUTS, "f1_hz"))]
+    lines += [",".join(f"{v:.17g}" for v in row) for row in zip(*cols, strict=True)]
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(table: dict[str, Any], path: str | Path) -> Path:
+    """Write :func:`table_csv` atomically."""
+    return atomic_write_text(Path(path), table_csv(table))
+
+
+def write_mat(table: dict[str, Any], path: str | Path) -> Path:
+    """Write the table as a MATLAB 5 MAT-file (``scipy.io.savemat``) atomically; see the module docstring."""
+    path = Path(path)
+    doc = {k: np.asarray(table[k], dtype=float) for k in (*INPUTS, "f1_hz")}
+    doc |= {"crane": table["crane"], "f_min_hz": float(table["f_min_hz"]), "f_max_hz": float(table["f_max_hz"]),
+            "units": UNITS | {"f_min_hz": "Hz", "f_max_hz": "Hz"}}
+    buf = io.BytesIO()
+    scipy.io.savemat(buf, doc, do_compression=True, oned_as="row")
+    return atomic_write_bytes(path, buf.getvalue())
