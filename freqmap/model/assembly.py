@@ -41,12 +41,9 @@ from exudyn.itemInterface import (
     Point2DS1,
 )
 
-from freqmap.model.beams import Beam
+from freqmap.model.beams import ON_AXIS_TOL_M, STATION_MERGE_M, Beam
 
-__all__ = ["SpringInfo", "SystemBuilder", "set_spring_preload", "spring_length_m", "spring_tension_n"]
-
-#: Lateral offsets [m] below this count as on the beam axis.
-ON_AXIS_TOL_M = 1e-9
+__all__ = ["ON_AXIS_TOL_M", "SpringInfo", "SystemBuilder", "set_spring_preload", "spring_length_m", "spring_tension_n"]
 
 
 @dataclass
@@ -173,10 +170,10 @@ class SystemBuilder:
 
     def add_mass(self, name: str, beam: Beam, s: float, t: float, mass: float, pos_global: np.ndarray,
                  group: str, stiffness: float) -> None:
-        """Point mass [kg] at (s, t) [m] of ``beam``: on the node if on the axis, else a node at
-        ``pos_global`` [m] tied to the offset marker by a Cartesian spring of ``stiffness`` [N/m]."""
-        if abs(t) < ON_AXIS_TOL_M:
-            j = beam.node_at(s)
+        """Point mass [kg] at (s, t) [m] of ``beam``: on the node if on the axis at a node, else a node at
+        ``pos_global`` [m] tied to the (offset) marker by a Cartesian spring of ``stiffness`` [N/m]."""
+        j = int(np.argmin(np.abs(beam.s_nodes - s)))
+        if abs(t) < ON_AXIS_TOL_M and abs(beam.s_nodes[j] - s) <= STATION_MERGE_M:
             mp = self.mbs.AddObject(ObjectMassPoint2D(nodeNumber=beam.nodes[j], mass=mass))
         else:
             n = self.mbs.AddNode(NodePoint2D(referenceCoordinates=[pos_global[0], pos_global[1]]))

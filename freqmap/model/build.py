@@ -52,7 +52,14 @@ from freqmap.model.assembly import (
     spring_length_m,
     spring_tension_n,
 )
-from freqmap.model.beams import CONTACT_ARM_M, Beam, CraneLayout, crane_layout, frame_point_xy
+from freqmap.model.beams import (
+    CONTACT_ARM_M,
+    OFFSET_TIP_NODE_MASS_KG,
+    Beam,
+    CraneLayout,
+    crane_layout,
+    frame_point_xy,
+)
 from freqmap.model.interface import SystemCache
 from freqmap.model.parameters import Fidelity, OperatingPoint
 from freqmap.model.quiet import quiet_exudyn
@@ -67,8 +74,9 @@ from freqmap.variants import CraneVariant
 
 __all__ = ["CraneModel", "Fidelity", "OperatingPoint"]
 
-#: Smallest tip mass [kg] when the tip J5 lies off the extension's axis (a mass node of its own).
-MIN_OFFSET_TIP_MASS_KG = 1e-2
+#: Mass [kg] of the tip node beyond the tip mass when J5 lies off the extension's axis (a mass node of its own
+#: must not be massless): taken from the extension (:data:`freqmap.model.beams.OFFSET_TIP_NODE_MASS_KG`).
+MIN_OFFSET_TIP_MASS_KG = OFFSET_TIP_NODE_MASS_KG
 
 
 def _beam_point(beam: Beam, frame: tuple, s: float, t: float) -> np.ndarray:
@@ -175,8 +183,8 @@ class CraneModel:
         ext = beams["extension"]
         s5, t5 = st["extension"]["J5"]
         on_axis = abs(t5) < ON_AXIS_TOL_M
-        B.add_mass("tip", ext, s5, t5, p.tip_mass_kg if on_axis else max(p.tip_mass_kg, MIN_OFFSET_TIP_MASS_KG),
-                   _beam_point(ext, frames["extension"], s5, t5), "tip", f.rigid_stiffness_n_m)
+        B.add_mass("tip", ext, s5, t5, p.tip_mass_kg + lay.tip_node_kg, _beam_point(ext, frames["extension"], s5, t5),
+                   "tip", f.rigid_stiffness_n_m)
         self.tip_node = (ext.nodes[ext.node_at(s5)], p.tip_mass_kg) if on_axis else None
         m10k = self._add_four_bar_node(B, j10, lay.j10_mass_kg)
         self._add_springs(B, mk, m10k)
@@ -234,7 +242,7 @@ class CraneModel:
         # reference position [m] of every node, for the static preload estimate
         self._xy, self.beam_slopes = write_reference_pose(mbs, self._pose_layout, frames,
                                                           np.asarray(j10, float), first)
-        m_tip = p.tip_mass_kg if "tip" not in B.free_mass_nodes else max(p.tip_mass_kg, MIN_OFFSET_TIP_MASS_KG)
+        m_tip = p.tip_mass_kg + self.layout.tip_node_kg  # the extension's share on an off-axis tip node
         mbs.SetObjectParameter(B.mass_points["tip"], "mass", float(m_tip))
         self._m_tip = float(m_tip)
         if self.tip_node is not None:
@@ -336,8 +344,13 @@ class CraneModel:
         return int(self.mbs.systemData.ODE2Size())
 
     def mass_report(self) -> dict:
-        """Per boom: total, distributed and lumped mass [kg], target vs model CM [m] and Izz [kg m^2]."""
+        """Per boom: total, distributed and lumped mass [kg], file vs model mass per length [kg/m], target vs
+        model CM [m] and Izz [kg m^2] (:func:`freqmap.model.beams.lump_masses`)."""
         return {k: dict(v) for k, v in self.layout.mass_report.items()}
+
+    def mass_notes(self) -> list[str]:
+        """Where the model's mass distribution departs from the variant file (empty when it is the file's)."""
+        return list(self.layout.mass_notes)
 
     def total_mass_kg(self) -> float:
         """Total moving + pillar mass [kg] in the model (beams + point masses)."""

@@ -18,11 +18,11 @@ def test_mass_cm_and_inertia_bookkeeping(tj71f72):
     rep = m.mass_report()
     for b in ("lift_boom", "jib_boom", "extension"):
         assert np.allclose(rep[b]["cm_model_m"], rep[b]["cm_target_m"], atol=1e-9), b
-    # Izz matched where the distributed part leaves room (lift boom, jib); the extension's beam alone
-    # already exceeds the file's Izz (reported, not hidden)
-    assert rep["lift_boom"]["izz_model_kg_m2"] == pytest.approx(c.lift_boom.inertia_kg_m2, rel=1e-6)
-    assert rep["jib_boom"]["izz_model_kg_m2"] == pytest.approx(c.jib_boom.inertia_kg_m2, rel=1e-6)
-    print("extension Izz model/target:", rep["extension"]["izz_model_kg_m2"], rep["extension"]["izz_target_kg_m2"])
+    # Izz matched on every boom: the extension's uniform beam alone would exceed the file's Izz, so its mass
+    # per length is lowered (recorded); every variant: tests/model/test_mass_bookkeeping.py
+    assert rep["lift_boom"]["izz_model_kg_m2"] == pytest.approx(c.lift_boom.inertia_kg_m2, rel=1e-9)
+    assert rep["jib_boom"]["izz_model_kg_m2"] == pytest.approx(c.jib_boom.inertia_kg_m2, rel=1e-9)
+    assert rep["extension"]["izz_model_kg_m2"] == pytest.approx(c.extension.inertia_kg_m2, rel=1e-9)
 
 
 def test_repose_equals_fresh_build(tj71f72):
@@ -126,3 +126,22 @@ def test_reposed_reference_pose_matches_the_kinematics(name):
             model.set_point(OperatingPoint(float(x), float(y), 0.0, 100.0))
             model.check_reference_pose(tol_m=1e-9)
     assert model.n_builds == 1
+
+
+@pytest.mark.parametrize("name", ["patu655", "tj71f100", "tj71f72"])
+def test_no_sliver_elements(name):
+    """No element shorter than MIN_GAP_FRACTION x L / n_min at any extension: a 0.8 mm element next to a
+    lumped mass made the TJ71F100 static residual 970 N and lost its lowest mode (f1 1.34 -> 3.02 Hz)."""
+    from freqmap.model.beams import MIN_GAP_FRACTION, crane_layout
+
+    c = load_crane(name)
+    fid = Fidelity()
+    lo, hi = c.extension.extension_range_m
+    for s_e in np.linspace(lo, hi, 41):
+        for beam in crane_layout(c, fid, float(s_e)).beams.values():
+            h = beam.length / beam.n_min
+            assert np.min(np.diff(beam.s_nodes)) >= MIN_GAP_FRACTION * h * (1 - 1e-9), (beam.name, s_e)
+    r = [linearize_model(CraneModel(c, point=OperatingPoint(0.185, 0.432, 0.0, m)), damped=False)
+         for m in (850.0, 900.0)] if name == "tj71f100" else []
+    if r:
+        assert r[1].f1_hz < r[0].f1_hz and r[0].diagnostics["residual_n"] < 1.0

@@ -83,10 +83,13 @@ def test_patu655_statics_converge_at_the_roundoff_floor():
 
     c = load_crane("patu655")
     m = CraneModel(c, point=OperatingPoint(0.45, 0.39, 0.0, 200.0))
-    assert static_absolute_tolerance_n(m) > STATIC_ABSOLUTE_TOL_N
+    # >= and <= 15 iterations below: the 7 mm element is gone since optional stations keep a minimum gap
+    # (beams.MIN_GAP_FRACTION), so the tolerance is 1e-2 N instead of the 0.15 N floor it forced; modified
+    # Newton needs 1-2 more (residual-only) steps for that at two points, the Jacobian count stays <= 5
+    assert static_absolute_tolerance_n(m) >= STATIC_ABSOLUTE_TOL_N
     assert static_absolute_tolerance_n(CraneModel(load_crane("tj71f72"))) == STATIC_ABSOLUTE_TOL_N
     r = linearize_model(m, damped=False)
-    assert r.diagnostics["static_path"] == "static" and r.diagnostics["newton_iterations"] <= 12
+    assert r.diagnostics["static_path"] == "static" and r.diagnostics["newton_iterations"] <= 15
     assert m.cache.static_solver.it.newtonJacobiCount <= 6
     assert r.diagnostics["max_length_error_m"] < 1e-6 and 0.5 < r.f1_hz < 10
     for x in (0.03, 0.264, 0.5):
@@ -94,7 +97,7 @@ def test_patu655_statics_converge_at_the_roundoff_floor():
             for mass in (0.0, 400.0):
                 m.set_point(OperatingPoint(x, y, 0.0, mass))
                 st = solve_static(m)
-                assert st.path == "static" and st.newton_iterations <= 12, (x, y, mass, st)
+                assert st.path == "static" and st.newton_iterations <= 15, (x, y, mass, st)
                 assert m.cache.static_solver.it.newtonJacobiCount <= 6, (x, y, mass, st)
 
 
