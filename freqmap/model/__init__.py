@@ -20,6 +20,7 @@ The only package that imports Exudyn. Modules, in import order (each imports onl
 ``energy``           modal energy shares per component
 ``modes``            :func:`modal_analysis`: eigen solve, damping ratios, classification, labels
 ``linearization``    :func:`linearize`, :func:`linearize_model`, :class:`LinearizationResult`
+``dynamics``         :class:`DynamicCrane`: the same build in time, cylinders with chamber pressures, valves
 ==================== ===================================================================================
 
 The Exudyn behaviour this relies on is written down in docs/exudyn-notes.md.
@@ -27,6 +28,7 @@ The Exudyn behaviour this relies on is written down in docs/exudyn-notes.md.
 
 from freqmap.model.blas import single_thread_blas
 from freqmap.model.build import CraneModel
+from freqmap.model.dynamics import DynamicCrane, TimeIntegration
 from freqmap.model.hydraulics import chamber_pressures_pa, hydraulic_stiffness_n_m
 from freqmap.model.interface import StructuralModel
 from freqmap.model.linearization import LinearizationResult, linearize, linearize_model
@@ -40,11 +42,13 @@ __all__ = [
     "CantileverModel",
     "CraneModel",
     "CylinderArmModel",
+    "DynamicCrane",
     "Fidelity",
     "LinearizationResult",
     "OperatingPoint",
     "StaticInfo",
     "StructuralModel",
+    "TimeIntegration",
     "chamber_pressures_pa",
     "hydraulic_stiffness_n_m",
     "linearize",
