@@ -63,6 +63,11 @@ from freqmap.runtime.scalar_kinematics import (
     G_M_S2,
     ScalarGeometry,
 )
+from freqmap.runtime.shapers import (
+    SHAPERS,
+    InputShaper,
+    shaper_impulses,
+)
 from freqmap.runtime.signals import (
     Derivatives,
     derivatives,
@@ -89,6 +94,7 @@ __all__ = [
     "GAIN_RECOMMENDED",
     "G_M_S2",
     "HighPass2",
+    "InputShaper",
     "PayloadEstimator",
     "RAMP_TIME_NORMAL_S",
     "RAMP_TIME_SLOW_S",
@@ -96,6 +102,7 @@ __all__ = [
     "RampLimiter",
     "RunningAverage",
     "ScalarGeometry",
+    "SHAPERS",
     "SemiActiveDamper",
     "StrokeDifferentiator",
     "TUNING_ALLOWED_OPEN",
@@ -108,6 +115,7 @@ __all__ = [
     "dynamic_tip_mass_kg",
     "first_order_tustin_coefficients",
     "highpass_tustin_coefficients",
+    "shaper_impulses",
     "simulate",
     "static_tip_mass_kg",
     "tustin_coefficients",
