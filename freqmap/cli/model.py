@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 
 from freqmap.cli._common import JSON_HELP, emit, print_table
@@ -14,21 +15,17 @@ __all__ = ["register"]
 
 def _plot(result, model, path: Path) -> None:
     """Crane in its static pose (grey) with the f1 mode shape (red) overlaid; axes in metres."""
-    import matplotlib
+    from freqmap.report.plotting import pyplot
 
-    matplotlib.use("Agg")
-    import exudyn as exu
-    import matplotlib.pyplot as plt
-    import numpy as np
-
+    plt = pyplot()
     phi = result.mode_shapes[:, result.mode_index]
-    q = np.asarray(model.mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Current))
+    q = np.asarray(model.mbs.systemData.GetODE2Coordinates())  # the current (static) configuration
     static = model.node_positions()
     span = max(float(np.ptp(np.vstack(list(static.values()))[:, i])) for i in (0, 1))
     scale = 0.1 * span / max(float(np.max(np.abs(phi))), 1e-300)
-    model.mbs.systemData.SetODE2Coordinates(q + scale * phi, configuration=exu.ConfigurationType.Current)
+    model.mbs.systemData.SetODE2Coordinates(q + scale * phi)
     moved = model.node_positions()
-    model.mbs.systemData.SetODE2Coordinates(q, configuration=exu.ConfigurationType.Current)
+    model.mbs.systemData.SetODE2Coordinates(q)
     fig, ax = plt.subplots(figsize=(8, 5))
     for name, pts in static.items():
         ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.5", ms=3, label="static pose" if name == "pillar" else None)
@@ -56,8 +53,9 @@ def register(app: typer.Typer) -> None:
         mass: float = typer.Option(None, "--mass", help="Total tip mass, gripper + rotator + payload [kg] "
                                    "(default: gripper and rotator only)."),
         modes: int = typer.Option(6, "--modes", min=1, help="Number of modes shown."),
-        elements: int = typer.Option(None, "--elements", min=1, help="Beam elements per boom (default: the "
-                                     "model's standard fidelity)."),
+        elements: int = typer.Option(None, "--elements", help="Beam elements per boom, 1 to 32 (default 2, the "
+                                     "model's standard fidelity; f1 changes by 7e-5 from 8 to 32 elements and the "
+                                     "eigen solve grows with the cube of the element count, so more are refused)."),
         as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
         plot: Annotated[Path | None, typer.Option("--plot", help="Write the static pose and the f1 mode shape "
                                                   "(PNG file).")] = None,
@@ -78,7 +76,8 @@ def register(app: typer.Typer) -> None:
                 "frequencies_hz": r.frequencies_hz, "damping_ratios": r.damping_ratios,
                 "mode_kinds": r.mode_kinds, "static_pressures_pa": r.static_pressures_pa,
                 "static_cylinder_forces_n": r.static_cylinder_forces_n,
-                "cylinder_stiffness_n_m": r.cylinder_stiffness_n_m, "diagnostics": r.diagnostics}
+                "cylinder_stiffness_n_m": r.cylinder_stiffness_n_m, "diagnostics": r.diagnostics,
+                "mass_notes": model.mass_notes()}
 
         def human() -> None:
             rows = []
@@ -91,5 +90,7 @@ def register(app: typer.Typer) -> None:
                         [[n, r.static_cylinder_forces_n[n], r.static_pressures_pa[f"{n}_p1_pa"],
                           r.static_pressures_pa[f"{n}_p2_pa"], r.cylinder_stiffness_n_m[n]]
                          for n in ("lift_cylinder", "jib_cylinder")])
+            for note in data["mass_notes"]:  # where the model's mass distribution is not the file's
+                typer.echo(f"note: {note}", err=True)
 
         emit(data, as_json, human)

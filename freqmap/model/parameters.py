@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from freqmap._checks import check_range
 from freqmap.errors import ValidationError
 
-__all__ = ["GRAVITY_M_S2", "Fidelity", "OperatingPoint"]
+__all__ = ["ELEMENTS_RANGE", "FIDELITY_RANGES", "GRAVITY_M_S2", "Fidelity", "OperatingPoint"]
 
 GRAVITY_M_S2 = 9.81
 
@@ -22,7 +23,7 @@ class Fidelity:
     ----------
     elements_per_boom : int
         Maximum element length is L_boom / elements_per_boom for lift boom, jib and extension (stations
-        at attachment points may add elements).
+        at attachment points may add elements); 1 .. 32 (:data:`ELEMENTS_RANGE`).
     elements_pillar : int
         Same for the pillar.
     flexible_pillar : bool or None
@@ -37,6 +38,12 @@ class Fidelity:
         Newton still converges at 1e-2 N with).
     gravity_m_s2 : float
         Gravity [m/s^2].
+
+    Raises
+    ------
+    ValidationError
+        A field outside its range (:data:`ELEMENTS_RANGE`, :data:`FIDELITY_RANGES`: each with its reason),
+        before anything is built.
     """
 
     elements_per_boom: int = 2
@@ -48,11 +55,36 @@ class Fidelity:
     gravity_m_s2: float = GRAVITY_M_S2
 
     def __post_init__(self) -> None:
-        if self.elements_per_boom < 1 or self.elements_pillar < 1:
-            raise ValidationError(f"Fidelity: elements_per_boom={self.elements_per_boom} and elements_pillar="
-                                  f"{self.elements_pillar} must be >= 1")
-        if self.rigid_stiffness_n_m <= 0 or self.contact_stiffness_n_m <= 0:
-            raise ValidationError("Fidelity: rigid_stiffness_n_m and contact_stiffness_n_m must be > 0")
+        for name in ("elements_per_boom", "elements_pillar"):
+            v = getattr(self, name)
+            lo, hi = ELEMENTS_RANGE
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ValidationError(f"Fidelity.{name} = {v!r} is outside the allowed range [{lo}, {hi}] (an "
+                                      f"integer; {ELEMENTS_WHY})")
+        if self.flexible_pillar is not None and not isinstance(self.flexible_pillar, bool):
+            raise ValidationError(f"Fidelity.flexible_pillar = {self.flexible_pillar!r}: expected true, false or "
+                                  "None (as the variant file says)")
+        for name, (lo, hi, unit, why) in FIDELITY_RANGES.items():
+            check_range(f"Fidelity.{name}", getattr(self, name), lo, hi, unit, why)
+
+
+#: Allowed elements per boom (and per pillar). f1 is converged long before 32: with nodes at every attachment
+#: point TJ71F72 at X 0.33 m, Y 0.323 m, s_E 0.8 m, 800 kg gives 1.56631 Hz at 8 elements and 1.56620 Hz at
+#: 32 (7e-5); each element adds 4 coordinates per boom and the dense eigen solve grows with their cube: 570
+#: coordinates and 0.16 s per point at 32, 1086 and 1.4 s at 64; 200 ran 620 s and then failed, 3000 crashed.
+ELEMENTS_RANGE = (1, 32)
+ELEMENTS_WHY = "f1 changes by 7e-5 from 8 to 32 elements; the eigen solve grows with the cube of the DOF count"
+#: Allowed ranges of the other numeric fields: (lo, hi, unit, reason).
+FIDELITY_RANGES = {
+    "rigid_stiffness_n_m": (1e9, 1e12, "N/m", "a rigid joint must be >= 10x the hydraulic stiffness (~1e8 N/m); "
+                            "above 1e12 the static residual's round-off floor and the eigen solve's conditioning "
+                            "degrade"),
+    "contact_stiffness_n_m": (1e7, 1e12, "N/m", "a slide pad from compliant (1e7) to rigid; above 1e12 as for "
+                              "rigid_stiffness_n_m"),
+    "boom_stiffness_factor": (0.05, 20.0, "", "the statics converge over this range on TJ71F72 at 800 kg "
+                              "(f1 0.62 Hz at 0.05, 1.86 Hz at 20); beyond it Newton is untested"),
+    "gravity_m_s2": (0.0, 20.0, "m/s^2", "0 (no preload, the reference models) .. about 2 g"),
+}
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -27,8 +28,12 @@ from freqmap.variants.schema import (
     figure_value,
 )
 
-__all__ = ["CALIBRATION_REQUIRED", "parse_crane", "parse_field_value", "read_document", "validate_calibration"]
+__all__ = ["CALIBRATION_REQUIRED", "VARIANT_NAME_PATTERN", "check_variant_name", "parse_crane", "parse_field_value",
+           "read_document", "validate_calibration"]
 
+#: Allowed variant names (``meta.name``): a subset of the coefficient file's ``freqmap._checks.CRANE_NAME_PATTERN``.
+VARIANT_NAME_PATTERN = r"[a-z0-9][a-z0-9_.\-]{0,63}"
+_VARIANT_NAME = re.compile(VARIANT_NAME_PATTERN)
 #: Keys a ``[calibration]`` table must have.
 CALIBRATION_REQUIRED = ("reference", "date", "method", "parameters")
 
@@ -255,6 +260,20 @@ def _cross_checks(c: CraneVariant, origin: str) -> None:
                               f"{ext.length_m!r} m")
 
 
+def check_variant_name(name: str, field: str = "meta.name") -> str:
+    """A variant name of :data:`VARIANT_NAME_PATTERN`, else ValidationError naming ``field``.
+
+    The name becomes a folder (``out/<name>``), a file name, a C identifier prefix and comment text: so
+    lower-case letters, digits and ``_ . -``, starting with a letter or digit (no ``..``, no ``/``, no
+    ``*/``), at most 64 characters (the shipped names have 7 to 18).
+    """
+    if not isinstance(name, str) or not _VARIANT_NAME.fullmatch(name):
+        raise ValidationError(f"{field} = {name!r}: not an allowed crane name (1-64 characters of a-z 0-9 _ . -, "
+                              "starting with a letter or digit; the name becomes a folder, a file name and a C "
+                              "identifier prefix)")
+    return name
+
+
 def parse_crane(doc: dict, origin: str = "<crane>") -> CraneVariant:
     """Validate a parsed TOML document and build a :class:`CraneVariant`.
 
@@ -279,6 +298,7 @@ def parse_crane(doc: dict, origin: str = "<crane>") -> CraneVariant:
     for key in ("name", "title", "description"):
         if not isinstance(meta.get(key), str) or not meta[key].strip():
             raise ValidationError(f"{where(origin, 'meta.' + key)}: missing or not a non-empty string")
+    check_variant_name(meta["name"], where(origin, "meta.name"))
     allowed_top = {"schema_version", "meta", "calibration", *SECTIONS}
     for key in doc:
         if key not in allowed_top:
@@ -308,8 +328,15 @@ def read_document(path: str | Path) -> dict:
     ValidationError
         If the file is not valid TOML (the message names the file and the parser's reason).
     """
+    with open(path, "rb") as fh:
+        data = fh.read()
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:  # TOML is UTF-8 (tomllib would raise a bare UnicodeDecodeError)
+        line = data[: exc.start].count(b"\n") + 1
+        raise ValidationError(f"{path}: not valid TOML: invalid UTF-8 at byte {exc.start} (line {line}): "
+                              f"{data[exc.start:exc.end]!r}; TOML files must be UTF-8 text") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValidationError(f"{path}: not valid TOML: {exc}") from None
