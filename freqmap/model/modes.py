@@ -1,9 +1,9 @@
 """Modal analysis at the static state: eigen solve, damping ratios, mode classification and labels.
 
 * **Eigen**: the generalised symmetric problem K v = lambda M v of the constraint-projected matrices
-  (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes).
-* **Damping**: when the variant has damping, the complex eigenvalues of the first-order form (eq. 3.10),
-  matched to the undamped modes: damping ratio zeta = -Re(sigma)/|sigma|.
+  (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes; :func:`lowest_eigenpairs`).
+* **Damping**: when the variant has damping, the complex roots of M s^2 + D s + K (eq. 3.10) paired with the
+  undamped modes by an assignment on the MAC (:mod:`freqmap.model.damping`): zeta = -Re(s)/|s|.
 * **Mode identification** by the modal energy shares (:mod:`freqmap.model.energy`). Modes below
   ``F_MIN_HZ`` (rigid-body/zero) and modes whose strain energy sits mainly in the stiff attachment springs
   (spurious: more than ``SPURIOUS_SHARE`` in 'pins_links') are excluded; the lowest remaining mode is f1,
@@ -21,11 +21,12 @@ import scipy.linalg as sla
 
 from freqmap.errors import SolverError
 from freqmap.model.blas import single_thread_blas
+from freqmap.model.damping import damped_modes
 from freqmap.model.energy import energy_shares
 from freqmap.model.interface import StructuralModel
 from freqmap.model.linear_system import linear_system, project
 
-__all__ = ["F_MIN_HZ", "SPURIOUS_SHARE", "damping_ratios", "lowest_eigenpairs", "modal_analysis"]
+__all__ = ["F_MIN_HZ", "SPURIOUS_SHARE", "lowest_eigenpairs", "modal_analysis"]
 
 #: Modes below this frequency [Hz] count as rigid-body/zero modes.
 F_MIN_HZ = 0.01
@@ -103,7 +104,8 @@ def _classify(model: StructuralModel, M: np.ndarray, K: np.ndarray, N: np.ndarra
     return kinds, shares, idx, phis
 
 
-def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True, all_shares: bool = True) -> dict:
+def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True, all_shares: bool = True,
+                   damping_method: str = "ritz") -> dict:
     """Eigen analysis at the current (static) state of ``model``.
 
     Parameters
@@ -116,6 +118,8 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
         Also compute damping ratios (zeros otherwise).
     all_shares : bool
         False: modes after f1 are left 'unclassified' (no energy shares; the fast path of the sweeps).
+    damping_method : {"ritz", "full"}
+        Solver of the damped problem (:func:`freqmap.model.damping.damped_modes`).
 
     Returns
     -------
@@ -164,19 +168,32 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
     zeta = np.zeros(n)
     if damped and D is not None and np.any(D):
         Dr = project(model, N, D)
-        zeta = damping_ratios(0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T), Dr, omega[:n])
+        # all solved modes enter the Ritz basis (better pairing of the heavily damped higher ones)
+        mats = (0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T), 0.5 * (Dr + Dr.T), V, omega)
+        try:
+            zeta = damped_modes(*mats, method=damping_method).zeta[:n]
+        except np.linalg.LinAlgError:  # K not positive definite (ritz): the full solve needs only M
+            zeta = damped_modes(*mats, method="full").zeta[:n]
     return {"frequencies_hz": freqs[:n], "damping_ratios": zeta, "mode_shapes": phis[:, :n],
             "kinds": kinds[:n], "shares": shares[:n], "f1_index": idx, "f1_hz": float(freqs[idx]),
             "label": label, "n_ode2": M.shape[0], "n_dof": Mr.shape[0], "t_eigh_s": t_eig,
             "k_asymmetry": asym, "f1_shares": shares[idx], "Mr": Mr, "Kr": Kr}
 
 
-def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest ``n`` eigenpairs of K v = lambda M v (dense, LAPACK sygvd; reads the lower triangles).
+def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int, method: str = "inverse") -> tuple[np.ndarray,
+                                                                                             np.ndarray]:
+    """Lowest ``n`` eigenpairs of K v = lambda M v (symmetric, M positive definite; reads the lower triangles).
 
-    The subset driver sygvx was faster (0.63 vs 0.82 ms at 97 DOF) but gave f1 2e-5 off, the stiff
-    attachment springs (1e10 N/m against omega^2 ~ 400) defeat its default tolerance; sygvd agrees with
-    sygv to 1e-8.
+    ``method="inverse"`` (default) solves the inverted pencil M v = mu K v for its ``n`` largest mu = 1/lambda
+    (LAPACK sygvx, subset by index) and refines them by Rayleigh-Ritz on (K, M). The stiff attachment springs
+    (1e9-1e10 N/m against omega^2 ~ 400, lambda_max ~ 1e14) put the largest eigenvalues of (K, M) 12 orders
+    above f1: a dense solve of (K, M) is accurate to eps x lambda_max absolute, i.e. at best ~1e-6
+    relative in f1 and ~5e-4 at points with a very short element (TJ71F72 at s_E = 0.066 m), and the subset
+    driver on (K, M) is worse (2e-5 .. 2e-2). On the inverted pencil the wanted eigenvalues are the largest,
+    computed to eps relative; against a refined (long double residual) inverse iteration f1 is within 6e-8
+    (``tests/model/test_modes.py``). Falls back to the dense (K, M) solve when K is not positive definite
+    (rigid-body or unstable modes). ``method="dense"``: the full dense solve of (K, M) (LAPACK sygvd),
+    the reference.
 
     Parameters
     ----------
@@ -184,6 +201,7 @@ def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray,
         Reduced stiffness [N/m, ...] and mass [kg, ...] matrices (symmetric; M positive definite).
     n : int
         Number of eigenpairs.
+    method : {"inverse", "dense"}
 
     Returns
     -------
@@ -192,48 +210,19 @@ def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray,
     V : ndarray
         M-normalised eigenvectors (columns).
     """
+    if method not in ("inverse", "dense"):
+        raise ValueError(f"eigen method {method!r}: allowed 'inverse', 'dense'")
+    N = K.shape[0]
+    n = min(n, N)
     with single_thread_blas():
+        if method == "inverse":
+            try:
+                _, X = sla.eigh(M, K, subset_by_index=[N - n, N - 1], driver="gvx", check_finite=False)
+            except np.linalg.LinAlgError:  # K not positive definite
+                pass
+            else:
+                # Rayleigh-Ritz on the n vectors: accurate eigenvalues, M-orthonormal vectors
+                w, Y = sla.eigh(X.T @ (K @ X), X.T @ (M @ X), check_finite=False)
+                return w, X @ Y
         w, v = sla.eigh(K, M, driver="gvd", check_finite=False)
     return w[:n], v[:, :n]
-
-
-def damping_ratios(Mr: np.ndarray, Kr: np.ndarray, Dr: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """Damping ratios [-] from the complex eigenvalues of the first-order form (eq. 3.10), matched by |sigma|.
-
-    Standard eigenproblem of [[0, I], [-M^-1 K, -M^-1 D]] (M by Cholesky), about twice as fast as the QZ
-    of the pencil (A, blockdiag(I, M)); the ratios agree to the pencil's own round-off sensitivity (~1e-5:
-    a 1e-15 relative perturbation of D moves them as much).
-
-    Parameters
-    ----------
-    Mr, Kr, Dr : ndarray
-        Reduced mass [kg, ...], stiffness [N/m, ...] and damping [N s/m, ...] matrices.
-    omega : ndarray
-        Undamped angular frequencies [rad/s] of the modes to match.
-    """
-    n = Mr.shape[0]
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    try:
-        c = sla.cho_factor(Mr, check_finite=False)
-        A[n:, :n] = -sla.cho_solve(c, Kr, check_finite=False)
-        A[n:, n:] = -sla.cho_solve(c, Dr, check_finite=False)
-        sig = sla.eigvals(A, check_finite=False, overwrite_a=True)
-    except np.linalg.LinAlgError:  # pragma: no cover - M not positive definite: the pencil's QZ
-        A = np.zeros((2 * n, 2 * n))
-        B = np.zeros((2 * n, 2 * n))
-        A[:n, n:] = np.eye(n)
-        A[n:, :n] = -Kr
-        A[n:, n:] = -Dr
-        B[:n, :n] = np.eye(n)
-        B[n:, n:] = Mr
-        sig = sla.eig(A, B, right=False)
-    sig = sig[np.isfinite(sig) & (np.imag(sig) >= 0)]
-    mag = np.abs(sig)
-    zeta = np.zeros(len(omega))
-    for i, w in enumerate(omega):
-        if w <= 0:
-            continue
-        j = int(np.argmin(np.abs(mag - w) / w))
-        zeta[i] = float(-np.real(sig[j]) / max(mag[j], 1e-300))
-    return zeta
