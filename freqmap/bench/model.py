@@ -8,25 +8,29 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.linalg as sla
 
 from freqmap.model import (
     CraneModel,
     Fidelity,
     OperatingPoint,
     linearize_model,
-    lowest_eigenpairs,
     modal_analysis,
     single_thread_blas,
     solve_static,
 )
 from freqmap.variants import load_crane
 
-__all__ = ["BENCH_REPEATS", "bench_model"]
+__all__ = ["BENCH_REPEATS", "bare_dense_eigh", "bench_model"]
 
 #: Passes of :func:`bench_model` (and ``freqmap bench model --repeats``).
 BENCH_REPEATS = 5
-#: Eigenpairs of the reference solve: the number :func:`freqmap.model.modal_analysis` asks for at 6 modes.
-_REFERENCE_EIGENPAIRS = 12
+
+
+def bare_dense_eigh(K: np.ndarray, M: np.ndarray) -> None:
+    """The fixed reference of the model benchmark: the dense ``scipy.linalg.eigh(K, M)`` (LAPACK sygvd, all
+    eigenpairs), the solve the model path made before issue 15; independent of what the model path now uses."""
+    sla.eigh(K, M, driver="gvd", check_finite=False)
 
 
 def _random_points(crane, n_points: int, rng: np.random.Generator) -> list[OperatingPoint]:
@@ -44,7 +48,8 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
 
     Each variant's ``n_points`` random operating points are run in ``repeats`` passes (each re-poses
     through all of them). Each pass is followed at once by its reference: the bare dense eigen solve of the
-    same reduced M, K (the call ``modal_analysis`` makes), once on every point's matrices. The ratio of a
+    same reduced M, K (:func:`bare_dense_eigh`, the dense solve of all eigenpairs), once on every point's
+    matrices, and the same points with damping ratios. The ratio of a
     pass is its time over its reference's, both measured within ~0.1 s, so a slow phase of a shared machine
     (seconds long here) moves both; ``ratio`` is the median over the passes. ``ms_per_point`` is the best
     pass (like :mod:`timeit`: noise only adds time), ``eigh_ms`` the reference of that pass.
@@ -55,7 +60,8 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
         Per variant: ``ms_per_point`` [ms], ``ms_per_point_median`` [ms], ``dof`` (after constraint
         projection), ``n_ode2``, ``eigh_ms`` [ms], ``ratio`` [-], ``ratios`` (per pass) and, for reference,
         ``eigh_in_loop_ms`` [ms] (median of that call's time inside the timed passes, where it runs after
-        Exudyn's work with colder caches; it is part of ms_per_point).
+        Exudyn's work with colder caches; it is part of ms_per_point), ``damped_ms_per_point`` [ms] (best
+        pass with damping ratios) and ``damped_ratio`` [-] (median of damped / undamped pass).
     """
     rows = []
     rng = np.random.default_rng(seed)
@@ -64,7 +70,7 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
         pts = _random_points(crane, n_points, rng)
         model = CraneModel(crane, fidelity, pts[0])
         linearize_model(model, damped=False)  # warm-up
-        passes, bare, t_in, last, st = [], [], [], None, None
+        passes, bare, damped, t_in, last, st = [], [], [], [], None, None
         with single_thread_blas():
             for _ in range(max(1, repeats)):
                 mats = []
@@ -78,13 +84,20 @@ def bench_model(crane_names: list[str], n_points: int = 20, fidelity: Fidelity |
                 passes.append((time.perf_counter() - t0) / n_points)
                 t1 = time.perf_counter()
                 for Kr, Mr in mats:
-                    lowest_eigenpairs(Kr, Mr, _REFERENCE_EIGENPAIRS)  # the same call modal_analysis makes
+                    bare_dense_eigh(Kr, Mr)
                 bare.append((time.perf_counter() - t1) / n_points)
+                t2 = time.perf_counter()
+                for p in pts:  # the same points with damping ratios (the sweep evaluator's extra work)
+                    model.set_point(p)
+                    solve_static(model)
+                    modal_analysis(model, n_modes=6, damped=True, all_shares=False)
+                damped.append((time.perf_counter() - t2) / n_points)
         ratios = [a / b for a, b in zip(passes, bare, strict=True)]
         k = int(np.argmin(passes))
         rows.append({"crane": name, "n_points": n_points, "repeats": len(passes), "ms_per_point": 1e3 * passes[k],
                      "ms_per_point_median": 1e3 * float(np.median(passes)), "dof": int(last["Mr"].shape[0]),
                      "n_ode2": int(last["n_ode2"]), "eigh_ms": 1e3 * bare[k], "ratio": float(np.median(ratios)),
                      "ratios": ratios, "eigh_in_loop_ms": 1e3 * float(np.median(t_in)),
-                     "static_path_last": st.path})
+                     "static_path_last": st.path, "damped_ms_per_point": 1e3 * min(damped),
+                     "damped_ratio": float(np.median([d / a for d, a in zip(damped, passes, strict=True)]))})
     return rows
