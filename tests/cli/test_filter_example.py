@@ -1,0 +1,48 @@
+"""The shipped example log (data/examples) is reproducible and the README's `freqmap filter` command runs on it."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from freqmap.paths import DATA_DIR, REFERENCE_DIR
+
+EXAMPLES = DATA_DIR / "examples"
+LOG = EXAMPLES / "tj71f72_step_log.csv"
+FREQMAP = Path(sys.executable).parent / "freqmap"
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("make_log", EXAMPLES / "make_tj71f72_step_log.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_example_log_is_what_its_generator_writes():
+    text = LOG.read_text()
+    assert text == _generator().log_csv()
+    assert len(text.splitlines()) - 1 == 3000
+
+
+def test_readme_filter_command_runs_on_the_example_log(tmp_path):
+    coeffs = tmp_path / "tj71f72.json"
+    r = subprocess.run([str(FREQMAP), "fit", str(REFERENCE_DIR / "thesis_appendix_a.csv"), "--crane", "tj71f72",
+                        "-o", str(coeffs)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out, png = tmp_path / "out.csv", tmp_path / "out.png"
+    r = subprocess.run([str(FREQMAP), "filter", str(coeffs), str(LOG), "-o", str(out), "--plot", str(png)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    res = pd.read_csv(out)
+    assert len(res) == 3000 and png.stat().st_size > 10_000
+    assert not res["bad_sample"].any() and not res["clamped"].any()
+    # at rest before the step and after the vibration the estimate reads the 225 kg of the drive
+    assert res["tip_mass_estimate_kg"].iloc[:200].to_numpy() == pytest.approx(225.0, rel=0.01)
+    assert res["tip_mass_estimate_kg"].iloc[-200:].to_numpy() == pytest.approx(225.0, rel=0.03)
+    assert res["lift_valve_v"].abs().max() <= 10.0 and res["damping_v"].abs().max() > 0.1
