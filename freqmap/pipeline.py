@@ -24,12 +24,13 @@ from freqmap.fit import (
     read_eigendata,
     save_coeffs,
     sha256_file,
+    validity_rule,
 )
 from freqmap.report import write_report
-from freqmap.sweep import AXES, PipelineSpec, run_sweep
+from freqmap.sweep import AXES, PipelineSpec, out_dir_lock, prepare_out_dir, run_sweep
 from freqmap.sweep import load_spec as _load_sweep_spec
 from freqmap.sweep import parse_spec as _parse_sweep_spec
-from freqmap.variants import extension_jib_stroke_range_m, load_crane
+from freqmap.variants import crane_path, load_crane
 
 __all__ = ["fit_eigendata", "load_spec", "parse_spec", "run_pipeline"]
 
@@ -68,7 +69,8 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict,
     coeffs : dict
         Coefficient-file dict (validated).
     fit_summary : dict
-        Counts of fitted and excluded rows, the overall fit error [Hz] and k_E [Hz/m].
+        Counts of fitted and excluded rows (also per extension), the overall fit error [Hz], k_E [Hz/m] and its
+        source, the validity rule (:func:`freqmap.fit.validity_rule`) and the variant file's sha256.
     table : pandas.DataFrame
         The eigendata table.
 
@@ -86,17 +88,15 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict,
         flagged = table["mode_flag"].astype(str) != ""
         n_flag_excl = int((use & flagged).sum())
         use &= ~flagged
-    ext_range = None
-    if (table.loc[use, "extension_m"] > 0).any():
-        ext_range = (float(table["extension_m"].min()), float(table["extension_m"].max()))
     fit_in = table.loc[use, ["crane", *AXES, "f1_hz", "status"]]
+    rule = validity_rule(fit_in, crane)  # the same rule as `freqmap fit` with the variant
     if fit_in.empty:
         raise FreqmapError(f"no point of the sweep has status ok ({int((status == 'failed').sum())} failed, "
                            f"{int((status == 'skipped').sum())} skipped): nothing to fit")
     res = fit_surface(fit_in, crane=spec.crane_name, stage1_basis=spec.fit["stage1_basis"],
                       stage2_basis=spec.fit["stage2_basis"],
-                      extension_jib_stroke_range_m=extension_jib_stroke_range_m(crane),
-                      extension_range_m=ext_range, exclude_glitches=bool(spec.fit["exclude_glitches"]),
+                      extension_jib_stroke_range_m=rule.extension_jib_stroke_range_m,
+                      extension_range_m=rule.extension_range_m, exclude_glitches=bool(spec.fit["exclude_glitches"]),
                       **_fit_kwargs(spec.fit))
     coeffs = coeffs_from_fit(res, source_sha256=sha256_file(eigendata_path), source_name=Path(eigendata_path).name)
     coeffs["fit_errors"]["excluded_status_rows"] = int((~(status == "ok")).sum())
@@ -106,8 +106,20 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict,
                "fit_rms_hz": o.rms_hz, "fit_max_abs_hz": max(abs(o.min_hz), abs(o.max_hz)),
                "extension_rms_hz": res.diagnostics.extension.rms_hz, "k_e_hz_per_m": res.k_e_hz_per_m,
                "fitted_point_ids": table.loc[use, "point_id"].tolist(), "spec": spec.path,
-               "evaluator": spec.evaluator}
+               "evaluator": spec.evaluator, "k_e_source": res.k_e_source,
+               "extension_rule": rule.source, "per_extension": _per_extension(table, use),
+               "variant_sha256": sha256_file(crane_path(spec.crane_ref)), "variant": spec.crane_ref}
     return coeffs, summary, table
+
+
+def _per_extension(table: pd.DataFrame, use: pd.Series) -> list[dict]:
+    """Rows per extension value [m]: fitted, and not fitted by status (the report's count table)."""
+    out = []
+    for s_e, g in table.groupby("extension_m"):
+        st = g["status"].astype(str)
+        out.append({"extension_m": float(s_e), "n_points": len(g), "n_fitted": int(use[g.index].sum()),
+                    **{f"n_{k}": int((st == k).sum()) for k in ("failed", "skipped")}})
+    return out
 
 
 def run_pipeline(spec: PipelineSpec, *, out_dir: str | Path | None = None, report: bool = True,
@@ -131,7 +143,12 @@ def run_pipeline(spec: PipelineSpec, *, out_dir: str | Path | None = None, repor
     dict
         ``{"sweep": ..., "fit": ..., "files": {...}, "sweep_s": ..., "total_s": ...}`` (JSON-safe; times [s]).
     """
-    out = Path(out_dir or spec.out_dir)
+    out = prepare_out_dir(out_dir or spec.out_dir)
+    with out_dir_lock(out):  # held from the sweep to the last report file
+        return _run_locked(spec, out, report, sweep_kw)
+
+
+def _run_locked(spec: PipelineSpec, out: Path, report: bool, sweep_kw: Mapping[str, Any]) -> dict:
     t0 = time.perf_counter()
     sw = run_sweep(spec, out_dir=out, **sweep_kw)
     t_sweep = time.perf_counter() - t0

@@ -159,3 +159,55 @@ def test_exudyn_evaluator_smoke(tmp_path):
     m0 = t[t["tip_mass_kg"] == 0].set_index("lift_stroke_m")["f1_hz"]
     m4 = t[t["tip_mass_kg"] == 400].set_index("lift_stroke_m")["f1_hz"]
     assert (m4.sort_index() < m0.sort_index()).all()  # more tip mass, lower frequency
+
+
+@pytest.fixture(scope="module")
+def shipped_tj71f72(tmp_path_factory, repo_dir):
+    """`freqmap run pipelines/tj71f72.toml` as shipped (Exudyn model, about 10 s on 2 cores)."""
+    out = tmp_path_factory.mktemp("tj71f72")
+    r = subprocess.run([FREQMAP, "run", str(repo_dir / "pipelines/tj71f72.toml"), "--out", str(out), "--workers", "2",
+                        "--json"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return out, json.loads(r.stdout)
+
+
+def test_shipped_tj71f72_map_follows_the_model_at_extension_1m(shipped_tj71f72):
+    """Issue 13 item 1: the map read the s_E = 0 value (clamped) at s_E = 1 m, 12 % high; within 5 % now."""
+    out, res = shipped_tj71f72
+    args = ["--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400", "--json"]
+    ev = json.loads(cli("eval", str(out / "coeffs.json"), *args, "--extension", "1.0").stdout)
+    lin = json.loads(cli("linearize", "tj71f72-calibrated", *args, "--extension", "1.0").stdout)
+    assert ev["clamped"] is False
+    assert abs(ev["f1_hz"] - lin["f1_hz"]) / lin["f1_hz"] < 0.05, (ev["f1_hz"], lin["f1_hz"])
+    coeffs = load_coeffs(out / "coeffs.json")
+    assert coeffs["validity_box"]["extension_m"] == [0.0, 1.25]  # the variant's whole extension range
+    assert coeffs["extension"]["source"] == "fitted"
+    per = {p["extension_m"]: p for p in res["fit"]["per_extension"]}
+    assert set(per) == {0.0, 0.625, 1.25} and per[0.0]["n_skipped"] == 0
+    assert per[1.25]["n_skipped"] == 4 * 5 and per[1.25]["n_fitted"] == 4 * 4 * 5  # Y = 0.73 m is -121 deg
+
+
+def test_run_and_fit_share_one_validity_rule(shipped_tj71f72, tmp_path):
+    out, _ = shipped_tj71f72
+    r = cli("fit", str(out / "eigendata.parquet"), "--json")
+    assert r.returncode == 0, r.stderr
+    fitted = json.loads(r.stdout)["coeffs"]
+    run = load_coeffs(out / "coeffs.json")
+    assert fitted["validity_box"] == run["validity_box"]
+    assert fitted["extension"]["jib_stroke_range_m"] == run["extension"]["jib_stroke_range_m"]
+    assert fitted["extension"]["k_e_hz_per_m"] == run["extension"]["k_e_hz_per_m"]
+    # eigendata of s_E = 0 only: both give the box [0, 0] (the map claims no extension it was not fitted to)
+    t = pd.read_parquet(out / "eigendata.parquet")
+    t[t["extension_m"] == 0].to_parquet(tmp_path / "e0.parquet")
+    f0 = json.loads(cli("fit", str(tmp_path / "e0.parquet"), "--json").stdout)["coeffs"]
+    assert f0["validity_box"]["extension_m"] == [0.0, 0.0]
+
+
+def test_report_states_what_was_fitted(shipped_tj71f72):
+    out, _ = shipped_tj71f72
+    rep = (out / "report.md").read_text()
+    for needle in ("## Validity box", "extension s_E [m] | 0 | 1.25", "k_E = ", "(fitted from", "## Provenance",
+                   "sha256", "Exudyn", "## Rows per extension", "parity.png", "## Largest residuals"):
+        assert needle in rep, needle
+    for png in ("f1_surfaces.png", "parity.png", "residuals.png", "extension.png"):
+        assert (out / png).stat().st_size > 10_000, png

@@ -63,20 +63,20 @@ def _print_fit(d: dict, out: Path | None) -> None:
 
 
 def _variant_ranges(variant, crane, table, jib_range, ext_range):
-    """Fill the extension ranges from the crane variant's kinematics where not given."""
-    from freqmap.variants import available_cranes, extension_jib_stroke_range_m, load_crane
+    """Fill the extension ranges not given with the validity rule `freqmap run` uses (freqmap.fit.validity_rule)."""
+    from freqmap.fit import validity_rule
+    from freqmap.variants import available_cranes, load_crane
 
     if variant is None:
         names = [crane] if crane else sorted(set(table["crane"])) if "crane" in table else []
         if len(names) == 1 and names[0] in available_cranes():
             variant = names[0]
-    if variant is None:
-        return jib_range, ext_range
-    c = load_crane(variant)
+    rows = table[table["crane"].astype(str) == crane] if crane and "crane" in table else table
+    rule = validity_rule(rows, None if variant is None else load_crane(variant))
     if jib_range is None:
-        jib_range = extension_jib_stroke_range_m(c)
+        jib_range = rule.extension_jib_stroke_range_m
     if ext_range is None:
-        ext_range = tuple(c.extension.extension_range_m)
+        ext_range = rule.extension_range_m
     return jib_range, ext_range
 
 

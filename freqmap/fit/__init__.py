@@ -42,7 +42,9 @@ from freqmap.fit.surface import (
     DEFAULT_GLITCH_THRESHOLD,
     DEFAULT_MASS_OFFSET_KG,
     SurfaceFit,
+    ValidityRule,
     fit_surface,
+    validity_rule,
 )
 from freqmap.fit.validation import (
     SCHEMA_PATH,
@@ -63,6 +65,7 @@ __all__ = [
     "STAGE1_BASES",
     "STAGE2_BASES",
     "SurfaceFit",
+    "ValidityRule",
     "coeffs_from_fit",
     "evaluate_surface",
     "export_c_header",
@@ -78,4 +81,5 @@ __all__ = [
     "select_crane",
     "sha256_file",
     "validate_coeffs",
+    "validity_rule",
 ]

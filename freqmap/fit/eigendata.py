@@ -13,12 +13,24 @@ import pandas as pd
 
 from freqmap.errors import UnknownNameError, ValidationError
 
-__all__ = ["REQUIRED_COLUMNS", "NUMERIC_COLUMNS", "read_eigendata", "select_crane", "eigendata_columns"]
+__all__ = ["PLAUSIBLE_RANGES", "REQUIRED_COLUMNS", "NUMERIC_COLUMNS", "read_eigendata", "select_crane",
+           "eigendata_columns"]
 
 #: Columns every eigendata table must have.
 REQUIRED_COLUMNS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "f1_hz", "status")
 #: Numeric columns the fit uses, in the order :func:`eigendata_columns` returns them.
 NUMERIC_COLUMNS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m", "f1_hz")
+#: Physically plausible values of the fitted columns: (lo, hi, unit, why). A value outside is a broken
+#: eigendata row (a solver blow-up, a unit mix-up, a typo), refused with its row rather than fitted: one row
+#: with f1 = 1e300 Hz made a fit with 1e303 coefficients and an RMS that was not a number.
+PLAUSIBLE_RANGES: dict[str, tuple[float, float, str, str]] = {
+    "f1_hz": (0.05, 50.0, "Hz", "the lowest natural frequency of a hydraulic crane (about 0.5-5 Hz for log cranes; "
+              "below 0.05 Hz or above 50 Hz no boom structure is meant)"),
+    "lift_stroke_m": (0.0, 10.0, "m", "a cylinder stroke"),
+    "jib_stroke_m": (0.0, 10.0, "m", "a cylinder stroke"),
+    "extension_m": (0.0, 20.0, "m", "an extension stroke"),
+    "tip_mass_kg": (0.0, 100_000.0, "kg", "a total tip mass (gripper + rotator + payload)"),
+}
 
 
 def read_eigendata(path: str | Path) -> pd.DataFrame:
@@ -101,6 +113,18 @@ def eigendata_columns(table: pd.DataFrame) -> dict[str, np.ndarray]:
         bad = ~np.isfinite(v)
         if bad.any():
             raise ValidationError(f"column {name} has {int(bad.sum())} non-finite value(s) in rows with status ok")
+        _check_plausible(name, v, table.index[ok])
         cols[name] = v
     cols["n_excluded_status"] = np.array(int((~ok).sum()))
     return cols
+
+
+def _check_plausible(name: str, v: np.ndarray, rows: pd.Index) -> None:
+    """Refuse values of ``name`` outside :data:`PLAUSIBLE_RANGES`, naming the first row, the value and why."""
+    lo, hi, unit, why = PLAUSIBLE_RANGES[name]
+    bad = np.flatnonzero((v < lo) | (v > hi))
+    if bad.size:
+        i = bad[0]
+        raise ValidationError(
+            f"eigendata row {rows[i]}: {name} = {v[i]:.6g} {unit} is outside the plausible range [{lo:g}, {hi:g}] "
+            f"{unit} of {why} ({bad.size} row(s) outside); fix or drop the row(s) before fitting")

@@ -61,13 +61,16 @@ from freqmap.fit.eigendata import (
     select_crane,
 )
 from freqmap.fit.stages import evaluate_surface, fit_extension_slope, fit_stage1, fit_stage2, loo_residuals
+from freqmap.variants import CraneVariant, extension_jib_stroke_range_m
 
 __all__ = [
     "DEFAULT_MASS_OFFSET_KG",
     "DEFAULT_EXTENSION_SLOPE_HZ_PER_M",
     "DEFAULT_GLITCH_THRESHOLD",
     "SurfaceFit",
+    "ValidityRule",
     "fit_surface",
+    "validity_rule",
     "fit_extension",
     # the pieces fit_surface is built from, importable here as before the package split
     "Basis",
@@ -130,6 +133,52 @@ class SurfaceFit:
         y = np.asarray(y, dtype=float)
         return f - np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * np.asarray(s_e, float), 0.0)
 
+
+
+@dataclass(frozen=True)
+class ValidityRule:
+    """Where a map fitted to some eigendata is valid in extension (the one rule of ``freqmap run`` and ``fit``).
+
+    Attributes
+    ----------
+    extension_range_m : (float, float)
+        The extension box [m]: the range of ``extension_m`` over the rows fitted, never wider (a map claims
+        no extension it was not fitted to; the runtime clamps s_E into it and says so).
+    extension_jib_stroke_range_m : (float, float) or None
+        Jib-stroke interval [m] where k_E (eq. 3.23) applies: the variant's jib-angle range of extension
+        (:func:`freqmap.variants.extension_jib_stroke_range_m`, the workspace rule of the sweep); None
+        without a variant (the fit then uses the data's jib-stroke range).
+    source : str
+        Where the interval comes from, for the report.
+    """
+
+    extension_range_m: tuple[float, float]
+    extension_jib_stroke_range_m: tuple[float, float] | None
+    source: str
+
+
+def validity_rule(table, crane: CraneVariant | None = None) -> ValidityRule:
+    """The extension box and the k_E jib-stroke interval of a fit to ``table`` (see :class:`ValidityRule`).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The rows to be fitted (rows with a status other than ``ok`` are ignored; no ``extension_m`` column
+        means extension 0).
+    crane : CraneVariant, optional
+        The variant the eigendata belong to.
+    """
+    rows = table[table["status"].astype(str) == "ok"] if "status" in table.columns else table
+    s = (np.asarray(rows["extension_m"], dtype=float) if "extension_m" in rows.columns
+         else np.zeros(len(rows)))
+    s = s[np.isfinite(s)]
+    box = (float(s.min()), float(s.max())) if s.size else (0.0, 0.0)
+    if crane is None:
+        return ValidityRule(box, None, "the data's jib-stroke range (no crane variant given)")
+    lo, hi = extension_jib_stroke_range_m(crane)
+    a_lo, a_hi = crane.workspace.extension_jib_angle_range_deg
+    return ValidityRule(box, (float(lo), float(hi)),
+                        f"from variant {crane.name}: jib angles {a_lo:g}..{a_hi:g} deg, section 3.2.2")
 
 
 class _Stages(NamedTuple):
@@ -201,6 +250,7 @@ def fit_surface(
         before = res.diagnostics
         keep = _without_glitches(keep, glitches, x, y, m, f, masses, b1)
         res = _fit_rows(keep, *fit_args)
+    _check_finite(res)
     options = {  # as given (None: the default), for the coefficient file's provenance
         "stage1_basis": b1.name,
         "stage2_basis": b2.name,
@@ -259,6 +309,21 @@ def _fit_rows(use, x, y, m, s, f, masses, b1, b2, m_offset_kg, ext_lo_hi, defaul
     k_e, k_src, ext_stats = fit_extension(a, b1, b2, m_offset_kg, x, y, m, s, f, ext_lo_hi, default_k)
     diag = diagnose(x, y, m, f, use, masses, c, a, b1, b2, m_offset_kg, ext_stats)
     return _Stages(c, a, k_e, k_src, diag)
+
+
+def _check_finite(res: _Stages) -> None:
+    """Refuse a fit whose coefficients, k_E or statistics are not all finite (never written as null)."""
+    d = res.diagnostics
+    stats = {"overall RMS": d.overall.rms_hz, "overall min": d.overall.min_hz, "overall max": d.overall.max_hz,
+             **{f"RMS at {p.tip_mass_kg:g} kg": p.stats.rms_hz for p in d.per_mass}}
+    if d.extension.count:
+        stats["extension RMS"] = d.extension.rms_hz
+    bad = [k for k, v in stats.items() if not math.isfinite(v)]
+    if not np.all(np.isfinite(res.a)) or not np.all(np.isfinite(res.c)) or not math.isfinite(res.k_e_hz_per_m):
+        bad.insert(0, "coefficients")
+    if bad:
+        raise ValidationError(f"the fit is not finite ({', '.join(bad[:4])}): the eigendata are too far apart in "
+                              "scale for a least-squares surface; check the rows for implausible values")
 
 
 def _without_glitches(keep, glitches, x, y, m, f, masses, b1: Basis) -> np.ndarray:

@@ -2,8 +2,9 @@
 
 Plots (axis labels with units):
 
-* ``f1_surfaces.png`` - for each tip mass, the simulated f1 over (X, Y) next to the fitted surface, as in the
-  thesis's Figure 3.7 (simulated points as a surface over the grid, fitted surface on a fine grid);
+* ``f1_surfaces.png`` - one panel per tip mass: f1 over the lift stroke X, one colour per jib stroke Y,
+  simulated points (markers) and the fitted map (lines) overlaid (the thesis's Figure 3.7 in 2-D);
+* ``parity.png`` - map f1 over model f1 for every fitted row (1:1 line, +-5 % band);
 * ``residuals.png`` - residual map (fitted - simulated [Hz]) over (X, Y) for each tip mass;
 * ``extension.png`` - f1 over the extension stroke s_E (only when the data contain s_E > 0).
 """
@@ -18,10 +19,11 @@ from typing import Any
 import numpy as np
 
 from freqmap._io import atomic_write_text
+from freqmap.report.markdown import provenance_lines, residual_lines, validity_lines
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import FrequencyMap
 
-__all__ = ["plot_surfaces", "plot_residuals", "plot_extension", "error_table_md", "write_report"]
+__all__ = ["plot_surfaces", "plot_parity", "plot_residuals", "plot_extension", "error_table_md", "write_report"]
 
 
 def _ok_base(table):
@@ -31,13 +33,16 @@ def _ok_base(table):
 
 
 def plot_surfaces(table, fmap, path: str | Path, crane: str) -> Path:
-    """Simulated vs fitted f1 surfaces over (X, Y) per tip mass (thesis Figure 3.7).
+    """Simulated and fitted f1 overlaid, one panel per tip mass (s_E = 0; thesis Figure 3.7 as 2-D lines).
+
+    Each panel shows f1 [Hz] over the lift stroke X [m], one colour per jib stroke Y [m]: the simulated points
+    as markers, the fitted surface as a line of the same colour, so their distance is the fit error.
 
     Parameters
     ----------
     table : pandas.DataFrame
         Eigendata (status ok rows with extension 0 are plotted).
-    fmap : freqmap.runtime.frequency_map.FrequencyMap
+    fmap : freqmap.runtime.FrequencyMap
         The fitted map.
     path : str or Path
         PNG to write.
@@ -48,29 +53,67 @@ def plot_surfaces(table, fmap, path: str | Path, crane: str) -> Path:
     _, base = _ok_base(table)
     masses = sorted(base["tip_mass_kg"].unique())
     n = max(1, len(masses))
-    fig = plt.figure(figsize=(10, 3.6 * n))
-    (xl, xh), (yl, yh) = fmap.box["lift_stroke_m"], fmap.box["jib_stroke_m"]
-    xg, yg = np.meshgrid(np.linspace(xl, xh, 30), np.linspace(yl, yh, 30))
-    for i, m in enumerate(masses):
+    cols = min(n, 3)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.7 * rows), squeeze=False, sharey=True,
+                             constrained_layout=True)
+    ys = sorted(base["jib_stroke_m"].unique())
+    colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, max(len(ys), 1)))
+    xl, xh = fmap.box["lift_stroke_m"]
+    xf = np.linspace(xl, xh, 60)
+    for k, m in enumerate(masses):
+        ax = axes[k // cols][k % cols]
         sub = base[base["tip_mass_kg"] == m]
-        piv = sub.pivot_table(index="jib_stroke_m", columns="lift_stroke_m", values="f1_hz")
-        fx, fy = np.meshgrid(piv.columns.to_numpy(float), piv.index.to_numpy(float))
-        zf = fmap.lowest_frequency_hz(xg, yg, np.full_like(xg, m))
-        zlim = (min(np.nanmin(piv.to_numpy()), zf.min()), max(np.nanmax(piv.to_numpy()), zf.max()))
-        for j, (title, X, Y, Z) in enumerate((("simulated", fx, fy, piv.to_numpy(float)),
-                                              ("fitted", xg, yg, zf))):
-            ax = fig.add_subplot(n, 2, 2 * i + j + 1, projection="3d")
-            if Z.shape[0] >= 2 and Z.shape[1] >= 2:
-                ax.plot_surface(X, Y, Z, cmap="viridis", vmin=zlim[0], vmax=zlim[1], edgecolor="k", linewidth=0.2)
-            if j == 0:
-                ax.scatter(sub["lift_stroke_m"], sub["jib_stroke_m"], sub["f1_hz"], color="k", s=6)
-            ax.set_zlim(*zlim)
-            ax.set_xlabel("lift stroke X [m]")
-            ax.set_ylabel("jib stroke Y [m]")
-            ax.set_zlabel("f1 [Hz]")
-            ax.set_title(f"{crane}: {title}, tip mass {m:g} kg")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+        for y, c in zip(ys, colours, strict=True):
+            g = sub[sub["jib_stroke_m"] == y].sort_values("lift_stroke_m")
+            if g.empty:
+                continue
+            ax.plot(xf, fmap.lowest_frequency_hz(xf, np.full_like(xf, y), np.full_like(xf, m)), "-", color=c,
+                    lw=1.4, label=f"Y = {y:.3g} m")
+            ax.plot(g["lift_stroke_m"], g["f1_hz"], "o", color=c, ms=5, mec="k", mew=0.5)
+        ax.set_title(f"tip mass {m:g} kg")
+        ax.set_xlabel("lift stroke X [m]")
+        ax.set_ylabel("f1 [Hz]")
+        ax.grid(alpha=0.3)
+    for k in range(n, rows * cols):
+        axes[k // cols][k % cols].axis("off")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    spare = axes[-1][-1] if n < rows * cols else axes[0][0]
+    spare.legend(handles, labels, fontsize=8 if spare is not axes[0][0] else 7, title="jib stroke (lines fitted, "
+                 "markers simulated)", title_fontsize=8, loc="center" if spare is not axes[0][0] else "best")
+    fig.suptitle(f"{crane}: f1 at s_E = 0, simulated (markers) and fitted map (lines)")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_parity(table, fmap, path: str | Path, crane: str) -> Path:
+    """Parity plot: map f1 over model f1 [Hz] for every fitted row, coloured by extension, with the 1:1 line
+    and a +-5 % band (points above the line: the map reads high, the unsafe side for the filter)."""
+    plt = pyplot()
+    ok, _ = _ok_base(table)
+    sim = ok["f1_hz"].to_numpy(float)
+    fit = fmap.lowest_frequency_hz(ok["lift_stroke_m"].to_numpy(float), ok["jib_stroke_m"].to_numpy(float),
+                                   ok["tip_mass_kg"].to_numpy(float), ok["extension_m"].to_numpy(float))
+    fig, ax = plt.subplots(figsize=(6.2, 5.6), constrained_layout=True)
+    lo, hi = (float(min(sim.min(), fit.min())), float(max(sim.max(), fit.max()))) if sim.size else (0.0, 1.0)
+    pad = 0.05 * (hi - lo or 1.0)
+    line = np.array([lo - pad, hi + pad])
+    ax.fill_between(line, 0.95 * line, 1.05 * line, color="0.85", label="+-5 %")
+    ax.plot(line, line, "k-", lw=1, label="map = model")
+    exts = sorted(ok["extension_m"].unique())
+    for s_e, c in zip(exts, plt.get_cmap("plasma")(np.linspace(0.0, 0.8, max(len(exts), 1))), strict=True):
+        sel = (ok["extension_m"] == s_e).to_numpy()
+        ax.plot(sim[sel], fit[sel], "o", color=c, ms=4, mec="k", mew=0.3, label=f"s_E = {s_e:g} m")
+    ax.set_xlim(line)
+    ax.set_ylim(line)
+    ax.set_aspect("equal")
+    ax.set_xlabel("model f1 [Hz] (eigendata)")
+    ax.set_ylabel("map f1 [Hz] (coefficient file)")
+    ax.set_title(f"{crane}: parity of map and model ({len(sim)} fitted rows)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return Path(path)
 
@@ -114,8 +157,9 @@ def plot_extension(table, fmap, path: str | Path, crane: str) -> Path | None:
     if not (ok["extension_m"] > 0).any():
         return None
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    mid = ok[ok["tip_mass_kg"] == sorted(ok["tip_mass_kg"].unique())[len(ok["tip_mass_kg"].unique()) // 2]]
+    fig, ax = plt.subplots(figsize=(9.0, 5.0), constrained_layout=True)
+    masses = sorted(ok["tip_mass_kg"].unique())
+    mid = ok[ok["tip_mass_kg"] == masses[len(masses) // 2]]
     for (x, y), g in mid.groupby(["lift_stroke_m", "jib_stroke_m"]):
         g = g.sort_values("extension_m")
         if len(g) < 2:
@@ -125,10 +169,11 @@ def plot_extension(table, fmap, path: str | Path, crane: str) -> Path | None:
                 "-", color=line.get_color(), label=f"X={x:.3g} m, Y={y:.3g} m")
     ax.set_xlabel("extension stroke s_E [m]")
     ax.set_ylabel("f1 [Hz]")
-    ax.set_title(f"{crane}: f1 over extension, tip mass {mid['tip_mass_kg'].iloc[0]:g} kg (dots simulated, lines fitted)")
-    ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    ax.set_title(f"{crane}: f1 over extension, tip mass {mid['tip_mass_kg'].iloc[0]:g} kg\n"
+                 "dots simulated, lines fitted (eq. 3.23, one k_E)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return Path(path)
 
@@ -171,7 +216,8 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     coeffs : mapping
         The coefficient-file dict (:func:`freqmap.fit.coefficient_file.coeffs_from_fit`).
     sweep_summary, fit_summary : mapping
-        Summaries of the sweep (:func:`freqmap.sweep.run.run_sweep`) and of the fit step.
+        Summaries of the sweep (:func:`freqmap.sweep.run.run_sweep`) and of the fit step
+        (:func:`freqmap.pipeline.fit_eigendata`: counts per extension, k_E source, variant sha256).
 
     Returns
     -------
@@ -183,12 +229,14 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     fmap = FrequencyMap.from_dict(coeffs)
     fit_rows = table[table["point_id"].isin(fit_summary.get("fitted_point_ids", table["point_id"]))]
     plot_surfaces(fit_rows, fmap, out / "f1_surfaces.png", crane)
+    plot_parity(fit_rows, fmap, out / "parity.png", crane)
     plot_residuals(fit_rows, fmap, out / "residuals.png", crane)
     ext = plot_extension(fit_rows, fmap, out / "extension.png", crane)
     lines = [f"# freqmap run: {crane}", "", f"Spec `{fit_summary.get('spec', '')}`, evaluator "
              f"`{fit_summary.get('evaluator', '')}`.", ""]
-    lines += _sweep_lines(sweep_summary) + _fit_lines(coeffs, fit_summary) + _plot_lines(ext is not None)
-    lines += _point_tables(sweep_summary)
+    lines += _sweep_lines(sweep_summary) + validity_lines(coeffs, fit_summary) + _fit_lines(coeffs, fit_summary)
+    lines += residual_lines(fit_rows, fmap) + _plot_lines(ext is not None)
+    lines += provenance_lines(coeffs, fit_summary) + _point_tables(sweep_summary)
     return atomic_write_text(out / "report.md", "\n".join(lines))
 
 
@@ -208,7 +256,6 @@ def _sweep_lines(s: Mapping[str, Any]) -> list[str]:
 
 def _fit_lines(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> list[str]:
     """The report's "Fit" section: rows used, bases, k_E (eq. 3.23), glitches and the error table."""
-    ext_d = coeffs["extension"]
     return [
         "## Fit",
         "",
@@ -217,8 +264,6 @@ def _fit_lines(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> lis
         f"{coeffs['fit_errors'].get('excluded_glitch_points', 0)} glitch point(s)",
         f"- stage 1 `{coeffs['stage1_basis']['name']}`, stage 2 `{coeffs['stage2_basis']['name']}`, "
         f"m_offset {coeffs['m_offset_kg']:g} kg",
-        f"- k_E = {ext_d['k_e_hz_per_m']:.4g} Hz/m ({ext_d['source']}), applied for jib stroke in "
-        f"[{ext_d['jib_stroke_range_m'][0]:.4g}, {ext_d['jib_stroke_range_m'][1]:.4g}] m",
         f"- glitches flagged: {len(coeffs.get('glitches', []))}",
         "",
         "Fit error, residual = fitted - simulated [Hz]:",
@@ -233,9 +278,13 @@ def _plot_lines(with_extension: bool) -> list[str]:
     lines = [
         "## Plots",
         "",
-        "Simulated vs fitted f1 (thesis Figure 3.7):",
+        "Simulated (markers) and fitted (lines) f1 per tip mass, s_E = 0 (thesis Figure 3.7):",
         "",
         "![f1 surfaces](f1_surfaces.png)",
+        "",
+        "Parity of map and model, every fitted row:",
+        "",
+        "![parity](parity.png)",
         "",
         "Residuals:",
         "",

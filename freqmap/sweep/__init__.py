@@ -34,6 +34,11 @@ from freqmap.sweep.grid import (
     grid_points,
     snake_indices,
 )
+from freqmap.sweep.outdir import (
+    out_dir_lock,
+    prepare_out_dir,
+    safe_path_name,
+)
 from freqmap.sweep.run import (
     SweepResult,
     run_sweep,
@@ -79,12 +84,15 @@ __all__ = [
     "make_analytic_evaluator",
     "make_exudyn_evaluator",
     "mode_family",
+    "out_dir_lock",
+    "prepare_out_dir",
     "parse_axis",
     "parse_spec",
     "resolve_crane_ref",
     "resolve_factory",
     "run_chunk",
     "run_sweep",
+    "safe_path_name",
     "snake_indices",
 ]
 

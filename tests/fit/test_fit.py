@@ -325,7 +325,9 @@ def test_cli_fit_garbage_file(tmp_path):
 
 
 def test_cli_fit_takes_extension_ranges_from_the_crane_variant(tmp_path):
-    """`freqmap fit --crane tj71f100` gets eq. 3.23's jib-stroke interval from the kinematics."""
+    """`freqmap fit --crane tj71f100` gets eq. 3.23's jib-stroke interval from the kinematics and the extension box
+    from the data (Appendix A has s_E = 0 only: the box is [0, 0], not the variant's [0, 2.2] m, which the map
+    was never fitted to; `freqmap run` applies the same rule, freqmap.fit.validity_rule)."""
     import json
     import subprocess
     import sys
@@ -340,4 +342,32 @@ def test_cli_fit_takes_extension_ranges_from_the_crane_variant(tmp_path):
     d = json.loads(out.read_text())
     crane = load_crane("tj71f100")
     np.testing.assert_allclose(d["extension"]["jib_stroke_range_m"], extension_jib_stroke_range_m(crane), rtol=1e-12)
-    assert d["validity_box"]["extension_m"] == list(crane.extension.extension_range_m)
+    assert d["validity_box"]["extension_m"] == [0.0, 0.0]
+
+
+def _table(rows):
+    return pd.DataFrame(rows, columns=["lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "f1_hz", "status"])
+
+
+def _grid_rows(f1=lambda x, y, m: 2.0 - x + 0.5 * y - m / 1000):
+    return [(x, y, m, f1(x, y, m), "ok") for m in (0.0, 200.0, 400.0, 800.0)
+            for x in (0.2, 0.3, 0.4, 0.5) for y in (0.15, 0.3, 0.45, 0.6)]
+
+
+@pytest.mark.parametrize("column, value, needle", [("f1_hz", 1e300, "f1_hz = 1e+300 Hz"),
+                                                   ("f1_hz", 0.001, "f1_hz = 0.001 Hz"),
+                                                   ("lift_stroke_m", -3.0, "lift_stroke_m = -3 m"),
+                                                   ("tip_mass_kg", 1e9, "tip_mass_kg = 1e+09 kg")])
+def test_implausible_eigendata_are_refused_with_the_row_and_the_reason(column, value, needle):
+    t = _table(_grid_rows())
+    t.loc[17, column] = value
+    with pytest.raises(ValidationError) as e:
+        F.fit_surface(t)
+    msg = str(e.value)
+    assert "row 17" in msg and needle in msg and "plausible range" in msg
+
+
+def test_fit_statistics_are_finite_for_plausible_data():
+    res = F.fit_surface(_table(_grid_rows()))
+    o = res.diagnostics.overall
+    assert all(np.isfinite([o.rms_hz, o.min_hz, o.max_hz])) and np.all(np.isfinite(res.a))
