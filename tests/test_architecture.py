@@ -39,8 +39,10 @@ LAYERS: dict[str, set[str]] = {
                          "freqmap.runtime"} | SHARED,
     "freqmap.bench": {"freqmap.pipeline", "freqmap.sweep", "freqmap.fit", "freqmap.report", "freqmap.model",
                       "freqmap.variants", "freqmap.runtime", "freqmap.calibration"} | SHARED,
+    "freqmap.tune": {"freqmap.fit", "freqmap.sweep", "freqmap.report", "freqmap.variants", "freqmap.runtime"} | SHARED,
     "freqmap.cli": {"freqmap.pipeline", "freqmap.sweep", "freqmap.fit", "freqmap.report", "freqmap.model",
-                    "freqmap.variants", "freqmap.runtime", "freqmap.calibration", "freqmap.bench"} | SHARED,
+                    "freqmap.variants", "freqmap.runtime", "freqmap.calibration", "freqmap.bench",
+                    "freqmap.tune"} | SHARED,
 }
 for _shared in SHARED - {"freqmap"}:
     LAYERS[_shared] = {"freqmap", "freqmap.errors"}

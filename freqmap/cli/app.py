@@ -72,6 +72,7 @@ COMMAND_MODULES = [
     "freqmap.cli.control",
     "freqmap.cli.model",
     "freqmap.cli.calibrate",
+    "freqmap.cli.tune",
 ]
 
 for _name in COMMAND_MODULES:

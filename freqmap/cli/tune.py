@@ -1,0 +1,103 @@
+"""`freqmap tune` (pick a command filter over the workspace) and `freqmap identify` (map vs a controller log)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from freqmap.cli._common import JsonFlag, emit, print_table
+
+__all__ = ["identify_cmd", "register", "tune_cmd"]
+
+_TABLE = (("label", "candidate"), ("worst_pct", "worst [%]"), ("p95_pct", "p95 [%]"),
+          ("failing_points", "failing points"), ("delay_at_f1_min_s", "delay f1 min [s]"),
+          ("delay_at_f1_max_s", "delay f1 max [s]"), ("smoothing_at_f1_min_s", "smoothing f1 min [s]"))
+
+
+def _print_tune(doc: dict) -> None:
+    print_table(f"{doc['crane']}: residual vibration after a step over {doc['points']} operating points "
+                f"x {doc['error_samples_per_point']} map errors", [h for _k, h in _TABLE],
+                [[r[k] for k, _h in _TABLE] for r in doc["table"]], vertical=False)
+    rec = doc["recommendation"]
+    typer.echo(f"recommendation: {rec['candidate']}\nreason: {rec['reason']}\nrule: {rec['rule']}")
+    typer.echo(f"wrote {doc['out_dir']}/report.md, tune.json, {', '.join(doc['plots'])}")
+
+
+def tune_cmd(
+    target: Annotated[Path, typer.Argument(help="Pipeline spec (.toml; its out_dir has coeffs.json and "
+                                                "eigendata.parquet) or a coefficient file (.json, with --eigendata).")],
+    eigendata: Annotated[Path | None, typer.Option("--eigendata", help="Eigendata table (parquet or CSV, e.g. "
+                                                   "data/reference/thesis_appendix_a.csv): the operating points.")] = None,
+    candidates: Annotated[str | None, typer.Option("--candidates", help="Comma list: zv, mzv, zvd, ei, 2hump_ei, "
+                                                   "lp<percent>, ramp<seconds> (default: all five shapers, "
+                                                   "lp20, lp25, lp30, ramp0.4, ramp0.8).")] = None,
+    log: Annotated[Path | None, typer.Option("--log", help="Controller log CSV: use the map error measured there "
+                                             "(freqmap identify) instead of the model-based one.")] = None,
+    limit: Annotated[float, typer.Option("--limit", help="Residual-vibration limit [%].")] = 5.0,
+    payload_error: Annotated[float, typer.Option("--payload-error", help="Payload-estimate error, 1 sigma [kg].")] = 70.0,
+    calibration_rms: Annotated[float | None, typer.Option("--calibration-rms", help="Model error, 1 sigma [Hz] "
+                                                          "(default: the variant's calibration RMS).")] = None,
+    design_zeta: Annotated[float | None, typer.Option("--design-zeta", help="Shaper design damping ratio [-] "
+                                                      "(default: the median of the eigendata's mode 1).")] = None,
+    mode_zeta: Annotated[float | None, typer.Option("--mode-zeta", help="Damping ratio of the ringing mode [-] "
+                                                    "(default: the eigendata's, else 0).")] = None,
+    crane: Annotated[str | None, typer.Option("--crane", help="Variant name or TOML (default: the spec's or "
+                                              "the coefficient file's crane).")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: <out_dir>/tune or "
+                                             "out/<crane>/tune).")] = None,
+    as_json: JsonFlag = False,
+) -> None:
+    """Score command filters (input shapers, the adaptive low-pass, ramps) over the workspace; recommend one."""
+    from freqmap.tune.run import resolve_inputs, run_tune
+
+    inputs = resolve_inputs(target, eigendata, out, crane)
+    names = None if candidates is None else [c for c in candidates.split(",") if c.strip()]
+    doc = run_tune(inputs, names, limit_pct=limit, payload_sigma_kg=payload_error, calibration_rms_hz=calibration_rms,
+                   design_zeta=design_zeta, mode_zeta=mode_zeta, log=log)
+    emit(doc, as_json, lambda: _print_tune(doc))
+
+
+def _print_identify(doc: dict) -> None:
+    cols = ["stop [s]", "X [m]", "Y [m]", "m [kg]", "f [Hz]", "f std [Hz]", "zeta [-]", "map f1 [Hz]",
+            "error [%]", "used"]
+    rows = [[s["stop_time_s"], s.get("lift_stroke_m"), s.get("jib_stroke_m"), s.get("tip_mass_kg"), s.get("f_hz"),
+             s.get("f_std_hz"), s.get("zeta"), s.get("f_map_hz"),
+             None if s.get("relative_error") is None else 100 * s["relative_error"],
+             "yes" if s["ok"] else s.get("reason", "no")] for s in doc["stops"]]
+    print_table(f"{doc['crane']}: ringing after each stop vs the map", cols, rows, vertical=False)
+    sm = doc["summary"]
+    if sm["used"]:
+        typer.echo(f"map error F - f over {sm['used']} stops: mean {sm['error_mean_hz']:+.4g} Hz, RMS "
+                   f"{sm['error_rms_hz']:.4g} Hz ({100 * sm['relative_error_rms']:.3g} %)")
+    typer.echo(f"wrote {doc['out_dir']}/identify.md, identify.json, identify.png")
+
+
+def identify_cmd(
+    coeffs: Annotated[Path, typer.Argument(help="Coefficient file (freqmap fit / freqmap run).")],
+    log: Annotated[Path, typer.Argument(help="Controller log CSV (format: README) with lift_pressure_a_pa.")],
+    crane: Annotated[str | None, typer.Option("--crane", help="Variant name or TOML (default: the coefficient "
+                                              "file's crane).")] = None,
+    neutral: Annotated[float, typer.Option("--neutral", help="Neutral band of the lift command [V].")] = 0.2,
+    skip: Annotated[float, typer.Option("--skip", help="Time after a stop before the fit window [s].")] = 0.1,
+    window: Annotated[float, typer.Option("--window", help="Longest fit window [s].")] = 4.0,
+    out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: out/<crane>/identify).")] = None,
+    as_json: JsonFlag = False,
+) -> None:
+    """Ringing frequency and damping after each stop of a log, compared with the map's f1 there."""
+    from freqmap.errors import ValidationError
+    from freqmap.tune.identify import IdentifyOptions
+    from freqmap.tune.run import run_identify
+
+    for name, v, lo, hi in (("--neutral", neutral, 0.0, 5.0), ("--skip", skip, 0.0, 10.0), ("--window", window, 0.1, 60.0)):
+        if not lo <= v <= hi:
+            raise ValidationError(f"{name} = {v!r}: expected {lo:g} .. {hi:g}")
+    doc = run_identify(coeffs, log, out, crane, IdentifyOptions(neutral_v=neutral, skip_s=skip, window_s=window))
+    emit(doc, as_json, lambda: _print_identify(doc))
+
+
+def register(app: typer.Typer) -> None:
+    """Add `freqmap tune` and `freqmap identify` to ``app``."""
+    app.command("tune")(tune_cmd)
+    app.command("identify")(identify_cmd)

@@ -1,0 +1,185 @@
+"""`freqmap tune` output: report.md, tune.json and the plots (residual curves, workspace heatmaps, failures)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from freqmap._io import atomic_write_text, to_jsonable
+from freqmap.report.plotting import pyplot
+from freqmap.tune.candidates import Candidate, residual
+from freqmap.tune.workspace import TuneResult
+
+__all__ = ["TABLE_COLUMNS", "per_point_p95_pct", "plot_heatmaps", "plot_residual_curves", "tune_json",
+           "write_tune_report"]
+
+#: table columns: key, header
+TABLE_COLUMNS = (("label", "candidate"), ("worst_pct", "worst [%]"), ("p95_pct", "p95 [%]"),
+                 ("nominal_worst_pct", "worst, no random error [%]"), ("failing_points", "failing points"),
+                 ("delay_at_f1_min_s", "delay at f1 min [s]"), ("delay_at_f1_max_s", "delay at f1 max [s]"),
+                 ("smoothing_at_f1_min_s", "smoothing at f1 min [s]"),
+                 ("smoothing_at_f1_max_s", "smoothing at f1 max [s]"))
+
+
+def per_point_p95_pct(r: TuneResult, name: str) -> np.ndarray:
+    """95th percentile over each point's map-error distribution of candidate ``name`` [%]."""
+    i = [c.name for c in r.candidates].index(name)
+    return 100.0 * np.percentile(r.residual[i], 95, axis=1)
+
+
+def plot_residual_curves(candidates: list[Candidate], path: Path, f_hz: float = 1.5, zeta_true: float = 0.0,
+                         zeta_design: float = 0.0, limit_pct: float = 5.0, title: str = "") -> None:
+    """Residual vibration [%] vs frequency error (f_map / f_true - 1) [%] of every candidate."""
+    plt = pyplot()
+    err = np.linspace(-0.5, 0.5, 1001)
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    for c in candidates:
+        v = residual(c, f_hz * (1.0 + err), f_hz, zeta_true, zeta_design)
+        ax.plot(100 * err, 100 * v, label=c.label, ls="-" if c.family == "shaper" else "--")
+    ax.axhline(limit_pct, color="k", lw=0.8, ls=":")
+    ax.set_ylim(0, 40)
+    ax.set_xlabel("map error (f1 scheduled / f1 true - 1) [%]")
+    ax.set_ylabel("residual vibration after a step [%]")
+    ax.set_title(title or f"f1 = {f_hz:.3g} Hz, mode damping {zeta_true:.3g}, shaper design damping {zeta_design:.3g} "
+                          "(off scale: ramps below their notches)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _grid_panel(ax, pts: pd.DataFrame, values: np.ndarray, vmax: float, y_labels: bool = True):
+    xs, ys = np.unique(pts["lift_stroke_m"]), np.unique(pts["jib_stroke_m"])
+    z = np.full((len(ys), len(xs)), np.nan)
+    for xv, yv, v in zip(pts["lift_stroke_m"], pts["jib_stroke_m"], values, strict=True):
+        i, j = np.searchsorted(ys, yv), np.searchsorted(xs, xv)
+        z[i, j] = v if np.isnan(z[i, j]) else max(z[i, j], v)  # worst over the extension strokes
+    im = ax.imshow(z, origin="lower", cmap="viridis", vmin=0, vmax=vmax, aspect="auto")
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            if np.isfinite(z[i, j]):
+                ax.text(j, i, f"{z[i, j]:.1f}", ha="center", va="center", fontsize=7,
+                        color="w" if z[i, j] < 0.6 * vmax else "k")
+    ax.set_xticks(range(len(xs)), [f"{x:.3g}" for x in xs], fontsize=7)
+    ax.set_yticks(range(len(ys)), [f"{y:.3g}" for y in ys] if y_labels else [], fontsize=7)
+    return im
+
+
+def plot_heatmaps(r: TuneResult, names: list[str], path: Path) -> None:
+    """Per-point 95th-percentile residual [%] over (X, Y), one row per candidate, one column per tip mass."""
+    plt = pyplot()
+    pts = r.points
+    masses = np.unique(pts["tip_mass_kg"])
+    vals = {n: per_point_p95_pct(r, n) for n in names}
+    vmax = max(2.0 * r.limit_pct, max(float(np.nanmax(v)) for v in vals.values()))
+    vmax = min(vmax, 4.0 * r.limit_pct)
+    fig, axes = plt.subplots(len(names), len(masses), figsize=(2.6 * len(masses) + 1, 2.6 * len(names) + 0.6),
+                             squeeze=False)
+    im = None
+    label = {c.name: c.label for c in r.candidates}
+    for a, n in enumerate(names):
+        for b, m in enumerate(masses):
+            sel = (pts["tip_mass_kg"] == m).to_numpy()
+            im = _grid_panel(axes[a, b], pts[sel], vals[n][sel], vmax, y_labels=b == 0)
+            axes[a, b].set_title(f"{label[n]}, m = {m:g} kg", fontsize=8)
+            if b == 0:
+                axes[a, b].set_ylabel("jib stroke Y [m]", fontsize=8)
+            if a == len(names) - 1:
+                axes[a, b].set_xlabel("lift stroke X [m]", fontsize=8)
+    fig.colorbar(im, ax=axes, shrink=0.8, label="residual vibration, p95 over map error [%]")
+    fig.suptitle(f"residual vibration over the workspace (limit {r.limit_pct:g} %; worst over s_E)", fontsize=10)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _failures(r: TuneResult) -> list[dict]:
+    out = []
+    for c in r.candidates:
+        p95 = per_point_p95_pct(r, c.name)
+        bad = p95 > r.limit_pct
+        pts = r.points[bad]
+        where = ""
+        if bad.any():
+            by_m = pts.groupby("tip_mass_kg").size()
+            where = ", ".join(f"{n} at {m:g} kg" for m, n in by_m.items())
+        worst = int(np.argmax(p95))
+        out.append({"candidate": c.name, "label": c.label, "failing_points": int(bad.sum()), "where": where,
+                    "worst_point": {k: float(r.points.iloc[worst][k]) for k in
+                                    ("lift_stroke_m", "jib_stroke_m", "extension_m", "tip_mass_kg", "f1_hz",
+                                     "f_map_hz")} | {"p95_pct": float(p95[worst])}})
+    return out
+
+
+def tune_json(r: TuneResult, meta: dict) -> dict:
+    """The tune result as a JSON-ready dict."""
+    return to_jsonable({**meta, "limit_pct": r.limit_pct, "design_zeta": r.design_zeta,
+                        "error_model": r.error_model.describe(), "recommendation": r.recommendation,
+                        "table": r.table.to_dict(orient="records"), "failures": _failures(r),
+                        "f1_range_hz": [float(r.points["f_map_hz"].min()), float(r.points["f_map_hz"].max())],
+                        "points": int(len(r.points)), "error_samples_per_point": int(r.residual.shape[2])})
+
+
+def _md_table(table: pd.DataFrame) -> str:
+    head = "| " + " | ".join(h for _k, h in TABLE_COLUMNS) + " |"
+    sep = "|" + "|".join("---" if k == "label" else "---:" for k, _h in TABLE_COLUMNS) + "|"
+    rows = []
+    for rec in table.to_dict(orient="records"):
+        cells = []
+        for k, _h in TABLE_COLUMNS:
+            v = rec[k]
+            cells.append(v if isinstance(v, str) else (f"{v}/{rec['points']}" if k == "failing_points" else f"{v:.3g}"))
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join([head, sep, *rows])
+
+
+def write_tune_report(r: TuneResult, out_dir: Path, meta: dict) -> dict:
+    """Write report.md, tune.json, residual_curves.png and heatmaps.png to ``out_dir``; returns the JSON dict."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rec = r.recommendation["candidate"]
+    names = [rec] + (["lp25"] if rec != "lp25" and "lp25" in [c.name for c in r.candidates] else [])
+    f_mid = float(np.median(r.points["f1_hz"]))
+    z_mid = float(np.median(r.points["zeta"]))
+    plot_residual_curves(r.candidates, out_dir / "residual_curves.png", f_mid, z_mid, r.design_zeta, r.limit_pct)
+    plot_heatmaps(r, names, out_dir / "heatmaps.png")
+    doc = tune_json(r, {**meta, "plots": ["residual_curves.png", "heatmaps.png"]})
+    fails = "\n".join(f"- **{f['label']}**: fails at {f['failing_points']} of {len(r.points)} points"
+                      + (f" ({f['where']})" if f["where"] else "") for f in doc["failures"])
+    text = f"""# Command-filter tuning: {meta.get('crane', '')}
+
+Coefficients `{meta.get('coeffs', '')}`, eigendata `{meta.get('eigendata', '')}` ({len(r.points)} operating points,
+f1 {doc['f1_range_hz'][0]:.3g} .. {doc['f1_range_hz'][1]:.3g} Hz from the map).
+
+Map error: {r.error_model.describe()}. Shapers designed for damping ratio {r.design_zeta:.4g} (the median of the
+mode's); each point's own damping ratio rings. Residual vibration: |G(p)| at the mode's pole, as % of an
+unfiltered step (see `freqmap.tune.candidates`); delay: mean delay of the step response; smoothing: its 5-95 %
+transition time. Ramps are scored for a full-scale step (their best case).
+
+## Recommendation
+
+**{r.recommendation['label']}**. {r.recommendation['reason']}.
+
+Rule: {r.recommendation['rule']}.
+
+## Candidates
+
+{_md_table(r.table)}
+
+p95 and worst: over every (operating point, map-error sample), {r.residual.shape[2]} samples per point.
+A candidate fails at a point when the 95th percentile over that point's map error exceeds {r.limit_pct:g} %.
+
+## Where each candidate fails
+
+{fails}
+
+## Plots
+
+- `residual_curves.png`: residual vs map error at f1 = {f_mid:.3g} Hz, mode damping {z_mid:.3g}.
+- `heatmaps.png`: per-point p95 residual over (X, Y) per tip mass for {', '.join(names)}.
+"""
+    atomic_write_text(out_dir / "report.md", text)
+    atomic_write_text(out_dir / "tune.json", json.dumps(doc, indent=2) + "\n")
+    return doc
