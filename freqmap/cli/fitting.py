@@ -11,10 +11,11 @@ import typer
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record, print_table
 from freqmap.errors import UnknownNameError, ValidationError
-from freqmap.fit import coeffs_from_fit, export_c_header, load_coeffs, save_coeffs, sha256_file
+from freqmap.fit import coeffs_from_fit, export_c_header, load_coeffs, save_coeffs, sha256_file, validity_rule
 from freqmap.fit import surface as F
 from freqmap.fit.lookup_table import DEFAULT_POINTS_PER_AXIS, lookup_table, table_csv, write_mat
 from freqmap.runtime import FrequencyMap
+from freqmap.variants import available_cranes, load_crane
 
 __all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
 
@@ -64,9 +65,6 @@ def _print_fit(d: dict, out: Path | None) -> None:
 
 def _variant_ranges(variant, crane, table, jib_range, ext_range):
     """Fill the extension ranges not given with the validity rule `freqmap run` uses (freqmap.fit.validity_rule)."""
-    from freqmap.fit import validity_rule
-    from freqmap.variants import available_cranes, load_crane
-
     if variant is None:
         names = [crane] if crane else sorted(set(table["crane"])) if "crane" in table else []
         if len(names) == 1 and names[0] in available_cranes():

@@ -9,6 +9,7 @@ import numpy as np
 import typer
 
 from freqmap.cli._common import JSON_HELP, emit, print_table
+from freqmap.report import check_plot_path
 
 __all__ = ["register"]
 
@@ -64,6 +65,8 @@ def register(app: typer.Typer) -> None:
         from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
         from freqmap.variants import load_crane, require_in_workspace
 
+        if plot is not None:
+            check_plot_path(plot)  # before the model is built, not after
         c = load_crane(crane)
         m = c.tip.gripper_rotator_mass_kg if mass is None else mass
         require_in_workspace(c, lift_stroke, jib_stroke, extension, m)

@@ -8,6 +8,9 @@ from typing import Annotated
 import typer
 
 from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.errors import ValidationError
+from freqmap.pipeline import load_spec, run_pipeline
+from freqmap.sweep import EVALUATORS, run_sweep
 
 __all__ = ["register", "run_cmd", "sweep_cmd"]
 
@@ -24,10 +27,6 @@ JsonOpt = JsonFlag
 
 
 def _load(spec: Path, evaluator: str | None):
-    from freqmap.errors import ValidationError
-    from freqmap.pipeline import load_spec
-    from freqmap.sweep import EVALUATORS
-
     s = load_spec(spec)
     if evaluator is not None:
         if evaluator not in EVALUATORS and ":" not in evaluator:
@@ -57,8 +56,6 @@ def sweep_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fa
               dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
               no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
     """Run only the sweep of a pipeline spec: <out>/eigendata.parquet."""
-    from freqmap.sweep import run_sweep
-
     s = _load(spec, evaluator)
     r = run_sweep(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
                   progress=not (no_progress or as_json))
@@ -69,8 +66,6 @@ def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fals
             dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
             no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
     """Sweep -> fit -> eigendata.parquet, coeffs.json, coeffs.h and report.md with plots."""
-    from freqmap.pipeline import run_pipeline
-
     s = _load(spec, evaluator)
     r = run_pipeline(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
                      progress=not (no_progress or as_json))
@@ -80,7 +75,7 @@ def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fals
         f = r["fit"]
         typer.echo(f"fit: {f['n_fitted']} ok rows fitted; excluded {f['n_failed']} failed, {f['n_skipped']} skipped, "
                    f"{f['n_mode_flagged_excluded']} mode-flagged; RMS {f['fit_rms_hz']:.4g} Hz, max |error| "
-                   f"{f['fit_max_abs_hz']:.4g} Hz; k_E {f['k_e_hz_per_m']:.4g} Hz/m")
+                   f"{f['fit_max_abs_hz']:.4g} Hz; k_E {f['k_e_hz_per_m']:.4g} Hz/m ({f.get('k_e_source', '')})")
         for k, v in r["files"].items():
             typer.echo(f"wrote {k}: {v}")
         typer.echo(f"total {r['total_s']:.1f} s")

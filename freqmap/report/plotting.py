@@ -6,9 +6,14 @@ render on a headless machine and in worker processes; nothing on the runtime sid
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import matplotlib
 
-__all__ = ["pyplot"]
+from freqmap.errors import ValidationError
+
+__all__ = ["PLOT_SUFFIXES", "check_plot_path", "pyplot"]
 
 
 def pyplot():
@@ -17,3 +22,29 @@ def pyplot():
     import matplotlib.pyplot as plt  # after use(): pyplot binds the backend when first imported
 
     return plt
+
+
+#: File types the plots of freqmap write (Agg back end), checked before the work that makes the plot starts.
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def check_plot_path(path: str | Path, option: str = "--plot") -> Path:
+    """Refuse a plot path before the work starts: an unsupported file type, a missing or unwritable folder.
+
+    Raises
+    ------
+    ValidationError
+        Naming the option, the path and what is allowed.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in PLOT_SUFFIXES:
+        raise ValidationError(f"{option} {path}: file type {path.suffix or '(none)'!r} is not supported; use one of "
+                              f"{', '.join(PLOT_SUFFIXES)}")
+    folder = path.parent
+    if path.is_dir():
+        raise ValidationError(f"{option} {path}: is a folder, expected a file name")
+    if not folder.is_dir():
+        raise ValidationError(f"{option} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValidationError(f"{option} {path}: folder {folder} is not writable")
+    return path
