@@ -90,8 +90,9 @@ def read_log(path: Path, on_bad_sample: str = "refuse"):
         if bad.any() and (c == "time_s" or on_bad_sample == "refuse"):
             i = int(np.argmax(bad))
             hint = "" if c == "time_s" else " (--on-bad-sample hold holds the last output for such rows)"
-            raise ValidationError(f"{path}: column '{c}' row {i + 2} = {df[c].iloc[i]!r}: expected a finite "
-                                  f"number{hint}")
+            v = df[c].iloc[i]
+            v = v.item() if isinstance(v, np.generic) else v  # nan, not np.float64(nan)
+            raise ValidationError(f"{path}: column '{c}' row {i + 2} = {v!r}: expected a finite number{hint}")
         df[c] = col
     t = df["time_s"].to_numpy()
     if len(t) < 2:
@@ -147,7 +148,7 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
         o = ctl.step(jl[i], jj[i], x[i], y[i], s[i], pa[i], pb[i], None if mk is None else mk[i])
         if o.bad_sample and on_bad_sample == "refuse":
             lo, hi = ctl.allowed_range(o.bad_field)
-            v = df[o.bad_field].iloc[i] if o.bad_field in df.columns else None
+            v = df[o.bad_field].iloc[i].item() if o.bad_field in df.columns else None
             raise ValidationError(
                 f"{log}: row {i + 2}, column '{o.bad_field}' = {v!r}: not a plausible reading (allowed a finite number "
                 f"in [{lo:.6g}, {hi:.6g}]); --on-bad-sample hold holds the last output for such rows and flags them")

@@ -1,0 +1,102 @@
+"""`freqmap filter` refusals and bad-sample modes (issue 13: items 3, 4, sample time, slow logs, crane check)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from freqmap.paths import DATA_DIR, REFERENCE_DIR
+
+FREQMAP = Path(sys.executable).parent / "freqmap"
+LOG = DATA_DIR / "examples" / "tj71f72_step_log.csv"
+
+
+@pytest.fixture(scope="module")
+def coeffs(tmp_path_factory) -> Path:
+    p = tmp_path_factory.mktemp("c") / "tj71f72.json"
+    r = subprocess.run([str(FREQMAP), "fit", str(REFERENCE_DIR / "thesis_appendix_a.csv"), "--crane", "tj71f72",
+                        "-o", str(p)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return p
+
+
+def _run(*args):
+    return subprocess.run([str(FREQMAP), "filter", *map(str, args)], capture_output=True, text=True)
+
+
+def _one_line_error(r, *parts):
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert r.stderr.startswith("error: ") and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    for p in parts:
+        assert p in r.stderr, r.stderr
+
+
+def test_a_stroke_glitch_in_a_pressure_log_names_row_and_column(coeffs, tmp_path):
+    df = pd.read_csv(LOG)
+    df.loc[1200, "lift_stroke_m"] = 5.0  # finite, but no TJ71F72 lift cylinder can be there
+    log = tmp_path / "glitch.csv"
+    df.to_csv(log, index=False)
+    _one_line_error(_run(coeffs, log, "-o", tmp_path / "o.csv"), "row 1202, column 'lift_stroke_m' = 5.0",
+                    "--on-bad-sample hold")
+    assert not (tmp_path / "o.csv").exists()
+    df.loc[1700, "lift_pressure_a_pa"] = np.nan
+    df.to_csv(log, index=False)
+    _one_line_error(_run(coeffs, log, "-o", tmp_path / "o.csv"), "column 'lift_pressure_a_pa' row 1702 = nan")
+    r = _run(coeffs, log, "-o", tmp_path / "o.csv", "--on-bad-sample", "hold", "--json")
+    assert r.returncode == 0, r.stderr
+    out = pd.read_csv(tmp_path / "o.csv")
+    assert list(np.flatnonzero(out["bad_sample"])) == [1200, 1700] and json.loads(r.stdout)["bad_sample_samples"] == 2
+    for i in (1200, 1700):  # held: the previous sample's output
+        assert out.loc[i, "lift_valve_v"] == out.loc[i - 1, "lift_valve_v"]
+    assert np.all(np.isfinite(out[["lift_valve_v", "f1_hz", "tip_mass_estimate_kg"]].to_numpy()))
+    clean = _run(coeffs, LOG, "-o", tmp_path / "c.csv")
+    assert clean.returncode == 0
+    ref = pd.read_csv(tmp_path / "c.csv")
+    assert out["f1_hz"].iloc[-1] == pytest.approx(ref["f1_hz"].iloc[-1], rel=1e-3)  # recovered
+
+
+@pytest.mark.parametrize("mass", [-300.0, 5000.0])
+def test_tip_mass_outside_the_box_flags_every_sample(coeffs, tmp_path, mass):
+    t = np.arange(500) * 0.01
+    log = tmp_path / "m.csv"
+    pd.DataFrame({"time_s": t, "joystick_lift_v": 1.0, "lift_stroke_m": 0.33, "jib_stroke_m": 0.323,
+                  "tip_mass_kg": mass}).to_csv(log, index=False)
+    r = _run(coeffs, log, "-o", tmp_path / "o.csv", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["clamped_samples"] == 500
+
+
+@pytest.mark.parametrize("h, with_mass, ok", [(1e-9, True, False), (0.025, True, True), (0.025, False, False),
+                                             (0.1, True, False)])
+def test_sample_time_rules(coeffs, tmp_path, h, with_mass, ok):
+    n = 200
+    cols = {"time_s": np.arange(n) * h, "joystick_lift_v": 1.0, "lift_stroke_m": 0.33, "jib_stroke_m": 0.323}
+    cols |= {"tip_mass_kg": 300.0} if with_mass else {"lift_pressure_a_pa": 7e6, "lift_pressure_b_pa": 1e6}
+    log = tmp_path / "h.csv"
+    pd.DataFrame(cols).to_csv(log, index=False, float_format="%.17g")
+    r = _run(coeffs, log, "-o", tmp_path / "o.csv")
+    if ok:
+        assert r.returncode == 0, r.stderr
+    elif h == 0.025:
+        _one_line_error(r, "too slow for the payload estimate", "62.8 Hz", "tip_mass_kg column")
+    else:
+        _one_line_error(r, "outside the allowed range [0.0001, 0.05] s")
+
+
+def test_map_of_another_crane_is_refused(coeffs, tmp_path):
+    _one_line_error(_run(coeffs, LOG, "-o", tmp_path / "o.csv", "--crane", "patu655"),
+                    "is for crane 'tj71f72', not 'patu655'", "--allow-crane-mismatch")
+    r = _run(coeffs, LOG, "-o", tmp_path / "o.csv", "--crane", "tj71f72-calibrated")
+    assert r.returncode == 0, r.stderr
+
+
+def test_outputs_checked_before_the_run(coeffs, tmp_path):
+    _one_line_error(_run(coeffs, LOG, "-o", tmp_path / "o.csv", "--plot", tmp_path / "x.xyz"), "file type '.xyz'")
+    _one_line_error(_run(coeffs, LOG, "-o", tmp_path / "missing" / "o.csv"), "does not exist")
+    _one_line_error(_run(coeffs, LOG, "-o", tmp_path / "o.csv", "--on-bad-sample", "skip"), "--on-bad-sample")
