@@ -10,7 +10,8 @@ bounds are the figures' stated ``plausible`` ranges. Modules, in the order a cal
 - :mod:`~freqmap.calibration.least_squares`: the objective, :func:`calibrate`, the covariance;
 - :mod:`~freqmap.calibration.validation`: trapped-chamber options, held-out masses, a variant vs. the reference;
 - :mod:`~freqmap.calibration.variant_writer`: the calibrated variant file;
-- :mod:`~freqmap.calibration.report`: markdown, plots and JSON.
+- :mod:`~freqmap.calibration.report`: markdown, plots and JSON;
+- :mod:`~freqmap.calibration.progress`: progress lines on stderr.
 """
 
 from freqmap.calibration.evaluate import (
@@ -35,6 +36,7 @@ from freqmap.calibration.least_squares import (
     CalibrationResult,
     calibrate,
     covariance,
+    loss_cost,
     residual_stats,
 )
 from freqmap.calibration.parameters import (
@@ -47,6 +49,7 @@ from freqmap.calibration.parameters import (
     parameter_bounds,
     resolve_parameters,
 )
+from freqmap.calibration.progress import DEFAULT_INTERVAL_S, CalibrationProgress
 from freqmap.calibration.reference import (
     REFERENCE_CSV,
     REFERENCE_NAME,
@@ -72,7 +75,9 @@ from freqmap.calibration.variant_writer import (
 
 __all__ = [
     "CORRELATION_WARN",
+    "CalibrationProgress",
     "CalibrationResult",
+    "DEFAULT_INTERVAL_S",
     "DEFAULT_CHUNK_POINTS",
     "DEFAULT_F_SCALE_HZ",
     "DEFAULT_LOSS",
@@ -99,6 +104,7 @@ __all__ = [
     "covariance",
     "holdout_validation",
     "load_reference",
+    "loss_cost",
     "make_calibration_evaluator",
     "mass_trend_outliers",
     "parameter_bounds",

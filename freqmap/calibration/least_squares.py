@@ -48,6 +48,7 @@ from freqmap.calibration.glitches import mass_trend_outliers, residual_outliers
 from freqmap.calibration.parameters import Parameter, apply_overrides, parameter_bounds, resolve_parameters
 from freqmap.calibration.reference import REFERENCE_NAME, load_reference, reference_name_for
 from freqmap.errors import FreqmapError, ValidationError
+from freqmap.model import Fidelity
 from freqmap.variants import CraneVariant, crane_path, crane_ref, load_crane
 
 __all__ = [
@@ -55,6 +56,7 @@ __all__ = [
     "DEFAULT_F_SCALE_HZ",
     "DEFAULT_LOSS",
     "FAILED_RESIDUAL_HZ",
+    "loss_cost",
     "CalibrationResult",
     "calibrate",
     "covariance",
@@ -141,12 +143,23 @@ class CalibrationResult:
 # ================================================================================================
 # Objective
 # ================================================================================================
+def loss_cost(r: np.ndarray, loss: str, f_scale_hz: float) -> float:
+    """The cost [Hz^2] scipy.optimize.least_squares minimises: 0.5 sum f_scale^2 rho((r / f_scale)^2)."""
+    z = (np.asarray(r, float) / f_scale_hz) ** 2
+    rho = {"linear": lambda z: z, "soft_l1": lambda z: 2.0 * (np.sqrt(1.0 + z) - 1.0),
+           "huber": lambda z: np.where(z <= 1.0, z, 2.0 * np.sqrt(z) - 1.0), "cauchy": np.log1p,
+           "arctan": np.arctan}[loss](z)
+    return float(0.5 * f_scale_hz**2 * np.sum(rho))
+
+
 class _Objective:
     """Residuals [Hz] and batched forward-difference Jacobian [Hz per coordinate] in the internal coordinates."""
 
     def __init__(self, pool: PointPool, params: list[Parameter], fixed: Mapping[str, Any], f_ref: np.ndarray,
-                 fit_rows: np.ndarray, progress: Callable[[dict], None] | None) -> None:
+                 fit_rows: np.ndarray, progress: Callable[[dict], None] | None, loss: str = "linear",
+                 f_scale_hz: float = 1.0) -> None:
         self.pool, self.params, self.fixed = pool, params, dict(fixed)
+        self.loss, self.f_scale_hz = loss, float(f_scale_hz)
         self.f_ref, self.rows = f_ref, fit_rows
         self.cache: dict[bytes, dict] = {}
         self.progress = progress
@@ -181,6 +194,7 @@ class _Objective:
         self.best = min(self.best, rms)
         if self.progress is not None:
             self.progress({"nfev": self.nfev, "rms_hz": rms, "best_rms_hz": self.best,
+                           "cost": loss_cost(r, self.loss, self.f_scale_hz),
                            "values": {p.path: p.from_x(float(xi)) for p, xi in zip(self.params, x, strict=True)}})
         return r
 
@@ -326,6 +340,14 @@ class _Fit:
     n_vectors: int = 0
 
 
+def _check_fidelity(fidelity: Mapping[str, Any] | None) -> None:
+    """Refuse a bad fidelity here, not in every worker after the pool has started."""
+    try:
+        Fidelity(**dict(fidelity or {}))
+    except TypeError as exc:
+        raise ValidationError(f"calibrate: fidelity {dict(fidelity or {})!r}: {exc}") from None
+
+
 def _setup(crane: str | CraneVariant, parameters: Sequence[str] | Sequence[Parameter], reference: Any,
            reference_path: str | Path | None, reference_crane: str | None, fit_masses_kg: Sequence[float] | None,
            fixed: Mapping[str, Any] | None, bounds: Mapping[str, tuple[float, float]] | None) -> _Problem:
@@ -380,7 +402,7 @@ def _robust_stage(pb: _Problem, fit: _Fit, pool: PointPool, loss: str, f_scale_h
     """Robust-loss fit on the usable points; its residual outliers become flagged glitches."""
     suspects = mass_trend_outliers(pb.ref)
     lo, hi = parameter_bounds(pb.params)
-    obj = _Objective(pool, pb.params, pb.fixed, pb.f_ref, fit.rows, progress)
+    obj = _Objective(pool, pb.params, pb.fixed, pb.f_ref, fit.rows, progress, loss, f_scale_hz)
     sol = least_squares(obj.residual, fit.x, jac=obj.jacobian, bounds=(lo, hi), loss=loss, f_scale=f_scale_hz,
                         x_scale="jac", max_nfev=max_nfev, xtol=1e-6, ftol=1e-8, gtol=1e-8)
     fit.x, fit.nfev = sol.x, fit.nfev + obj.nfev
@@ -549,7 +571,8 @@ def calibrate(crane: str | CraneVariant, parameters: Sequence[str] | Sequence[Pa
     max_nfev : int
         Residual evaluations per optimisation stage.
     progress : callable, optional
-        Called with ``{"stage", "nfev", "rms_hz", "best_rms_hz", "values"}`` after every residual evaluation.
+        Called with ``{"stage", "nfev", "rms_hz", "best_rms_hz", "cost", "values"}`` after every residual
+        evaluation (``cost`` [Hz^2]: the stage's loss, :func:`loss_cost`).
     detect_glitches : bool
         Flag and exclude reference glitches (else every point is fitted with the plain loss).
     evaluator : str
@@ -573,9 +596,9 @@ def calibrate(crane: str | CraneVariant, parameters: Sequence[str] | Sequence[Pa
         If too few reference points are usable at the prior.
     """
     t0 = time.perf_counter()
+    _check_fidelity(fidelity)
     pb = _setup(crane, parameters, reference, reference_path, reference_crane, fit_masses_kg, fixed, bounds)
-    own_pool = pool is None
-    if pool is None:
+    if own_pool := pool is None:
         pool = PointPool(pb.crane_ref, pb.ref, workers=workers or min(2, os.cpu_count() or 1), fidelity=fidelity,
                          evaluator=evaluator)
     try:

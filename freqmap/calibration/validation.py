@@ -56,7 +56,13 @@ def compare_trapped_chambers(crane: str, parameters: Sequence[str], choices: Seq
     if bad:
         raise ValidationError(f"calibrate: trapped-chamber option(s) {bad}; allowed: {list(TRAPPED_CHOICES)}")
     fixed = dict(kw.pop("fixed", None) or {})
-    results = [calibrate(crane, parameters, fixed={**fixed, TRAPPED_PATH: c}, **kw) for c in choices]
+    progress = kw.pop("progress", None)
+
+    def tagged(c: str):  # progress lines say which option is being fitted
+        return None if progress is None else (lambda d: progress({**d, "stage": f"{c}: {d.get('stage', '')}"}))
+
+    results = [calibrate(crane, parameters, fixed={**fixed, TRAPPED_PATH: c}, progress=tagged(c), **kw)
+               for c in choices]
     common = np.ones(len(results[0].points), dtype=bool)
     for r in results:
         common &= ~r.points["flagged"].to_numpy() & ~r.points["failed"].to_numpy() & r.points["fitted_on"].to_numpy()

@@ -6,12 +6,13 @@ import time
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 
 from freqmap.cli._common import JsonFlag, emit, print_table
 from freqmap.errors import ValidationError
 
-__all__ = ["LOSSES", "calibrate_cmd", "register"]
+__all__ = ["LOSSES", "calibrate_cmd", "calibrated_target", "register"]
 
 #: robust losses of scipy.optimize.least_squares offered by --loss
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
@@ -48,47 +49,32 @@ def _trapped_choices(trapped: str, in_file: str, valid) -> list[str]:
     return choices
 
 
-class _Progress:
-    """Rich progress on stderr: stage, residual evaluations, current/best RMS, points evaluated."""
+def calibrated_target(base: str, src: Path, out_dir: Path, output: Path | None, write_variant: bool,
+                      force: bool) -> Path:
+    """Where the calibrated variant goes, checked before any work.
 
-    def __init__(self, enabled: bool, title: str) -> None:
-        self.enabled = enabled
-        self.title = title
-        self.points = 0
-        self.info = ""
-        self.prog = None
+    Default ``<out_dir>/<base>-calibrated.toml`` (rewritten by every run into that folder); ``--write-variant``:
+    next to the prior variant (e.g. ``data/cranes``, where ``freqmap`` finds it by name); ``-o PATH``: there.
+    An existing file anywhere but in ``out_dir`` is overwritten only with ``--force``.
 
-    def __enter__(self):
-        if self.enabled:
-            from rich.console import Console
-            from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
-            self.prog = Progress(SpinnerColumn(), TextColumn("{task.description}", markup=False), TimeElapsedColumn(),
-                                 console=Console(stderr=True), transient=False)
-            self.prog.__enter__()
-            self.task = self.prog.add_task(self.title, total=None)
-        return self
-
-    def __exit__(self, *exc):
-        if self.prog is not None:
-            self.prog.__exit__(*exc)
-        return False
-
-    def _show(self) -> None:
-        if self.prog is not None:
-            self.prog.update(self.task, description=f"{self.title} {self.info} | {self.points} model points")
-
-    def on_points(self, n: int) -> None:
-        self.points += n
-        self._show()
-
-    def on_step(self, d: dict) -> None:
-        self.info = f"{d['stage']}: eval {d['nfev']}, RMS {d['rms_hz']:.4f} Hz (best {d['best_rms_hz']:.4f})"
-        self._show()
-
-    def stage(self, text: str) -> None:
-        self.title = text
-        self._show()
+    Raises
+    ------
+    ValidationError
+        If ``-o`` and ``--write-variant`` are both given, the target is a folder, or it exists without ``--force``.
+    """
+    if output is not None and write_variant:
+        raise ValidationError("-o/--output and --write-variant name two targets: give one of them")
+    target = output if output is not None else (src.parent if write_variant else out_dir) / f"{base}-calibrated.toml"
+    if target.is_dir():
+        raise ValidationError(f"-o {target}: is a folder; give the calibrated variant's file name (.toml)")
+    if target.suffix != ".toml":
+        raise ValidationError(f"-o {target}: the calibrated variant must be a .toml file")
+    in_out = target.resolve().parent == out_dir.resolve()
+    if target.exists() and not in_out and not force:
+        raise ValidationError(f"{target} exists (a variant: "
+                              f"{'shipped' if write_variant else 'not in the report folder'}); add --force to "
+                              "overwrite it, or leave out --write-variant/-o to write into the report folder")
+    return target
 
 
 def calibrate_cmd(
@@ -103,22 +89,32 @@ def calibrate_cmd(
                                                       "in the figure's own unit (repeat).")] = None,
     reference: Annotated[Path | None, typer.Option("--reference", help="Reference eigendata (default thesis Appendix A).")] = None,
     reference_crane: Annotated[str | None, typer.Option("--reference-crane", help="Crane key in the reference file.")] = None,
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="Calibrated variant to write (default "
-                                                "data/cranes/<name>-calibrated.toml).")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Calibrated variant file to write (default "
+                                                "<out>/<name>-calibrated.toml, next to the report).")] = None,
+    write_variant: Annotated[bool, typer.Option("--write-variant", help="Write the calibrated variant next to the "
+                                                "prior variant file (e.g. data/cranes/<name>-calibrated.toml), "
+                                                "where freqmap finds it by name; an existing one needs --force.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing calibrated variant outside the "
+                                        "report folder (with --write-variant or -o); refused otherwise, before "
+                                        "the calibration starts.")] = False,
     no_write: Annotated[bool, typer.Option("--no-write", help="Do not write the calibrated variant.")] = False,
-    out: Annotated[Path | None, typer.Option("--out", help="Report directory (default out/calibrate/<name>).")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Report folder (default out/calibrate/<name>); the "
+                                             "calibrated variant goes there too unless --write-variant or -o.")] = None,
     workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes.")] = 2,
     loss: Annotated[str, typer.Option("--loss", help="Robust loss of the first fit (soft_l1, huber, cauchy, linear).")] = "soft_l1",
     f_scale_hz: Annotated[float, typer.Option("--f-scale-hz", help="Scale of the robust loss [Hz].")] = 0.03,
     max_nfev: Annotated[int, typer.Option("--max-nfev", min=2, help="Residual evaluations per fit stage.")] = 40,
-    no_progress: Annotated[bool, typer.Option("--no-progress", help="No progress display.")] = False,
+    no_progress: Annotated[bool, typer.Option("--no-progress", help="No progress lines on stderr (default: one "
+                                              "per iteration on a terminal, about every 10 s otherwise).")] = False,
     as_json: JsonFlag = False,
 ) -> None:
-    """Fit variant figures to reference f1 data; compare trapped-chamber options; validate on held-out masses."""
-    import numpy as np
+    """Fit variant figures to reference f1 data; compare trapped-chamber options; validate on held-out masses.
 
-    from freqmap import calibration as cal
-    from freqmap.paths import CRANES_DIR
+    Writes the report and the calibrated variant into the report folder (out/calibrate/<name>); a variant in
+    the crane folder (data/cranes) is written only with --write-variant, and overwritten only with --force.
+    Progress (iteration, cost, RMS [Hz], elapsed) goes to stderr.
+    """
+    import freqmap.calibration as cal
     from freqmap.variants import TRAPPED_CHOICES, crane_path, load_crane
 
     t0 = time.perf_counter()
@@ -134,31 +130,16 @@ def calibrate_cmd(
     masses = sorted(set(float(m) for m in ref["tip_mass_kg"]))
     hold = [float(m) for m in (holdout_mass or [masses[len(masses) // 2]])]
     out_dir = out or Path("out") / "calibrate" / base
-    target = output or (CRANES_DIR / f"{base}-calibrated.toml")
+    target = None if no_write else calibrated_target(base, src, out_dir, output, write_variant, force)
 
-    pr = _Progress(not (no_progress or as_json), f"{variant.name}")
+    pr = cal.CalibrationProgress(f"calibrate {variant.name}", enabled=not no_progress)
     label = cal.REFERENCE_NAME if reference is None else str(reference)
     kw = dict(reference=ref, reference_crane=ref_key, reference_label=label, bounds=bnds, loss=loss, f_scale_hz=f_scale_hz,
               max_nfev=max_nfev, progress=pr.on_step)
     with pr, cal.PointPool(str(src), ref, workers=workers, on_points=pr.on_points) as pool:
-        pr.stage(f"{variant.name}: prior")
-        prior_f = pool.evaluate([{}])[0]["f1_hz"]
-        prior_r = prior_f - ref["f1_hz"].to_numpy()
-        prior_metrics = cal.residual_stats(prior_r)
-        prior_metrics["n_failed"] = int((~np.isfinite(prior_r)).sum())
-        if len(choices) > 1:
-            pr.stage(f"{variant.name}: trapped chambers {choices}")
-            best, table, _all = cal.compare_trapped_chambers(str(src), param, choices=choices, pool=pool, **kw)
-        else:
-            pr.stage(f"{variant.name}: trapped chambers {choices[0]}")
-            best = cal.calibrate(str(src), param, fixed={cal.TRAPPED_PATH: choices[0]}, pool=pool, **kw)
-            table = None
-        pr.stage(f"{variant.name}: held-out masses {hold} kg")
-        flags = best.points["flagged"].to_numpy()
-        ho = cal.holdout_validation(str(src), param, hold, fixed=dict(best.fixed_overrides), pool=pool,
-                                    x0=best.fitted, known_flags=flags, **kw)
+        prior_f, prior_metrics, best, table, ho = _run_fits(cal, pr, pool, str(src), param, ref, choices, hold, kw)
     written = None
-    if not no_write:
+    if target is not None:
         written = str(cal.write_calibrated_variant(best, target, table, ho))
     files = cal.write_report(out_dir, best, table, ho, prior=prior_f, prior_metrics=prior_metrics,
                              variant_path=written)
@@ -171,6 +152,27 @@ def calibrate_cmd(
     emit(doc, as_json, lambda: _print_calibration(variant.name, prior_metrics, best, table, ho,
                                                   best.fixed_overrides.get(cal.TRAPPED_PATH), written, files,
                                                   doc["total_s"]))
+
+
+def _run_fits(cal, pr, pool, src: str, param: list[str], ref, choices: list[str], hold: list[float], kw: dict):
+    """Prior, the calibration per trapped-chamber option (the best kept), the held-out check."""
+    pr.stage("[prior]")
+    prior_f = pool.evaluate([{}])[0]["f1_hz"]
+    prior_r = prior_f - ref["f1_hz"].to_numpy()
+    prior_metrics = cal.residual_stats(prior_r)
+    prior_metrics["n_failed"] = int((~np.isfinite(prior_r)).sum())
+    if len(choices) > 1:
+        pr.stage(f"[trapped chambers {', '.join(choices)}]")
+        best, table, _all = cal.compare_trapped_chambers(src, param, choices=choices, pool=pool, **kw)
+    else:
+        pr.stage(f"[trapped chambers {choices[0]}]")
+        best = cal.calibrate(src, param, fixed={cal.TRAPPED_PATH: choices[0]}, pool=pool, **kw)
+        table = None
+    pr.stage(f"[held-out masses {hold} kg]")
+    flags = best.points["flagged"].to_numpy()
+    ho = cal.holdout_validation(src, param, hold, fixed=dict(best.fixed_overrides), pool=pool,
+                                x0=best.fitted, known_flags=flags, **kw)
+    return prior_f, prior_metrics, best, table, ho
 
 
 def _print_calibration(variant_name: str, prior_metrics: dict, best, table, ho, trapped_chambers,
