@@ -83,3 +83,23 @@ def test_identify_log_measures_the_map_error(tmp_path):
         assert s["f_hz"] == pytest.approx(ft, rel=3e-3)
         assert s["relative_error"] == pytest.approx(e, abs=4e-3)
         assert s["zeta"] == pytest.approx(0.02, rel=0.1)
+
+
+def test_tune_with_a_log_uses_the_measured_error(tmp_path):
+    """`freqmap tune --log`: the relative errors measured at the stops replace the model-based error."""
+    from freqmap.paths import REFERENCE_DIR
+    from freqmap.tune.run import TuneInputs, run_tune
+
+    fmap = FrequencyMap.load(COEFFS)
+    crane = load_crane("patu655")
+    poses = [(0.1, 0.05, 0.0), (0.2, 0.1, 200.0), (0.3, 0.15, 400.0)]
+    true_rel = [0.05, -0.03, 0.10]
+    f_true = [fmap.lowest_frequency_hz(x, y, m) / (1 + e) for (x, y, m), e in zip(poses, true_rel, strict=True)]
+    log = tmp_path / "log.csv"
+    _synthetic_log(log, fmap, poses, f_true)
+    inputs = TuneInputs(COEFFS, fmap, crane, REFERENCE_DIR / "thesis_appendix_a.csv", tmp_path / "tune")
+    doc = run_tune(inputs, ["zvd", "lp25"], log=log, mode_zeta=0.0, design_zeta=0.0)
+    assert doc["error_samples_per_point"] == 3 and "measured in a log (3 stops)" in doc["error_model"]
+    zvd = next(r for r in doc["table"] if r["candidate"] == "zvd")
+    # undamped ZVD at f_design = f (1 + e): V = cos^2(pi / 2 / (1 + e)), worst at e = +10 %
+    assert zvd["worst_pct"] == pytest.approx(100 * math.cos(math.pi / 2 / 1.10) ** 2, abs=0.3)
