@@ -36,6 +36,9 @@ from freqmap.model.modes import lowest_eigenpairs, modal_analysis
 from freqmap.model.parameters import Fidelity, OperatingPoint
 from freqmap.model.quiet import quiet_exudyn
 from freqmap.model.reference_models import CantileverModel, CylinderArmModel
+from freqmap.model.slew import slew_stiffness_n_m_rad
+from freqmap.model.spatial import SpatialCraneModel, build_model
+from freqmap.model.spatial_modes import SpatialLinearizationResult, linearize_3d, linearize_spatial
 from freqmap.model.statics import StaticInfo, solve_static
 
 __all__ = [
@@ -46,17 +49,23 @@ __all__ = [
     "Fidelity",
     "LinearizationResult",
     "OperatingPoint",
+    "SpatialCraneModel",
+    "SpatialLinearizationResult",
     "StaticInfo",
     "StructuralModel",
+    "build_model",
     "TimeIntegration",
     "chamber_pressures_pa",
     "hydraulic_stiffness_n_m",
     "linearize",
+    "linearize_3d",
     "linearize_model",
+    "linearize_spatial",
     "lowest_eigenpairs",
     "modal_analysis",
     "quiet_exudyn",
     "single_thread_blas",
+    "slew_stiffness_n_m_rad",
     "solve_static",
 ]
 

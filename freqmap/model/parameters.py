@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from freqmap._checks import check_range
 from freqmap.errors import ValidationError
 
-__all__ = ["ELEMENTS_RANGE", "FIDELITY_RANGES", "GRAVITY_M_S2", "Fidelity", "OperatingPoint"]
+__all__ = ["DIMENSIONS", "ELEMENTS_RANGE", "FIDELITY_RANGES", "GRAVITY_M_S2", "Fidelity", "OperatingPoint"]
 
 GRAVITY_M_S2 = 9.81
 
@@ -38,6 +38,10 @@ class Fidelity:
         Newton still converges at 1e-2 N with).
     gravity_m_s2 : float
         Gravity [m/s^2].
+    dimension : str
+        ``"planar"`` (:class:`freqmap.model.CraneModel`, the luffing plane) or ``"3d"``
+        (:class:`freqmap.model.SpatialCraneModel`: also the lateral/slew modes; :func:`freqmap.model.build_model`
+        picks the class).
 
     Raises
     ------
@@ -53,8 +57,11 @@ class Fidelity:
     contact_stiffness_n_m: float = 1.0e10
     boom_stiffness_factor: float = 1.0
     gravity_m_s2: float = GRAVITY_M_S2
+    dimension: str = "planar"
 
     def __post_init__(self) -> None:
+        if self.dimension not in DIMENSIONS:
+            raise ValidationError(f"Fidelity.dimension = {self.dimension!r}: allowed values are {list(DIMENSIONS)}")
         for name in ("elements_per_boom", "elements_pillar"):
             v = getattr(self, name)
             lo, hi = ELEMENTS_RANGE
@@ -68,6 +75,8 @@ class Fidelity:
             check_range(f"Fidelity.{name}", getattr(self, name), lo, hi, unit, why)
 
 
+#: Model dimensions: the planar luffing-plane model or the 3D model with slewing and lateral modes.
+DIMENSIONS = ("planar", "3d")
 #: Allowed elements per boom (and per pillar). f1 is converged long before 32: with nodes at every attachment
 #: point TJ71F72 at X 0.33 m, Y 0.323 m, s_E 0.8 m, 800 kg gives 1.56631 Hz at 8 elements and 1.56620 Hz at
 #: 32 (7e-5); each element adds 4 coordinates per boom and the dense eigen solve grows with their cube: 570
