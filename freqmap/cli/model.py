@@ -9,6 +9,7 @@ import numpy as np
 import typer
 
 from freqmap.cli._common import JSON_HELP, emit, print_table
+from freqmap.cli._spatial import check_model_choice, linearize_3d_command
 from freqmap.report import check_plot_path
 
 __all__ = ["register"]
@@ -60,11 +61,19 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
         plot: Annotated[Path | None, typer.Option("--plot", help="Write the static pose and the f1 mode shape "
                                                   "(PNG file).")] = None,
+        model_dim: str = typer.Option("planar", "--model", help="'planar' (luffing plane) or '3d' (also the "
+                                      "lateral/slew modes: f_vertical_hz, f_lateral_hz, f1_hz the lower)."),
+        slew_angle: float = typer.Option(0.0, "--slew-angle", help="Slew angle [deg] of the 3D model (0 = mid "
+                                         "stroke of the slew cylinders)."),
     ) -> None:
         """Static equilibrium and eigenfrequencies [Hz] of CRANE at one operating point."""
         from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
         from freqmap.variants import load_crane, require_in_workspace
 
+        check_model_choice(model_dim, slew_angle, plot)
+        if model_dim == "3d":
+            return linearize_3d_command(crane, lift_stroke, jib_stroke, extension, mass, modes, elements,
+                                        slew_angle, as_json)
         if plot is not None:
             check_plot_path(plot)  # before the model is built, not after
         c = load_crane(crane)
