@@ -39,6 +39,8 @@ def model_cmd(
     n_points: Annotated[int, typer.Option("--n-points", min=1, help="Operating points per pass.")] = 30,
     # = linearize.BENCH_REPEATS, not imported at module level: the CLI must start without loading Exudyn
     repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes over the points.")] = 5,
+    model_dim: Annotated[str, typer.Option("--model", help="'planar' or '3d' (the 3D model: build + static + "
+                                           "tangent + both families).")] = "planar",
     as_json: JsonFlag = False,
 ) -> None:
     """Per variant: ms per operating point (re-pose + static + eigen) on one core, DOF, ratio to bare eigh.
@@ -49,6 +51,8 @@ def model_cmd(
     from freqmap.bench.model import bench_model
     from freqmap.variants import available_cranes
 
+    if model_dim != "planar":
+        return _bench_model_3d(crane or available_cranes(), n_points, repeats, model_dim, as_json)
     rows = bench_model(crane or available_cranes(), n_points=n_points, repeats=repeats)
     emit({"model": rows}, as_json, lambda: print_table(
         f"model benchmark: best and median of {repeats} passes, ratio to the bare eigh: median "
@@ -58,53 +62,105 @@ def model_cmd(
          for r in rows]))
 
 
+def _bench_model_3d(cranes: list[str], n_points: int, repeats: int, model_dim: str, as_json: bool) -> None:
+    """``bench model --model 3d`` (freqmap.bench.model_3d)."""
+    from freqmap.bench.model_3d import bench_model_3d
+    from freqmap.errors import ValidationError
+
+    if model_dim != "3d":
+        raise ValidationError(f"--model {model_dim!r}: allowed values are ['planar', '3d']")
+    rows = bench_model_3d(cranes, n_points=n_points, repeats=repeats)
+    emit({"model_3d": rows}, as_json, lambda: print_table(
+        f"3D model benchmark: best and median of {repeats} passes, ratio to the bare eigh of the full reduced "
+        "matrices: median", ["crane", "ms/point", "median", "DOF", "eigh ms", "ratio", "static ms", "tangent ms",
+                             "block eigh ms"],
+        [(r["crane"], r["ms_per_point"], r["ms_per_point_median"], r["dof"], r["eigh_ms"], r["ratio"],
+          r["static_ms"], r["tangent_ms"], r["block_eigh_ms"]) for r in rows]))
+
+
 @bench_app.command("sweep")
 def sweep_cmd(
     crane: Annotated[str, typer.Option("--crane", help="Variant to sweep.")] = "tj71f72",
     n_points: Annotated[int, typer.Option("--n-points", min=8, help="About this many grid points (a square "
-                                          "X x Y grid at 4 tip masses).")] = 400,
+                                          "X x Y grid at 4 tip masses and --extensions extensions).")] = 400,
     evaluator: Annotated[str, typer.Option("--evaluator", help="Evaluator: exudyn, analytic or "
                                            "package.module:factory.")] = "exudyn",
     chunk_points: Annotated[int, typer.Option("--chunk-points", min=1, help="Grid points per chunk.")] = 16,
     undamped: Annotated[bool, typer.Option("--undamped", help="Exudyn evaluator without damping "
                                            "ratios.")] = False,
+    workers: Annotated[list[int] | None, typer.Option("--workers", min=1, help="Worker counts to time "
+                                                      "(repeat); default: 1 and all cores.")] = None,
+    extensions: Annotated[int | None, typer.Option("--extensions", min=1, help="Extensions from 0 to the "
+                                                   "largest (crane with an extension); default 4.")] = None,
+    bare_points: Annotated[int, typer.Option("--bare-points", min=0, help="Points of the bare evaluator and "
+                                             "model-path loops (0: skip them).")] = 200,
+    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes of the bare loops.")] = 3,
+    rss_points: Annotated[int, typer.Option("--rss-points", min=0, help="Points of the resident-memory slice "
+                                            "(RSS after 200, 500 and this many; 0: skip).")] = 1000,
+    reference: Annotated[bool, typer.Option("--reference/--no-reference", help="Run the two-process CPU "
+                                            "reference before and after the sweeps.")] = True,
     as_json: JsonFlag = False,
 ) -> None:
-    """Points/s with 1 worker and with all cores; engine overhead against the bare evaluator.
+    """Points/s per worker count, parallel speed-up against the machine's own two-process reference, engine
+    overhead against the bare evaluator, the evaluator against the model path on the same points, and the
+    evaluator's resident memory over a slice, extrapolated to 100,000 points.
 
     The bare figure is the same evaluator on the same points in a plain loop (no chunks, resets, workspace
-    checks, processes, files); for the exudyn evaluator the model benchmark's undamped f1 path
-    (``bench model``) is shown next to it, the difference being the evaluator's damping ratios and extra modes.
+    checks, processes, files); for the exudyn evaluator each pass is followed by the model path on the same
+    points with the same number of solved modes, without and with damping ratios.
     """
-    from freqmap.bench.sweep import bench_evaluator, bench_sweep
+    from freqmap.bench.sweep import REFERENCE_ITERATIONS, bench_evaluator, bench_rss, bench_sweep
 
     fidelity = {"damped": False} if (undamped and evaluator == "exudyn") else {}
     ncpu = os.cpu_count() or 1
     # the bare loop first: the process-wide one-off imports (scipy, Exudyn, pyarrow) are then charged to
     # neither figure; the sweeps still build their evaluators and (with >1 worker) start their processes
-    bare = bench_evaluator(crane=crane, n_points=n_points, evaluator=evaluator, fidelity=fidelity)
-    res = bench_sweep(crane=crane, n_points=n_points, workers=sorted({1, ncpu}), evaluator=evaluator,
-                      chunk_points=chunk_points, fidelity=fidelity)
-    runs = {r["workers"]: r for r in res["runs"]}
-    one = runs[1]["points_per_s"]
-    res["scaling"] = runs[ncpu]["points_per_s"] / one if ncpu in runs and one else float("nan")
-    res["bare_ms_per_point"] = bare["ms_per_point"]
-    res["engine_overhead"] = (1e3 / one) / bare["ms_per_point"] - 1.0
-    extra = []
-    if evaluator == "exudyn":
-        from freqmap.bench.model import bench_model
+    bare = bench_evaluator(crane=crane, n_points=n_points, evaluator=evaluator, fidelity=fidelity,
+                           max_points=bare_points, repeats=repeats, n_extensions=extensions) if bare_points else None
+    res = bench_sweep(crane=crane, n_points=n_points, workers=sorted(set(workers or (1, ncpu))),
+                      evaluator=evaluator, chunk_points=chunk_points, fidelity=fidelity, n_extensions=extensions,
+                      reference_iterations=REFERENCE_ITERATIONS if reference else 0)
+    one = next((r["points_per_s"] for r in res["runs"] if r["workers"] == 1), None)
+    if bare is not None:
+        res["bare"] = bare
+        res["engine_overhead"] = (1e3 / one) / bare["ms_per_point"] - 1.0 if one else float("nan")
+    if rss_points and evaluator == "exudyn":
+        res["rss"] = bench_rss(crane, evaluator, fidelity, marks=sorted({min(200, rss_points),
+                                                                          min(500, rss_points), rss_points}),
+                               n_extensions=extensions)
+    emit(res, as_json, lambda: _print_sweep(res, evaluator, bool(fidelity)))
 
-        res["model_ms_per_point"] = bench_model([crane], n_points=min(n_points, 60))[0]["ms_per_point"]
-        extra = [("model f1 path", res["model_ms_per_point"], "ms/pt (bench model)", "", "", "")]
-    emit(res, as_json, lambda: print_table(
-        f"sweep benchmark: {crane}, {res['n_points']} grid points, evaluator {evaluator}"
-        f"{' (undamped)' if fidelity else ''} (targets: overhead <= 10 %, scaling >= 1.8x on 2 cores)",
-        ["workers", "points/s", "elapsed [s]", "ok", "failed", "skipped"],
-        [(r["workers"], r["points_per_s"], r["elapsed_s"], r["ok"], r["failed"], r["skipped"])
-         for r in res["runs"]]
-        + [("scaling", res["scaling"], "", "", "", ""),
-           ("engine overhead", res["engine_overhead"], f"bare {res['bare_ms_per_point']:.3g} ms/pt", "", "", "")]
-        + extra))
+
+def _print_sweep(res: dict, evaluator: str, undamped: bool) -> None:
+    """The human tables of ``bench sweep``."""
+    rows = [(r["workers"], r["points_per_s"], r["elapsed_s"], r["ok"], r["failed"], r["skipped"])
+            for r in res["runs"]]
+    rows.append(("speed-up", res["scaling"], "", "", "", ""))
+    if "reference_speedup" in res:
+        ref = res["reference"]
+        rows.append(("reference", res["reference_speedup"], "2-process CPU loop, before/after "
+                     + "/".join(f"{r['speedup']:.2f}" for r in ref), f"{ref[0]['alone_s']:.2f} s alone", "", ""))
+        rows.append(("efficiency", res["parallel_efficiency"], "speed-up / reference", "", "", ""))
+    bare = res.get("bare")
+    if bare is not None:
+        rows.append(("engine overhead", res["engine_overhead"], f"bare {bare['ms_per_point']:.3g} ms/pt", "", "", ""))
+    if bare is not None and "model_ms_per_point" in bare:
+        rows.append(("model path", bare["model_ms_per_point"], f"ms/pt, {bare['n_modes_solved']} modes, same "
+                     f"{bare['n_points']} points", "", "", ""))
+        rows.append(("model damped", bare["model_damped_ms_per_point"], "ms/pt, with damping ratios", "", "", ""))
+        rows.append(("evaluator/model", bare["evaluator_over_model"], "same points, median of passes", "", "", ""))
+        rows.append(("damped/undamped", bare["damped_over_undamped"], "model path", "", "", ""))
+    print_table(f"sweep benchmark: {res['crane']}, {res['n_points']} grid points {tuple(res['grid_shape'])}, "
+                f"evaluator {evaluator}{' (undamped)' if undamped else ''} (targets: overhead <= 10 %, "
+                "efficiency >= 0.9, evaluator/model <= 1.3)",
+                ["workers", "points/s", "elapsed [s]", "ok", "failed", "skipped"], rows)
+    rss = res.get("rss")
+    if rss is not None:
+        print_table(f"resident memory of the {rss['evaluator']} evaluator in one process (target: < 1 GiB at "
+                    f"{rss['target_points']} points)", ["points", "RSS [MiB]"],
+                    [(n, r) for n, r in rss["rss_mib"]]
+                    + [("growth [KiB/pt]", rss["growth_kib_per_point"]),
+                       (f"at {rss['target_points']} (extrapolated)", rss["rss_at_target_mib"])])
 
 
 def register(app: typer.Typer) -> None:

@@ -14,6 +14,7 @@ benchmarks are :mod:`freqmap.bench.sweep`.
 
 from freqmap.sweep.evaluators import (
     EVALUATORS,
+    EXUDYN_EXTRA_MODES,
     Evaluator,
     EvaluatorFactory,
     make_analytic_evaluator,
@@ -67,6 +68,7 @@ __all__ = [
     "DEFAULT_CHUNK_POINTS",
     "DaskExecutor",
     "EVALUATORS",
+    "EXUDYN_EXTRA_MODES",
     "Evaluator",
     "EvaluatorFactory",
     "Executor",
