@@ -39,3 +39,12 @@ def test_linearize_refusals_are_one_error_line(args, msg):
     p = _run("linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", *args)
     assert p.returncode == 2
     assert p.stderr.startswith("error:") and msg in p.stderr.splitlines()[0]
+
+
+def test_bench_model_3d_report_shape():
+    from freqmap.bench.model_3d import bench_model_3d
+
+    (row,) = bench_model_3d(["patu655"], n_points=1, repeats=1)
+    for key in ("ms_per_point", "eigh_ms", "ratio", "dof", "tangent_ms", "static_ms", "block_eigh_ms"):
+        assert row[key] > 0
+    assert row["dof"] == row["dof_vertical"] + row["dof_lateral"]
