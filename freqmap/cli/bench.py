@@ -97,8 +97,8 @@ def sweep_cmd(
     repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes of the bare loops.")] = 3,
     rss_points: Annotated[int, typer.Option("--rss-points", min=0, help="Points of the resident-memory slice "
                                             "(RSS after 200, 500 and this many; 0: skip).")] = 1000,
-    reference: Annotated[bool, typer.Option("--reference/--no-reference", help="Run the two-process CPU "
-                                            "reference before and after the sweeps.")] = True,
+    no_reference: Annotated[bool, typer.Option("--no-reference", help="Skip the two-process CPU reference "
+                                               "(run before and after the sweeps).")] = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Points/s per worker count, parallel speed-up against the machine's own two-process reference, engine
@@ -119,7 +119,7 @@ def sweep_cmd(
                            max_points=bare_points, repeats=repeats, n_extensions=extensions) if bare_points else None
     res = bench_sweep(crane=crane, n_points=n_points, workers=sorted(set(workers or (1, ncpu))),
                       evaluator=evaluator, chunk_points=chunk_points, fidelity=fidelity, n_extensions=extensions,
-                      reference_iterations=REFERENCE_ITERATIONS if reference else 0)
+                      reference_iterations=0 if no_reference else REFERENCE_ITERATIONS)
     one = next((r["points_per_s"] for r in res["runs"] if r["workers"] == 1), None)
     if bare is not None:
         res["bare"] = bare
