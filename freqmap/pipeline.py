@@ -15,7 +15,7 @@ from typing import Any
 import pandas as pd
 
 from freqmap._io import atomic_write_text
-from freqmap.errors import FreqmapError
+from freqmap.errors import FreqmapError, UnknownNameError
 from freqmap.fit import (
     coeffs_from_fit,
     export_c_header,
@@ -26,13 +26,14 @@ from freqmap.fit import (
     sha256_file,
     validity_rule,
 )
+from freqmap.paths import PIPELINES_DIR
 from freqmap.report import write_report
 from freqmap.sweep import AXES, PipelineSpec, out_dir_lock, prepare_out_dir, run_sweep
 from freqmap.sweep import load_spec as _load_sweep_spec
 from freqmap.sweep import parse_spec as _parse_sweep_spec
 from freqmap.variants import crane_path, load_crane
 
-__all__ = ["fit_eigendata", "load_spec", "parse_spec", "run_pipeline"]
+__all__ = ["available_pipelines", "fit_eigendata", "load_spec", "parse_spec", "pipeline_path", "run_pipeline"]
 
 
 def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | Path = ".") -> PipelineSpec:
@@ -46,9 +47,33 @@ def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | P
     return _parse_sweep_spec(doc, origin, base_dir, check_basis=get_basis)
 
 
+def available_pipelines() -> list[str]:
+    """Names of the shipped pipeline specs (``freqmap run <name>`` runs one from an installed wheel)."""
+    return sorted(p.stem for p in PIPELINES_DIR.glob("*.toml"))
+
+
+def pipeline_path(name_or_path: str | Path) -> Path:
+    """A spec file given by path, or a shipped spec by name (``'tj71f72'``).
+
+    Raises
+    ------
+    UnknownNameError
+        If it is neither an existing file nor a shipped name; the message lists the shipped names.
+    """
+    p = Path(name_or_path)
+    if p.is_file() or p.suffix == ".toml" or len(p.parts) > 1:
+        return p  # load_spec reports a missing file with its path
+    shipped = PIPELINES_DIR / f"{p.name}.toml"
+    if shipped.is_file():
+        return shipped
+    raise UnknownNameError(f"pipeline spec '{name_or_path}' is neither a file nor a shipped name; shipped names are "
+                           f"{available_pipelines()}")
+
+
 def load_spec(path: str | Path) -> PipelineSpec:
-    """:func:`freqmap.sweep.load_spec` with the ``[fit]`` basis names checked (see :func:`parse_spec`)."""
-    return _load_sweep_spec(path, check_basis=get_basis)
+    """:func:`freqmap.sweep.load_spec` of :func:`pipeline_path` with the ``[fit]`` basis names checked
+    (see :func:`parse_spec`)."""
+    return _load_sweep_spec(pipeline_path(path), check_basis=get_basis)
 
 
 def _fit_kwargs(fit: Mapping[str, Any]) -> dict[str, Any]:

@@ -58,3 +58,16 @@ def test_crane_dir_option(tmp_path):
     assert "my-crane" in r.stdout and "tj71f72" in r.stdout
     r = _run("--crane-dir", str(tmp_path / "missing"), "cranes")
     assert r.returncode == 2 and r.stderr.startswith("error: --crane-dir")
+
+
+def test_shipped_pipeline_by_name(tmp_path):
+    from freqmap.pipeline import available_pipelines, pipeline_path
+
+    assert {"tj71f72", "tj71f100", "patu655"} <= set(available_pipelines())
+    assert pipeline_path("tj71f72").read_text() == (ROOT / "pipelines" / "tj71f72.toml").read_text()
+    r = _run("sweep", "tj71f72", "--evaluator", "analytic", "--out", str(tmp_path / "o"), "--no-progress",
+             cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "o" / "eigendata.parquet").is_file()
+    r = _run("run", "no-such-pipeline", cwd=tmp_path)
+    assert r.returncode == 2 and "shipped names are" in r.stderr and "tj71f72" in r.stderr

@@ -14,7 +14,8 @@ from freqmap.sweep import EVALUATORS, run_sweep
 
 __all__ = ["register", "run_cmd", "sweep_cmd"]
 
-SpecArg = Annotated[Path, typer.Argument(help="Pipeline spec, e.g. pipelines/tj71f72.toml.")]
+SpecArg = Annotated[Path, typer.Argument(help="Pipeline spec file (e.g. pipelines/tj71f72.toml) or the name of a "
+                                              "shipped one (e.g. tj71f72).")]
 ResumeOpt = Annotated[bool, typer.Option("--resume", help="Continue an interrupted sweep (same grid hash).")]
 RestartOpt = Annotated[bool, typer.Option("--restart", help="Discard the chunks of an interrupted sweep.")]
 WorkersOpt = Annotated[int | None, typer.Option("--workers", min=1, help="Worker processes (default: all cores).")]
