@@ -38,11 +38,13 @@ LAYERS: dict[str, set[str]] = {
     "freqmap.pipeline": {"freqmap.sweep", "freqmap.fit", "freqmap.report", "freqmap.model", "freqmap.variants",
                          "freqmap.runtime"} | SHARED,
     "freqmap.bench": {"freqmap.pipeline", "freqmap.sweep", "freqmap.fit", "freqmap.report", "freqmap.model",
-                      "freqmap.variants", "freqmap.runtime", "freqmap.calibration"} | SHARED,
+                      "freqmap.variants", "freqmap.runtime", "freqmap.calibration", "freqmap.simulate"} | SHARED,
     "freqmap.tune": {"freqmap.fit", "freqmap.sweep", "freqmap.report", "freqmap.variants", "freqmap.runtime"} | SHARED,
+    "freqmap.simulate": {"freqmap.model", "freqmap.variants", "freqmap.runtime", "freqmap.fit", "freqmap.sweep",
+                         "freqmap.report"} | SHARED,
     "freqmap.cli": {"freqmap.pipeline", "freqmap.sweep", "freqmap.fit", "freqmap.report", "freqmap.model",
                     "freqmap.variants", "freqmap.runtime", "freqmap.calibration", "freqmap.bench",
-                    "freqmap.tune"} | SHARED,
+                    "freqmap.tune", "freqmap.simulate"} | SHARED,
 }
 for _shared in SHARED - {"freqmap"}:
     LAYERS[_shared] = {"freqmap", "freqmap.errors"}

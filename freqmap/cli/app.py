@@ -73,6 +73,7 @@ COMMAND_MODULES = [
     "freqmap.cli.model",
     "freqmap.cli.calibrate",
     "freqmap.cli.tune",
+    "freqmap.cli.simulate",
 ]
 
 for _name in COMMAND_MODULES:

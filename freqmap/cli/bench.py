@@ -11,7 +11,7 @@ import typer
 from freqmap.bench.runtime import bench_runtime
 from freqmap.cli._common import JsonFlag, emit, print_table
 
-__all__ = ["bench_app", "model_cmd", "register", "runtime_cmd", "sweep_cmd"]
+__all__ = ["bench_app", "model_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
 
 # plain help like the main app: rich markup would drop the units in brackets
 bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True,
@@ -161,6 +161,34 @@ def _print_sweep(res: dict, evaluator: str, undamped: bool) -> None:
                     [(n, r) for n, r in rss["rss_mib"]]
                     + [("growth [KiB/pt]", rss["growth_kib_per_point"]),
                        (f"at {rss['target_points']} (extrapolated)", rss["rss_at_target_mib"])])
+
+
+@bench_app.command("simulate")
+def simulate_cmd(
+    crane: Annotated[str, typer.Option("--crane", help="Variant (needs a [valves] section).")] = "tj71f72-calibrated",
+    controller: Annotated[str, typer.Option("--controller", help="Controller in the loop (raw, ramp0.4, af25, "
+                                            "af25+sa1, ...).")] = "af25+sa1",
+    duration: Annotated[float, typer.Option("--duration", min=0.5, max=600.0, help="Simulated time [s].")] = 10.0,
+    sample_time: Annotated[float, typer.Option("--sample-time", help="Controller sample time [s].")] = 0.01,
+    step: Annotated[float, typer.Option("--step", help="Integration step [s].")] = 0.002,
+    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Timing runs; the best is shown.")] = 3,
+    as_json: JsonFlag = False,
+) -> None:
+    """Real-time factor of the crane in time with a controller in the loop (one core; target >= 5x).
+
+    The thesis's step test on the variant (lift 0.25 m, jib 0.4 m, 425 kg, an 8 V lift step); the model
+    build and statics are in the time. Wall and CPU time are both shown (best of --repeats).
+    """
+    from freqmap.bench.simulate import bench_simulate
+
+    out = bench_simulate(crane, controller, duration, sample_time, step, repeats)
+    emit(out, as_json, lambda: print_table(
+        f"simulate benchmark: {out['crane']}, {out['controller']}, {out['simulated_s']:g} s simulated "
+        f"(target: real-time factor >= {out['target']:g} on one core)",
+        ["real-time factor (wall)", "real-time factor (CPU)", "step [s]", "sample time [s]", "steps",
+         "us/step (CPU)", "elapsed [s]"],
+        [(out["real_time_factor"], out["real_time_factor_cpu"], out["step_s"], out["sample_time_s"], out["steps"],
+          out["us_per_step"], out["elapsed_s"])], vertical=True))
 
 
 def register(app: typer.Typer) -> None:

@@ -1,0 +1,117 @@
+"""The controllers in the loop: names, and per-sample steppers built from the runtime objects (unchanged).
+
+Names (the ``controllers`` list of a scenario, ``freqmap simulate --controllers``):
+
+``raw``
+    The joystick straight to the valves.
+``ramp<T>``
+    The machines' ramp function (:class:`freqmap.runtime.RampLimiter`, section 4.2) with a 0 -> full-scale
+    time of T seconds on both channels, e.g. ``ramp0.4`` (normal) and ``ramp0.8`` (slow).
+``af<P>``
+    The adaptive low-pass at P % of f1 (:class:`freqmap.runtime.Controller`: payload estimate from the
+    simulated lift pressures, f1 from the coefficient file, eq. 3.28), e.g. ``af25``.
+``af<P>+sa<G>``
+    The same with semi-active damping of gain G on the lift valve (section 3.3, eq. 3.61), e.g. ``af25+sa1``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+from freqmap.errors import ValidationError
+from freqmap.runtime import Controller, FrequencyMap, RampLimiter
+from freqmap.variants import CraneVariant
+
+__all__ = ["ControllerSpec", "Stepper", "make_stepper", "parse_controller"]
+
+_PATTERN = re.compile(r"^(?:(raw)|ramp(\d+(?:\.\d+)?)|af(\d+(?:\.\d+)?)(?:\+sa(\d+(?:\.\d+)?))?)$")
+#: Allowed ramp time [s], adaptive tuning [%] and damping gain [-].
+RAMP_RANGE_S = (0.05, 5.0)
+TUNING_RANGE_PCT = (5.0, 49.0)
+GAIN_RANGE = (0.1, 10.0)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A parsed controller name: ``kind`` raw / ramp / adaptive, ``value`` ramp time [s] or tuning [%], gain."""
+
+    name: str
+    kind: str
+    value: float = 0.0
+    damping_gain: float = 0.0
+
+    @property
+    def label(self) -> str:
+        """A human label (tables, plots)."""
+        if self.kind == "raw":
+            return "raw command"
+        if self.kind == "ramp":
+            return f"ramp {self.value:g} s"
+        return f"adaptive {self.value:g} %" + (f" + damping {self.damping_gain:g}" if self.damping_gain else "")
+
+
+def _bounded(v: float, lo: float, hi: float, what: str, at: str, name: str) -> float:
+    if not lo <= v <= hi:
+        raise ValidationError(f"{at} = {name!r}: {what} {v:g} is outside the allowed range [{lo:g}, {hi:g}]")
+    return v
+
+
+def parse_controller(name: object, at: str = "controller") -> ControllerSpec:
+    """Parse a controller name (module docstring); ValidationError naming the field and the allowed forms."""
+    m = _PATTERN.match(name.strip()) if isinstance(name, str) else None
+    if m is None:
+        raise ValidationError(f"{at} = {name!r}: expected raw, ramp<seconds> (ramp0.4), af<percent> (af25) or "
+                              "af<percent>+sa<gain> (af25+sa1)")
+    raw, ramp, af, sa = m.groups()
+    if raw:
+        return ControllerSpec("raw", "raw")
+    if ramp:
+        return ControllerSpec(name.strip(), "ramp", _bounded(float(ramp), *RAMP_RANGE_S, "ramp time [s]", at, name))
+    tuning = _bounded(float(af), *TUNING_RANGE_PCT, "tuning [%]", at, name)
+    gain = _bounded(float(sa), *GAIN_RANGE, "damping gain", at, name) if sa else 0.0
+    return ControllerSpec(name.strip(), "adaptive", tuning, gain)
+
+
+class Stepper:
+    """One controller per sample: joystick + sensors -> valve commands [V] and the internal signals.
+
+    :meth:`step` returns ``(lift_valve_v, jib_valve_v, damping_v, tip_mass_kg, f1_hz)``; the non-adaptive
+    controllers give NaN for the mass and f1.
+    """
+
+    def __init__(self, spec: ControllerSpec, h: float, full_scale_v: float, controller: Controller | None) -> None:
+        self.spec = spec
+        self.controller = controller
+        self.ramps = ((RampLimiter(h, spec.value, full_scale_v), RampLimiter(h, spec.value, full_scale_v))
+                      if spec.kind == "ramp" else None)
+
+    def step(self, lift_v: float, jib_v: float, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
+             p_a_pa: float, p_b_pa: float, tip_mass_kg: float | None) -> tuple[float, float, float, float, float]:
+        if self.controller is not None:
+            o = self.controller.step(lift_v, jib_v, lift_stroke_m, jib_stroke_m, extension_m, p_a_pa, p_b_pa,
+                                     tip_mass_kg)
+            return o.lift_valve_v, o.jib_valve_v, o.damping_v, o.tip_mass_kg, o.f1_hz
+        if self.ramps is not None:
+            return self.ramps[0].step(lift_v), self.ramps[1].step(jib_v), 0.0, math.nan, math.nan
+        return lift_v, jib_v, 0.0, math.nan, math.nan
+
+
+def make_stepper(spec: ControllerSpec, crane: CraneVariant, h: float, fmap: FrequencyMap | None,
+                 settings) -> Stepper:
+    """A :class:`Stepper` for ``spec`` at sample time ``h`` [s]; the adaptive ones on ``fmap``.
+
+    ``settings`` is a :class:`freqmap.simulate.scenario.ControllerSettings` (runtime defaults where None).
+    """
+    full_scale = float(crane.valves.command_range_v[1])
+    if spec.kind != "adaptive":
+        return Stepper(spec, h, full_scale, None)
+    if fmap is None:
+        raise ValidationError(f"controller {spec.name}: needs a coefficient file")
+    kw = {k: getattr(settings, k) for k in ("damping_full_scale_v", "damping_cutoff_hz", "efficiency")
+          if getattr(settings, k) is not None}
+    ctrl = Controller(fmap, crane, h, tuning=spec.value / 100.0, zeta=settings.zeta,
+                      damping=spec.damping_gain > 0.0, damping_gain=spec.damping_gain or 1.0,
+                      valve_limit_v=full_scale, estimate_mass=settings.estimate_mass, **kw)
+    return Stepper(spec, h, full_scale, ctrl)

@@ -1,0 +1,197 @@
+"""``freqmap simulate`` as a function: the controllers of a scenario in parallel, metrics, outputs.
+
+Outputs in ``out/<crane>/simulate/<scenario>/`` (or ``out_dir``): ``timeseries.parquet`` (long format, one
+row per controller and sample, a ``controller`` column), ``summary.json``, ``summary.md`` and the plots of
+:mod:`freqmap.simulate.plots`. The summary holds no clock time or elapsed time: a run is bit-reproducible.
+
+Parallel runs: one controller per task on a :class:`concurrent.futures.ProcessPoolExecutor` with the sweep's
+worker conventions (one BLAS thread, :data:`freqmap.sweep.WORKER_ENV`; Ctrl-C ignored in the workers and
+handled by the parent, which terminates them; fork on Linux). Interrupted work: each finished controller's
+series is kept in ``<out>/.runs/<controller>-<key>.npz`` (``key``: sha256 of the scenario and the map), so a
+run started again after Ctrl-C or SIGKILL only simulates what is missing, with the same bits.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import multiprocessing as mp
+import os
+import signal
+import sys
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+import freqmap
+from freqmap._io import (
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_table,
+    atomic_write_text,
+    to_jsonable,
+)
+from freqmap.model import CraneModel, linearize_model, single_thread_blas
+from freqmap.simulate.controllers import ControllerSpec
+from freqmap.simulate.loop import RECORD_FIELDS, resolve_map, simulate_controller
+from freqmap.simulate.metrics import command_stop_s, run_metrics
+from freqmap.simulate.plots import write_plots
+from freqmap.simulate.scenario import Scenario
+from freqmap.simulate.summary import controller_rows, render_markdown, thesis_comparison
+from freqmap.sweep import WORKER_ENV, out_dir_lock, prepare_out_dir, safe_path_name
+
+__all__ = ["default_out_dir", "run_key", "run_scenario", "simulate_all"]
+
+Progress = Callable[[str, int, int], None]
+
+
+def default_out_dir(scn: Scenario) -> Path:
+    """``out/<crane>/simulate/<scenario>`` below the current directory."""
+    return Path("out") / safe_path_name(scn.crane_name) / "simulate" / safe_path_name(scn.name)
+
+
+def run_key(scn: Scenario, coeffs: dict | None) -> str:
+    """sha256 (16 hex digits) of what a controller's series depends on: the scenario and the map."""
+    text = repr(replace(scn, path="", controllers=(), name="")) + json.dumps(coeffs, sort_keys=True) + freqmap.__version__
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
+
+def _worker_init() -> None:  # pragma: no cover - runs in worker processes
+    """Ctrl-C is the parent's; one BLAS thread per worker (the environment acts on a fresh BLAS load)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for k, v in WORKER_ENV.items():
+        os.environ.setdefault(k, v)
+    single_thread_blas().__enter__()  # never left: the worker's lifetime
+
+
+def _task(scn: Scenario, spec: ControllerSpec, coeffs: dict | None) -> dict[str, np.ndarray]:
+    return simulate_controller(scn, spec, coeffs)
+
+
+def _cache_path(cache: Path | None, spec: ControllerSpec, key: str) -> Path | None:
+    return None if cache is None else cache / f"{safe_path_name(spec.name)}-{key}.npz"
+
+
+def _save(path: Path | None, cols: dict[str, np.ndarray]) -> None:
+    if path is not None:
+        buf = io.BytesIO()
+        np.savez(buf, **cols)
+        atomic_write_bytes(path, buf.getvalue())
+
+
+def _load(path: Path | None) -> dict[str, np.ndarray] | None:
+    if path is None or not path.is_file():
+        return None
+    try:
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError):  # a torn or foreign file: simulate again
+        return None
+
+
+def _start_method() -> str:
+    return "fork" if sys.platform.startswith("linux") and "fork" in mp.get_all_start_methods() else "spawn"
+
+
+def simulate_all(scn: Scenario, coeffs: dict | None, workers: int = 1, cache: Path | None = None,
+                 progress: Progress | None = None) -> dict[str, dict[str, np.ndarray]]:
+    """Every controller of ``scn`` (``workers`` processes; cached series reused); name -> series."""
+    key = run_key(scn, coeffs)
+    if cache is not None:
+        cache.mkdir(parents=True, exist_ok=True)
+    out: dict[str, dict[str, np.ndarray]] = {}
+    todo = []
+    for spec in scn.controllers:
+        got = _load(_cache_path(cache, spec, key))
+        if got is not None and set(RECORD_FIELDS) <= set(got):
+            out[spec.name] = got
+        else:
+            todo.append(spec)
+    n_total, done = len(scn.controllers), len(out)
+    if progress and out:
+        progress(f"reused {len(out)} finished controllers from {cache}", done, n_total)
+    if workers <= 1 or len(todo) <= 1:
+        for spec in todo:
+            out[spec.name] = cols = _task(scn, spec, coeffs)
+            _save(_cache_path(cache, spec, key), cols)
+            done += 1
+            if progress:
+                progress(spec.name, done, n_total)
+    else:
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=mp.get_context(_start_method()),
+                                   initializer=_worker_init)
+        try:
+            pending = {pool.submit(_task, scn, spec, coeffs): spec for spec in todo}
+            while pending:
+                fin, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in fin:
+                    spec = pending.pop(fut)
+                    out[spec.name] = cols = fut.result()
+                    _save(_cache_path(cache, spec, key), cols)
+                    done += 1
+                    if progress:
+                        progress(spec.name, done, n_total)
+        except BaseException:
+            # Ctrl-C or a failed controller: the workers ignore SIGINT and would finish their runs first
+            for p in list(getattr(pool, "_processes", {}).values()):
+                p.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
+    return {spec.name: out[spec.name] for spec in scn.controllers}
+
+
+def _timeseries_table(series: dict[str, dict[str, np.ndarray]]) -> pa.Table:
+    names = list(series)
+    n = [len(series[c]["time_s"]) for c in names]
+    cols = {"controller": pa.array(np.repeat(np.array(names, dtype=object), n).tolist(), pa.string())}
+    for f in RECORD_FIELDS:
+        cols[f] = pa.array(np.concatenate([series[c][f] for c in names]))
+    return pa.table(cols)
+
+
+def _scenario_doc(scn: Scenario, h_int: float) -> dict:
+    p = scn.point
+    return {"name": scn.name, "path": scn.path, "crane": scn.crane_name,
+            "pose": {"lift_stroke_m": p.lift_stroke_m, "jib_stroke_m": p.jib_stroke_m, "extension_m": p.extension_m,
+                     "tip_mass_kg": p.tip_mass_kg},
+            "command": scn.command.source, "duration_s": scn.duration_s, "sample_time_s": scn.sample_time_s,
+            "integration_step_s": h_int, "spectral_radius": scn.integration.spectral_radius,
+            "controller_settings": dict(vars(scn.settings)), "controllers": [s.name for s in scn.controllers]}
+
+
+def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int = 1,
+                 progress: Progress | None = None, plots: bool = True) -> dict:
+    """Simulate every controller of ``scn``, write the outputs, return the summary document.
+
+    The output folder is created and checked, and the map resolved, before any simulation starts.
+    """
+    crane = scn.crane()
+    coeffs, map_info = resolve_map(scn, crane)
+    out = prepare_out_dir(out_dir if out_dir is not None else default_out_dir(scn))
+    with out_dir_lock(out):
+        series = simulate_all(scn, coeffs, workers, out / ".runs", progress)
+        full_scale = float(crane.valves.command_range_v[1])
+        metrics = {n: run_metrics(s, full_scale, float(s["f1_model_hz"][0])) for n, s in series.items()}
+        rows = controller_rows(scn.controllers, metrics, scn.baseline)
+        for r in rows:
+            r["f1_model_at_stop_hz"] = float(series[r["controller"]]["f1_model_hz"][0])
+        doc = {"freqmap_version": freqmap.__version__, "scenario": _scenario_doc(scn, scn.integration.step_s),
+               "map": map_info, "baseline": scn.baseline,
+               "f1_model_start_hz": float(linearize_model(CraneModel(crane, point=scn.point), n_modes=1).f1_hz),
+               "controllers": rows, "thesis": thesis_comparison(rows), "out_dir": str(out)}
+        first = next(iter(series.values()))
+        _start, stop = command_stop_s(first["time_s"], first["joystick_lift_v"], first["joystick_jib_v"])
+        labels = {s.name: s.label for s in scn.controllers}
+        doc["plots"] = (write_plots(series, labels, out, f"{scn.crane_name}: {scn.name}", stop) if plots else [])
+        doc = to_jsonable(doc)
+        atomic_write_table(_timeseries_table(series), out / "timeseries.parquet",
+                           {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name})
+        atomic_write_json(out / "summary.json", doc)
+        atomic_write_text(out / "summary.md", render_markdown(doc))
+    return doc
