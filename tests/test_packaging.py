@@ -1,13 +1,13 @@
 """Packaging: the version comes from the metadata, shipped data is found through the package, users add variants.
 
-The wheel test builds the wheel, installs it into a fresh venv outside the clone (no network: the venv sees
-this environment's packages through ``--system-site-packages`` is not available, so it re-uses the running
-interpreter's site-packages via a .pth file) and runs ``freqmap cranes`` and a small ``freqmap run`` there.
+The wheel test builds the wheel, installs it into a fresh venv outside the clone (no network: the venv reaches
+this environment's dependencies through a .pth line) and runs ``freqmap cranes`` and a small ``freqmap run``.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -71,3 +71,76 @@ def test_shipped_pipeline_by_name(tmp_path):
     assert (tmp_path / "o" / "eigendata.parquet").is_file()
     r = _run("run", "no-such-pipeline", cwd=tmp_path)
     assert r.returncode == 2 and "shipped names are" in r.stderr and "tj71f72" in r.stderr
+
+
+SMALL_SPEC = """\
+spec_version = "1.0"
+crane = "tj71f72-calibrated"
+[grid]
+lift_stroke_m = [0.185, 0.33, 0.49, 0.61]
+jib_stroke_m = [0.134, 0.323, 0.59, 0.73]
+extension_m = [0.0]
+tip_mass_kg = [0, 400, 800]
+[model]
+evaluator = "exudyn"
+[output]
+out_dir = "out/small"
+"""
+
+
+def _copy_sources(dst: Path) -> None:
+    """The clone's tracked and new (not ignored) files, symlinks kept: what a fresh clone would hold."""
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT, capture_output=True,
+                            check=True).stdout.decode().split("\0")
+    for rel in filter(None, listed):
+        src = ROOT / rel
+        if not src.exists() and not src.is_symlink():
+            continue  # deleted in the work tree
+        target = dst / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if src.is_symlink():
+            target.symlink_to(os.readlink(src))
+        else:
+            shutil.copy2(src, target)
+
+
+def test_wheel_installs_and_runs_outside_the_clone(tmp_path):
+    """Build the wheel, install it into a fresh venv outside the clone, run `freqmap cranes`, `--version` and a
+    small `freqmap run` there. The venv gets the dependencies through a .pth line to this environment's
+    site-packages (no network); that folder's own .pth files (the editable install of the clone) are not run."""
+    src, dist, venv, work = (tmp_path / n for n in ("src", "dist", "venv", "work"))
+    _copy_sources(src)
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
+                    str(src)], check=True, capture_output=True, timeout=600)
+    wheel = next(dist.glob("freqmap-*.whl"))
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    vpy = venv / "bin" / "python"
+    subprocess.run([str(vpy), "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)], check=True,
+                   capture_output=True, timeout=300)
+    site = subprocess.run([str(vpy), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    deps = subprocess.run([sys.executable, "-c", "import numpy, os; print(os.path.dirname(os.path.dirname("
+                           "numpy.__file__)))"], capture_output=True, text=True, check=True).stdout.strip()
+    Path(site, "_freqmap_test_deps.pth").write_text(deps + "\n")
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("FREQMAP_")}
+    cli = str(venv / "bin" / "freqmap")
+
+    def run(*args):
+        r = subprocess.run([cli, *args], cwd=work, capture_output=True, text=True, env=env, timeout=600)
+        assert r.returncode == 0, f"{args}: {r.stderr}"
+        return r.stdout
+
+    where = subprocess.run([str(vpy), "-c", "import freqmap; print(freqmap.__file__)"], cwd=work, env=env,
+                           capture_output=True, text=True, check=True).stdout
+    assert where.startswith(site), where
+    assert run("--version").strip() == f"freqmap {freqmap.__version__}"
+    import json
+
+    names = {c["name"] for c in json.loads(run("cranes", "--json"))}
+    assert names == set(available_cranes()) and len(names) == 6
+    (work / "small.toml").write_text(SMALL_SPEC)
+    run("run", "small.toml", "--workers", "2", "--no-progress")
+    coeffs = json.loads((work / "out" / "small" / "coeffs.json").read_text())
+    assert coeffs["crane"] == "tj71f72-calibrated"
+    assert (work / "out" / "small" / "report.md").is_file()
