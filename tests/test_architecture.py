@@ -67,6 +67,8 @@ OFFLINE_STACK = ("exudyn", "scipy", "pandas", "pyarrow", "typer", "rich", "matpl
 def _modules() -> dict[str, Path]:
     out = {}
     for p in sorted(PKG.rglob("*.py")):
+        if p.relative_to(PKG).parts[0] in ("data", "pipelines"):
+            continue  # shipped data (an example's generator script), not package code
         name = ".".join(p.relative_to(ROOT).with_suffix("").parts)
         out[name.removesuffix(".__init__")] = p
     return out
