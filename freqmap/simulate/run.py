@@ -2,7 +2,7 @@
 
 Outputs in ``out/<crane>/simulate/<scenario>/`` (or ``out_dir``): ``timeseries.parquet`` (long format, one
 row per controller and sample, a ``controller`` column), ``summary.json``, ``summary.md`` and the plots of
-:mod:`freqmap.simulate.plots`. The summary holds no clock time or elapsed time: a run is bit-reproducible.
+:mod:`freqmap.simulate.plots`. The summary holds no clock time, elapsed time or output path: a run is bit-reproducible.
 
 Parallel runs: one controller per task on a :class:`concurrent.futures.ProcessPoolExecutor` with the sweep's
 worker conventions (one BLAS thread, :data:`freqmap.sweep.WORKER_ENV`; Ctrl-C ignored in the workers and
@@ -181,12 +181,13 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
         rows = controller_rows(scn.controllers, metrics, scn.baseline)
         for r in rows:
             r["f1_model_at_stop_hz"] = float(series[r["controller"]]["f1_model_hz"][0])
+        first = next(iter(series.values()))
+        _start, stop = command_stop_s(first["time_s"], first["joystick_lift_v"], first["joystick_jib_v"])
         doc = {"freqmap_version": freqmap.__version__, "scenario": _scenario_doc(scn, scn.integration.step_s),
                "map": map_info, "baseline": scn.baseline,
                "f1_model_start_hz": float(linearize_model(CraneModel(crane, point=scn.point), n_modes=1).f1_hz),
-               "controllers": rows, "thesis": thesis_comparison(rows), "out_dir": str(out)}
-        first = next(iter(series.values()))
-        _start, stop = command_stop_s(first["time_s"], first["joystick_lift_v"], first["joystick_jib_v"])
+               "window_after_stop_s": float(first["time_s"][-1] - stop),
+               "controllers": rows, "thesis": thesis_comparison(rows)}
         labels = {s.name: s.label for s in scn.controllers}
         doc["plots"] = (write_plots(series, labels, out, f"{scn.crane_name}: {scn.name}", stop) if plots else [])
         doc = to_jsonable(doc)
@@ -194,4 +195,5 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
                            {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name})
         atomic_write_json(out / "summary.json", doc)
         atomic_write_text(out / "summary.md", render_markdown(doc))
+    doc["out_dir"] = str(out.absolute())  # not in summary.json: the file is the same wherever the run writes it
     return doc

@@ -281,7 +281,7 @@ def _log_profile(path: Path, offset_s: float, at: str) -> CommandProfile:
     for name, col in (("joystick_lift_v", lift), ("joystick_jib_v", jib)):
         bad = np.flatnonzero(~(np.isfinite(col) & (col >= lo) & (col <= hi)))
         if bad.size:
-            raise ValidationError(f"{at}: {name} = {col[bad[0]]!r} V in row {int(bad[0]) + 2} is outside the "
+            raise ValidationError(f"{at}: {name} = {float(col[bad[0]])!r} V in row {int(bad[0]) + 2} is outside the "
                                   f"allowed range [{lo:g}, {hi:g}] V")
     t = t - t[0] + offset_s
     return CommandProfile("log", tuple(map(float, t)), tuple(map(float, lift)), tuple(map(float, jib)),
@@ -303,7 +303,9 @@ def _parse_controllers(raw: Any, at: str, have_map: bool, h: float, settings: Co
                        ) -> tuple[ControllerSpec, ...]:
     if not isinstance(raw, (list, tuple)) or not raw:
         raise ValidationError(f"{at} = {raw!r}: expected a non-empty list of controller names")
-    specs = tuple(parse_controller(n, f"{at}[{i}]") for i, n in enumerate(raw))
+    # "<file>: field 'controllers'" -> "<file>: field 'controllers[1]'"
+    item = (lambda i: f"{at[:-1]}[{i}]'") if at.endswith("'") else (lambda i: f"{at}[{i}]")
+    specs = tuple(parse_controller(n, item(i)) for i, n in enumerate(raw))
     names = [s.name for s in specs]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

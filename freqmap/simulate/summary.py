@@ -120,6 +120,8 @@ def thesis_comparison(rows: list[dict]) -> dict:
         for g in (1, 2):
             claims.append(_claim(f"Table 4.2: damping {g} below no damping at {tuning} % (pressure)", True,
                                  _lt(by, f"{n0}+sa{g}", n0, pct)))
+        claims.append(_claim(f"Table 4.2: damping 2 below damping 1 at {tuning} % (pressure)", True,
+                             _lt(by, f"{n0}+sa2", f"{n0}+sa1", pct)))
     return {"table_4_1": t41, "table_4_2": t42, "directions": claims,
             "cranes": "Table 4.1: PATU 655 (simulation and laboratory drive), Table 4.2: TJ71F100 (field); this run: "
                       "see scenario.crane"}
@@ -145,7 +147,8 @@ def render_markdown(doc: dict) -> str:
              f"integration step {s['integration_step_s'] * 1e3:g} ms.",
              f"Map: {m.get('kind')} ({Path(m['path']).name if m.get('path') else 'none'}, crane {m.get('crane')}). "
              f"f1 of the model at the start pose {doc['f1_model_start_hz']:.4g} Hz.", "",
-             f"Metrics after the stop (window from the joystick release to the end); percentages of "
+             f"Metrics after the stop (window from the joystick release to the end: {doc['window_after_stop_s']:g} s, "
+             f"{doc['window_after_stop_s'] * doc['f1_model_start_hz']:.3g} periods of f1); percentages of "
              f"{doc['baseline']} = 100. Definitions: freqmap.simulate.metrics.", ""]
     head = ["controller"] + [h for _k, h, _s in METRIC_COLUMNS]
     lines += _table(head, [[r["controller"]] + [_cell(r.get(k), sc) for k, _h, sc in METRIC_COLUMNS]
