@@ -47,7 +47,8 @@ pytest.importorskip("ipykernel")
 
 REPO = Path(__file__).resolve().parent.parent
 NOTEBOOK_DIR = REPO / "notebooks"
-NOTEBOOKS = ["01_fit_errors.ipynb", "02_model_vs_thesis.ipynb", "03_adaptive_filter.ipynb", "05_command_filters.ipynb",
+NOTEBOOKS = ["01_fit_errors.ipynb", "02_model_vs_thesis.ipynb", "03_adaptive_filter.ipynb",
+             "04_virtual_test_drive.ipynb", "05_command_filters.ipynb",
              "06_lateral_modes.ipynb"]
 CELL_TIMEOUT_S = 300
 KERNEL_NAME = "freqmap-test-python"
