@@ -122,6 +122,10 @@ def thesis_comparison(rows: list[dict]) -> dict:
                                  _lt(by, f"{n0}+sa{g}", n0, pct)))
         claims.append(_claim(f"Table 4.2: damping 2 below damping 1 at {tuning} % (pressure)", True,
                              _lt(by, f"{n0}+sa2", f"{n0}+sa1", pct)))
+        a1, a2 = (_lt(by, f"{n0}+sa{g}", n0, "tip_acceleration_rms_m_s2") for g in (1, 2))
+        claims.append(_claim(f"Table 4.2 stress: damping 1 and 2 below no damping at {tuning} % (here: tip "
+                             "acceleration)", True, None if a1 is None or a2 is None else bool(a1 and a2),
+                             "the thesis's stress of the lift boom against the simulated tip acceleration"))
     return {"table_4_1": t41, "table_4_2": t42, "directions": claims,
             "cranes": "Table 4.1: PATU 655 (simulation and laboratory drive), Table 4.2: TJ71F100 (field); this run: "
                       "see scenario.crane"}
