@@ -64,6 +64,8 @@ from freqmap.runtime.scalar_kinematics import (
     ScalarGeometry,
 )
 from freqmap.runtime.shapers import (
+    DEFAULT_SHAPER_ZETA,
+    SHAPER_ZETA_RANGE,
     SHAPERS,
     InputShaper,
     shaper_impulses,
@@ -82,6 +84,7 @@ __all__ = [
     "DEFAULT_CUTOFF_HZ",
     "DEFAULT_EFFICIENCY",
     "DEFAULT_MAX_VELOCITY_M_S",
+    "DEFAULT_SHAPER_ZETA",
     "Derivatives",
     "FULL_SCALE_V",
     "F_HPMAX_N",
@@ -103,6 +106,7 @@ __all__ = [
     "RunningAverage",
     "ScalarGeometry",
     "SHAPERS",
+    "SHAPER_ZETA_RANGE",
     "SemiActiveDamper",
     "StrokeDifferentiator",
     "TUNING_ALLOWED_OPEN",

@@ -1,4 +1,4 @@
-"""Per-sample crane controller: payload estimate -> frequency map -> adaptive filter (+ semi-active damping).
+"""Per-sample crane controller: payload estimate -> frequency map -> command filter (+ semi-active damping).
 
 One :class:`Controller` per crane, configured from a coefficient file and a crane variant. Each
 :meth:`Controller.step` takes the joystick commands and sensor readings of one sample and returns the
@@ -12,14 +12,32 @@ Signal flow per sample (thesis sections 3.2.3, 3.2.4, 3.3):
    or given directly (``tip_mass_kg``) to bypass the estimator;
 3. F = F(X, Y, m, s_E) [Hz] from the coefficient file (eq. 3.22-3.23), clamped to its validity box,
    inside the map's band [f_min_hz, f_max_hz];
-4. each joystick channel through its own adaptive low-pass with omega = tuning 2 pi F [rad/s] (eq. 3.28);
+4. each joystick channel through its own command filter scheduled on F: by default the adaptive low-pass
+   with omega = tuning 2 pi F [rad/s] (eq. 3.12, 3.28), or with ``shaper=`` an input shaper
+   (:class:`freqmap.runtime.InputShaper`) designed *at* F (omega = 2 pi F, see *Command filter*);
 5. the lift valve command plus the semi-active damping term (eq. 3.61), active in the +/-2 V band;
 6. both valve commands clipped to the valve's range +/- ``valve_limit_v`` (flag ``valve_saturated``).
+
+Command filter
+--------------
+``shaper=None`` (default): the thesis's adaptive low-pass on the lift and jib channels, at the fraction
+``tuning`` of f1 (section 4.5.1: 25 %) with damping ratio ``zeta`` (section 3.2.1). ``shaper="zv" | "mzv" |
+"zvd" | "ei" | "2hump_ei"`` (:data:`freqmap.runtime.SHAPERS`) replaces both low-passes by input shapers
+designed at f1 itself for the mode's damping ratio ``shaper_zeta`` (default
+:data:`freqmap.runtime.DEFAULT_SHAPER_ZETA`, 0.015: the coefficient file carries no damping ratios; the
+reasoning is there). ``tuning`` and ``zeta`` keep meaning the low-pass's fraction of f1 and damping ratio; a
+shaper does not use them (they are still checked). Both kinds take f1 from the same map at the current pose
+and estimated payload, every sample; ``ControllerOutput.omega_rad_s`` is the frequency the filter ran at:
+tuning 2 pi f1 for the low-pass, 2 pi f1 for a shaper. The shaper's ring buffer is sized for the map's
+``f_min_hz`` (2-hump EI at 0.436 Hz and h = 0.1 ms: 34,400 floats per channel, allocated once), and like the
+low-pass it follows f1 up to 0.5 / (2 pi h) Hz (40 Hz at h = 2 ms; 3.2 Hz at h = 25 ms, only allowed
+without the estimator): above that it is designed at that ceiling.
 
 Flags
 -----
 ``clamped``: any input was outside the map's validity box (strokes, extension and the tip mass *before*
-it is limited to the crane's range, estimated or given). ``holding``: the estimator holds its last good
+it is limited to the crane's range, estimated or given), including an extension at a jib stroke where the
+map's workspace rule allows none (:meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz`, *Validity*). ``holding``: the estimator holds its last good
 mass (Figure 4.9). ``valve_saturated``: a valve command was clipped. ``bad_sample``: the sample was
 rejected (``bad_field`` names the first offending input).
 
@@ -42,15 +60,16 @@ from __future__ import annotations
 
 import math
 
-from freqmap._checks import check_controller_sample_time, check_positive
+from freqmap._checks import check_controller_sample_time, check_positive, check_tuning
 from freqmap.errors import ValidationError
 from freqmap.runtime.damping import DEFAULT_CUTOFF_HZ, FULL_SCALE_V, SemiActiveDamper
 from freqmap.runtime.frequency_map import FrequencyMap
 from freqmap.runtime.lowpass import AdaptiveLowPass2
 from freqmap.runtime.payload import DEFAULT_EFFICIENCY, PayloadEstimator
+from freqmap.runtime.shapers import DEFAULT_SHAPER_ZETA, SHAPERS, InputShaper
 
 __all__ = ["Controller", "ControllerOutput", "VALVE_LIMIT_V", "PRESSURE_RANGE_PA", "STROKE_MARGIN_FRACTION",
-           "same_crane"]
+           "filter_label", "same_crane"]
 
 #: Valve command range +/- [V]: the proportional valves take +/-10 V ("50 % of valve's maximum input
 #: scale so that the signal always remained within the range of +/-5 volts", section 3.3).
@@ -75,13 +94,22 @@ def same_crane(map_crane: str, variant_name: str) -> bool:
     return map_crane.removesuffix(_SUFFIX) == variant_name.removesuffix(_SUFFIX)
 
 
+def filter_label(shaper: str | None, tuning: float = 0.25) -> str:
+    """How a command filter is named in logs and summaries: ``"shaper zvd"`` or ``"low-pass 25 %"``."""
+    return f"shaper {shaper}" if shaper is not None else f"low-pass {100.0 * tuning:g} %"
+
+
 def _plausible(lo: float, hi: float) -> tuple[float, float]:
     m = max(STROKE_MARGIN_FRACTION * (hi - lo), _STROKE_MARGIN_MIN_M)
     return lo - m, hi + m
 
 
 class ControllerOutput:
-    """Valve commands [V] and internal signals of the latest sample (mutated in place)."""
+    """Valve commands [V] and internal signals of the latest sample (mutated in place).
+
+    ``omega_rad_s`` is the frequency the command filter ran at [rad/s]: tuning 2 pi f1 for the low-pass,
+    2 pi f1 for an input shaper.
+    """
 
     __slots__ = ("lift_valve_v", "jib_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s", "damping_v",
                  "clamped", "holding", "valve_saturated", "bad_sample", "bad_field")
@@ -110,9 +138,9 @@ class Controller:
     sample_time_s : float
         Controller sample time h [s], in :data:`freqmap._checks.SAMPLE_TIME_RANGE_S` (1e-4 .. 0.05 s).
     tuning : float, default 0.25
-        Filter frequency as a fraction of f1 (section 4.5.1).
+        Low-pass frequency as a fraction of f1 (section 4.5.1); not used by a shaper (module docstring).
     zeta : float, default 0.95
-        Filter damping ratio (section 3.2.1).
+        Low-pass damping ratio (section 3.2.1); not used by a shaper.
     damping : bool, default True
         Add semi-active damping to the lift valve command (section 3.3).
     damping_gain : float, default 1.0
@@ -135,22 +163,42 @@ class Controller:
         Accept a map whose ``crane`` is not the variant's.
     estimator_kwargs : dict, optional
         Passed to :class:`freqmap.runtime.payload.PayloadEstimator` (an ``efficiency`` there wins).
+    shaper : {None, "zv", "mzv", "zvd", "ei", "2hump_ei"}, default None
+        Command filter of the lift and jib channels: None for the adaptive low-pass, else an input
+        shaper designed at f1 (*Command filter* in the module docstring).
+    shaper_zeta : float, default 0.015
+        Damping ratio of the lowest mode the shaper is designed for [-], in
+        :data:`freqmap.runtime.SHAPER_ZETA_RANGE` (:data:`freqmap.runtime.DEFAULT_SHAPER_ZETA`).
     """
 
     def __init__(self, frequency_map, crane, sample_time_s: float, tuning: float = 0.25, zeta: float = 0.95,
                  damping: bool = True, damping_gain: float = 1.0, estimator_kwargs: dict | None = None, *,
                  damping_full_scale_v: float = FULL_SCALE_V, damping_cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                  efficiency: float = DEFAULT_EFFICIENCY, valve_limit_v: float = VALVE_LIMIT_V,
-                 estimate_mass: bool = True, allow_crane_mismatch: bool = False) -> None:
+                 estimate_mass: bool = True, allow_crane_mismatch: bool = False, shaper: str | None = None,
+                 shaper_zeta: float = DEFAULT_SHAPER_ZETA) -> None:
         self.map = frequency_map if isinstance(frequency_map, FrequencyMap) else FrequencyMap.load(frequency_map)
         if not allow_crane_mismatch and not same_crane(self.map.crane, crane.name):
             raise ValidationError(f"crane: the coefficient file is for crane '{self.map.crane}', the variant is "
                                   f"'{crane.name}'; use the map of this crane (or allow the mismatch explicitly)")
         self.crane = crane
         self.sample_time_s = check_controller_sample_time(sample_time_s)
-        self.tuning = float(tuning)
-        self.lift_filter = AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
-        self.jib_filter = AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
+        self.tuning = check_tuning(tuning, warn=False)  # the low-pass's fraction of f1, with or without a shaper
+        if shaper is None:
+            self.lift_filter = AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
+            self.jib_filter = AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
+        elif shaper in SHAPERS:
+            f_min = self.map.f_min_hz  # the map never returns less: the ring buffer covers every f1
+            self.lift_filter = InputShaper(sample_time_s, shaper, zeta=shaper_zeta, min_f1_hz=f_min)
+            self.jib_filter = InputShaper(sample_time_s, shaper, zeta=shaper_zeta, min_f1_hz=f_min)
+        else:
+            raise ValidationError(f"shaper: {shaper!r} is not one of {', '.join(SHAPERS)} (or None for the "
+                                  "adaptive low-pass)")
+        self.shaper = shaper
+        self.shaper_zeta = None if shaper is None else self.lift_filter.zeta
+        self.filter_label = filter_label(shaper, self.tuning)
+        # omega per Hz of f1: tuning 2 pi for the low-pass, 2 pi for a shaper (designed at f1, tuning 1.0)
+        self._omega_per_hz = self.lift_filter.tuning * 2.0 * math.pi
         self.estimator = (PayloadEstimator(crane, sample_time_s, **({"efficiency": efficiency} | (estimator_kwargs or {})))
                           if estimate_mass else None)
         cyl = crane.lift_cylinder
@@ -161,8 +209,7 @@ class Controller:
         self.valve_limit_v = check_positive("valve_limit_v", valve_limit_v, "V")
         lo, hi = crane.tip.tip_mass_range_kg
         self._m_lo, self._m_hi = float(lo), float(hi)
-        b = self.map.box
-        self._box = (*b["lift_stroke_m"], *b["jib_stroke_m"], *b["tip_mass_kg"], *b["extension_m"])
+        self._m0, self._m1 = self.map.box["tip_mass_kg"]
         self._plausible = (*_plausible(*cyl.stroke_range_m), *_plausible(*crane.jib_cylinder.stroke_range_m),
                            *_plausible(*crane.extension.extension_range_m))
         self._p_lo, self._p_hi = PRESSURE_RANGE_PA
@@ -171,7 +218,7 @@ class Controller:
         out = self.out
         out.tip_mass_kg = min(max(float(crane.tip.gripper_rotator_mass_kg), self._m_lo), self._m_hi)
         out.f1_hz = self.map.f_min_hz
-        out.omega_rad_s = self.tuning * 2.0 * math.pi * self.map.f_min_hz
+        out.omega_rad_s = self._omega_per_hz * self.map.f_min_hz
 
     def allowed_range(self, field: str) -> tuple[float, float]:
         """The range a sample's ``field`` must lie in (see the module docstring) [the field's unit]."""
@@ -264,7 +311,7 @@ class Controller:
             out.holding = False
         m = self._m_lo if m_in < self._m_lo else (self._m_hi if m_in > self._m_hi else m_in)
         f1 = self.map.lowest_frequency_hz_scalar(lift_stroke_m, jib_stroke_m, m, extension_m)
-        omega = self.tuning * 2.0 * math.pi * f1  # rad/s only inside the filter maths
+        omega = self._omega_per_hz * f1  # rad/s only inside the filter maths
         lift = self.lift_filter.step_omega(joystick_lift_v, omega)
         jib = self.jib_filter.step_omega(joystick_jib_v, omega)
         damp = 0.0
@@ -279,8 +326,8 @@ class Controller:
             jib = lim if jib > lim else (-lim if jib < -lim else jib)
         out.lift_valve_v, out.jib_valve_v, out.valve_saturated = lift, jib, sat
         out.tip_mass_kg, out.f1_hz, out.omega_rad_s, out.damping_v = m, f1, omega, damp
-        x0, x1, y0, y1, m0, m1, e0, e1 = self._box
-        out.clamped = not (x0 <= lift_stroke_m <= x1 and y0 <= jib_stroke_m <= y1 and m0 <= m_in <= m1
-                           and e0 <= extension_m <= e1)
+        # the map has seen the strokes and the extension as given (its rule includes extension outside the
+        # k_E interval); the mass it saw is limited to the crane's range, so the given/estimated one is checked
+        out.clamped = self.map.last_clamped or not self._m0 <= m_in <= self._m1
         out.bad_sample, out.bad_field = False, ""
         return out

@@ -118,8 +118,9 @@ class FrequencyMap:
 
     Use :meth:`load` or :meth:`from_dict`. After each call of :meth:`lowest_frequency_hz` or
     :meth:`lowest_frequency_hz_scalar` the attributes ``last_clamped``, ``last_floored`` and ``last_capped``
-    tell whether an input was clamped to the validity box and whether the result was floored at
-    ``f_min_hz`` or capped at ``f_max_hz`` (a bool for scalar calls, a bool array for array calls). Not
+    tell whether an input left the validity box (clamped to it, or an extension at a jib stroke where the
+    workspace rule allows none: *Validity* in :meth:`lowest_frequency_hz`) and whether the result was floored
+    at ``f_min_hz`` or capped at ``f_max_hz`` (a bool for scalar calls, a bool array for array calls). Not
     thread-safe with respect to these attributes.
 
     The result is always finite and inside ``[f_min_hz, f_max_hz]``: the file's numbers are checked
@@ -263,6 +264,8 @@ class FrequencyMap:
             f += me**e * sum(map(mul, row, p))
         if self._el <= y <= self._eh:
             f -= self.k_e_hz_per_m * s_e  # eq. 3.23
+        elif s_e != 0.0:
+            c = True  # extended where the workspace rule allows no extension: the s_E = 0 value, flagged
         fl = not f > self.f_min_hz  # NaN included: the floor is the safe (slow) side
         if fl:
             f = self.f_min_hz
@@ -285,9 +288,9 @@ class FrequencyMap:
         extension_m : float or array_like, default 0.0
             Extension cylinder stroke s_E [m]. All four inputs broadcast against each other.
         out_of_box : {"clamp", "raise"}, default "clamp"
-            Clamp inputs to the validity box (reported in ``last_clamped``) or raise ValueError.
+            Clamp inputs to the validity box (*Validity* below; reported in ``last_clamped``) or raise ValueError.
         return_mask : bool, default False
-            Also return the mask of clamped points.
+            Also return the mask of the points outside the validity box.
 
         Returns
         -------
@@ -308,11 +311,14 @@ class FrequencyMap:
            F_E = F - k_E\, s_E \ \text{ if } Y_{lo} \le Y \le Y_{hi} \text{, else } F,
            \qquad f_1 = \min(\max(F_E, f_{min}), f_{max})                                \qquad (3.23)
 
-        :math:`m_{offset}` [kg] (``m_offset_kg``) keeps :math:`1/m_e` finite at m = 0 kg;
-        :math:`k_E` [Hz/m] (``extension.k_e_hz_per_m``; 0.15 Hz/m for TJ71F100 in [1]_) applies only on
-        :math:`[Y_{lo}, Y_{hi}]` [m] (``extension.jib_stroke_range_m``, jib angles 0 to -90 deg);
-        :math:`f_{min}`, :math:`f_{max}` [Hz] (``f_min_hz``, ``f_max_hz``) bound f1. :meth:`lowest_frequency_hz_scalar` and
-        the C header of :func:`freqmap.fit.export_c_header` compute the same.
+        :math:`m_{offset}` [kg] (``m_offset_kg``) keeps :math:`1/m_e` finite at m = 0 kg; :math:`k_E` [Hz/m]
+        (``extension.k_e_hz_per_m``; 0.15 Hz/m for TJ71F100 in [1]_) applies only on :math:`[Y_{lo}, Y_{hi}]` [m]
+        (``extension.jib_stroke_range_m``, jib angles 0 to -90 deg); :math:`f_{min}`, :math:`f_{max}` [Hz]
+        (``f_min_hz``, ``f_max_hz``) bound f1. :meth:`lowest_frequency_hz_scalar` and the C header of
+        :func:`freqmap.fit.export_c_header` compute the same. *Validity* (``last_clamped``, the mask, the
+        Controller's and C header's ``clamped``): an input outside ``validity_box`` (clamped to it), or
+        :math:`s_E \ne 0` at a jib stroke outside :math:`[Y_{lo}, Y_{hi}]` (the workspace rule allows no
+        extension there; the :math:`s_E = 0` value is returned, unchanged).
 
         References
         ----------
@@ -334,16 +340,15 @@ class FrequencyMap:
         2.5
         >>> fmap.lowest_frequency_hz(0.5, 0.3, 200.0, extension_m=1.0)  # eq. 3.23: 2.5 - 0.25 * 1.0
         2.25
-        >>> fmap.lowest_frequency_hz(0.5, 0.8, 200.0, extension_m=1.0)  # Y outside [0, 0.5]: no eq. 3.23
-        2.5
+        >>> fmap.lowest_frequency_hz(0.5, 0.8, 200.0, extension_m=1.0), fmap.last_clamped  # Y outside [0, 0.5]
+        (2.5, True)
         >>> fmap.lowest_frequency_hz([0.5, 2.0], 0.3, 200.0, return_mask=True)  # X = 2 clamped to 1
         (array([2.5, 2. ]), array([False,  True]))
         """
         x, y, m, s, clamped = self._box_inputs((lift_stroke_m, jib_stroke_m, mass_kg, extension_m), out_of_box)
         f = self._surface(x.ravel(), y.ravel(), m.ravel()).reshape(x.shape)
-        lo, hi = self.ext_y
         if self.k_e_hz_per_m != 0.0:
-            f -= np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
+            f -= np.where((y >= self._el) & (y <= self._eh), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
         floored, capped = ~(f > self.f_min_hz), f > self.f_max_hz  # NaN floored: the safe (slow) side
         f = np.where(floored, self.f_min_hz, np.minimum(f, self.f_max_hz))
         if x.ndim == 0:
@@ -354,7 +359,9 @@ class FrequencyMap:
     def _box_inputs(self, values, out_of_box: str):
         """Broadcast the four inputs to float arrays, check them finite and clamp them to the box.
 
-        Returns ``(x, y, m, s_e, clamped)``, ``clamped`` the bool mask of points with a clamped input.
+        Returns ``(x, y, m, s_e, clamped)``, ``clamped`` the bool mask of points outside the validity box: a
+        clamped input, or an extension at a (clamped) jib stroke outside the k_E interval (*Validity* in
+        :meth:`lowest_frequency_hz`).
         """
         if out_of_box not in ("clamp", "raise"):
             raise ValueError(f"out_of_box must be 'clamp' or 'raise', got {out_of_box!r}")
@@ -373,6 +380,15 @@ class FrequencyMap:
                 clamped |= out
                 v = np.clip(v, lo, hi)
             vals.append(v)
+        y, s = vals[1], vals[3]
+        lo, hi = self.ext_y
+        off = (s != 0.0) & ~((y >= lo) & (y <= hi))  # extended where the workspace rule allows none
+        if off.any():
+            if out_of_box == "raise":
+                i = int(np.flatnonzero(off.ravel())[0])
+                raise ValueError(f"extension_m = {float(s.ravel()[i])!r} at jib_stroke_m = {float(y.ravel()[i])!r}: "
+                                 f"outside the validity box (extension allowed only for jib_stroke_m in [{lo}, {hi}])")
+            clamped |= off
         return (*vals, clamped)
 
     def _surface(self, x: np.ndarray, y: np.ndarray, m: np.ndarray) -> np.ndarray:

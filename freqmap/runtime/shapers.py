@@ -83,6 +83,7 @@ from freqmap._checks import (
 from freqmap.errors import ValidationError
 
 __all__ = [
+    "DEFAULT_SHAPER_ZETA",
     "EI_VIBRATION_TOLERANCE",
     "InputShaper",
     "MAX_BUFFER_SAMPLES",
@@ -98,6 +99,13 @@ SHAPERS = ("zv", "mzv", "zvd", "ei", "2hump_ei")
 EI_VIBRATION_TOLERANCE = 0.05
 #: Design damping ratios accepted [-]: a crane's lowest mode has a few percent; 0.3 keeps K > 0.37.
 SHAPER_ZETA_RANGE = (0.0, 0.3)
+#: Design damping ratio used when none is given [-] (Controller, ``freqmap filter``, ``freqmap export
+#: --shaper``): the lowest mode's damping of the crane. The coefficient file carries no damping ratios, so it
+#: is this constant: the TJ71F72 sweep (out/tj71f72/eigendata.parquet, 260 points) has damping_ratio_1 median
+#: 0.0140, 5-95 % 0.0087-0.026 (0.024 at 0 kg down to 0.010 at 800 kg); ``freqmap tune`` designs at 0.016.
+#: Designed at 0.015, a mode damped anywhere in 0.007-0.026 keeps at most 1.7 % residual vibration from the
+#: damping mismatch alone (ZV; MZV 1.0 %, ZVD 0.03 %, 2-hump EI 0.4 %), against 3.9 % for the undamped ZV.
+DEFAULT_SHAPER_ZETA = 0.015
 #: Realisations of InputShaper (module docstring): impulse times in the phase, or redesigned per sample.
 REALISATIONS = ("phase", "scaled")
 #: Largest ring buffer accepted [samples] (2 x 8 MB of floats); refused before allocating.
