@@ -8,13 +8,24 @@ from typing import Annotated
 
 import typer
 
+from freqmap._checks import check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record, print_table
 from freqmap.errors import UnknownNameError, ValidationError
-from freqmap.fit import coeffs_from_fit, export_c_header, load_coeffs, save_coeffs, sha256_file, validity_rule
+from freqmap.fit import (
+    DEFAULT_POINTS_PER_AXIS,
+    coeffs_from_fit,
+    export_c_header,
+    load_coeffs,
+    lookup_table,
+    save_coeffs,
+    sha256_file,
+    table_csv,
+    validity_rule,
+    write_mat,
+)
 from freqmap.fit import surface as F
-from freqmap.fit.lookup_table import DEFAULT_POINTS_PER_AXIS, lookup_table, table_csv, write_mat
-from freqmap.runtime import FrequencyMap
+from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap
 from freqmap.variants import available_cranes, load_crane
 
 __all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
@@ -175,17 +186,29 @@ def export_cmd(
                                                "(default: the crane name as a C identifier).")] = None,
     points: Annotated[int, typer.Option("--points", help="csv/mat: grid values per input [-] (an input whose "
                                         "box is one value gets one).")] = DEFAULT_POINTS_PER_AXIS,
+    shaper: Annotated[str | None, typer.Option("--shaper", help=f"c-header: also write this input shaper's "
+                                               f"constants and its ring-buffer rule ({', '.join(SHAPERS)}; "
+                                               "freqmap tune recommends one).")] = None,
+    shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="c-header: design damping ratio of the "
+                                               "shaper [-], 0 .. 0.3.")] = DEFAULT_SHAPER_ZETA,
 ) -> None:
     """Export a coefficient file: C99 header or lookup table (csv, mat); stdout without -o (not for mat)."""
     if fmt not in EXPORT_FORMATS:
         raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")
+    if shaper is not None and fmt != "c-header":
+        raise ValidationError(f"--shaper goes into a C header only (--format c-header), not --format {fmt}")
+    if shaper is not None and shaper not in SHAPERS:
+        raise UnknownNameError(f"unknown --shaper {shaper!r}; valid: {', '.join(SHAPERS)}")
+    if shaper is None and shaper_zeta != DEFAULT_SHAPER_ZETA:
+        raise ValidationError("--shaper-zeta is the design damping of a shaper: give --shaper too")
+    check_range("--shaper-zeta", shaper_zeta, *SHAPER_ZETA_RANGE, why="design damping ratio of the shaped mode")
     if fmt == "mat" and output is None:
         raise ValidationError("--format mat: give -o/--output (a MAT-file is binary)")
     if output is not None and not output.parent.is_dir():
         raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
     d = load_coeffs(coeffs)
     if fmt == "c-header":
-        text = export_c_header(d, prefix=prefix)
+        text = export_c_header(d, prefix=prefix, shaper=shaper, shaper_zeta=shaper_zeta)
     else:
         table = lookup_table(d, points)
         if fmt == "mat":

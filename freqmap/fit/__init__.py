@@ -2,8 +2,8 @@
 
 Modules: ``basis`` (bases as data, eq. 3.16, 3.18), ``stages`` (stage 1 / stage 2 least squares and the
 evaluation, eq. 3.17, 3.20, 3.22, 3.23), ``diagnostics`` (errors, cross validation, glitches),
-``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``validation``, ``coefficient_file``
-and ``c_header``.
+``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``validation``, ``coefficient_file``,
+``c_header`` (C99 header, optionally with the command filter's shaper) and ``lookup_table`` (csv / mat grids).
 """
 
 from freqmap._io import sha256_file
@@ -14,6 +14,8 @@ from freqmap.fit.basis import (
     get_basis,
 )
 from freqmap.fit.c_header import (
+    C_PREFIX_PATTERN,
+    default_prefix,
     export_c_header,
 )
 from freqmap.fit.coefficient_file import (
@@ -29,6 +31,15 @@ from freqmap.fit.diagnostics import (
 from freqmap.fit.eigendata import (
     read_eigendata,
     select_crane,
+)
+from freqmap.fit.lookup_table import (
+    DEFAULT_POINTS_PER_AXIS,
+    MAX_TABLE_POINTS,
+    UNITS,
+    lookup_table,
+    table_csv,
+    write_csv,
+    write_mat,
 )
 from freqmap.fit.stages import (
     evaluate_surface,
@@ -54,19 +65,24 @@ from freqmap.fit.validation import (
 
 __all__ = [
     "Basis",
+    "C_PREFIX_PATTERN",
+    "DEFAULT_POINTS_PER_AXIS",
     "DEFAULT_EXTENSION_SLOPE_HZ_PER_M",
     "DEFAULT_GLITCH_THRESHOLD",
     "DEFAULT_MASS_OFFSET_KG",
     "Diagnostics",
     "Glitch",
+    "MAX_TABLE_POINTS",
     "MassDiagnostics",
     "SCHEMA_PATH",
     "SCHEMA_VERSION",
     "STAGE1_BASES",
     "STAGE2_BASES",
     "SurfaceFit",
+    "UNITS",
     "ValidityRule",
     "coeffs_from_fit",
+    "default_prefix",
     "evaluate_surface",
     "export_c_header",
     "fit_extension_slope",
@@ -75,11 +91,15 @@ __all__ = [
     "fit_surface",
     "get_basis",
     "load_coeffs",
+    "lookup_table",
     "loo_residuals",
     "read_eigendata",
     "save_coeffs",
     "select_crane",
     "sha256_file",
+    "table_csv",
     "validate_coeffs",
     "validity_rule",
+    "write_csv",
+    "write_mat",
 ]

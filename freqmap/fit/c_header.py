@@ -5,6 +5,12 @@ The header is what goes onto a controller programmed in C. ``<prefix>_f1_hz`` is
 same eq. 3.22 sum, eq. 3.23 inside the stored jib-stroke interval and the band ``[f_min_hz, f_max_hz]``.
 Floats are printed with ``%.17g``, so the C constants are the file's doubles exactly.
 
+With ``shaper=`` (``freqmap export --format c-header --shaper zvd``) the header also carries the command
+filter chosen for the crane (``freqmap tune``): the input shaper's amplitudes and phase offsets, the very
+numbers of :func:`freqmap.runtime.shaper_impulses` and :class:`freqmap.runtime.InputShaper`, the design
+damping ratio and ``<prefix>_shaper_buffer_samples(h)``, with the per-sample rule of the ring buffer in the
+comment above them (a port of ``InputShaper.step_omega``).
+
 Every identifier the header defines starts with a prefix (default: the crane name made a C identifier,
 ``tj71f72-calibrated`` -> ``tj71f72_calibrated``; macros in upper case), so the headers of two cranes can be
 included in one firmware. Text from the file that goes into the opening comment is reduced to printable
@@ -14,14 +20,16 @@ name is also restricted to ``[A-Za-z0-9_.-]`` by the validation).
 
 from __future__ import annotations
 
+import math
 import re
 from typing import Any
 
+from freqmap._checks import check_range
 from freqmap.errors import ValidationError
 from freqmap.fit.validation import validate_coeffs
-from freqmap.runtime import FrequencyMap
+from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap, shaper_impulses
 
-__all__ = ["C_PREFIX_PATTERN", "default_prefix", "export_c_header"]
+__all__ = ["C_PREFIX_PATTERN", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header"]
 
 #: A prefix for the generated identifiers: a C identifier of at most 40 characters that does not start with
 #: an underscore (identifiers starting with ``__`` or ``_`` + capital are reserved to the implementation).
@@ -64,12 +72,71 @@ static inline double @p@_f1_hz(double lift_stroke_m, double jib_stroke_m, double
     }
     if (v[1] >= @p@_ext_jib_stroke_min_m && v[1] <= @p@_ext_jib_stroke_max_m)
         f -= @p@_k_e_hz_per_m * v[3];  /* eq. 3.23 */
+    else if (v[3] != 0.0)
+        c = 1;  /* extended where the workspace rule allows none: the s_E = 0 value, flagged */
     if (!(f > @p@_f_min_hz)) f = @p@_f_min_hz;  /* NaN included */
     if (f > @p@_f_max_hz) f = @p@_f_max_hz;
     if (clamped) *clamped = c;
     return f;
 }
 """
+
+
+#: omega h above which InputShaper (and the C rule) designs at the ceiling 0.5 / h (its default max_omega_h).
+SHAPER_MAX_OMEGA_H = 0.5
+
+# The command filter: comment with the runtime rule, constants, and the ring-buffer size (fixed text).
+_SHAPER = """
+/* Command filter: input shaper '@kind@' designed AT f1 for the mode's damping ratio @p@_shaper_zeta
+ * (freqmap.runtime.shaper_impulses('@kind@', zeta); impulse i has amplitude @p@_shaper_amplitudes[i], sum 1,
+ * and phase offset @p@_shaper_phases_rad[i] = 2 pi t_i / T_d, t_i / T_d in @p@_shaper_times_periods[i]).
+ * Rule per sample k (freqmap.runtime.InputShaper.step_omega, sample time h [s]), for each joystick channel:
+ *   f1_k = @p@_f1_hz(X, Y, m, s_E, &clamped), omega_k = 2 pi f1_k [rad/s], limited to
+ *          [2 pi @p@_f_min_hz, @p@_shaper_max_omega_h / h];
+ *   tau_k = tau_(k-1) + omega_k * @p@_shaper_damped_ratio * h   [rad], the phase of the damped mode;
+ *   store (u_k, tau_k) in a ring buffer of @p@_shaper_buffer_samples(h) slots (allocate it once);
+ *   y_k = sum_i A_i * u(tau_k - theta_i): impulse 0 is u_k itself; for i > 0, u(.) is linear between the
+ *         two stored samples j, j+1 with tau_j <= tau_k - theta_i < tau_(j+1). Keep one read index j per
+ *         impulse: it only moves forward (tau increases), so a change of f1 never replays an older input
+ *         nor skips a newer one (no step or spike in y).
+ *   When tau_k exceeds 1e6 rad, subtract it from every stored tau and from tau_k (keeps the digits).
+ * Start at rest at u0: every stored u = u0, stored tau_j = -(n - 1 - j) * (theta_max + 1) for j = 0..n-1
+ * (spaced wider than the shaper, so any read lands inside the history), tau = 0, read indices at n - 2.
+ */
+#define @P@_SHAPER_N @n@
+#define @P@_SHAPER_NAME "@kind@"
+static const double @p@_shaper_zeta = @zeta@;
+static const double @p@_shaper_damped_ratio = @damped@;  /* sqrt(1 - zeta^2) = omega_d / omega */
+static const double @p@_shaper_max_omega_h = @max_omega_h@;
+static const double @p@_shaper_amplitudes[@P@_SHAPER_N] = {@amps@};
+static const double @p@_shaper_phases_rad[@P@_SHAPER_N] = {@phases@};
+static const double @p@_shaper_times_periods[@P@_SHAPER_N] = {@times@};
+
+/* Ring-buffer length [samples] for sample time h [s]: the longest delay at f_min_hz, plus 3. */
+static inline long @p@_shaper_buffer_samples(double h)
+{
+    double span = @p@_shaper_phases_rad[@P@_SHAPER_N - 1]
+                  / (@two_pi@ * @p@_f_min_hz * @p@_shaper_damped_ratio * h);
+    return (long)ceil(span) + 3;
+}
+"""
+
+
+def _shaper_block(kind: str, zeta: float) -> str:
+    """The shaper's constants and rule (``_SHAPER``) for ``kind`` designed at damping ratio ``zeta``."""
+    if kind not in SHAPERS:
+        raise ValidationError(f"shaper: {kind!r} is not one of {', '.join(SHAPERS)}")
+    z = check_range("shaper_zeta", zeta, *SHAPER_ZETA_RANGE, why="design damping ratio of the shaped mode")
+    amps, times = shaper_impulses(kind, z)
+    two_pi = 2.0 * math.pi
+    fields = {"kind": kind, "n": str(len(amps)), "zeta": _c(z), "damped": _c(math.sqrt(1.0 - z ** 2)),
+              "max_omega_h": _c(SHAPER_MAX_OMEGA_H), "two_pi": _c(two_pi),
+              "amps": ", ".join(_c(a) for a in amps), "phases": ", ".join(_c(two_pi * t) for t in times),
+              "times": ", ".join(_c(t) for t in times)}
+    text = _SHAPER
+    for k, v in fields.items():
+        text = text.replace(f"@{k}@", v)
+    return text
 
 
 def _c(v: float) -> str:
@@ -92,9 +159,10 @@ def default_prefix(crane: str) -> str:
     return ("c_" + p if not p[0].isalpha() else p)[:40]
 
 
-def _comment(d: dict[str, Any], prefix: str) -> str:
+def _comment(d: dict[str, Any], prefix: str, shaper: str | None = None) -> str:
     """The header's opening comment: what the function computes and where the numbers come from."""
     prov = d["provenance"]
+    filt = "" if shaper is None else f" * Command filter: input shaper '{shaper}' (constants {prefix}_shaper_*, rule below).\n"
     return f"""/* freqmap coefficient header for crane '{_safe(d["crane"])}' -- generated, do not edit.
  * Lowest natural frequency f1 [Hz] (Kovanen 2003, eq. 3.22-3.23):
  *   F = sum_k M_k(m_e) * sum_j a[k][j] * X^ex[j] * Y^ey[j] - k_E * s_E,  m_e = m + m_offset_kg
@@ -102,7 +170,7 @@ def _comment(d: dict[str, Any], prefix: str) -> str:
  * stage-1 basis '{_safe(d["stage1_basis"]["name"])}', stage-2 basis '{_safe(d["stage2_basis"]["name"])}'.
  * source sha256 {_safe(prov["source_sha256"])}, created {_safe(prov["created_utc"])}, freqmap {_safe(prov["freqmap_version"])}.
  * Inputs: lift_stroke_m [m], jib_stroke_m [m], tip_mass_kg [kg] (gripper + rotator + payload), extension_m [m].
- */
+{filt} */
 """
 
 
@@ -138,14 +206,16 @@ static const double @p@_a[@P@_N_STAGE2][@P@_N_STAGE1] = {{
 """
 
 
-def export_c_header(d: dict[str, Any], prefix: str | None = None) -> str:
-    """C99 header with the coefficients (``%.17g``), the box and ``<prefix>_f1_hz()``.
+def export_c_header(d: dict[str, Any], prefix: str | None = None, *, shaper: str | None = None,
+                    shaper_zeta: float = DEFAULT_SHAPER_ZETA) -> str:
+    """C99 header with the coefficients (``%.17g``), the box and ``<prefix>_f1_hz()`` (+ a shaper).
 
     ``<prefix>_f1_hz`` clamps its inputs to the validity box exactly as
     :meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz` does, applies eq. 3.23 inside the stored
-    jib-stroke interval, floors at ``f_min_hz`` and caps at ``f_max_hz``; ``*clamped`` is 1 if an input was
-    clamped, 0 if not, and -1 (with a NaN result) for a non-finite input, where the Python runtime raises
-    ValueError.
+    jib-stroke interval, floors at ``f_min_hz`` and caps at ``f_max_hz``; ``*clamped`` is 1 if an input left
+    the validity box (the rule of ``last_clamped``: clamped to the box, or an extension at a jib stroke
+    outside the k_E interval), 0 if not, and -1 (with a NaN result) for a non-finite input, where the Python
+    runtime raises ValueError.
 
     Parameters
     ----------
@@ -154,6 +224,14 @@ def export_c_header(d: dict[str, Any], prefix: str | None = None) -> str:
     prefix : str, optional
         Prefix of every identifier (`C_PREFIX_PATTERN`); default :func:`default_prefix` of the crane name.
         Functions and constants are ``<prefix>_...``, macros ``<PREFIX>_...``.
+    shaper : {None, "zv", "mzv", "zvd", "ei", "2hump_ei"}, optional
+        Also write the input shaper's constants (``<PREFIX>_SHAPER_N``, ``<PREFIX>_SHAPER_NAME``,
+        ``<prefix>_shaper_amplitudes``, ``<prefix>_shaper_phases_rad``, ``<prefix>_shaper_times_periods``,
+        ``<prefix>_shaper_zeta``, ``<prefix>_shaper_damped_ratio``, ``<prefix>_shaper_max_omega_h``) and
+        ``<prefix>_shaper_buffer_samples(h)``, with the ring-buffer rule in a comment.
+    shaper_zeta : float, default 0.015
+        Design damping ratio of the shaper [-] (:data:`freqmap.runtime.DEFAULT_SHAPER_ZETA`), in
+        :data:`freqmap.runtime.SHAPER_ZETA_RANGE`.
 
     Returns
     -------
@@ -161,6 +239,7 @@ def export_c_header(d: dict[str, Any], prefix: str | None = None) -> str:
         The header text; the include guard is ``<PREFIX>_COEFFS_H``.
     """
     validate_coeffs(d)
+    filt = "" if shaper is None else _shaper_block(shaper, shaper_zeta)
     p = default_prefix(d["crane"]) if prefix is None else prefix
     if not isinstance(p, str) or not _PREFIX.fullmatch(p):
         raise ValidationError(f"prefix = {p!r}: must be a C identifier of 1-40 characters (letters, digits, _), "
@@ -169,5 +248,5 @@ def export_c_header(d: dict[str, Any], prefix: str | None = None) -> str:
     f_max = FrequencyMap.from_dict(d).f_max_hz  # stored (schema 1.1) or the 1.0 default
     guard = f"{big}_COEFFS_H"
     body = (f"#ifndef {guard}\n#define {guard}\n\n#include <math.h>\n\n{_constants(d, f_max)}\n"
-            f"{_F1_FUNCTION}\n#endif /* {guard} */\n")
-    return _comment(d, p) + body.replace("@p@", p).replace("@P@", big)
+            f"{_F1_FUNCTION}{filt}\n#endif /* {guard} */\n")
+    return _comment(d, p, shaper) + body.replace("@p@", p).replace("@P@", big)
