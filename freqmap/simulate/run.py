@@ -6,13 +6,14 @@ row per controller and sample, a ``controller`` column), ``summary.json``, ``sum
 
 Parallel runs: one controller per task on a :class:`concurrent.futures.ProcessPoolExecutor` with the sweep's
 worker conventions (one BLAS thread, :data:`freqmap.sweep.WORKER_ENV`; Ctrl-C ignored in the workers and
-handled by the parent, which terminates them; fork on Linux). Interrupted work: each finished controller's
+handled by the parent, which terminates them; a worker ends with its parent; fork on Linux). Interrupted work: each finished controller's
 series is kept in ``<out>/.runs/<controller>-<key>.npz`` (``key``: sha256 of the scenario and the map), so a
 run started again after Ctrl-C or SIGKILL only simulates what is missing, with the same bits.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import io
 import json
@@ -62,7 +63,13 @@ def run_key(scn: Scenario, coeffs: dict | None) -> str:
 
 
 def _worker_init() -> None:  # pragma: no cover - runs in worker processes
-    """Ctrl-C is the parent's; one BLAS thread per worker (the environment acts on a fresh BLAS load)."""
+    """Ctrl-C is the parent's; the worker ends with its parent (Linux: PR_SET_PDEATHSIG, as the sweep's workers);
+    one BLAS thread per worker (the environment acts on a fresh BLAS load)."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # no prctl: the pool's broken pipe still ends the worker
+            pass
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for k, v in WORKER_ENV.items():
         os.environ.setdefault(k, v)
