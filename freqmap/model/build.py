@@ -132,6 +132,9 @@ class CraneModel:
                  point: OperatingPoint | None = None) -> None:
         self.crane = crane
         self.fidelity = fidelity or Fidelity()
+        if self.fidelity.dimension != "planar":  # the 3D model is another class: never build planar silently
+            raise ValidationError(f"CraneModel is the planar model; Fidelity(dimension={self.fidelity.dimension!r}) "
+                                  "needs freqmap.model.build_model (SpatialCraneModel)")
         #: scalar geometry of the variant (the variant is immutable)
         self.geometry = ScalarGeometry.from_crane(crane)
         if point is None:

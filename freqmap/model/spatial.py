@@ -368,7 +368,7 @@ class SpatialCraneModel:
         k_slew = slew_stiffness_n_m_rad(self.crane.slew, self.crane.hydraulics, math.radians(psi))
         if self.planar_twin is None:
             self.planar_twin = CraneModel(self.crane, dataclasses.replace(self.fidelity, elements_per_boom=2,
-                                                                          elements_pillar=2), point)
+                                                                          elements_pillar=2, dimension="planar"), point)
         else:
             self.planar_twin.set_point(point)
         self._tension_estimate = self.planar_twin.static_tension_estimate_n()

@@ -145,3 +145,12 @@ def test_no_sliver_elements(name):
          for m in (850.0, 900.0)] if name == "tj71f100" else []
     if r:
         assert r[1].f1_hz < r[0].f1_hz and r[0].diagnostics["residual_n"] < 1.0
+
+
+def test_planar_model_refuses_a_3d_fidelity(tj71f72):
+    """A 3D fidelity must never silently build the planar model (build_model picks the class)."""
+    from freqmap.errors import ValidationError
+    from freqmap.model import CraneModel, Fidelity
+
+    with pytest.raises(ValidationError, match="build_model"):
+        CraneModel(tj71f72, Fidelity(dimension="3d"))
