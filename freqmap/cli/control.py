@@ -8,6 +8,12 @@ payload estimator at most `ESTIMATOR_MAX_SAMPLE_TIME_S`), the output folder and 
 Bad samples (:mod:`freqmap.runtime.controller`): by default the first one stops the run with an error that
 names its row and column; ``--on-bad-sample hold`` runs on, the controller holds its last output for the
 sample and the output CSV flags it in ``bad_sample``.
+
+Command filter: the adaptive low-pass at ``--tuning`` x f1 (default), or with ``--shaper KIND`` an input
+shaper designed at f1 for the damping ratio ``--shaper-zeta`` (:class:`freqmap.runtime.InputShaper`; ``freqmap
+tune`` recommends one). The output CSV's ``filter`` column names the filter that ran, e.g. ``shaper zvd`` or
+``low-pass 25 %`` (the same text as the summary's ``filter``), and ``omega_rad_s`` is the frequency it ran at
+(tuning 2 pi f1 for the low-pass, 2 pi f1 for a shaper).
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import numpy as np
 import pandas as pd
 import typer
 
-from freqmap._checks import SAMPLE_TIME_RANGE_S
+from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record
 from freqmap.errors import ValidationError
@@ -28,7 +34,10 @@ from freqmap.fit import load_coeffs
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import (
     DEFAULT_EFFICIENCY,
+    DEFAULT_SHAPER_ZETA,
     FULL_SCALE_V,
+    SHAPER_ZETA_RANGE,
+    SHAPERS,
     VALVE_LIMIT_V,
     Controller,
     FrequencyMap,
@@ -119,12 +128,14 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
             zeta: float = 0.95, damping: bool = True, damping_gain: float = 1.0,
             damping_full_scale_v: float = FULL_SCALE_V, efficiency: float = DEFAULT_EFFICIENCY,
             valve_limit_v: float = VALVE_LIMIT_V, on_bad_sample: str = "refuse",
-            allow_crane_mismatch: bool = False):
+            allow_crane_mismatch: bool = False, shaper: str | None = None,
+            shaper_zeta: float = DEFAULT_SHAPER_ZETA):
     """Run :class:`freqmap.runtime.controller.Controller` over a validated log; returns the output DataFrame.
 
     A log with ``tip_mass_kg`` bypasses the payload estimator (which then is not built). A bad sample
     raises ValidationError naming ``log``, the row and the column, or with ``on_bad_sample="hold"`` is held
-    and flagged.
+    and flagged. ``shaper`` (one of :data:`freqmap.runtime.SHAPERS`) replaces the low-pass by an input
+    shaper; the output's last column ``filter`` names the filter (``Controller.filter_label``).
     """
     if on_bad_sample not in BAD_SAMPLE_MODES:
         raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
@@ -136,7 +147,8 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
             "Hz); give a tip_mass_kg column to bypass the estimator")
     ctl = Controller(fmap, crane, h, tuning=tuning, zeta=zeta, damping=damping, damping_gain=damping_gain,
                      damping_full_scale_v=damping_full_scale_v, efficiency=efficiency, valve_limit_v=valve_limit_v,
-                     estimate_mass=estimate, allow_crane_mismatch=allow_crane_mismatch)
+                     estimate_mass=estimate, allow_crane_mismatch=allow_crane_mismatch, shaper=shaper,
+                     shaper_zeta=shaper_zeta)
     n = len(df)
     res = {c: np.empty(n) for c in _OUT_COLUMNS} | {c: np.zeros(n, dtype=bool) for c in _FLAGS}
     get = lambda c, d: df[c].to_numpy() if c in df.columns else np.full(n, d)  # noqa: E731
@@ -159,6 +171,7 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
     out = pd.DataFrame({"time_s": df["time_s"].to_numpy()})
     for c in (*_OUT_COLUMNS, *_FLAGS):
         out["tip_mass_estimate_kg" if c == "tip_mass_kg" else c] = res[c]
+    out["filter"] = ctl.filter_label
     return out
 
 
@@ -175,7 +188,8 @@ def plot_log(df, out, path: Path) -> None:
     ax[0].set_ylabel("command [V]")
     ax[0].legend(loc="best", fontsize=8)
     ax[1].plot(t, out["f1_hz"], label="f1 from the map")
-    ax[1].plot(t, out["omega_rad_s"] / (2 * np.pi), label="filter frequency")
+    name = str(out["filter"].iloc[0]) if "filter" in out.columns else "filter"
+    ax[1].plot(t, out["omega_rad_s"] / (2 * np.pi), label=f"{name}: frequency it ran at")
     ax[1].set_ylabel("frequency [Hz]")
     ax[1].legend(loc="best", fontsize=8)
     ax[2].plot(t, out["tip_mass_estimate_kg"], label="tip mass used")
@@ -203,6 +217,21 @@ def _check_outputs(output: Path, plot: Path | None) -> None:
                               f"{', '.join(PLOT_SUFFIXES)}")
 
 
+def _check_filter(shaper: str | None, shaper_zeta: float, tuning: float, zeta: float) -> None:
+    """Refuse a filter choice that cannot be meant: an unknown shaper, low-pass settings with a shaper,
+    a shaper damping without a shaper, a shaper damping out of range."""
+    if shaper is None:
+        if shaper_zeta != DEFAULT_SHAPER_ZETA:
+            raise ValidationError("--shaper-zeta is the design damping of a shaper: give --shaper too")
+        return
+    if shaper not in SHAPERS:
+        raise ValidationError(f"--shaper {shaper!r}: not one of {', '.join(SHAPERS)}")
+    if tuning != 0.25 or zeta != 0.95:
+        raise ValidationError(f"--shaper {shaper} is designed at f1 itself: --tuning and --zeta set the low-pass, "
+                              "which it replaces; drop them")
+    check_range("--shaper-zeta", shaper_zeta, *SHAPER_ZETA_RANGE, why="design damping ratio of the shaped mode")
+
+
 def _variant(d: dict, crane: str | None, coeffs: Path, allow_mismatch: bool):
     variant = load_crane(crane or d["crane"])
     if not allow_mismatch and not same_crane(d["crane"], variant.name):
@@ -221,8 +250,17 @@ def register(app: typer.Typer) -> None:
         output: Annotated[Path, typer.Option("-o", "--output", help="CSV to write.")],
         crane: Annotated[str | None, typer.Option("--crane", help="Variant name or TOML; default: the "
                                                   "coefficient file's crane (must be the file's crane).")] = None,
-        tuning: Annotated[float, typer.Option("--tuning", help="Filter frequency as a fraction of f1 [-].")] = 0.25,
-        zeta: Annotated[float, typer.Option("--zeta", help="Filter damping ratio [-].")] = 0.95,
+        tuning: Annotated[float, typer.Option("--tuning", help="Low-pass frequency as a fraction of f1 [-] "
+                                              "(not with --shaper).")] = 0.25,
+        zeta: Annotated[float, typer.Option("--zeta", help="Low-pass damping ratio [-] (not with --shaper).")] = 0.95,
+        shaper: Annotated[str | None, typer.Option("--shaper", help=f"Input shaper instead of the low-pass, "
+                                                   f"designed at f1: {', '.join(SHAPERS)} (freqmap tune "
+                                                   "recommends one). The output's 'filter' column names the "
+                                                   "filter that ran ('shaper zvd', 'low-pass 25 %').")] = None,
+        shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="Damping ratio of the lowest mode the "
+                                                   "shaper is designed for [-], 0 .. 0.3 (default: the TJ71F72 "
+                                                   "sweep's median, see freqmap.runtime.DEFAULT_SHAPER_ZETA)."
+                                                   )] = DEFAULT_SHAPER_ZETA,
         no_damping: Annotated[bool, typer.Option("--no-damping", help="Disable semi-active damping.")] = False,
         damping_gain: Annotated[float, typer.Option("--damping-gain", help="Semi-active damping gain, eq. 3.61 "
                                                     "[-] (test drives: 1 and 2).")] = 1.0,
@@ -242,9 +280,10 @@ def register(app: typer.Typer) -> None:
                                                   "mass.")] = None,
         as_json: JsonFlag = False,
     ) -> None:
-        """Run the adaptive filter (with payload estimate and damping) over a log; write the commands."""
+        """Run the command filter (low-pass or --shaper, payload estimate, damping) over a log; write the commands."""
         if on_bad_sample not in BAD_SAMPLE_MODES:
             raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
+        _check_filter(shaper, shaper_zeta, tuning, zeta)
         d = load_coeffs(coeffs)
         variant = _variant(d, crane, coeffs, allow_crane_mismatch)
         _check_outputs(output, plot)
@@ -252,12 +291,13 @@ def register(app: typer.Typer) -> None:
         out = run_log(df, h, FrequencyMap.from_dict(d), variant, log=log, tuning=tuning, zeta=zeta,
                       damping=not no_damping, damping_gain=damping_gain, damping_full_scale_v=damping_full_scale_v,
                       efficiency=efficiency, valve_limit_v=valve_limit_v, on_bad_sample=on_bad_sample,
-                      allow_crane_mismatch=allow_crane_mismatch)
+                      allow_crane_mismatch=allow_crane_mismatch, shaper=shaper, shaper_zeta=shaper_zeta)
         atomic_write_text(output, out.to_csv(index=False))
         if plot is not None:
             plot_log(df, out, plot)
         summary = {"output_path": str(output), "plot_path": None if plot is None else str(plot),
                    "samples": len(out), "sample_time_s": h, "crane": variant.name,
+                   "filter": str(out["filter"].iloc[0]),
                    "f1_hz_range": [float(out["f1_hz"].min()), float(out["f1_hz"].max())],
                    "tip_mass_kg_range": [float(out["tip_mass_estimate_kg"].min()),
                                          float(out["tip_mass_estimate_kg"].max())],
