@@ -137,7 +137,7 @@ def test_wheel_installs_and_runs_outside_the_clone(tmp_path):
     assert run("--version").strip() == f"freqmap {freqmap.__version__}"
     import json
 
-    names = {c["name"] for c in json.loads(run("cranes", "--json"))}
+    names = {c["name"] for c in json.loads(run("cranes", "--json"))["cranes"]}
     assert names == set(available_cranes()) and len(names) == 6
     (work / "small.toml").write_text(SMALL_SPEC)
     run("run", "small.toml", "--workers", "2", "--no-progress")

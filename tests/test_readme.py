@@ -26,7 +26,10 @@ BIN = Path(sys.executable).parent
 SMALLER = {
     "freqmap calibrate": ["--max-nfev", "2", "--trapped", "file", "--workers", "1", "--no-progress"],  # minutes
     "freqmap bench model": ["--n-points", "3", "--repeats", "1"],   # a benchmark: figures, not a test
-    "freqmap bench sweep": ["--n-points", "8"],
+    "freqmap bench sweep": ["--n-points", "8", "--bare-points", "4", "--repeats", "1", "--rss-points", "0",
+                            "--no-reference"],
+    "freqmap bench simulate": ["--duration", "0.5", "--repeats", "1"],
+    "freqmap bench runtime": ["--repeat", "1"],
 }
 #: commands that run the test suite: they are what runs this file
 RUNS_THE_TESTS = ("python -m pytest",)
