@@ -33,19 +33,14 @@ __all__ = [
 
 #: the installed package folder (importlib.resources gives a real folder for every non-zipped install)
 PACKAGE_DIR = Path(str(files("freqmap")))
-_SHIPPED_DATA = PACKAGE_DIR / "data"
-if not _SHIPPED_DATA.is_dir():  # a clone from before the data moved into the package
-    _SHIPPED_DATA = PACKAGE_DIR.parent / "data"
 #: crane variants, reference data, example maps and logs; override with FREQMAP_DATA_DIR
-DATA_DIR = Path(os.environ.get("FREQMAP_DATA_DIR", _SHIPPED_DATA))
+DATA_DIR = Path(os.environ.get("FREQMAP_DATA_DIR", PACKAGE_DIR / "data"))
 CRANES_DIR = DATA_DIR / "cranes"
 REFERENCE_DIR = DATA_DIR / "reference"
 MAPS_DIR = DATA_DIR / "maps"
 EXAMPLES_DIR = DATA_DIR / "examples"
 SCHEMAS_DIR = PACKAGE_DIR / "schemas"
 PIPELINES_DIR = PACKAGE_DIR / "pipelines"
-if not PIPELINES_DIR.is_dir():
-    PIPELINES_DIR = PACKAGE_DIR.parent / "pipelines"
 
 
 def crane_dirs() -> list[Path]:
