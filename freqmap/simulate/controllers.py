@@ -12,6 +12,13 @@ Names (the ``controllers`` list of a scenario, ``freqmap simulate --controllers`
     simulated lift pressures, f1 from the coefficient file, eq. 3.28), e.g. ``af25``.
 ``af<P>+sa<G>``
     The same with semi-active damping of gain G on the lift valve (section 3.3, eq. 3.61), e.g. ``af25+sa1``.
+``zv``, ``mzv``, ``zvd``, ``ei``, ``2hump_ei`` (optionally ``+sa<G>``)
+    The input shaper of that kind in place of the low-pass (:class:`freqmap.runtime.Controller` with
+    ``shaper=``, :data:`freqmap.runtime.SHAPERS`), scheduled on the map's f1 like ``af<P>`` and designed for
+    the runtime's default damping ratio (:data:`freqmap.runtime.shapers.DEFAULT_SHAPER_ZETA`), e.g. ``zvd``
+    or ``ei+sa1``.
+
+The map-driven kinds (``adaptive``, ``shaper``) need a coefficient file (:attr:`ControllerSpec.needs_map`).
 """
 
 from __future__ import annotations
@@ -21,12 +28,14 @@ import re
 from dataclasses import dataclass
 
 from freqmap.errors import ValidationError
-from freqmap.runtime import Controller, FrequencyMap, RampLimiter
+from freqmap.runtime import SHAPERS, Controller, FrequencyMap, RampLimiter
 from freqmap.variants import CraneVariant
 
 __all__ = ["ControllerSpec", "Stepper", "make_stepper", "parse_controller"]
 
-_PATTERN = re.compile(r"^(?:(raw)|ramp(\d+(?:\.\d+)?)|af(\d+(?:\.\d+)?)(?:\+sa(\d+(?:\.\d+)?))?)$")
+_SHAPER_ALT = "|".join(sorted((re.escape(k) for k in SHAPERS), key=len, reverse=True))
+_PATTERN = re.compile(r"^(?:(raw)|ramp(\d+(?:\.\d+)?)|(?:af(\d+(?:\.\d+)?)|(" + _SHAPER_ALT
+                      + r"))(?:\+sa(\d+(?:\.\d+)?))?)$")
 #: Allowed ramp time [s], adaptive tuning [%] and damping gain [-].
 RAMP_RANGE_S = (0.05, 5.0)
 TUNING_RANGE_PCT = (5.0, 49.0)
@@ -35,12 +44,19 @@ GAIN_RANGE = (0.1, 10.0)
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """A parsed controller name: ``kind`` raw / ramp / adaptive, ``value`` ramp time [s] or tuning [%], gain."""
+    """A parsed controller name: ``kind`` raw / ramp / adaptive / shaper, ``value`` ramp time [s] or tuning [%],
+    ``shaper`` the shaper kind (:data:`freqmap.runtime.SHAPERS`, kind ``shaper`` only), damping gain [-]."""
 
     name: str
     kind: str
     value: float = 0.0
     damping_gain: float = 0.0
+    shaper: str | None = None
+
+    @property
+    def needs_map(self) -> bool:
+        """True for the controllers scheduled on the map's f1 (adaptive low-pass, input shaper)."""
+        return self.kind in ("adaptive", "shaper")
 
     @property
     def label(self) -> str:
@@ -49,6 +65,8 @@ class ControllerSpec:
             return "raw command"
         if self.kind == "ramp":
             return f"ramp {self.value:g} s"
+        if self.kind == "shaper":
+            return f"shaper {self.shaper}" + (f" + damping {self.damping_gain:g}" if self.damping_gain else "")
         return f"adaptive {self.value:g} %" + (f" + damping {self.damping_gain:g}" if self.damping_gain else "")
 
 
@@ -63,14 +81,16 @@ def parse_controller(name: object, at: str = "controller") -> ControllerSpec:
     m = _PATTERN.match(name.strip()) if isinstance(name, str) else None
     if m is None:
         raise ValidationError(f"{at} = {name!r}: expected raw, ramp<seconds> (ramp0.4), af<percent> (af25) or "
-                              "af<percent>+sa<gain> (af25+sa1)")
-    raw, ramp, af, sa = m.groups()
+                              "af<percent>+sa<gain> (af25+sa1), or a shaper " + "/".join(SHAPERS) + " (zvd, ei+sa1)")
+    raw, ramp, af, shaper, sa = m.groups()
     if raw:
         return ControllerSpec("raw", "raw")
     if ramp:
         return ControllerSpec(name.strip(), "ramp", _bounded(float(ramp), *RAMP_RANGE_S, "ramp time [s]", at, name))
-    tuning = _bounded(float(af), *TUNING_RANGE_PCT, "tuning [%]", at, name)
     gain = _bounded(float(sa), *GAIN_RANGE, "damping gain", at, name) if sa else 0.0
+    if shaper:
+        return ControllerSpec(name.strip(), "shaper", 0.0, gain, shaper)
+    tuning = _bounded(float(af), *TUNING_RANGE_PCT, "tuning [%]", at, name)
     return ControllerSpec(name.strip(), "adaptive", tuning, gain)
 
 
@@ -100,18 +120,22 @@ class Stepper:
 
 def make_stepper(spec: ControllerSpec, crane: CraneVariant, h: float, fmap: FrequencyMap | None,
                  settings) -> Stepper:
-    """A :class:`Stepper` for ``spec`` at sample time ``h`` [s]; the adaptive ones on ``fmap``.
+    """A :class:`Stepper` for ``spec`` at sample time ``h`` [s]; the adaptive and shaper ones on ``fmap``.
 
     ``settings`` is a :class:`freqmap.simulate.scenario.ControllerSettings` (runtime defaults where None).
     """
     full_scale = float(crane.valves.command_range_v[1])
-    if spec.kind != "adaptive":
+    if not spec.needs_map:
         return Stepper(spec, h, full_scale, None)
     if fmap is None:
         raise ValidationError(f"controller {spec.name}: needs a coefficient file")
     kw = {k: getattr(settings, k) for k in ("damping_full_scale_v", "damping_cutoff_hz", "efficiency")
           if getattr(settings, k) is not None}
-    ctrl = Controller(fmap, crane, h, tuning=spec.value / 100.0, zeta=settings.zeta,
+    if spec.kind == "shaper":  # the low-pass's tuning/zeta stay at the runtime defaults (unused by a shaper)
+        kw["shaper"] = spec.shaper
+    else:
+        kw.update(tuning=spec.value / 100.0, zeta=settings.zeta)
+    ctrl = Controller(fmap, crane, h,
                       damping=spec.damping_gain > 0.0, damping_gain=spec.damping_gain or 1.0,
                       valve_limit_v=full_scale, estimate_mass=settings.estimate_mass, **kw)
     return Stepper(spec, h, full_scale, ctrl)

@@ -310,7 +310,7 @@ def _parse_controllers(raw: Any, at: str, have_map: bool, h: float, settings: Co
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ValidationError(f"{at}: controllers {dup} are listed twice")
-    adaptive = [s.name for s in specs if s.kind == "adaptive"]
+    adaptive = [s.name for s in specs if s.needs_map]
     if adaptive and not have_map:
         raise ValidationError(f"{at}: {adaptive} need a coefficient file; add a [map] table")
     if adaptive and settings.estimate_mass and h > ESTIMATOR_MAX_SAMPLE_TIME_S:
