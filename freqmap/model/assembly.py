@@ -43,7 +43,7 @@ from exudyn.itemInterface import (
 
 from freqmap.model.beams import ON_AXIS_TOL_M, STATION_MERGE_M, Beam
 
-__all__ = ["ON_AXIS_TOL_M", "SpringInfo", "SystemBuilder", "set_spring_preload", "spring_length_m", "spring_tension_n"]
+__all__ = ["ON_AXIS_TOL_M", "SpringAccess", "SpringInfo", "SystemBuilder", "set_spring_preload", "spring_length_m", "spring_tension_n"]
 
 
 @dataclass
@@ -96,6 +96,28 @@ def spring_length_m(mbs: exu.MainSystem, spring: SpringInfo, configuration=None)
 def spring_tension_n(mbs: exu.MainSystem, spring: SpringInfo) -> float:
     """Current spring force [N], tension positive (Exudyn ``ForceLocal``)."""
     return float(mbs.GetObjectOutput(spring.obj, exu.OutputVariableType.ForceLocal))
+
+
+class SpringAccess:
+    """The spring part of :class:`~freqmap.model.interface.StructuralModel` for a model holding its Exudyn
+    system as ``mbs`` and its :class:`SystemBuilder` as ``builder`` (the planar and the reference models)."""
+
+    @property
+    def springs(self) -> dict[str, SpringInfo]:
+        """Axial springs of the current build by name."""
+        return self.builder.springs
+
+    def set_preload(self, name: str, tension_n: float) -> None:
+        """Set the preload [N] (tension positive, Exudyn convention) of spring ``name`` without re-assembling."""
+        set_spring_preload(self.mbs, self.builder.springs[name], tension_n)
+
+    def spring_length_m(self, name: str, configuration=None) -> float:
+        """Pin-to-pin length [m] of spring ``name`` (default: current configuration)."""
+        return spring_length_m(self.mbs, self.builder.springs[name], configuration)
+
+    def spring_tension_n(self, name: str) -> float:
+        """Current force [N] of spring ``name``, tension positive (Exudyn ``ForceLocal``)."""
+        return spring_tension_n(self.mbs, self.builder.springs[name])
 
 
 class SystemBuilder:

@@ -46,11 +46,8 @@ from exudyn.itemInterface import MarkerNodePosition, NodePoint2D, ObjectMassPoin
 from freqmap.errors import ValidationError
 from freqmap.model.assembly import (
     ON_AXIS_TOL_M,
-    SpringInfo,
+    SpringAccess,
     SystemBuilder,
-    set_spring_preload,
-    spring_length_m,
-    spring_tension_n,
 )
 from freqmap.model.beams import (
     CONTACT_ARM_M,
@@ -61,7 +58,7 @@ from freqmap.model.beams import (
     frame_point_xy,
 )
 from freqmap.model.interface import SystemCache
-from freqmap.model.parameters import Fidelity, OperatingPoint
+from freqmap.model.parameters import Fidelity, OperatingPoint, mid_stroke_point
 from freqmap.model.quiet import quiet_exudyn
 from freqmap.model.repose import PoseLayout, pose_frames, write_cylinders, write_reference_pose
 from freqmap.model.tension_estimate import (
@@ -84,7 +81,7 @@ def _beam_point(beam: Beam, frame: tuple, s: float, t: float) -> np.ndarray:
     return np.array(frame_point_xy(beam.local_point(s, t), frame))
 
 
-class CraneModel:
+class CraneModel(SpringAccess):
     """One Exudyn system of a crane variant, re-posable over operating points.
 
     Fixed properties (``crane``, ``fidelity``, ``geometry``) are set here; the system and its bookkeeping are
@@ -138,9 +135,7 @@ class CraneModel:
         #: scalar geometry of the variant (the variant is immutable)
         self.geometry = ScalarGeometry.from_crane(crane)
         if point is None:
-            lx, hx = crane.lift_cylinder.stroke_range_m
-            ly, hy = crane.jib_cylinder.stroke_range_m
-            point = OperatingPoint(0.5 * (lx + hx), 0.5 * (ly + hy), 0.0, 0.0)
+            point = mid_stroke_point(crane)
         # per build
         self.builder: SystemBuilder | None = None
         self.mbs: exu.MainSystem | None = None
@@ -315,23 +310,6 @@ class CraneModel:
         """The tip mass point: Exudyn object, ODE2 indices of its node's x and y, and its mass [kg] (the one
         mass that changes between operating points of a build)."""
         return self.builder.mass_points["tip"], self._tip_indices, self._m_tip
-
-    def set_preload(self, name: str, tension_n: float) -> None:
-        """Set a cylinder preload [N] (tension positive, Exudyn convention) without re-assembling."""
-        set_spring_preload(self.mbs, self.builder.springs[name], tension_n)
-
-    def spring_length_m(self, name: str, configuration=None) -> float:
-        """Pin-to-pin length [m] of spring ``name`` (default: current configuration)."""
-        return spring_length_m(self.mbs, self.builder.springs[name], configuration)
-
-    def spring_tension_n(self, name: str) -> float:
-        """Current spring force [N], tension positive (Exudyn ``ForceLocal``)."""
-        return spring_tension_n(self.mbs, self.builder.springs[name])
-
-    @property
-    def springs(self) -> dict[str, SpringInfo]:
-        """Axial springs of the current build by name."""
-        return self.builder.springs
 
     def coordinate_groups(self) -> dict[str, np.ndarray]:
         """ODE2 coordinate indices [-] per component ('pillar', 'lift_boom', ..., 'tip', 'four_bar').

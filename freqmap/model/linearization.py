@@ -22,11 +22,10 @@ from freqmap.model.blas import single_thread_blas
 from freqmap.model.build import CraneModel
 from freqmap.model.hydraulics import chamber_pressures_pa
 from freqmap.model.modes import modal_analysis
-from freqmap.model.parameters import Fidelity, OperatingPoint
+from freqmap.model.parameters import Fidelity, resolve_point
 from freqmap.model.quiet import quiet_exudyn
 from freqmap.model.statics import STATIC_PATHS, solve_static
-from freqmap.variants import CraneVariant, load_crane
-from freqmap.variants import kinematics as kin
+from freqmap.variants import CraneVariant
 
 __all__ = ["LinearizationResult", "linearize", "linearize_model"]
 
@@ -175,13 +174,7 @@ def linearize(crane: CraneVariant | str, lift_stroke_m: float, jib_stroke_m: flo
     -------
     LinearizationResult
     """
-    if isinstance(crane, str):
-        crane = load_crane(crane)
-    if tip_mass_kg is None:
-        tip_mass_kg = crane.tip.gripper_rotator_mass_kg
-    if check_workspace:
-        kin.require_in_workspace(crane, lift_stroke_m, jib_stroke_m, extension_m, tip_mass_kg)
-    pt = OperatingPoint(float(lift_stroke_m), float(jib_stroke_m), float(extension_m), float(tip_mass_kg))
+    crane, pt = resolve_point(crane, lift_stroke_m, jib_stroke_m, extension_m, tip_mass_kg, check_workspace)
     if model is None:
         model = CraneModel(crane, fidelity, pt)
     else:

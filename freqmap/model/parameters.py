@@ -6,8 +6,11 @@ from dataclasses import dataclass
 
 from freqmap._checks import check_range
 from freqmap.errors import ValidationError
+from freqmap.variants import CraneVariant, load_crane
+from freqmap.variants import kinematics as kin
 
-__all__ = ["DIMENSIONS", "ELEMENTS_RANGE", "FIDELITY_RANGES", "GRAVITY_M_S2", "Fidelity", "OperatingPoint"]
+__all__ = ["DIMENSIONS", "ELEMENTS_RANGE", "FIDELITY_RANGES", "GRAVITY_M_S2", "Fidelity", "OperatingPoint",
+           "mid_stroke_point", "resolve_point"]
 
 GRAVITY_M_S2 = 9.81
 
@@ -116,3 +119,26 @@ class OperatingPoint:
     jib_stroke_m: float
     extension_m: float = 0.0
     tip_mass_kg: float = 0.0
+
+
+def mid_stroke_point(crane: CraneVariant) -> OperatingPoint:
+    """The default pose of a model: both cylinders at mid stroke [m], extension 0 m, no tip mass."""
+    lx, hx = crane.lift_cylinder.stroke_range_m
+    ly, hy = crane.jib_cylinder.stroke_range_m
+    return OperatingPoint(0.5 * (lx + hx), 0.5 * (ly + hy), 0.0, 0.0)
+
+
+def resolve_point(crane: CraneVariant | str, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
+                  tip_mass_kg: float | None, check_workspace: bool) -> tuple[CraneVariant, OperatingPoint]:
+    """The variant (loaded when given by name / TOML path) and the operating point of a linearisation request.
+
+    ``tip_mass_kg`` None means ``tip.gripper_rotator_mass_kg`` [kg]; with ``check_workspace`` a point outside
+    the variant's workspace raises :class:`ValidationError`.
+    """
+    if isinstance(crane, str):
+        crane = load_crane(crane)
+    if tip_mass_kg is None:
+        tip_mass_kg = crane.tip.gripper_rotator_mass_kg
+    if check_workspace:
+        kin.require_in_workspace(crane, lift_stroke_m, jib_stroke_m, extension_m, tip_mass_kg)
+    return crane, OperatingPoint(float(lift_stroke_m), float(jib_stroke_m), float(extension_m), float(tip_mass_kg))

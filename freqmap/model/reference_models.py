@@ -12,11 +12,8 @@ import numpy as np
 from exudyn.itemInterface import MarkerNodePosition, NodePointGround
 
 from freqmap.model.assembly import (
-    SpringInfo,
+    SpringAccess,
     SystemBuilder,
-    set_spring_preload,
-    spring_length_m,
-    spring_tension_n,
 )
 from freqmap.model.beams import Beam
 from freqmap.model.hydraulics import hydraulic_stiffness_n_m
@@ -27,7 +24,7 @@ from freqmap.variants import Cylinder, Hydraulics
 __all__ = ["CantileverModel", "CylinderArmModel"]
 
 
-class _ReferenceModel:
+class _ReferenceModel(SpringAccess):
     """The :class:`~freqmap.model.interface.StructuralModel` part shared by the reference models: an
     assembled system without an operating point, tip-mass shortcut, base spring or preload estimate."""
 
@@ -42,11 +39,6 @@ class _ReferenceModel:
         self.tip_node: tuple[int, float] | None = None
         self.base_spring: tuple[int, int, float] | None = None
 
-    @property
-    def springs(self) -> dict[str, SpringInfo]:
-        """Axial springs by name."""
-        return self.builder.springs
-
     def coordinate_groups(self) -> dict[str, np.ndarray]:
         """ODE2 coordinate indices [-] per component."""
         if self.cache.coordinate_groups is None:
@@ -60,18 +52,6 @@ class _ReferenceModel:
     def tip_mass(self) -> None:
         """No tip-mass shortcut: Exudyn assembles the mass matrix."""
         return None
-
-    def set_preload(self, name: str, tension_n: float) -> None:
-        """Set the preload [N, tension positive] of spring ``name``."""
-        set_spring_preload(self.mbs, self.builder.springs[name], tension_n)
-
-    def spring_length_m(self, name: str, configuration=None) -> float:
-        """Pin-to-pin length [m] of spring ``name`` (default: current configuration)."""
-        return spring_length_m(self.mbs, self.builder.springs[name], configuration)
-
-    def spring_tension_n(self, name: str) -> float:
-        """Current force [N, tension positive] of spring ``name``."""
-        return spring_tension_n(self.mbs, self.builder.springs[name])
 
 
 class CantileverModel(_ReferenceModel):

@@ -64,7 +64,7 @@ from freqmap.model.assembly import ON_AXIS_TOL_M, SpringInfo, set_spring_preload
 from freqmap.model.beams import CONTACT_ARM_M, RIGID_FACTOR, Beam, crane_layout, frame_point_xy
 from freqmap.model.build import CraneModel
 from freqmap.model.interface import SystemCache
-from freqmap.model.parameters import Fidelity, OperatingPoint
+from freqmap.model.parameters import Fidelity, OperatingPoint, mid_stroke_point
 from freqmap.model.quiet import quiet_exudyn
 from freqmap.model.repose import pose_frames, write_cylinders
 from freqmap.model.slew import slew_stiffness_n_m_rad
@@ -337,9 +337,7 @@ class SpatialCraneModel:
         self.fidelity = spatial_fidelity(fidelity)
         self.geometry = ScalarGeometry.from_crane(crane)
         if point is None:
-            lx, hx = crane.lift_cylinder.stroke_range_m
-            ly, hy = crane.jib_cylinder.stroke_range_m
-            point = OperatingPoint(0.5 * (lx + hx), 0.5 * (ly + hy), 0.0, 0.0)
+            point = mid_stroke_point(crane)
         self.builder: SpatialBuilder | None = None
         self.mbs: exu.MainSystem | None = None
         self.beams: dict[str, Beam] = {}

@@ -33,12 +33,11 @@ import scipy.sparse as sparse
 from freqmap.errors import SolverError
 from freqmap.model.blas import single_thread_blas
 from freqmap.model.modes import F_MIN_HZ, SPURIOUS_SHARE, lowest_eigenpairs
-from freqmap.model.parameters import Fidelity, OperatingPoint
+from freqmap.model.parameters import Fidelity, resolve_point
 from freqmap.model.quiet import quiet_exudyn
 from freqmap.model.spatial import SpatialCraneModel
 from freqmap.model.statics import STATIC_PATHS, solve_static, static_solver_settings
-from freqmap.variants import CraneVariant, load_crane
-from freqmap.variants import kinematics as kin
+from freqmap.variants import CraneVariant
 
 __all__ = ["COUPLING_TOL", "FAMILIES", "FD_STEP", "SLEW_SHARE_LABEL", "SpatialLinearizationResult",
            "linearize_3d", "linearize_spatial", "selection_nullspace", "spatial_energy_shares",
@@ -544,11 +543,5 @@ def linearize_3d(crane: CraneVariant | str, lift_stroke_m: float, jib_stroke_m: 
     -------
     SpatialLinearizationResult
     """
-    if isinstance(crane, str):
-        crane = load_crane(crane)
-    if tip_mass_kg is None:
-        tip_mass_kg = crane.tip.gripper_rotator_mass_kg
-    if check_workspace:
-        kin.require_in_workspace(crane, lift_stroke_m, jib_stroke_m, extension_m, tip_mass_kg)
-    pt = OperatingPoint(float(lift_stroke_m), float(jib_stroke_m), float(extension_m), float(tip_mass_kg))
+    crane, pt = resolve_point(crane, lift_stroke_m, jib_stroke_m, extension_m, tip_mass_kg, check_workspace)
     return linearize_spatial(SpatialCraneModel(crane, fidelity, pt, slew_angle_deg), n_modes=n_modes)
