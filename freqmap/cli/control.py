@@ -45,8 +45,8 @@ from freqmap.runtime import (
 )
 from freqmap.variants import load_crane
 
-__all__ = ["BAD_SAMPLE_MODES", "ESTIMATOR_MAX_SAMPLE_TIME_S", "OPTIONAL", "PLOT_SUFFIXES", "REQUIRED", "plot_log",
-           "read_log", "register", "run_log"]
+__all__ = ["BAD_SAMPLE_MODES", "ESTIMATOR_MAX_SAMPLE_TIME_S", "OPTIONAL", "PLOT_SUFFIXES", "REQUIRED", "SHADED_FLAGS",
+           "flag_spans", "plot_log", "read_log", "register", "run_log"]
 
 #: Columns of a controller log. ``tip_mass_kg`` may replace the two pressures (bypasses the estimator).
 REQUIRED = ("time_s", "joystick_lift_v", "lift_stroke_m", "jib_stroke_m")
@@ -175,8 +175,51 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
     return out
 
 
+#: Flag columns :func:`plot_log` shades, with the legend text and colour of each.
+SHADED_FLAGS = {"clamped": ("clamped: input outside the validity box", "tab:orange"),
+                "holding": ("held: payload estimate holds (vibration)", "tab:purple"),
+                "bad_sample": ("bad sample: output held", "tab:red")}
+
+
+def flag_spans(out) -> dict[str, list[tuple[float, float]]]:
+    """Time spans [s] of the runs of flagged samples, per column of :data:`SHADED_FLAGS`.
+
+    A run of samples ``i..j`` covers ``t_i - h/2 .. t_j + h/2`` (``h``: the median sample time), so a single
+    flagged sample shows as a band one sample wide. Columns missing from ``out`` give no spans.
+    """
+    t = out["time_s"].to_numpy(dtype=float)
+    h = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    spans = {}
+    for col in SHADED_FLAGS:
+        f = out[col].to_numpy(dtype=bool) if col in out.columns else np.zeros(len(t), dtype=bool)
+        edges = np.diff(np.concatenate(([0], f.astype(np.int8), [0])))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        spans[col] = [(float(t[a] - h / 2), float(t[b] + h / 2)) for a, b in zip(starts, ends, strict=True)]
+    return spans
+
+
+def _shade(axes, spans) -> int:
+    """Shade ``spans`` in every panel, labelled once in the last one; returns the number of flags shaded."""
+    shaded = 0
+    lo, hi = axes[-1].get_xlim()
+    w = 0.004 * (hi - lo)  # a lone flagged sample (h wide) would be invisible; show it at least this wide
+    for col, runs in spans.items():
+        text, colour = SHADED_FLAGS[col]
+        for a in axes:
+            for k, (t0, t1) in enumerate(runs):
+                label = f"{text} ({len(runs)} span{'s' if len(runs) > 1 else ''})" if a is axes[-1] and k == 0 else None
+                c, d = max(0.5 * (t1 - t0), 0.5 * w), 0.5 * (t0 + t1)
+                a.axvspan(d - c, d + c, color=colour, alpha=0.2, lw=0, label=label)
+        shaded += bool(runs)
+    return shaded
+
+
 def plot_log(df, out, path: Path) -> None:
-    """Joystick vs. valve commands, f1 and filter frequency, tip mass: three panels over time."""
+    """Joystick vs. valve commands, f1 and filter frequency, tip mass: three panels over time.
+
+    Samples flagged ``clamped``, ``holding`` or ``bad_sample`` are shaded in all panels
+    (:func:`flag_spans`); the bottom panel's legend names the shadings, or says that none occurred.
+    """
     plt = pyplot()
     t = df["time_s"].to_numpy()
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
@@ -197,6 +240,9 @@ def plot_log(df, out, path: Path) -> None:
         ax[2].plot(t, df["tip_mass_kg"], "--", label="tip mass in log")
     ax[2].set_ylabel("tip mass [kg]")
     ax[2].set_xlabel("time [s]")
+    ax[2].set_xlim(t[0], t[-1])
+    if not _shade(ax, flag_spans(out)):
+        ax[2].plot([], [], " ", label="no clamped, held or bad samples")
     ax[2].legend(loc="best", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
