@@ -15,8 +15,31 @@ from freqmap.report import check_plot_path
 __all__ = ["register"]
 
 
-def _plot(result, model, path: Path) -> None:
-    """Crane in its static pose (grey) with the f1 mode shape (red) overlaid; axes in metres."""
+#: Cylinders drawn by :func:`_plot`: name -> the joints of the thesis's Figure 3.9 it acts between.
+CYLINDER_JOINTS = {"lift_cylinder": ("j6", "j7"), "jib_cylinder": ("j9", "j10")}
+#: The four-bar links the jib cylinder drives through (J8-J10 on the lift boom, J10-J3 to the jib), drawn thin.
+LINK_JOINTS = {"link": ("j8", "j10"), "coupler": ("j10", "j3")}
+#: Largest displacement of the drawn mode shape as a fraction of the crane's extent in the plot.
+MODE_SHAPE_FRACTION = 0.1
+
+
+def _segments(crane, point: dict, joints: dict) -> dict[str, np.ndarray]:
+    """End points [m] (2, 2) of ``joints`` (name -> two Pose joint names) in the reference pose (eq. 3.31-3.43)."""
+    from freqmap.variants import kinematics
+
+    p = kinematics.pose(crane, point["lift_stroke_m"], point["jib_stroke_m"], point["extension_m"])
+    return {n: np.array([getattr(p, a), getattr(p, b)], dtype=float) for n, (a, b) in joints.items()}
+
+
+def _plot(result, model, path: Path) -> dict[str, np.ndarray]:
+    """Crane in its static pose (grey), its cylinders (blue) and the f1 mode shape (red); axes in metres.
+
+    The mode shape is scaled so that its largest node displacement is :data:`MODE_SHAPE_FRACTION` of the
+    crane's extent; the legend states the tip displacement that scale draws (an eigenvector has no
+    amplitude of its own). The cylinders are drawn pin to pin from the kinematics' reference pose: the
+    static sag under gravity moves the pins by millimetres, invisible at this scale. Returns the drawn
+    cylinder end points (name -> (2, 2) [m]), read back from the plotted lines.
+    """
     from freqmap.report.plotting import pyplot
 
     plt = pyplot()
@@ -24,15 +47,26 @@ def _plot(result, model, path: Path) -> None:
     q = np.asarray(model.mbs.systemData.GetODE2Coordinates())  # the current (static) configuration
     static = model.node_positions()
     span = max(float(np.ptp(np.vstack(list(static.values()))[:, i])) for i in (0, 1))
-    scale = 0.1 * span / max(float(np.max(np.abs(phi))), 1e-300)
+    scale = MODE_SHAPE_FRACTION * span / max(float(np.max(np.abs(phi))), 1e-300)
     model.mbs.systemData.SetODE2Coordinates(q + scale * phi)
     moved = model.node_positions()
     model.mbs.systemData.SetODE2Coordinates(q)
+    last = list(static)[-1]  # the outermost boom; its last node is the tip
+    tip_m = float(np.linalg.norm(moved[last][-1] - static[last][-1]))
     fig, ax = plt.subplots(figsize=(8, 5))
     for name, pts in static.items():
-        ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.5", ms=3, label="static pose" if name == "pillar" else None)
+        first = name == next(iter(static))
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color="0.5", ms=3, label="static pose" if first else None)
         ax.plot(moved[name][:, 0], moved[name][:, 1], "-", color="tab:red",
-                label=f"mode 1: {result.f1_hz:.3f} Hz ({result.mode_label})" if name == "pillar" else None)
+                label=f"mode 1: {result.f1_hz:.3f} Hz ({result.mode_label}), mode shape x {tip_m:.2f} m at the tip"
+                if first else None)
+    for k, ends in enumerate(_segments(model.crane, result.point, LINK_JOINTS).values()):
+        ax.plot(ends[:, 0], ends[:, 1], "--", color="tab:blue", lw=1, label="four-bar links" if k == 0 else None)
+    drawn = {}
+    for k, (name, ends) in enumerate(_segments(model.crane, result.point, CYLINDER_JOINTS).items()):
+        (line,) = ax.plot(ends[:, 0], ends[:, 1], "-", color="tab:blue", lw=4, alpha=0.7, solid_capstyle="butt",
+                          label="cylinders (lift, jib), pin to pin" if k == 0 else None)
+        drawn[name] = np.asarray(line.get_xydata(), dtype=float)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -43,6 +77,7 @@ def _plot(result, model, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+    return drawn
 
 
 def register(app: typer.Typer) -> None:
