@@ -11,19 +11,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from freqmap.paths import DATA_DIR, REFERENCE_DIR
+from freqmap.paths import DATA_DIR
 
 FREQMAP = Path(sys.executable).parent / "freqmap"
 LOG = DATA_DIR / "examples" / "tj71f72_step_log.csv"
-
-
-@pytest.fixture(scope="module")
-def coeffs(tmp_path_factory) -> Path:
-    p = tmp_path_factory.mktemp("c") / "tj71f72.json"
-    r = subprocess.run([str(FREQMAP), "fit", str(REFERENCE_DIR / "thesis_appendix_a.csv"), "--crane", "tj71f72",
-                        "-o", str(p)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return p
 
 
 def _run(*args):

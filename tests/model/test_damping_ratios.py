@@ -16,7 +16,7 @@ from freqmap.model import CraneModel, OperatingPoint, linearize_model, single_th
 from freqmap.model.damping import damped_modes
 from freqmap.model.linear_system import linear_system, project
 from freqmap.model.modes import lowest_eigenpairs
-from freqmap.variants import available_cranes, load_crane, workspace_check
+from freqmap.variants import available_cranes, load_crane
 
 
 def _reduced(model):
@@ -25,22 +25,10 @@ def _reduced(model):
     return [0.5 * (A + A.T) for A in sym]
 
 
-def _points(crane, n, seed=15):
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        x, y = rng.uniform(*crane.lift_cylinder.stroke_range_m), rng.uniform(*crane.jib_cylinder.stroke_range_m)
-        s = rng.uniform(*crane.extension.extension_range_m) if rng.random() < 0.5 else 0.0
-        m = rng.uniform(*crane.tip.tip_mass_range_kg)
-        if bool(workspace_check(crane, x, y, s, m)[0]):
-            out.append(OperatingPoint(float(x), float(y), float(s), float(m)))
-    return out
-
-
 @pytest.mark.parametrize("name", available_cranes())
-def test_ritz_damping_matches_the_full_complex_solve(name):
+def test_ritz_damping_matches_the_full_complex_solve(name, workspace_points):
     crane = load_crane(name)
-    pts = _points(crane, 10)
+    pts = workspace_points(crane, 10, seed=15)
     model = CraneModel(crane, None, pts[0])
     with single_thread_blas():
         for p in pts:

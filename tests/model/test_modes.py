@@ -13,23 +13,10 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from freqmap.model import CraneModel, OperatingPoint, single_thread_blas, solve_static
+from freqmap.model import CraneModel, single_thread_blas, solve_static
 from freqmap.model.linear_system import linear_system, project
 from freqmap.model.modes import lowest_eigenpairs
-from freqmap.variants import available_cranes, load_crane, workspace_check
-
-
-def _points(crane, n, seed):
-    """``n`` random operating points inside the workspace (half of them extended)."""
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        x, y = rng.uniform(*crane.lift_cylinder.stroke_range_m), rng.uniform(*crane.jib_cylinder.stroke_range_m)
-        s = rng.uniform(*crane.extension.extension_range_m) if rng.random() < 0.5 else 0.0
-        m = rng.uniform(*crane.tip.tip_mass_range_kg)
-        if bool(workspace_check(crane, x, y, s, m)[0]):
-            out.append(OperatingPoint(float(x), float(y), float(s), float(m)))
-    return out
+from freqmap.variants import available_cranes, load_crane
 
 
 def _refined_lambda(K, M, v, lam, iterations=3):
@@ -50,9 +37,9 @@ def _refined_lambda(K, M, v, lam, iterations=3):
 
 
 @pytest.mark.parametrize("name", available_cranes())
-def test_lowest_eigenpairs_agree_with_the_dense_eigh(name):
+def test_lowest_eigenpairs_agree_with_the_dense_eigh(name, workspace_points):
     crane = load_crane(name)
-    pts = _points(crane, 8, seed=3)
+    pts = workspace_points(crane, 8, seed=3)
     model = CraneModel(crane, None, pts[0])
     with single_thread_blas():
         for p in pts:

@@ -8,23 +8,10 @@ import math
 import pytest
 
 from freqmap.errors import ValidationError
-from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata
-from freqmap.paths import REFERENCE_DIR
-from freqmap.runtime import G_M_S2, Controller, FrequencyMap
+from freqmap.runtime import G_M_S2, Controller
 from freqmap.runtime.payload import DEFAULT_EFFICIENCY
 from freqmap.variants import kinematics as kin
 from freqmap.variants import load_crane
-
-
-@pytest.fixture(scope="module")
-def fmap() -> FrequencyMap:
-    res = fit_surface(read_eigendata(REFERENCE_DIR / "thesis_appendix_a.csv"), crane="tj71f72")
-    return FrequencyMap.from_dict(coeffs_from_fit(res, source_sha256="0" * 64))
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return load_crane("tj71f72")
 
 
 def _static_pressures(crane, x, y, m):

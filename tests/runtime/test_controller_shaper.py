@@ -15,31 +15,17 @@ import pandas as pd
 import pytest
 
 from freqmap.errors import ValidationError
-from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata
-from freqmap.paths import DATA_DIR, REFERENCE_DIR
+from freqmap.paths import DATA_DIR
 from freqmap.runtime import (
     DEFAULT_SHAPER_ZETA,
     SHAPERS,
     Controller,
-    FrequencyMap,
     InputShaper,
     shaper_impulses,
 )
-from freqmap.variants import load_crane
 
 LOG = DATA_DIR / "examples" / "tj71f72_step_log.csv"
 H = 0.002
-
-
-@pytest.fixture(scope="module")
-def fmap() -> FrequencyMap:
-    res = fit_surface(read_eigendata(REFERENCE_DIR / "thesis_appendix_a.csv"), crane="tj71f72")
-    return FrequencyMap.from_dict(coeffs_from_fit(res, source_sha256="0" * 64))
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return load_crane("tj71f72")
 
 
 def _moving_log(n: int = 4000) -> dict[str, np.ndarray]:
