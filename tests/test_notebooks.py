@@ -146,3 +146,22 @@ def test_model_vs_thesis_with_a_calibrated_variant(tmp_path, monkeypatch):
     assert "tj71f72-calibrated" in text
     assert "tj71f100-calibrated.toml does not exist yet" in text
     assert "every figure passed the unit-label check" in text
+
+
+@pytest.mark.slow
+def test_fit_errors_validates_a_coefficient_file_given_as_parameter(tmp_path, monkeypatch):
+    """Notebook 01 with FREQMAP_NOTEBOOK_COEFFS at a file `freqmap fit` made: it checks that crane only and
+    the file evaluates to the notebook's refit (same data, default options) to 1e-9 Hz."""
+    import subprocess
+
+    from freqmap.paths import REFERENCE_DIR
+
+    coeffs = tmp_path / "coeffs.json"
+    r = subprocess.run([str(Path(sys.executable).parent / "freqmap"), "fit", str(REFERENCE_DIR / "thesis_appendix_a.csv"),
+                        "--crane", "tj71f72", "-o", str(coeffs)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    nb, _ = execute("01_fit_errors.ipynb", tmp_path, monkeypatch, {"FREQMAP_NOTEBOOK_COEFFS": str(coeffs)})
+    text = _stream_text(nb)
+    assert "checking ['tj71f72']" in text and "coefficient file coeffs.json (crane tj71f72)" in text
+    assert "the file matches the notebook's refit" in text
+    assert "every figure passed the unit-label check" in text
