@@ -16,8 +16,9 @@ import json
 import math
 import re
 import warnings
+from collections.abc import Iterable
 
-from freqmap.errors import ValidationError
+from freqmap.errors import ValidationError, where
 
 __all__ = [
     "TUNING_RECOMMENDED",
@@ -27,6 +28,7 @@ __all__ = [
     "JSON_MAX_DEPTH",
     "CRANE_NAME_PATTERN",
     "check_finite",
+    "check_known_keys",
     "check_controller_sample_time",
     "check_crane_name",
     "check_range",
@@ -120,6 +122,16 @@ def check_range(name: str, value: float, lo: float, hi: float, unit: str = "", w
         raise ValidationError(f"{name} = {value!r}{u} is outside the allowed range [{lo:g}, {hi:g}]{u}"
                               + (f" ({why})" if why else ""))
     return v
+
+
+def check_known_keys(table: Iterable[str], allowed: Iterable[str], origin: str, prefix: str = "") -> None:
+    """ValidationError for the first key of ``table`` not in ``allowed`` (the message names the key as
+    ``where(origin, prefix + key)`` and lists the allowed keys); input files refuse unknown keys so a typo is
+    never silently ignored."""
+    allowed = list(allowed)
+    for key in table:
+        if key not in allowed:
+            raise ValidationError(f"{where(origin, prefix + key)}: unknown key; allowed keys are {allowed}")
 
 
 def check_controller_sample_time(sample_time_s: float) -> float:

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from freqmap._checks import check_known_keys, check_range
 from freqmap.errors import ValidationError, where
 from freqmap.model import OperatingPoint, TimeIntegration
 from freqmap.simulate.controllers import ControllerSpec, parse_controller
@@ -177,21 +178,15 @@ def _number(v: Any, at: str) -> float:
 
 
 def _range(v: Any, at: str, lo: float, hi: float, unit: str = "", why: str = "") -> float:
-    x = _number(v, at)
-    if not lo <= x <= hi:
-        u = f" {unit}" if unit else ""
-        raise ValidationError(f"{at} = {v!r}{u} is outside the allowed range [{lo:g}, {hi:g}]{u}"
-                              + (f" ({why})" if why else ""))
-    return x
+    _number(v, at)  # bools and non-numbers refused with this module's message first
+    return check_range(at, v, lo, hi, unit, why)
 
 
 def _table(doc: Mapping[str, Any], key: str, allowed: tuple[str, ...], origin: str) -> dict[str, Any]:
     sec = doc.get(key, {})
     if not isinstance(sec, Mapping):
         raise ValidationError(f"{where(origin, key)}: expected a table [{key}]")
-    for k in sec:
-        if k not in allowed:
-            raise ValidationError(f"{where(origin, key + '.' + k)}: unknown key; allowed keys are {list(allowed)}")
+    check_known_keys(sec, allowed, origin, key + ".")
     return dict(sec)
 
 
@@ -374,9 +369,7 @@ def parse_scenario(doc: Mapping[str, Any], origin: str = "<scenario>", base_dir:
         time over :data:`MAX_SIMULATED_S`), a command without a stop; the message names field, value and range.
     """
     base = Path(base_dir)
-    for key in doc:
-        if key not in _TOP:
-            raise ValidationError(f"{where(origin, key)}: unknown key; allowed keys are {list(_TOP)}")
+    check_known_keys(doc, _TOP, origin)
     ver = doc.get("scenario_version", SCENARIO_VERSION)
     if not isinstance(ver, str) or ver.split(".")[0] != SCENARIO_VERSION.split(".")[0]:
         raise ValidationError(f"{where(origin, 'scenario_version')} = {ver!r}: this freqmap reads {SCENARIO_VERSION}")

@@ -51,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from freqmap._checks import check_known_keys
 from freqmap.errors import FreqmapError, ValidationError, where
 from freqmap.sweep.evaluators import EVALUATORS
 from freqmap.sweep.grid import AXES, AXIS_UNITS, Grid
@@ -353,9 +354,7 @@ def resolve_crane_ref(raw: Any, base: str | Path, origin: str) -> str:
 
 def _check_top(doc: Mapping[str, Any], origin: str) -> None:
     """Top-level keys, ``spec_version`` and the presence of ``crane`` checked."""
-    for key in doc:
-        if key not in _TOP_KEYS:
-            raise ValidationError(f"{where(origin, key)}: unknown key; allowed keys are {list(_TOP_KEYS)}")
+    check_known_keys(doc, _TOP_KEYS, origin)
     ver = doc.get("spec_version", SPEC_VERSION)
     if not isinstance(ver, str) or ver.split(".")[0] != SPEC_VERSION.split(".")[0]:
         raise ValidationError(f"{where(origin, 'spec_version')} = {ver!r}: this freqmap reads \"{SPEC_VERSION}\"")
@@ -370,10 +369,7 @@ def _sections(doc: Mapping[str, Any], origin: str) -> dict[str, dict]:
         table = doc.get(sec, {})
         if not isinstance(table, dict):
             raise ValidationError(f"{where(origin, sec)} = {table!r}: expected a table")
-        for key in table:
-            if key not in allowed:
-                raise ValidationError(f"{where(origin, sec + '.' + key)}: unknown key; allowed keys are "
-                                      f"{list(allowed)}")
+        check_known_keys(table, allowed, origin, sec + ".")
         sections[sec] = table
     return sections
 
