@@ -43,8 +43,9 @@ def _progress(name: str, done: int, total: int) -> None:
 def simulate_cmd(
     scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML, e.g. pipelines/scenarios/step_stop.toml).")],
     controllers: Annotated[str | None, typer.Option("--controllers", help="Comma list instead of the scenario's: "
-                                                    "raw, ramp<seconds>, af<percent>, af<percent>+sa<gain> "
-                                                    "(e.g. ramp0.4,ramp0.8,af25,af25+sa1).")] = None,
+                                                    "raw, ramp<seconds>, af<percent>, af<percent>+sa<gain>, "
+                                                    "an input shaper zv, mzv, zvd, ei, 2hump_ei (+sa<gain>) "
+                                                    "(e.g. ramp0.4,ramp0.8,af25,af25+sa1,zvd).")] = None,
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time per controller [s] instead "
                                                    "of the scenario's.")] = None,
     out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: "
