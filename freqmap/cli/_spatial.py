@@ -1,18 +1,23 @@
-"""``freqmap linearize --model 3d``: both mode families of the 3D model (vertical and lateral) at one point."""
+"""``freqmap linearize --model 3d``: both mode families of the 3D model (vertical and lateral) at one point, and
+with ``--plot`` its static pose and the two lowest modes (side and top view, :mod:`freqmap.report.spatial_plot`)."""
 
 from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
 
 from freqmap.cli._common import emit, print_record, print_table
 from freqmap.errors import ValidationError
 
-__all__ = ["MODEL_CHOICES", "check_model_choice", "linearize_3d_command"]
+__all__ = ["MODEL_CHOICES", "check_model_choice", "linearize_3d_command", "lowest_mode_column", "spatial_drawing"]
 
 #: Values of ``freqmap linearize --model``.
 MODEL_CHOICES = ("planar", "3d")
 
 
-def check_model_choice(model: str, slew_angle_deg: float, plot: object) -> None:
-    """Refuse an unknown ``--model``, a slew angle without the 3D model and ``--plot`` with it (before any work).
+def check_model_choice(model: str, slew_angle_deg: float) -> None:
+    """Refuse an unknown ``--model`` and a slew angle without the 3D model (before any work).
 
     Raises
     ------
@@ -23,21 +28,60 @@ def check_model_choice(model: str, slew_angle_deg: float, plot: object) -> None:
         raise ValidationError(f"--model {model!r}: allowed values are {list(MODEL_CHOICES)}")
     if model == "planar" and slew_angle_deg != 0.0:
         raise ValidationError(f"--slew-angle {slew_angle_deg!r}: the planar model has no slew; use --model 3d")
-    if model == "3d" and plot is not None:
-        raise ValidationError("--plot: not available for --model 3d yet (the planar mode-shape plot only)")
+
+
+def lowest_mode_column(result, family: str) -> int:
+    """Column of ``result.mode_shapes`` holding the lowest structural mode of ``family`` ('vertical', 'lateral')."""
+    for j, m in enumerate(result.modes):
+        if m["kind"] == "structural" and m["family"] == family:
+            return j
+    raise ValueError(f"no structural {family} mode in the result")  # linearize_spatial guarantees one
+
+
+def spatial_drawing(model, result):
+    """What :func:`freqmap.report.spatial_plot.plot_spatial_modes` draws, read off a linearised
+    :class:`~freqmap.model.SpatialCraneModel`.
+
+    Node positions [m] of the static state are the nodes' reference positions plus their displacement
+    coordinates (the first three ODE2 coordinates of every ``NodeRigidBodyRxyz``, as
+    :mod:`freqmap.model.spatial_modes` reads them); a mode's node translations are the same three entries
+    of its full-coordinate shape (``result.mode_shapes``).
+    """
+    from freqmap.report.spatial_plot import ModeDrawing, SpatialDrawing
+
+    mbs = model.mbs
+    q = np.asarray(mbs.systemData.GetODE2Coordinates())  # the current (static) configuration
+    index = {b: [mbs.GetNodeODE2Index(n) for n in beam.nodes] for b, beam in model.beams.items()}
+    static = {b: np.array([np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float)[:3] + q[i:i + 3]
+                           for n, i in zip(beam.nodes, index[b], strict=True)]) for b, beam in model.beams.items()}
+    labels = {"vertical": result.vertical_label, "lateral": result.lateral_label}
+    modes = {}
+    for family in ("vertical", "lateral"):
+        j = lowest_mode_column(result, family)
+        phi = np.asarray(result.mode_shapes)[:, j]
+        modes[family] = ModeDrawing(family, float(result.modes[j]["f_hz"]), labels[family],
+                                    {b: np.array([phi[i:i + 3] for i in idx]) for b, idx in index.items()})
+    return SpatialDrawing(model.crane, dict(result.point), float(result.slew_angle_deg), static,
+                          modes["vertical"], modes["lateral"])
 
 
 def linearize_3d_command(crane: str, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
                          tip_mass_kg: float | None, n_modes: int, elements: int | None, slew_angle_deg: float,
-                         as_json: bool) -> None:
+                         as_json: bool, plot: Path | None = None) -> None:
     """Run the 3D model at one point and print (or emit as JSON) f_vertical_hz, f_lateral_hz, f1_hz (the lower),
-    the family of f1, the labels and the modes."""
-    from freqmap.model import Fidelity, linearize_3d
+    the family of f1, the labels and the modes; with ``plot`` (checked by the caller before this runs) also
+    write the static pose and the two lowest modes."""
+    from freqmap.model import Fidelity, SpatialCraneModel, linearize_spatial
+    from freqmap.model.parameters import resolve_point
+    from freqmap.report.spatial_plot import plot_spatial_modes
     from freqmap.variants import load_crane
 
-    c = load_crane(crane)
+    c, point = resolve_point(load_crane(crane), lift_stroke_m, jib_stroke_m, extension_m, tip_mass_kg, True)
     fid = Fidelity(dimension="3d") if elements is None else Fidelity(elements_per_boom=elements, dimension="3d")
-    r = linearize_3d(c, lift_stroke_m, jib_stroke_m, extension_m, tip_mass_kg, fid, slew_angle_deg, n_modes)
+    model = SpatialCraneModel(c, fid, point, slew_angle_deg)
+    r = linearize_spatial(model, n_modes=n_modes)  # = freqmap.model.linearize_3d, keeping the model to draw
+    if plot is not None:
+        plot_spatial_modes(spatial_drawing(model, r), plot)
     modes = [{"f_hz": m["f_hz"], "family": m["family"], "kind": m["kind"],
               "inplane_mass_share": m["inplane_mass_share"],
               "slew_share": (m["shares"] or {}).get("strain", {}).get("slew_drive")} for m in r.modes]

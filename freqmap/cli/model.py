@@ -11,24 +11,9 @@ import typer
 from freqmap.cli._common import JSON_HELP, emit, print_table
 from freqmap.cli._spatial import check_model_choice, linearize_3d_command
 from freqmap.report import check_plot_path
+from freqmap.report.spatial_plot import CYLINDER_JOINTS, LINK_JOINTS, MODE_SHAPE_FRACTION, pin_segments
 
-__all__ = ["register"]
-
-
-#: Cylinders drawn by :func:`_plot`: name -> the joints of the thesis's Figure 3.9 it acts between.
-CYLINDER_JOINTS = {"lift_cylinder": ("j6", "j7"), "jib_cylinder": ("j9", "j10")}
-#: The four-bar links the jib cylinder drives through (J8-J10 on the lift boom, J10-J3 to the jib), drawn thin.
-LINK_JOINTS = {"link": ("j8", "j10"), "coupler": ("j10", "j3")}
-#: Largest displacement of the drawn mode shape as a fraction of the crane's extent in the plot.
-MODE_SHAPE_FRACTION = 0.1
-
-
-def _segments(crane, point: dict, joints: dict) -> dict[str, np.ndarray]:
-    """End points [m] (2, 2) of ``joints`` (name -> two Pose joint names) in the reference pose (eq. 3.31-3.43)."""
-    from freqmap.variants import kinematics
-
-    p = kinematics.pose(crane, point["lift_stroke_m"], point["jib_stroke_m"], point["extension_m"])
-    return {n: np.array([getattr(p, a), getattr(p, b)], dtype=float) for n, (a, b) in joints.items()}
+__all__ = ["CYLINDER_JOINTS", "LINK_JOINTS", "MODE_SHAPE_FRACTION", "register"]
 
 
 def _plot(result, model, path: Path) -> dict[str, np.ndarray]:
@@ -60,10 +45,10 @@ def _plot(result, model, path: Path) -> dict[str, np.ndarray]:
         ax.plot(moved[name][:, 0], moved[name][:, 1], "-", color="tab:red",
                 label=f"mode 1: {result.f1_hz:.3f} Hz ({result.mode_label}), mode shape x {tip_m:.2f} m at the tip"
                 if first else None)
-    for k, ends in enumerate(_segments(model.crane, result.point, LINK_JOINTS).values()):
+    for k, ends in enumerate(pin_segments(model.crane, result.point, LINK_JOINTS).values()):
         ax.plot(ends[:, 0], ends[:, 1], "--", color="tab:blue", lw=1, label="four-bar links" if k == 0 else None)
     drawn = {}
-    for k, (name, ends) in enumerate(_segments(model.crane, result.point, CYLINDER_JOINTS).items()):
+    for k, (name, ends) in enumerate(pin_segments(model.crane, result.point, CYLINDER_JOINTS).items()):
         (line,) = ax.plot(ends[:, 0], ends[:, 1], "-", color="tab:blue", lw=4, alpha=0.7, solid_capstyle="butt",
                           label="cylinders (lift, jib), pin to pin" if k == 0 else None)
         drawn[name] = np.asarray(line.get_xydata(), dtype=float)
@@ -95,7 +80,9 @@ def register(app: typer.Typer) -> None:
                                      "eigen solve grows with the cube of the element count, so more are refused)."),
         as_json: bool = typer.Option(False, "--json", help=JSON_HELP),
         plot: Annotated[Path | None, typer.Option("--plot", help="Write the static pose and the f1 mode shape "
-                                                  "(PNG file).")] = None,
+                                                  "(.png, .pdf or .svg file); with --model 3d the lowest "
+                                                  "vertical mode in a side view (x-y) and the lowest lateral "
+                                                  "mode in a top view (x-z).")] = None,
         model_dim: str = typer.Option("planar", "--model", help="'planar' (luffing plane) or '3d' (also the "
                                       "lateral/slew modes: f_vertical_hz, f_lateral_hz, f1_hz the lower)."),
         slew_angle: float = typer.Option(0.0, "--slew-angle", help="Slew angle [deg] of the 3D model (0 = mid "
@@ -105,12 +92,12 @@ def register(app: typer.Typer) -> None:
         from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
         from freqmap.variants import load_crane, require_in_workspace
 
-        check_model_choice(model_dim, slew_angle, plot)
-        if model_dim == "3d":
-            return linearize_3d_command(crane, lift_stroke, jib_stroke, extension, mass, modes, elements,
-                                        slew_angle, as_json)
+        check_model_choice(model_dim, slew_angle)
         if plot is not None:
             check_plot_path(plot)  # before the model is built, not after
+        if model_dim == "3d":
+            return linearize_3d_command(crane, lift_stroke, jib_stroke, extension, mass, modes, elements,
+                                        slew_angle, as_json, plot)
         c = load_crane(crane)
         m = c.tip.gripper_rotator_mass_kg if mass is None else mass
         require_in_workspace(c, lift_stroke, jib_stroke, extension, m)
