@@ -54,7 +54,9 @@ from freqmap.sweep.spec import (
     resolve_crane_ref,
 )
 from freqmap.sweep.store import (
+    FAMILY_PREFIX,
     eigendata_schema,
+    family_column,
     grid_hash,
 )
 from freqmap.sweep.tracking import (
@@ -64,6 +66,8 @@ from freqmap.sweep.tracking import (
 
 __all__ = [
     "AXES",
+    "FAMILY_PREFIX",
+    "family_column",
     "ChunkTask",
     "DEFAULT_CHUNK_POINTS",
     "DaskExecutor",

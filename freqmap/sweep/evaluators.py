@@ -32,6 +32,7 @@ import numpy as np
 
 from freqmap.errors import FreqmapError, ValidationError
 from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
+from freqmap.sweep.spatial_evaluator import SpatialEvaluator
 from freqmap.variants import load_crane
 
 __all__ = [
@@ -46,6 +47,7 @@ __all__ = [
     "check_evaluator",
     "check_result",
     "linearization_to_dict",
+    "analytic_lateral_hz",
     "make_analytic_evaluator",
     "make_exudyn_evaluator",
     "resolve_factory",
@@ -99,7 +101,22 @@ class ModalResult(Protocol):
 
 # ------------------------------------------------------------------------------------------ analytic
 _ANALYTIC_KEYS = {"k0_n_m": 1.0e5, "modal_mass_kg": 215.0, "extension_drop_per_m": 0.04, "delay_s": 0.0,
-                  "fail_point_ids": [], "fail_above_lift_stroke_m": None, "mode_switch_point_ids": []}
+                  "fail_point_ids": [], "fail_above_lift_stroke_m": None, "mode_switch_point_ids": [],
+                  "dimension": "planar", "slew_angle_deg": 0.0, "k_slew_n_m_rad": 9.5e5, "yaw_inertia_kg_m2": 2.0e4,
+                  "lateral_mode_switch_point_ids": []}
+
+
+def analytic_lateral_hz(x, y, s, m, params: Mapping[str, float], xr, yr):
+    """Rigid-boom slew mode of the analytic evaluator: ``sqrt(k_slew / (J_0 + (M + m) r^2)) / 2 pi`` [Hz].
+
+    The reach r = 3 + 2 X_n + 1.5 Y_n + s_E [m] grows with the normalised strokes and the extension; k_slew
+    [N m/rad] is softest at mid stroke (psi = 0) and stiffer by (1 + 0.5 (psi / 80 deg)^2) towards the ends.
+    """
+    xn = (np.asarray(x) - xr[0]) / max(xr[1] - xr[0], 1e-9)
+    yn = (np.asarray(y) - yr[0]) / max(yr[1] - yr[0], 1e-9)
+    r = 3.0 + 2.0 * xn + 1.5 * yn + np.asarray(s)
+    k = params["k_slew_n_m_rad"] * (1.0 + 0.5 * (params["slew_angle_deg"] / 80.0) ** 2)
+    return np.sqrt(k / (params["yaw_inertia_kg_m2"] + (params["modal_mass_kg"] + np.asarray(m)) * r**2)) / (2 * np.pi)
 
 
 def _analytic_f1(x, y, s, m, params: Mapping[str, float], xr, yr):
@@ -122,7 +139,10 @@ def make_analytic_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes
         Optional keys: ``k0_n_m`` [N/m] stiffness scale, ``modal_mass_kg`` [kg] crane modal mass at the tip,
         ``extension_drop_per_m`` [1/m], ``delay_s`` [s] sleep per point (to slow a sweep down),
         ``fail_point_ids`` (raise for these ids), ``fail_above_lift_stroke_m`` [m] (raise above),
-        ``mode_switch_point_ids`` (return an orthogonal mode shape there, to test mode tracking).
+        ``mode_switch_point_ids`` (return an orthogonal mode shape there, to test mode tracking);
+        ``dimension = "3d"`` adds the ``"lateral"`` family of :func:`analytic_lateral_hz` (keys
+        ``slew_angle_deg`` [deg], ``k_slew_n_m_rad`` [N m/rad], ``yaw_inertia_kg_m2`` [kg m^2];
+        ``lateral_mode_switch_point_ids`` gives an orthogonal lateral shape there).
     n_modes : int
         Number of frequencies returned (higher modes are fixed multiples of f1).
 
@@ -140,6 +160,7 @@ def make_analytic_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes
     xr, yr = crane.lift_cylinder.stroke_range_m, crane.jib_cylinder.stroke_range_m
     fail_ids = {int(i) for i in p["fail_point_ids"]}
     switch_ids = {int(i) for i in p["mode_switch_point_ids"]}
+    lat_switch_ids = {int(i) for i in p["lateral_mode_switch_point_ids"]}
     ratios = 1.0 + 1.7 * np.arange(n_modes)
 
     def evaluate(point: Mapping[str, Any], reset: bool = False) -> dict:
@@ -151,9 +172,16 @@ def make_analytic_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes
             raise RuntimeError(f"analytic evaluator: forced failure at point {pid}")
         f1 = float(_analytic_f1(x, y, point["extension_m"], point["tip_mass_kg"], p, xr, yr))
         shape = [1.0, 0.3 + 0.2 * x, 0.1 - 0.1 * y] if pid not in switch_ids else [-0.3 - 0.2 * x, 1.0, 0.0]
-        return {"frequencies_hz": (f1 * ratios).tolist(), "damping_ratios": (0.02 + 0.01 * np.arange(n_modes)).tolist(),
-                "mode_label": "lift-cylinder/tip bounce" if pid not in switch_ids else "lift-boom/jib sway",
-                "mode_shape": shape, "solver_path": "analytic"}
+        out = {"frequencies_hz": (f1 * ratios).tolist(), "damping_ratios": (0.02 + 0.01 * np.arange(n_modes)).tolist(),
+               "mode_label": "lift-cylinder/tip bounce" if pid not in switch_ids else "lift-boom/jib sway",
+               "mode_shape": shape, "solver_path": "analytic"}
+        if p["dimension"] == "3d":
+            f_lat = float(analytic_lateral_hz(x, y, point["extension_m"], point["tip_mass_kg"], p, xr, yr))
+            out["lateral"] = {"frequencies_hz": (f_lat * (1.0 + 2.1 * np.arange(n_modes))).tolist(),
+                              "mode_label": "lateral slew drive",
+                              "mode_shape": [0.2, 0.5 + 0.1 * x, 1.0] if pid not in lat_switch_ids else [1.0, 0.0, -0.2],
+                              "slew_share": 0.8}
+        return out
 
     return evaluate
 
@@ -213,8 +241,15 @@ class ExudynEvaluator:
 
 
 def make_exudyn_evaluator(crane_ref: str, fidelity: Mapping[str, Any], n_modes: int) -> Evaluator:
-    """Factory of :class:`ExudynEvaluator` (the ``"exudyn"`` registry entry)."""
-    return ExudynEvaluator(crane_ref, fidelity, n_modes)
+    """Factory of the ``"exudyn"`` registry entry: :class:`ExudynEvaluator` (planar), or
+    :class:`freqmap.sweep.spatial_evaluator.SpatialEvaluator` when ``fidelity["dimension"]`` is ``"3d"``
+    (a spec's ``model.dimension = "3d"``)."""
+    dim = fidelity.get("dimension", "planar")
+    if dim == "3d":
+        return SpatialEvaluator(crane_ref, fidelity, n_modes)
+    if dim != "planar":
+        raise ValidationError(f"model.dimension = {dim!r}: allowed values are ['3d', 'planar']")
+    return ExudynEvaluator(crane_ref, {k: v for k, v in fidelity.items() if k != "dimension"}, n_modes)
 
 
 def boom_end_shape(model: CraneModel, r: ModalResult) -> list[float] | None:
@@ -308,14 +343,21 @@ def check_evaluator(evaluator: str) -> EvaluatorFactory:
     return factory
 
 
-def check_result(evaluator: str, result: Any) -> None:
+def check_result(evaluator: str, result: Any, families: Sequence[str] = ("vertical",)) -> None:
     """Refuse an evaluator result that is not what :class:`Evaluator` promises (checked at a worker's first point).
 
     Raises
     ------
     ValidationError
-        If ``result`` is not a mapping with a non-empty ``frequencies_hz`` sequence of numbers [Hz].
+        If ``result`` is not a mapping with a non-empty ``frequencies_hz`` sequence of numbers [Hz], or (with
+        the ``"lateral"`` family) has no ``"lateral"`` mapping with such a sequence.
     """
+    if "lateral" in families:
+        lat = result.get("lateral") if isinstance(result, Mapping) else None
+        if not isinstance(lat, Mapping):
+            raise ValidationError(f"evaluator {evaluator!r} returned no 'lateral' family, which a 3D sweep "
+                                  "(model.dimension = '3d') needs: is it a 3D evaluator?")
+        check_result(evaluator, lat)
     fr = result.get("frequencies_hz") if isinstance(result, Mapping) else None
     ok = isinstance(fr, Sequence | np.ndarray) and not isinstance(fr, str | bytes) and len(fr) > 0
     if ok:

@@ -84,6 +84,7 @@ class ChunkTask:
     evaluator: str
     fidelity: dict
     n_modes: int
+    families: tuple[str, ...] = ("vertical",)
 
 
 class _WorkerCache(threading.local):
@@ -116,7 +117,7 @@ def _checked_once(task: ChunkTask, res: Any) -> None:
     """:func:`check_result` on the first result of this worker's evaluator (a protocol breach aborts the sweep)."""
     key = (task.evaluator, task.crane_ref)
     if key not in _WORKER.checked:
-        check_result(task.evaluator, res)
+        check_result(task.evaluator, res, task.families)
         _WORKER.checked.add(key)
 
 
@@ -141,6 +142,10 @@ def _evaluate_point(evaluate: Evaluator, point: Mapping[str, Any], reset: bool,
         fr = [float(v) for v in res["frequencies_hz"]]
         if not fr or not all(math.isfinite(v) and v > 0 for v in fr[:1]):
             raise FreqmapError(f"evaluator returned a non-positive or non-finite f1: {fr[:1]}")
+        if "lateral" in task.families:
+            lat = [float(v) for v in (res.get("lateral") or {}).get("frequencies_hz") or []]
+            if not lat or not (math.isfinite(lat[0]) and lat[0] > 0):
+                raise FreqmapError(f"evaluator returned no positive finite lateral frequency: {lat[:1]}")
     except Exception as exc:  # noqa: BLE001 - every point failure is recorded, never lost
         return "failed", f"{type(exc).__name__}: {exc}"[:MAX_ERROR_CHARS], None
     return "ok", "", res
@@ -164,6 +169,24 @@ def _append_row(cols: dict[str, list], task: ChunkTask, crane_name: str, point: 
     cols["mode_shape"].append([float(v) for v in (res.get("mode_shape") or [])] if res else [])
     cols["solver_path"].append((res.get("solver_path") or "") if res else "")
     cols["elapsed_s"].append(elapsed_s)
+    if "lateral" in task.families:
+        _append_lateral(cols, task.n_modes, res, fr[0] if fr else math.nan)
+
+
+def _append_lateral(cols: dict[str, list], n_modes: int, res: dict | None, f_vertical_hz: float) -> None:
+    """The lateral family's columns of a row (:func:`freqmap.sweep.store.lateral_columns`) and the lower of the
+    two families' lowest frequencies [Hz]."""
+    lat = (res or {}).get("lateral") or {}
+    fr = [float(v) for v in lat.get("frequencies_hz") or []]
+    for i in range(n_modes):
+        cols[f"f_lateral_{i + 1}_hz"].append(fr[i] if i < len(fr) else math.nan)
+    cols["lateral_mode_label"].append(str(lat.get("mode_label") or ""))
+    cols["lateral_mode_shape"].append([float(v) for v in (lat.get("mode_shape") or [])])
+    cols["lateral_slew_share"].append(float(lat.get("slew_share", math.nan)))
+    f_lat = fr[0] if fr else math.nan
+    low = min(f_vertical_hz, f_lat) if res else math.nan
+    cols["f_lowest_hz"].append(low)
+    cols["lowest_family"].append("" if not res else ("vertical" if f_vertical_hz <= f_lat else "lateral"))
 
 
 def run_chunk(task: ChunkTask) -> dict[str, list]:
@@ -178,7 +201,7 @@ def run_chunk(task: ChunkTask) -> dict[str, list]:
     ok, reason = workspace_check(crane, pts["lift_stroke_m"], pts["jib_stroke_m"], pts["extension_m"],
                                  pts["tip_mass_kg"])
     evaluate = _worker_evaluator(task) if bool(np.any(ok)) else None
-    cols: dict[str, list] = {k: [] for k in chunk_columns(task.n_modes)}
+    cols: dict[str, list] = {k: [] for k in chunk_columns(task.n_modes, task.families)}
     reset = True
     for j in range(pts["point_id"].size):
         point = {k: (int(v[j]) if k == "point_id" else float(v[j])) for k, v in pts.items()}

@@ -50,7 +50,7 @@ def _chunk_tasks(spec: PipelineSpec, todo: list[int]) -> Iterator[ChunkTask]:
     n_points, cp = spec.grid.n_points, spec.chunk_points
     for k in todo:
         yield ChunkTask(k, k * cp, min((k + 1) * cp, n_points), spec.crane_ref, spec.grid, spec.evaluator,
-                        spec.fidelity, spec.n_modes)
+                        spec.evaluator_options, spec.n_modes, spec.families)
 
 
 def _compute(ex: Executor, spec: PipelineSpec, out: Path, todo: list[int], progress: bool,
@@ -68,7 +68,7 @@ def _compute(ex: Executor, spec: PipelineSpec, out: Path, todo: list[int], progr
     bar = make_progress(progress, f"sweep {spec.crane_name}", n_todo_points, interval_s=progress_interval_s)
     try:
         for task, cols in ex.map_unordered(_chunk_tasks(spec, todo)):
-            write_chunk(out, task.chunk_id, cols, spec.n_modes)
+            write_chunk(out, task.chunk_id, cols, spec.n_modes, spec.families)
             for st in cols["status"]:
                 counts[st] += 1
             bar.advance(len(cols["status"]), counts)
@@ -189,10 +189,11 @@ def _run_locked(spec: PipelineSpec, out: Path, *, workers: int | None, resume: b
             "partial": True, "computed_chunks": len(todo), "counts": counts, "elapsed_s": eval_s,
             "points_per_s": _rate(n_eval, eval_s), **_resume_notes(state)})
     cons = consolidate(out, n_chunks, spec.n_modes, mac_min=spec.mac_min, f1_jump_max_ratio=spec.f1_jump_max_ratio,
-                       metadata={"freqmap_grid_hash": ghash, "freqmap_crane": spec.crane_name,
+                       families=spec.families, metadata={"freqmap_grid_hash": ghash, "freqmap_crane": spec.crane_name,
                                  "freqmap_manifest": json.dumps(manifest(spec, ghash, n_chunks))})
     shutil.rmtree(parts_dir(out))
-    summary = {"crane": spec.crane_name, "eigendata": cons["path"], "n_points": n_points, **cons["counts"],
+    summary = {"crane": spec.crane_name, "dimension": spec.dimension, "families": list(spec.families),
+               "eigendata": cons["path"], "n_points": n_points, **cons["counts"],
                "n_mode_flagged": cons["n_flagged"], "mode_flagged": cons["flagged"], "failed_points": cons["failed"],
                "n_chunks": n_chunks, "resumed_chunks": len(state.done_chunks), "computed_chunks": len(todo),
                **_resume_notes(state), "workers": ex.workers,

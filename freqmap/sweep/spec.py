@@ -15,6 +15,8 @@ File format (see :func:`load_spec`)::
     evaluator = "exudyn"              # "exudyn", "analytic" or "package.module:factory"
     n_modes = 6
     fidelity = { }                    # passed to the evaluator factory (it validates the keys)
+    dimension = "planar"              # "planar" (luffing plane) or "3d" (also the lateral / slew modes)
+    slew_angle_deg = 0.0              # 3d only: the slew angle the maps are made at [deg] (0 = mid stroke)
 
     [sweep]
     chunk_points = 16                 # points per chunk (part of the grid hash)
@@ -67,6 +69,7 @@ __all__ = [
     "check_grid_size",
     "DEFAULT_CHUNK_POINTS",
     "DEFAULT_F1_JUMP_MAX_RATIO",
+    "FAMILIES_BY_DIMENSION",
     "DEFAULT_MAC_MIN",
     "DEFAULT_N_MODES",
     "FIT_DEFAULTS",
@@ -83,6 +86,8 @@ __all__ = [
 SPEC_VERSION = "1.0"
 DEFAULT_CHUNK_POINTS = 16
 DEFAULT_N_MODES = 6
+#: ``model.dimension`` values and the mode families each sweep writes (see freqmap.model.FAMILIES).
+FAMILIES_BY_DIMENSION = {"planar": ("vertical",), "3d": ("vertical", "lateral")}
 DEFAULT_MAC_MIN = 0.8
 DEFAULT_F1_JUMP_MAX_RATIO = 0.35
 #: Largest grid a spec may describe [points]: 1e7 points are ~100 core-hours of the Exudyn model and ~10 GB.
@@ -133,7 +138,8 @@ FIT_DEFAULTS: dict[str, Any] = {
 
 _SPEC_KEYS: dict[str, dict[str, str]] = {
     "grid": {a: "list of numbers or { start, stop, count }" for a in AXES},
-    "model": {"evaluator": "string", "n_modes": "integer 1..50", "fidelity": "table"},
+    "model": {"evaluator": "string", "n_modes": "integer 1..50", "fidelity": "table",
+              "dimension": "'planar' or '3d'", "slew_angle_deg": "number (3d only) in the variant's slew range"},
     "sweep": {"chunk_points": "integer 1..100000", "mac_min": "number in [0, 1]",
               "f1_jump_max_ratio": "number > 0"},
     "fit": {"stage1_basis": "string", "stage2_basis": "string", "mass_offset_kg": "number >= 0",
@@ -161,6 +167,8 @@ class PipelineSpec:
     evaluator: str = "exudyn"
     n_modes: int = DEFAULT_N_MODES
     fidelity: dict = field(default_factory=dict)
+    dimension: str = "planar"
+    slew_angle_deg: float = 0.0
     chunk_points: int = DEFAULT_CHUNK_POINTS
     mac_min: float = DEFAULT_MAC_MIN
     f1_jump_max_ratio: float = DEFAULT_F1_JUMP_MAX_RATIO
@@ -171,6 +179,20 @@ class PipelineSpec:
     def replace(self, **kw: Any) -> PipelineSpec:
         """Copy with fields replaced."""
         return dataclasses.replace(self, **kw)
+
+    @property
+    def families(self) -> tuple[str, ...]:
+        """Mode families the sweep writes: ``("vertical",)`` planar, ``("vertical", "lateral")`` 3D."""
+        return FAMILIES_BY_DIMENSION[self.dimension]
+
+    @property
+    def evaluator_options(self) -> dict:
+        """What the evaluator factory gets as ``fidelity``: the spec's fidelity, plus ``dimension`` and
+        ``slew_angle_deg`` [deg] for a 3D sweep (a planar spec's dict is its fidelity as written, so the grid
+        hash of a planar sweep is unchanged)."""
+        if self.dimension == "planar":
+            return dict(self.fidelity)
+        return {**self.fidelity, "dimension": self.dimension, "slew_angle_deg": self.slew_angle_deg}
 
 
 # ------------------------------------------------------------------------------------- scalar checks
@@ -383,7 +405,34 @@ def _parse_model(m: Mapping[str, Any], origin: str) -> dict[str, Any]:
     fidelity = m.get("fidelity", {})
     if not isinstance(fidelity, dict):
         raise ValidationError(f"{where(origin, 'model.fidelity')} = {fidelity!r}: expected a table")
-    return {"evaluator": evaluator, "n_modes": n_modes, "fidelity": dict(fidelity)}
+    for key in ("dimension", "slew_angle_deg"):
+        if key in fidelity:  # one place for each setting: it is part of the grid hash
+            raise ValidationError(f"{where(origin, 'model.fidelity.' + key)}: set it as model.{key}, not in fidelity")
+    dimension = m.get("dimension", "planar")
+    if dimension not in FAMILIES_BY_DIMENSION:
+        raise ValidationError(f"{where(origin, 'model.dimension')} = {dimension!r}: allowed values are "
+                              f"{sorted(FAMILIES_BY_DIMENSION)}")
+    psi = _number(m.get("slew_angle_deg", 0.0), where(origin, "model.slew_angle_deg"))
+    if dimension == "planar" and psi != 0.0:
+        raise ValidationError(f"{where(origin, 'model.slew_angle_deg')} = {psi!r}: the planar model has no slew; "
+                              "set model.dimension = \"3d\"")
+    return {"evaluator": evaluator, "n_modes": n_modes, "fidelity": dict(fidelity), "dimension": dimension,
+            "slew_angle_deg": psi}
+
+
+def _check_slew(crane: CraneVariant, model: Mapping[str, Any], origin: str) -> None:
+    """A 3D spec needs a variant with the [slew] and [lateral] sections and a slew angle in its range."""
+    if model["dimension"] != "3d":
+        return
+    missing = [s for s in ("slew", "lateral") if getattr(crane, s, None) is None]
+    if missing:
+        raise ValidationError(f"{where(origin, 'model.dimension')} = '3d': crane {crane.name!r} lacks the "
+                              f"{missing} section(s) the 3D model needs")
+    lo, hi = crane.slew.slew_angle_range_deg
+    psi = model["slew_angle_deg"]
+    if not lo <= psi <= hi:
+        raise ValidationError(f"{where(origin, 'model.slew_angle_deg')} = {psi!r} deg is outside {crane.name}'s "
+                              f"slew range [{lo:g}, {hi:g}] deg")
 
 
 def _parse_sweep(s: Mapping[str, Any], origin: str) -> dict[str, Any]:
@@ -462,6 +511,7 @@ def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | P
     crane = load_crane(crane_ref)
     sections = _sections(doc, origin)
     model = _parse_model(sections["model"], origin)
+    _check_slew(crane, model, origin)
     grid = _parse_grid(sections["grid"], crane, origin, model["evaluator"])
     sweep = _parse_sweep(sections["sweep"], origin)
     fit = _parse_fit(sections["fit"], origin, check_basis)

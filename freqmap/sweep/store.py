@@ -4,6 +4,9 @@ Files (``<out>/``): ``eigendata.parts/manifest.json`` (grid hash), ``eigendata.p
 (each written to a temporary file and ``os.replace``-d, so a killed run leaves only complete chunks), and at
 the end ``eigendata.parquet`` (consolidated chunk by chunk, also atomically, with the mode-tracking columns
 ``mac_prev`` and ``mode_flag`` of :mod:`freqmap.sweep.tracking`); the parts directory is then removed.
+A 3D sweep (spec ``model.dimension = "3d"``) writes both mode families: the vertical one in the planar
+columns (``f1_hz`` ...), the lateral one in ``f_lateral_1_hz`` ..., each tracked on its own
+(``lateral_mac_prev``, ``lateral_mode_flag``).
 
 The grid hash covers everything that determines the chunk contents: the crane file's bytes, the grid, the
 evaluator string as written in the spec, ``n_modes``, ``fidelity`` and the chunking. A resume is refused
@@ -18,7 +21,7 @@ import math
 import os
 import re
 import shutil
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,6 +47,10 @@ __all__ = [
     "completed_eigendata_hash",
     "consolidate",
     "eigendata_schema",
+    "FAMILY_PREFIX",
+    "family_column",
+    "lateral_columns",
+    "tracking_columns",
     "grid_hash",
     "manifest",
     "open_store",
@@ -58,25 +65,56 @@ MAX_LISTED_POINTS = 50  # flagged and failed points listed in a consolidation's 
 
 
 # ---------------------------------------------------------------------------------------- chunk files
-def chunk_columns(n_modes: int) -> list[str]:
-    """Column names of a chunk, in file order."""
-    return (["point_id", "chunk_id", "crane", *AXES, "status", "error"]
+def chunk_columns(n_modes: int, families: Sequence[str] = ("vertical",)) -> list[str]:
+    """Column names of a chunk, in file order.
+
+    ``f{i}_hz``, ``damping_ratio_{i}``, ``mode_label`` and ``mode_shape`` are the vertical (luffing-plane) family's:
+    in the planar model every mode is vertical. A 3D sweep (``families`` with ``"lateral"``) adds the lateral
+    family's :func:`lateral_columns` and ``f_lowest_hz`` / ``lowest_family`` (the lower of the two lowest).
+    """
+    cols = (["point_id", "chunk_id", "crane", *AXES, "status", "error"]
             + [f"f{i + 1}_hz" for i in range(n_modes)] + [f"damping_ratio_{i + 1}" for i in range(n_modes)]
             + ["mode_label", "mode_shape", "solver_path", "elapsed_s"])
+    if "lateral" in families:
+        cols += lateral_columns(n_modes) + ["f_lowest_hz", "lowest_family"]
+    return cols
 
 
-def eigendata_schema(n_modes: int, consolidated: bool = False) -> pa.Schema:
-    """pyarrow schema of a chunk file (``consolidated`` adds ``mac_prev`` [-] and ``mode_flag``).
+def lateral_columns(n_modes: int) -> list[str]:
+    """The lateral family's columns: ``f_lateral_{i}_hz`` [Hz] (NaN past the modes found), its label, its MAC
+    vector and the slew drive's strain-energy share [-] of the lowest lateral mode."""
+    return ([f"f_lateral_{i + 1}_hz" for i in range(n_modes)]
+            + ["lateral_mode_label", "lateral_mode_shape", "lateral_slew_share"])
+
+
+def family_column(family: str) -> str:
+    """The column of a family's lowest frequency [Hz]: ``f1_hz`` (vertical) or ``f_lateral_1_hz``."""
+    if family not in FAMILY_PREFIX:
+        raise FreqmapError(f"mode family {family!r}: allowed values are {sorted(FAMILY_PREFIX)}")
+    return "f1_hz" if family == "vertical" else "f_lateral_1_hz"
+
+
+#: Prefix of a family's label, shape and tracking columns (``mode_label`` / ``lateral_mode_label``).
+FAMILY_PREFIX = {"vertical": "", "lateral": "lateral_"}
+_TYPES = {"point_id": pa.int64(), "chunk_id": pa.int32(), "crane": pa.string(), "status": pa.string(),
+          "error": pa.string(), "mode_label": pa.string(), "mode_shape": pa.list_(pa.float64()),
+          "solver_path": pa.string(), "lateral_mode_label": pa.string(),
+          "lateral_mode_shape": pa.list_(pa.float64()), "lowest_family": pa.string(), "mode_flag": pa.string(),
+          "lateral_mode_flag": pa.string()}
+
+
+def tracking_columns(families: Sequence[str] = ("vertical",)) -> list[str]:
+    """The mode-tracking columns consolidation adds: ``mac_prev`` [-] and ``mode_flag`` per family."""
+    return [f"{FAMILY_PREFIX[f]}{c}" for f in families for c in ("mac_prev", "mode_flag")]
+
+
+def eigendata_schema(n_modes: int, consolidated: bool = False, families: Sequence[str] = ("vertical",)) -> pa.Schema:
+    """pyarrow schema of a chunk file (``consolidated`` adds :func:`tracking_columns`).
 
     Frequencies in Hz, strokes and extension in m, tip mass in kg, damping ratios [-], ``elapsed_s`` in s.
     """
-    types = {"point_id": pa.int64(), "chunk_id": pa.int32(), "crane": pa.string(), "status": pa.string(),
-             "error": pa.string(), "mode_label": pa.string(), "mode_shape": pa.list_(pa.float64()),
-             "solver_path": pa.string()}
-    fields = [pa.field(c, types.get(c, pa.float64())) for c in chunk_columns(n_modes)]
-    if consolidated:
-        fields += [pa.field("mac_prev", pa.float64()), pa.field("mode_flag", pa.string())]
-    return pa.schema(fields)
+    names = chunk_columns(n_modes, families) + (tracking_columns(families) if consolidated else [])
+    return pa.schema([pa.field(c, _TYPES.get(c, pa.float64())) for c in names])
 
 
 def parts_dir(out_dir: str | Path) -> Path:
@@ -89,9 +127,10 @@ def chunk_path(out_dir: str | Path, chunk_id: int) -> Path:
     return parts_dir(out_dir) / f"chunk-{chunk_id:05d}.parquet"
 
 
-def write_chunk(out_dir: str | Path, chunk_id: int, cols: Mapping[str, list], n_modes: int) -> Path:
+def write_chunk(out_dir: str | Path, chunk_id: int, cols: Mapping[str, list], n_modes: int,
+                families: Sequence[str] = ("vertical",)) -> Path:
     """Write one chunk's rows (column lists, see :func:`chunk_columns`) atomically."""
-    table = pa.Table.from_pydict(dict(cols), schema=eigendata_schema(n_modes))
+    table = pa.Table.from_pydict(dict(cols), schema=eigendata_schema(n_modes, families=families))
     return atomic_write_table(table, chunk_path(out_dir, chunk_id))
 
 
@@ -100,7 +139,7 @@ def grid_hash(spec: PipelineSpec) -> str:
     """sha256 over everything that determines the chunk contents (crane file bytes, grid, model, chunking)."""
     doc = {"engine": ENGINE_VERSION, "crane": spec.crane_name, "crane_sha256": sha256_file(crane_path(spec.crane_ref)),
            "grid": spec.grid.to_dict(), "evaluator": spec.evaluator, "n_modes": spec.n_modes,
-           "fidelity": spec.fidelity, "chunk_points": spec.chunk_points}
+           "fidelity": spec.evaluator_options, "chunk_points": spec.chunk_points}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=repr).encode()).hexdigest()
 
 
@@ -109,7 +148,8 @@ def manifest(spec: PipelineSpec, ghash: str, n_chunks: int) -> dict[str, Any]:
     return {"format": "freqmap-eigendata-parts-1", "grid_hash": ghash, "crane": spec.crane_name,
             "crane_ref": spec.crane_ref, "grid": spec.grid.to_dict(), "axes_order": list(AXES),
             "n_points": spec.grid.n_points, "chunk_points": spec.chunk_points, "n_chunks": n_chunks,
-            "evaluator": spec.evaluator, "fidelity": spec.fidelity, "n_modes": spec.n_modes}
+            "evaluator": spec.evaluator, "fidelity": spec.fidelity, "n_modes": spec.n_modes,
+            "dimension": spec.dimension, "slew_angle_deg": spec.slew_angle_deg, "families": list(spec.families)}
 
 
 def completed_eigendata_hash(path: Path) -> str | None:
@@ -140,7 +180,8 @@ class ResumeState:
 _CHUNK_NAME = re.compile(r"^chunk-(\d{5,})\.parquet$")
 
 
-def check_chunk(path: Path, chunk_id: int, n_points: int, chunk_points: int, n_modes: int) -> str:
+def check_chunk(path: Path, chunk_id: int, n_points: int, chunk_points: int, n_modes: int,
+                families: Sequence[str] = ("vertical",)) -> str:
     """Why the chunk file ``path`` cannot be kept at resume, or ``""`` when it can.
 
     A kept chunk is readable Parquet with exactly the schema of :func:`eigendata_schema` and holds the point ids
@@ -151,7 +192,7 @@ def check_chunk(path: Path, chunk_id: int, n_points: int, chunk_points: int, n_m
         schema = pf.schema_arrow
     except Exception as exc:  # noqa: BLE001 - truncated, empty or not Parquet: recompute
         return f"not readable Parquet ({type(exc).__name__}: {str(exc)[:120]})"
-    want = eigendata_schema(n_modes)
+    want = eigendata_schema(n_modes, families=families)
     if schema.remove_metadata() != want:
         missing = sorted(set(want.names) - set(schema.names))
         extra = sorted(set(schema.names) - set(want.names))
@@ -186,7 +227,7 @@ def _scan_parts(parts: Path, spec: PipelineSpec, n_chunks: int) -> ResumeState:
         if not (p.is_file() and 0 <= k < n_chunks and p.name == chunk_path(parts.parent, k).name):
             stray.append(p.name)
             continue
-        why = check_chunk(p, k, spec.grid.n_points, spec.chunk_points, spec.n_modes)
+        why = check_chunk(p, k, spec.grid.n_points, spec.chunk_points, spec.n_modes, spec.families)
         if why:
             bad.append({"chunk": k, "file": p.name, "reason": why})
             p.unlink()
@@ -247,11 +288,14 @@ def open_store(out: Path, spec: PipelineSpec, ghash: str, n_chunks: int, *, resu
 
 
 def read_status_counts(path: Path) -> dict[str, int]:
-    """Rows, rows per status and mode-flagged rows of a consolidated eigendata file."""
-    t = pq.read_table(path, columns=["status", "mode_flag"])
+    """Rows, rows per status and mode-flagged rows (flagged in any family) of a consolidated eigendata file."""
+    names = pq.read_schema(path).names
+    flag_cols = [c for c in ("mode_flag", "lateral_mode_flag") if c in names]
+    t = pq.read_table(path, columns=["status", *flag_cols])
     st = t.column("status").to_pylist()
-    fl = t.column("mode_flag").to_pylist()
-    return {"n_points": len(st), **{s: st.count(s) for s in STATUSES}, "n_mode_flagged": sum(1 for f in fl if f)}
+    flags = [t.column(c).to_pylist() for c in flag_cols]
+    return {"n_points": len(st), **{s: st.count(s) for s in STATUSES},
+            "n_mode_flagged": sum(1 for row in zip(*flags, strict=True) if any(row))}
 
 
 # ------------------------------------------------------------------------------------- consolidation
@@ -265,34 +309,43 @@ class _Tally:
     failed: list[dict] = field(default_factory=list)
 
 
-def _track_chunk(k: int, d: Mapping[str, list], first_id: int, tracker: ModeTracker,
-                 tally: _Tally) -> tuple[list[float], list[str]]:
-    """The ``mac_prev`` and ``mode_flag`` columns of chunk ``k`` (rows ``d``, whose first id must be ``first_id``)."""
-    macs, flags = [], []
+def _tracked(d: Mapping[str, list], j: int, family: str) -> TrackedPoint:
+    """What the tracker of ``family`` keeps of row ``j``."""
+    pre = FAMILY_PREFIX[family]
+    return TrackedPoint(point_id=d["point_id"][j], shape=d[pre + "mode_shape"][j], f1_hz=d[family_column(family)][j],
+                        label=d[pre + "mode_label"][j], tip_mass_kg=d["tip_mass_kg"][j],
+                        pose=(d["lift_stroke_m"][j], d["jib_stroke_m"][j], d["extension_m"][j]))
+
+
+def _track_chunk(k: int, d: Mapping[str, list], first_id: int, trackers: Mapping[str, ModeTracker],
+                 tally: _Tally) -> dict[str, list]:
+    """The tracking columns (:func:`tracking_columns`) of chunk ``k`` (rows ``d``, first id ``first_id``): each
+    family is tracked along the snake path by its own :class:`ModeTracker`."""
+    cols: dict[str, list] = {c: [] for c in tracking_columns(tuple(trackers))}
     for j, pid in enumerate(d["point_id"]):
         if pid != first_id + j:
             raise FreqmapError(f"chunk {k}: point {pid} where {first_id + j} was expected (corrupt parts)")
         st = d["status"][j]
         tally.counts[st] += 1
-        m_prev, flag = math.nan, ""
         if st == "failed" and len(tally.failed) < MAX_LISTED_POINTS:
             tally.failed.append({"point_id": pid, **{a: d[a][j] for a in AXES}, "error": d["error"][j]})
-        if st == "ok":
-            m_prev, flag = tracker.step(TrackedPoint(
-                point_id=pid, shape=d["mode_shape"][j], f1_hz=d["f1_hz"][j], label=d["mode_label"][j],
-                tip_mass_kg=d["tip_mass_kg"][j], pose=(d["lift_stroke_m"][j], d["jib_stroke_m"][j], d["extension_m"][j])))
-        if flag:
+        row = {}
+        for fam, tracker in trackers.items():
+            m_prev, flag = tracker.step(_tracked(d, j, fam)) if st == "ok" else (math.nan, "")
+            pre = FAMILY_PREFIX[fam]
+            cols[pre + "mac_prev"].append(m_prev)
+            cols[pre + "mode_flag"].append(flag)
+            if flag:
+                row[family_column(fam)], row[pre + "mode_flag"] = d[family_column(fam)][j], flag
+        if row:
             tally.n_flagged += 1
             if len(tally.flagged) < MAX_LISTED_POINTS:
-                tally.flagged.append({"point_id": pid, **{a: d[a][j] for a in AXES}, "f1_hz": d["f1_hz"][j],
-                                      "mode_flag": flag})
-        macs.append(m_prev)
-        flags.append(flag)
-    return macs, flags
+                tally.flagged.append({"point_id": pid, **{a: d[a][j] for a in AXES}, **row})
+    return cols
 
 
 def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: float, f1_jump_max_ratio: float,
-                metadata: Mapping[str, str]) -> dict[str, Any]:
+                metadata: Mapping[str, str], families: Sequence[str] = ("vertical",)) -> dict[str, Any]:
     """Stream the chunk files into ``eigendata.parquet`` (atomically) adding the mode-tracking columns.
 
     Only one chunk is held in memory at a time; see :class:`freqmap.sweep.tracking.ModeTracker` for the flags.
@@ -304,9 +357,11 @@ def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: fl
     n_chunks, n_modes : int
         Chunks to read (all of the grid) and frequency columns per row.
     mac_min, f1_jump_max_ratio : float
-        Mode-tracking thresholds [-].
+        Mode-tracking thresholds [-] (the same for every family).
     metadata : mapping
         Schema metadata of the consolidated file (grid hash, manifest).
+    families : sequence of str
+        Mode families of the chunks (:func:`chunk_columns`); each is tracked on its own.
 
     Returns
     -------
@@ -321,18 +376,18 @@ def consolidate(out_dir: str | Path, n_chunks: int, n_modes: int, *, mac_min: fl
     """
     out = Path(out_dir) / "eigendata.parquet"
     tmp = temporary_path(out)
-    schema = eigendata_schema(n_modes, consolidated=True).with_metadata(dict(metadata))
-    tracker = ModeTracker(mac_min, f1_jump_max_ratio)
+    schema = eigendata_schema(n_modes, consolidated=True, families=families).with_metadata(dict(metadata))
+    trackers = {f: ModeTracker(mac_min, f1_jump_max_ratio) for f in families}
     tally = _Tally()
     next_id = 0
     try:
         with pq.ParquetWriter(tmp, schema) as writer:
             for k in range(n_chunks):
                 t = pq.read_table(chunk_path(out_dir, k))
-                macs, flags = _track_chunk(k, t.to_pydict(), next_id, tracker, tally)
+                extra = _track_chunk(k, t.to_pydict(), next_id, trackers, tally)
                 next_id += t.num_rows
-                t = t.append_column("mac_prev", pa.array(macs, pa.float64())).append_column(
-                    "mode_flag", pa.array(flags, pa.string()))
+                for name, values in extra.items():
+                    t = t.append_column(name, pa.array(values, _TYPES.get(name, pa.float64())))
                 writer.write_table(t.cast(schema))
                 del t
         os.replace(tmp, out)

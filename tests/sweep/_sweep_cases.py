@@ -36,3 +36,11 @@ def factory_returning_a_number(crane_ref, fidelity, n_modes):
 def factory_of_junk_results(crane_ref, fidelity, n_modes):
     """An evaluator factory whose evaluator returns a number instead of a result mapping."""
     return lambda point, reset=False: 1.5
+
+
+def factory_without_lateral(crane_ref, fidelity, n_modes):
+    """The analytic evaluator with the 3D keys dropped: a planar evaluator put into a 3D sweep."""
+    from freqmap.sweep import make_analytic_evaluator
+
+    return make_analytic_evaluator(crane_ref, {k: v for k, v in fidelity.items()
+                                               if k not in ("dimension", "slew_angle_deg")}, n_modes)
