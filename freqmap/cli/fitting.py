@@ -1,4 +1,9 @@
-"""CLI: ``freqmap fit``, ``freqmap eval``, ``freqmap export`` (two-stage surface, eq. 3.14-3.23)."""
+"""CLI: ``freqmap fit``, ``freqmap eval``, ``freqmap export`` (two-stage surface, eq. 3.14-3.23).
+
+Coefficient files of schema 2 hold one map per mode family (vertical: the thesis's f1; lateral: the slew sway of
+the 3D model). ``eval`` and ``export --format csv|mat`` take ``--family`` (default vertical) and name the
+file's families when it lacks the one asked for; ``export --format c-header`` writes every map of the file.
+"""
 
 from __future__ import annotations
 
@@ -14,10 +19,13 @@ from freqmap.cli._common import JsonFlag, emit, print_record, print_table
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit import (
     DEFAULT_POINTS_PER_AXIS,
+    FAMILIES,
     coeffs_from_fit,
     export_c_header,
+    families,
     load_coeffs,
     lookup_table,
+    map_section,
     save_coeffs,
     sha256_file,
     table_csv,
@@ -41,7 +49,8 @@ def _range(v) -> tuple[float, float] | None:
     return float(v[0]), float(v[1])
 
 
-def _print_fit(d: dict, out: Path | None) -> None:
+def _print_fit(coeffs: dict, out: Path | None) -> None:
+    d = map_section(coeffs, "vertical")
     e = d["fit_errors"]
     rows = [
         (p["tip_mass_kg"], p["count"], p["min_hz"], p["max_hz"], p["rms_hz"], p["cv_rms_hz"])  # None prints as n/a
@@ -50,7 +59,7 @@ def _print_fit(d: dict, out: Path | None) -> None:
     o = e["overall"]
     rows.append(("all", o["count"], o["min_hz"], o["max_hz"], o["rms_hz"], e["cv_rms_hz"]))
     print_table(
-        f"{d['crane']}: fit error, residual = fitted - simulated [Hz] "
+        f"{d['crane']} ({d['family']} map): fit error, residual = fitted - simulated [Hz] "
         f"(stage 1 {d['stage1_basis']['name']}, stage 2 {d['stage2_basis']['name']}, m_offset {d['m_offset_kg']:g} kg)",
         ["tip mass [kg]", "n", "min [Hz]", "max [Hz]", "RMS [Hz]", "CV RMS [Hz]"],
         rows,
@@ -148,36 +157,46 @@ def fit_cmd(
 
 
 def eval_cmd(
-    coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-1 JSON).")],
+    coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-2 JSON; version-1 files load too).")],
     lift_stroke: Annotated[float, typer.Option("--lift-stroke", help="Lift cylinder stroke [m].")],
     jib_stroke: Annotated[float, typer.Option("--jib-stroke", help="Jib cylinder stroke [m].")],
     mass: Annotated[float, typer.Option("--mass", help="Total tip mass, gripper + rotator + payload [kg].")],
     extension: Annotated[float, typer.Option("--extension", help="Extension stroke [m].")] = 0.0,
+    family: Annotated[str, typer.Option("--family", help=f"Which map of the file: {' or '.join(FAMILIES)} "
+                                        "(lateral: the slew sway of a 3D model's file).")] = "vertical",
     as_json: JsonFlag = False,
 ) -> None:
-    """Evaluate f1 [Hz] at one operating point (inputs outside the validity box are clamped)."""
-    fm = FrequencyMap.from_dict(load_coeffs(coeffs))
+    """Evaluate one map's frequency [Hz] at one operating point (inputs outside the validity box are clamped).
+
+    The output names the value by the map: ``f1_hz`` for the vertical map (the thesis's f1), ``f_lateral_hz``
+    for the lateral one; ``families`` lists the maps the file holds.
+    """
+    d = load_coeffs(coeffs)
+    fm = FrequencyMap.from_dict(d, _family(d, family, coeffs))
     try:
         f = fm.lowest_frequency_hz(lift_stroke, jib_stroke, mass, extension)
     except ValueError as exc:
         raise ValidationError(str(exc)) from exc
     if not (math.isfinite(f) and fm.f_min_hz <= f <= fm.f_max_hz):  # the runtime promises this; never print null
-        raise ValidationError(f"f1_hz = {f!r} outside the map's band [{fm.f_min_hz:g}, {fm.f_max_hz:g}] Hz")
+        raise ValidationError(f"{_VALUE[family]} = {f!r} outside the map's band [{fm.f_min_hz:g}, {fm.f_max_hz:g}] Hz")
     out = {
         "crane": fm.crane,
+        "family": fm.family,
+        "families": list(families(d)),
         "lift_stroke_m": lift_stroke,
         "jib_stroke_m": jib_stroke,
         "tip_mass_kg": mass,
         "extension_m": extension,
-        "f1_hz": f,
+        _VALUE[family]: f,
         "clamped": fm.last_clamped,
         "floored": fm.last_floored,
     }
-    emit(out, as_json, lambda: print_record(f"{fm.crane}: lowest natural frequency", out))
+    title = "lowest natural frequency (vertical map)" if family == "vertical" else "lateral frequency (slew sway)"
+    emit(out, as_json, lambda: print_record(f"{fm.crane}: {title}", out))
 
 
 def export_cmd(
-    coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-1 JSON).")],
+    coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-2 JSON; version-1 files load too).")],
     fmt: Annotated[str, typer.Option("--format", help="Export format: c-header (C99), csv or mat (the map on a "
                                      "regular grid over the validity box, for MATLAB/Simulink).")] = "c-header",
     output: Annotated[Path | None, typer.Option("-o", "--output", help="File to write (default: stdout; "
@@ -191,8 +210,11 @@ def export_cmd(
                                                "freqmap tune recommends one).")] = None,
     shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="c-header: design damping ratio of the "
                                                "shaper [-], 0 .. 0.3.")] = DEFAULT_SHAPER_ZETA,
+    family: Annotated[str | None, typer.Option("--family", help=f"csv/mat: which map ({' or '.join(FAMILIES)}; "
+                                               "default vertical). A c-header carries every map of the file "
+                                               "(<prefix>_f1_hz, <prefix>_f_lateral_hz).")] = None,
 ) -> None:
-    """Export a coefficient file: C99 header or lookup table (csv, mat); stdout without -o (not for mat)."""
+    """Export a coefficient file: C99 header (every map) or one map's lookup table (csv, mat); stdout without -o."""
     if fmt not in EXPORT_FORMATS:
         raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")
     if shaper is not None and fmt != "c-header":
@@ -202,6 +224,9 @@ def export_cmd(
     if shaper is None and shaper_zeta != DEFAULT_SHAPER_ZETA:
         raise ValidationError("--shaper-zeta is the design damping of a shaper: give --shaper too")
     check_range("--shaper-zeta", shaper_zeta, *SHAPER_ZETA_RANGE, why="design damping ratio of the shaped mode")
+    if family is not None and fmt == "c-header":
+        raise ValidationError("--family chooses the map of a csv/mat table; a c-header carries every map of the file "
+                              "(<prefix>_f1_hz and, with a lateral map, <prefix>_f_lateral_hz)")
     if fmt == "mat" and output is None:
         raise ValidationError("--format mat: give -o/--output (a MAT-file is binary)")
     if output is not None and not output.parent.is_dir():
@@ -210,7 +235,7 @@ def export_cmd(
     if fmt == "c-header":
         text = export_c_header(d, prefix=prefix, shaper=shaper, shaper_zeta=shaper_zeta)
     else:
-        table = lookup_table(d, points)
+        table = lookup_table(d, points, _family(d, family or "vertical", coeffs))
         if fmt == "mat":
             write_mat(table, output)
             typer.echo(f"wrote {output}", err=True)
@@ -221,6 +246,20 @@ def export_cmd(
     else:
         atomic_write_text(output, text)
         typer.echo(f"wrote {output}", err=True)
+
+
+#: Name of the evaluated frequency in ``freqmap eval``'s output, per family [Hz].
+_VALUE = {"vertical": "f1_hz", "lateral": "f_lateral_hz"}
+
+
+def _family(d: dict, family: str, coeffs: Path) -> str:
+    """``family`` if the file has that map; UnknownNameError naming the file's families otherwise."""
+    if family not in FAMILIES:
+        raise UnknownNameError(f"--family {family!r}: not a mode family; valid: {', '.join(FAMILIES)}")
+    have = families(d)
+    if family not in have:
+        raise UnknownNameError(f"--family {family}: {coeffs} has no {family} map; it has: {', '.join(have)}")
+    return family
 
 
 def register(app: typer.Typer) -> None:

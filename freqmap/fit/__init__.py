@@ -2,7 +2,8 @@
 
 Modules: ``basis`` (bases as data, eq. 3.16, 3.18), ``stages`` (stage 1 / stage 2 least squares and the
 evaluation, eq. 3.17, 3.20, 3.22, 3.23), ``diagnostics`` (errors, cross validation, glitches),
-``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``validation``, ``coefficient_file``,
+``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``validation``, ``coefficient_file``
+(schema 2: one map per mode family, :func:`coeffs_from_fits`, :func:`map_section`),
 ``c_header`` (C99 header, optionally with the command filter's shaper) and ``lookup_table`` (csv / mat grids).
 """
 
@@ -19,9 +20,14 @@ from freqmap.fit.c_header import (
     export_c_header,
 )
 from freqmap.fit.coefficient_file import (
+    FAMILIES,
     coeffs_from_fit,
+    coeffs_from_fits,
+    families,
     load_coeffs,
+    map_section,
     save_coeffs,
+    upgrade_coeffs,
 )
 from freqmap.fit.diagnostics import (
     Diagnostics,
@@ -36,6 +42,7 @@ from freqmap.fit.lookup_table import (
     DEFAULT_POINTS_PER_AXIS,
     MAX_TABLE_POINTS,
     UNITS,
+    VALUE_NAMES,
     lookup_table,
     table_csv,
     write_csv,
@@ -70,6 +77,7 @@ __all__ = [
     "DEFAULT_EXTENSION_SLOPE_HZ_PER_M",
     "DEFAULT_GLITCH_THRESHOLD",
     "DEFAULT_MASS_OFFSET_KG",
+    "FAMILIES",
     "Diagnostics",
     "Glitch",
     "MAX_TABLE_POINTS",
@@ -80,11 +88,14 @@ __all__ = [
     "STAGE2_BASES",
     "SurfaceFit",
     "UNITS",
+    "VALUE_NAMES",
     "ValidityRule",
     "coeffs_from_fit",
+    "coeffs_from_fits",
     "default_prefix",
     "evaluate_surface",
     "export_c_header",
+    "families",
     "fit_extension_slope",
     "fit_stage1",
     "fit_stage2",
@@ -93,11 +104,13 @@ __all__ = [
     "load_coeffs",
     "lookup_table",
     "loo_residuals",
+    "map_section",
     "read_eigendata",
     "save_coeffs",
     "select_crane",
     "sha256_file",
     "table_csv",
+    "upgrade_coeffs",
     "validate_coeffs",
     "validity_rule",
     "write_csv",

@@ -28,6 +28,7 @@ from freqmap._checks import check_range
 from freqmap.errors import ValidationError
 from freqmap.fit.validation import validate_coeffs
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap, shaper_impulses
+from freqmap.runtime.coeffs_format import families, map_section
 
 __all__ = ["C_PREFIX_PATTERN", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header"]
 
@@ -40,14 +41,17 @@ _PREFIX = re.compile(C_PREFIX_PATTERN)
 _ORDER = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m")
 
 # The evaluation: fixed C text, independent of the coefficients (they are the static arrays above it).
-_F1_FUNCTION = """static inline double @p@_ipow_(double x, int n)
+# @q@ / @Q@: the prefix of the map's constants / macros (<prefix>, or <prefix>_lat for the lateral map),
+# @fn@: the function's name (<prefix>_f1_hz, <prefix>_f_lateral_hz).
+_IPOW = """static inline double @p@_ipow_(double x, int n)
 {
     double p = 1.0;
     for (int i = 0; i < n; ++i) p *= x;
     return p;
 }
-
-static inline double @p@_f1_hz(double lift_stroke_m, double jib_stroke_m, double tip_mass_kg,
+"""
+_F1_FUNCTION = """
+static inline double @fn@(double lift_stroke_m, double jib_stroke_m, double tip_mass_kg,
                                    double extension_m, int *clamped)
 {
     double v[4] = {lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m};
@@ -57,25 +61,25 @@ static inline double @p@_f1_hz(double lift_stroke_m, double jib_stroke_m, double
             if (clamped) *clamped = -1;
             return NAN;
         }
-        if (v[i] < @p@_box_min[i]) { v[i] = @p@_box_min[i]; c = 1; }
-        else if (v[i] > @p@_box_max[i]) { v[i] = @p@_box_max[i]; c = 1; }
+        if (v[i] < @q@_box_min[i]) { v[i] = @q@_box_min[i]; c = 1; }
+        else if (v[i] > @q@_box_max[i]) { v[i] = @q@_box_max[i]; c = 1; }
     }
-    double p[@P@_N_STAGE1];
-    for (int j = 0; j < @P@_N_STAGE1; ++j)  /* eq. 3.16 */
-        p[j] = @p@_ipow_(v[0], @p@_stage1_exp_x[j]) * @p@_ipow_(v[1], @p@_stage1_exp_y[j]);
-    double me = v[2] + @p@_m_offset_kg;
+    double p[@Q@_N_STAGE1];
+    for (int j = 0; j < @Q@_N_STAGE1; ++j)  /* eq. 3.16 */
+        p[j] = @p@_ipow_(v[0], @q@_stage1_exp_x[j]) * @p@_ipow_(v[1], @q@_stage1_exp_y[j]);
+    double me = v[2] + @q@_m_offset_kg;
     double f = 0.0;
-    for (int k = 0; k < @P@_N_STAGE2; ++k) {  /* eq. 3.22 */
+    for (int k = 0; k < @Q@_N_STAGE2; ++k) {  /* eq. 3.22 */
         double s = 0.0;
-        for (int j = 0; j < @P@_N_STAGE1; ++j) s += @p@_a[k][j] * p[j];
-        f += pow(me, @p@_stage2_exp[k]) * s;
+        for (int j = 0; j < @Q@_N_STAGE1; ++j) s += @q@_a[k][j] * p[j];
+        f += pow(me, @q@_stage2_exp[k]) * s;
     }
-    if (v[1] >= @p@_ext_jib_stroke_min_m && v[1] <= @p@_ext_jib_stroke_max_m)
-        f -= @p@_k_e_hz_per_m * v[3];  /* eq. 3.23 */
+    if (v[1] >= @q@_ext_jib_stroke_min_m && v[1] <= @q@_ext_jib_stroke_max_m)
+        f -= @q@_k_e_hz_per_m * v[3];  /* eq. 3.23 */
     else if (v[3] != 0.0)
         c = 1;  /* extended where the workspace rule allows none: the s_E = 0 value, flagged */
-    if (!(f > @p@_f_min_hz)) f = @p@_f_min_hz;  /* NaN included */
-    if (f > @p@_f_max_hz) f = @p@_f_max_hz;
+    if (!(f > @q@_f_min_hz)) f = @q@_f_min_hz;  /* NaN included */
+    if (f > @q@_f_max_hz) f = @q@_f_max_hz;
     if (clamped) *clamped = c;
     return f;
 }
@@ -160,67 +164,90 @@ def default_prefix(crane: str) -> str:
 
 
 def _comment(d: dict[str, Any], prefix: str, shaper: str | None = None) -> str:
-    """The header's opening comment: what the function computes and where the numbers come from."""
+    """The header's opening comment: what the functions compute and where the numbers come from."""
     prov = d["provenance"]
+    v = map_section(d, "vertical")
     filt = "" if shaper is None else f" * Command filter: input shaper '{shaper}' (constants {prefix}_shaper_*, rule below).\n"
+    lat = ""
+    if "lateral" in families(d):
+        sl = map_section(d, "lateral")
+        lat = (f" * Lateral (slew sway) frequency [Hz], the same formula with its own constants {prefix}_lat_*:\n"
+               f" *   call {prefix}_f_lateral_hz(X, Y, m, s_E, &clamped); made at slew angle "
+               f"{_safe(d['model']['slew_angle_deg'])} deg (no input), stage-1 basis '{_safe(sl['stage1_basis']['name'])}', "
+               f"stage-2 basis '{_safe(sl['stage2_basis']['name'])}'.\n")
     return f"""/* freqmap coefficient header for crane '{_safe(d["crane"])}' -- generated, do not edit.
- * Lowest natural frequency f1 [Hz] (Kovanen 2003, eq. 3.22-3.23):
+ * Lowest natural frequency f1 [Hz] of the vertical (luffing-plane) mode (Kovanen 2003, eq. 3.22-3.23):
  *   F = sum_k M_k(m_e) * sum_j a[k][j] * X^ex[j] * Y^ey[j] - k_E * s_E,  m_e = m + m_offset_kg
  *   f1 = min(max(F, f_min_hz), f_max_hz);  call {prefix}_f1_hz(X, Y, m, s_E, &clamped)
- * stage-1 basis '{_safe(d["stage1_basis"]["name"])}', stage-2 basis '{_safe(d["stage2_basis"]["name"])}'.
- * source sha256 {_safe(prov["source_sha256"])}, created {_safe(prov["created_utc"])}, freqmap {_safe(prov["freqmap_version"])}.
+ * stage-1 basis '{_safe(v["stage1_basis"]["name"])}', stage-2 basis '{_safe(v["stage2_basis"]["name"])}'.
+{lat} * source sha256 {_safe(prov["source_sha256"])}, created {_safe(prov["created_utc"])}, freqmap {_safe(prov["freqmap_version"])}.
  * Inputs: lift_stroke_m [m], jib_stroke_m [m], tip_mass_kg [kg] (gripper + rotator + payload), extension_m [m].
 {filt} */
 """
 
 
-def _constants(d: dict[str, Any], f_max_hz: float) -> str:
-    """The ``#define``s and ``static const`` arrays: sizes, box, offset, k_E, f_min, exponents, matrix a."""
-    major, minor = d["schema_version"].split(".")
-    e1 = d["stage1_basis"]["terms"]
-    e2 = d["stage2_basis"]["terms"]
-    box = d["validity_box"]
-    ext = d["extension"]
-    a_rows = ",\n".join("    {" + ", ".join(_c(v) for v in row) + "}" for row in d["coefficients"])
-    return f"""#define @P@_COEFFS_SCHEMA_VERSION_MAJOR {int(major)}
-#define @P@_COEFFS_SCHEMA_VERSION_MINOR {int(minor)}
-#define @P@_N_STAGE1 {len(e1)}
-#define @P@_N_STAGE2 {len(e2)}
+def _constants(sec: dict[str, Any], f_max_hz: float, what: str) -> str:
+    """One map's ``#define``s and ``static const`` arrays (names ``@q@_...``, ``@Q@_...``): sizes, box,
+    offset, k_E, f_min, f_max, exponents, matrix a."""
+    e1 = sec["stage1_basis"]["terms"]
+    e2 = sec["stage2_basis"]["terms"]
+    box = sec["validity_box"]
+    ext = sec["extension"]
+    a_rows = ",\n".join("    {" + ", ".join(_c(v) for v in row) + "}" for row in sec["coefficients"])
+    return f"""/* {what} */
+#define @Q@_N_STAGE1 {len(e1)}
+#define @Q@_N_STAGE2 {len(e2)}
 
 /* validity box, order: lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m */
-static const double @p@_box_min[4] = {{{", ".join(_c(box[k][0]) for k in _ORDER)}}};
-static const double @p@_box_max[4] = {{{", ".join(_c(box[k][1]) for k in _ORDER)}}};
-static const double @p@_m_offset_kg = {_c(d["m_offset_kg"])};
-static const double @p@_k_e_hz_per_m = {_c(ext["k_e_hz_per_m"])};
-static const double @p@_ext_jib_stroke_min_m = {_c(ext["jib_stroke_range_m"][0])};
-static const double @p@_ext_jib_stroke_max_m = {_c(ext["jib_stroke_range_m"][1])};
-static const double @p@_f_min_hz = {_c(d["f_min_hz"])};
-static const double @p@_f_max_hz = {_c(f_max_hz)};
-static const int @p@_stage1_exp_x[@P@_N_STAGE1] = {{{", ".join(str(int(t["exponents"][0])) for t in e1)}}};
-static const int @p@_stage1_exp_y[@P@_N_STAGE1] = {{{", ".join(str(int(t["exponents"][1])) for t in e1)}}};
-static const double @p@_stage2_exp[@P@_N_STAGE2] = {{{", ".join(_c(t["exponents"][0]) for t in e2)}}};
+static const double @q@_box_min[4] = {{{", ".join(_c(box[k][0]) for k in _ORDER)}}};
+static const double @q@_box_max[4] = {{{", ".join(_c(box[k][1]) for k in _ORDER)}}};
+static const double @q@_m_offset_kg = {_c(sec["m_offset_kg"])};
+static const double @q@_k_e_hz_per_m = {_c(ext["k_e_hz_per_m"])};
+static const double @q@_ext_jib_stroke_min_m = {_c(ext["jib_stroke_range_m"][0])};
+static const double @q@_ext_jib_stroke_max_m = {_c(ext["jib_stroke_range_m"][1])};
+static const double @q@_f_min_hz = {_c(sec["f_min_hz"])};
+static const double @q@_f_max_hz = {_c(f_max_hz)};
+static const int @q@_stage1_exp_x[@Q@_N_STAGE1] = {{{", ".join(str(int(t["exponents"][0])) for t in e1)}}};
+static const int @q@_stage1_exp_y[@Q@_N_STAGE1] = {{{", ".join(str(int(t["exponents"][1])) for t in e1)}}};
+static const double @q@_stage2_exp[@Q@_N_STAGE2] = {{{", ".join(_c(t["exponents"][0]) for t in e2)}}};
 /* matrix a (eq. 3.20), n_stage2 x n_stage1 */
-static const double @p@_a[@P@_N_STAGE2][@P@_N_STAGE1] = {{
+static const double @q@_a[@Q@_N_STAGE2][@Q@_N_STAGE1] = {{
 {a_rows}
 }};
 """
 
 
+#: Per family: (constant prefix suffix, function name suffix, what the map is) of its part of the header.
+_FAMILY_NAMES = {"vertical": ("", "_f1_hz", "vertical (luffing-plane) map: f1, the thesis's lowest natural frequency"),
+                 "lateral": ("_lat", "_f_lateral_hz", "lateral (slew sway) map, made at one slew angle")}
+
+
+def _map_part(d: dict[str, Any], family: str, p: str) -> str:
+    """Constants and evaluation function of one family's map, names filled in."""
+    q_suffix, fn_suffix, what = _FAMILY_NAMES[family]
+    q = p + q_suffix
+    f_max = FrequencyMap.from_dict(d, family).f_max_hz
+    text = _constants(map_section(d, family), f_max, what) + _F1_FUNCTION
+    return text.replace("@fn@", p + fn_suffix).replace("@q@", q).replace("@Q@", q.upper())
+
+
 def export_c_header(d: dict[str, Any], prefix: str | None = None, *, shaper: str | None = None,
                     shaper_zeta: float = DEFAULT_SHAPER_ZETA) -> str:
-    """C99 header with the coefficients (``%.17g``), the box and ``<prefix>_f1_hz()`` (+ a shaper).
+    """C99 header with the coefficients (``%.17g``), the box and ``<prefix>_f1_hz()`` (+ the lateral map, a shaper).
 
-    ``<prefix>_f1_hz`` clamps its inputs to the validity box exactly as
-    :meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz` does, applies eq. 3.23 inside the stored
+    ``<prefix>_f1_hz`` is the vertical map (the thesis's f1) and clamps its inputs to the validity box exactly
+    as :meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz` does, applies eq. 3.23 inside the stored
     jib-stroke interval, floors at ``f_min_hz`` and caps at ``f_max_hz``; ``*clamped`` is 1 if an input left
     the validity box (the rule of ``last_clamped``: clamped to the box, or an extension at a jib stroke
     outside the k_E interval), 0 if not, and -1 (with a NaN result) for a non-finite input, where the Python
-    runtime raises ValueError.
+    runtime raises ValueError. A file with a lateral map (schema 2) also gets ``<prefix>_f_lateral_hz()``,
+    the same computation on its own constants ``<prefix>_lat_*`` / ``<PREFIX>_LAT_*``
+    (:meth:`FrequencyMap.lowest_frequency_hz` of ``FrequencyMap(d, family="lateral")``).
 
     Parameters
     ----------
     d : dict
-        A coefficient-file dictionary (validated first).
+        A coefficient-file dictionary, schema 1.x or 2.x (validated first).
     prefix : str, optional
         Prefix of every identifier (`C_PREFIX_PATTERN`); default :func:`default_prefix` of the crane name.
         Functions and constants are ``<prefix>_...``, macros ``<PREFIX>_...``.
@@ -228,7 +255,7 @@ def export_c_header(d: dict[str, Any], prefix: str | None = None, *, shaper: str
         Also write the input shaper's constants (``<PREFIX>_SHAPER_N``, ``<PREFIX>_SHAPER_NAME``,
         ``<prefix>_shaper_amplitudes``, ``<prefix>_shaper_phases_rad``, ``<prefix>_shaper_times_periods``,
         ``<prefix>_shaper_zeta``, ``<prefix>_shaper_damped_ratio``, ``<prefix>_shaper_max_omega_h``) and
-        ``<prefix>_shaper_buffer_samples(h)``, with the ring-buffer rule in a comment.
+        ``<prefix>_shaper_buffer_samples(h)``, with the ring-buffer rule in a comment (designed on f1).
     shaper_zeta : float, default 0.015
         Design damping ratio of the shaper [-] (:data:`freqmap.runtime.DEFAULT_SHAPER_ZETA`), in
         :data:`freqmap.runtime.SHAPER_ZETA_RANGE`.
@@ -236,17 +263,20 @@ def export_c_header(d: dict[str, Any], prefix: str | None = None, *, shaper: str
     Returns
     -------
     str
-        The header text; the include guard is ``<PREFIX>_COEFFS_H``.
+        The header text; the include guard is ``<PREFIX>_COEFFS_H``. ``<PREFIX>_COEFFS_SCHEMA_VERSION_MAJOR``
+        / ``_MINOR`` are the version of the file as given (1.x stays 1.x).
     """
-    validate_coeffs(d)
+    v2 = validate_coeffs(d)
     filt = "" if shaper is None else _shaper_block(shaper, shaper_zeta)
-    p = default_prefix(d["crane"]) if prefix is None else prefix
+    p = default_prefix(v2["crane"]) if prefix is None else prefix
     if not isinstance(p, str) or not _PREFIX.fullmatch(p):
         raise ValidationError(f"prefix = {p!r}: must be a C identifier of 1-40 characters (letters, digits, _), "
                               "starting with a letter")
     big = p.upper()
-    f_max = FrequencyMap.from_dict(d).f_max_hz  # stored (schema 1.1) or the 1.0 default
+    major, minor = d["schema_version"].split(".")
     guard = f"{big}_COEFFS_H"
-    body = (f"#ifndef {guard}\n#define {guard}\n\n#include <math.h>\n\n{_constants(d, f_max)}\n"
-            f"{_F1_FUNCTION}{filt}\n#endif /* {guard} */\n")
-    return _comment(d, p, shaper) + body.replace("@p@", p).replace("@P@", big)
+    maps = "\n".join(_map_part(v2, fam, p) for fam in families(v2))
+    body = (f"#ifndef {guard}\n#define {guard}\n\n#include <math.h>\n\n"
+            f"#define @P@_COEFFS_SCHEMA_VERSION_MAJOR {int(major)}\n#define @P@_COEFFS_SCHEMA_VERSION_MINOR {int(minor)}\n\n"
+            f"{_IPOW}\n{maps}{filt}\n#endif /* {guard} */\n")
+    return _comment(v2, p, shaper) + body.replace("@p@", p).replace("@P@", big)

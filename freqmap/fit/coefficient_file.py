@@ -1,6 +1,10 @@
-"""Versioned coefficient files (``coeffs-1``): build from a fit, validate, save, load.
+"""Versioned coefficient files (``coeffs-2``; ``coeffs-1`` still loads): build from fits, validate, save, load.
 
-The file is JSON validated against ``freqmap/schemas/coeffs-1.schema.json`` and by explicit checks
+A schema-2.0 file holds one map per mode family (``maps.vertical``: the thesis's f1, luffing plane, required;
+``maps.lateral``: the slew sway of the 3D model, optional; layout in :mod:`freqmap.runtime.coeffs_format`).
+:func:`map_section` is the one way to read one map's fields flat (``validity_box``, ``coefficients``, ...);
+version-1 files are upgraded on load. The file is JSON validated against
+``freqmap/schemas/coeffs-2.schema.json`` (``coeffs-1.schema.json`` for version-1 files) and by explicit checks
 (finite numbers, array shapes consistent with the bases, box min < max, plausibility bounds;
 :mod:`freqmap.fit.validation`, :mod:`freqmap.runtime.bounds`).
 Floats are written with repr precision, so save -> load is exact. Frequencies in Hz, strokes in m, masses
@@ -12,23 +16,30 @@ from __future__ import annotations
 import datetime as _dt
 import math
 from importlib import metadata
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from freqmap import __version__
 from freqmap._checks import parse_json_text
 from freqmap._io import atomic_write_json, sha256_file
-from freqmap.errors import ValidationError
+from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit.c_header import export_c_header
 from freqmap.fit.validation import SCHEMA_PATH, SCHEMA_VERSION, validate_coeffs
 from freqmap.runtime.bounds import F_MAX_HZ_DEFAULT
+from freqmap.runtime.coeffs_format import FAMILIES, OUTPUT_NAMES, families, map_section, upgrade_coeffs
 
 __all__ = [
+    "FAMILIES",
     "INPUTS",
     "coeffs_from_fit",
+    "coeffs_from_fits",
+    "families",
+    "map_section",
+    "upgrade_coeffs",
     "save_coeffs",
     "load_coeffs",
-    # defined in freqmap._io, freqmap.fit.validation and freqmap.fit.c_header; importable here as before
+    # defined in freqmap._io, freqmap.fit.validation, freqmap.fit.c_header and freqmap.runtime.coeffs_format
     "sha256_file",
     "validate_coeffs",
     "export_c_header",
@@ -76,34 +87,16 @@ def _errors(diag) -> dict[str, Any]:
     }
 
 
-def coeffs_from_fit(fit, *, source_sha256: str, source_name: str | None = None) -> dict[str, Any]:
-    """Coefficient-file dictionary from a :class:`freqmap.fit.surface.SurfaceFit`.
-
-    Parameters
-    ----------
-    fit : freqmap.fit.surface.SurfaceFit
-        The fitted surface.
-    source_sha256 : str
-        sha256 of the eigendata file (or table bytes) the fit used.
-    source_name : str, optional
-        Human-readable name of the source.
-
-    Returns
-    -------
-    dict
-        The validated coefficient-file dictionary (``provenance.created_utc`` is the current UTC time).
-    """
+def _map_body(fit, family: str) -> dict[str, Any]:
+    """One map's BODY (``maps.<family>``) from a :class:`freqmap.fit.surface.SurfaceFit`."""
     errors = _errors(fit.diagnostics)
     errors["excluded_status_rows"] = fit.n_excluded_status
     errors["excluded_glitch_points"] = fit.n_excluded_glitches
     errors["before_glitch_exclusion"] = (
         None if fit.diagnostics_before_exclusion is None else _errors(fit.diagnostics_before_exclusion)
     )
-    d = {
-        "schema_version": SCHEMA_VERSION,
-        "crane": fit.crane,
-        "inputs": INPUTS,
-        "output": {"name": "f1_hz", "unit": "Hz"},
+    return {
+        "output": {"name": OUTPUT_NAMES[family], "unit": "Hz", "family": family},
         "validity_box": {k: [float(lo), float(hi)] for k, (lo, hi) in fit.box.items()},
         "stage1_basis": fit.stage1.to_dict(),
         "stage2_basis": fit.stage2.to_dict(),
@@ -115,31 +108,98 @@ def coeffs_from_fit(fit, *, source_sha256: str, source_name: str | None = None) 
             "jib_stroke_range_m": list(fit.extension_jib_stroke_range_m),
         },
         "f_min_hz": fit.f_min_hz,
-        "f_max_hz": F_MAX_HZ_DEFAULT,  # upper end of the result band (schema 1.1), see freqmap.runtime.bounds
+        "f_max_hz": F_MAX_HZ_DEFAULT,  # upper end of the result band, see freqmap.runtime.bounds
         "fit_errors": errors,
         "glitches": [dict(g.__dict__) for g in fit.glitches],
+    }
+
+
+def _check_fits(fits: Mapping[str, Any]) -> str:
+    """The families are known and include "vertical", and every fit is of one crane; returns that crane."""
+    if not isinstance(fits, Mapping) or "vertical" not in fits:
+        raise ValidationError(f"fits: expected a mapping {{family: SurfaceFit}} with a 'vertical' fit, got "
+                              f"{list(fits) if isinstance(fits, Mapping) else type(fits).__name__}")
+    unknown = [f for f in fits if f not in FAMILIES]
+    if unknown:
+        raise UnknownNameError(f"fits: unknown family {unknown[0]!r}; valid: {', '.join(FAMILIES)}")
+    cranes = {f: fit.crane for f, fit in fits.items()}
+    if len(set(cranes.values())) != 1:
+        raise ValidationError(f"fits: the maps of one file are of one crane, got {cranes}")
+    return cranes["vertical"]
+
+
+def coeffs_from_fits(fits: Mapping[str, Any], *, source_sha256: str, source_name: str | None = None,
+                     model: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Schema-2.0 coefficient-file dictionary with one map per mode family.
+
+    Parameters
+    ----------
+    fits : Mapping[str, freqmap.fit.surface.SurfaceFit]
+        ``{"vertical": fit}`` or ``{"vertical": fit_v, "lateral": fit_l}`` (:data:`FAMILIES`), all of one
+        crane, each fitted with :func:`freqmap.fit.fit_surface` (eq. 3.14-3.23) to that family's frequency.
+    source_sha256 : str
+        sha256 of the eigendata file (or table bytes) the fits used.
+    source_name : str, optional
+        Human-readable name of the source.
+    model : Mapping, optional
+        ``{"dimension": "planar" | "3d", "slew_angle_deg": float | None}``: the crane model of the sweep and
+        the slew angle [deg] it was made at (0 = slew rack at mid stroke, the softest). Default planar,
+        no slew angle; a lateral map needs ``"3d"`` and a slew angle.
+
+    Returns
+    -------
+    dict
+        The validated dictionary (``provenance.created_utc`` is the current UTC time; ``provenance.options``
+        and the bases named there are the vertical fit's, ``provenance.map_options`` holds each map's options).
+        One map's fields are ``d["maps"][family]``, or flat through :func:`map_section`.
+    """
+    crane = _check_fits(fits)
+    v = fits["vertical"]
+    mdl = {"dimension": "planar", "slew_angle_deg": None} if model is None else dict(model)
+    d = {
+        "schema_version": SCHEMA_VERSION,
+        "crane": crane,
+        "inputs": INPUTS,
+        "model": mdl,
+        "maps": {f: _map_body(fits[f], f) for f in FAMILIES if f in fits},
         "provenance": {
             "freqmap_version": __version__,
             "exudyn_version": _version("exudyn"),
             "source_sha256": source_sha256,
             "source_name": source_name,
             "created_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-            "stage1_basis": fit.stage1.name,
-            "stage2_basis": fit.stage2.name,
-            "options": fit.options,
+            "stage1_basis": v.stage1.name,
+            "stage2_basis": v.stage2.name,
+            "options": v.options,
+            "map_options": {f: fits[f].options for f in FAMILIES if f in fits},
         },
     }
     return validate_coeffs(d)
 
 
+def coeffs_from_fit(fit, *, source_sha256: str, source_name: str | None = None,
+                    model: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Coefficient-file dictionary (schema 2.0) with the one vertical map of ``fit``.
+
+    ``coeffs_from_fits({"vertical": fit}, ...)``; see :func:`coeffs_from_fits` for the parameters.
+    """
+    return coeffs_from_fits({"vertical": fit}, source_sha256=source_sha256, source_name=source_name, model=model)
+
+
 def save_coeffs(d: dict[str, Any], path: str | Path) -> Path:
-    """Validate and write a coefficient file atomically (floats in repr precision; NaN refused)."""
-    validate_coeffs(d)
-    return atomic_write_json(Path(path), d)
+    """Validate and write a coefficient file atomically (floats in repr precision; NaN refused).
+
+    A version-1 dictionary is written upgraded to 2.0 (every new file is 2.0).
+    """
+    return atomic_write_json(Path(path), validate_coeffs(d))
 
 
 def load_coeffs(path: str | Path) -> dict[str, Any]:
-    """Load and validate a coefficient file."""
+    """Load and validate a coefficient file (schema 1.x or 2.x); returns the version-2.0 dictionary.
+
+    A version-1 file is upgraded (:func:`freqmap.runtime.coeffs_format.upgrade_coeffs`: its map becomes
+    ``maps.vertical``, numbers unchanged). Read one map's fields with :func:`map_section`.
+    """
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:

@@ -1,21 +1,24 @@
-"""Validation of a ``coeffs-1`` coefficient dictionary: JSON Schema plus the runtime's own consistency checks.
+"""Validation of a coefficient dictionary (``coeffs-2``, or ``coeffs-1`` upgraded): JSON Schema plus the runtime's checks.
 
-Checks, in order: nesting depth, schema major version, non-finite numbers, the JSON Schema
-(``freqmap/schemas/coeffs-1.schema.json``), the fit statistics' plausibility, then what
-:class:`freqmap.runtime.FrequencyMap` checks when it loads a file (array shapes against the bases, box
+Checks, in order: nesting depth, schema major version (1.x or 2.x; others refused naming the version),
+non-finite numbers, the JSON Schema of the file's major version (``freqmap/schemas/coeffs-1.schema.json`` or
+``coeffs-2.schema.json``), the ``model`` block, then for every map (family) the fit statistics' plausibility and
+what :class:`freqmap.runtime.FrequencyMap` checks when it loads a file (array shapes against the bases, box
 min < max, finite values, the mass offset, and the plausibility bounds of :mod:`freqmap.runtime.bounds`:
 box, exponents, every term of the surface, the band ``[f_min_hz, f_max_hz]``, the crane name). Every error
-is a :class:`freqmap.errors.ValidationError` whose message starts with the offending field's JSON path.
+is a :class:`freqmap.errors.ValidationError` whose message starts with the offending field's JSON path as
+it is in the file (``maps.lateral.f_min_hz`` in a version-2 file, ``f_min_hz`` in a version-1 file).
 
-Schema 1.1 adds the optional ``f_max_hz`` (upper end of the result band); 1.0 files load with the
-default of :data:`freqmap.runtime.bounds.F_MAX_HZ_DEFAULT`.
+Schema 2.0 holds one map per mode family (:mod:`freqmap.runtime.coeffs_format`); a version-1 file is
+validated against its own schema and returned upgraded to 2.0 (:func:`freqmap.runtime.coeffs_format.upgrade_coeffs`).
+Schema 1.1 added the optional ``f_max_hz``; 1.0 files load with
+:data:`freqmap.runtime.bounds.F_MAX_HZ_DEFAULT` = 10 Hz.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import re
 from typing import Any
 
 import jsonschema
@@ -25,17 +28,20 @@ from freqmap.errors import ValidationError
 from freqmap.paths import SCHEMAS_DIR
 from freqmap.runtime import FrequencyMap
 from freqmap.runtime.bounds import F_MAX_HZ_LIMIT
+from freqmap.runtime.coeffs_format import check_model, families, field_prefix, map_section, schema_major, upgrade_coeffs
 
-__all__ = ["SCHEMA_VERSION", "SCHEMA_PATH", "validate_coeffs"]
+__all__ = ["SCHEMA_VERSION", "SCHEMA_PATH", "SCHEMA_PATHS", "validate_coeffs"]
 
-#: Version written into new coefficient files (1.1: ``f_max_hz`` stored).
-SCHEMA_VERSION = "1.1"
+#: Version written into new coefficient files (2.0: one map per mode family, ``maps.vertical`` required).
+SCHEMA_VERSION = "2.0"
 #: Bound on every fit statistic in Hz (residual min/max/RMS, glitch f1 and residual): a residual larger
 #: than the largest allowed f_max_hz means the fit did not describe the data at all (an eigendata row with
 #: f1 = 1e300 gave RMS "None" and coefficients near 1e303).
 STAT_LIMIT_HZ = F_MAX_HZ_LIMIT
-#: JSON Schema of the ``coeffs-1`` format.
-SCHEMA_PATH = SCHEMAS_DIR / "coeffs-1.schema.json"
+#: JSON Schema of each major version of the format.
+SCHEMA_PATHS = {1: SCHEMAS_DIR / "coeffs-1.schema.json", 2: SCHEMAS_DIR / "coeffs-2.schema.json"}
+#: JSON Schema of the format new files are written in (``coeffs-2``).
+SCHEMA_PATH = SCHEMA_PATHS[2]
 
 
 def _nonfinite(obj: Any) -> str | None:
@@ -70,11 +76,12 @@ def _check_stats(path: str, s: Any) -> None:
                               f"RMS {s['rms_hz']!r} Hz)")
 
 
-def _check_fit_errors(d: dict[str, Any]) -> None:
-    """Plausibility of the fit statistics and glitch list (finite, in range, see STAT_LIMIT_HZ)."""
+def _check_fit_errors(d: dict[str, Any], at: str = "") -> None:
+    """Plausibility of one map's fit statistics and glitch list (finite, in range, see STAT_LIMIT_HZ);
+    ``at`` is the map's field prefix (``""`` or ``"maps.<family>."``)."""
     e = d["fit_errors"]
     blocks = [e, e.get("before_glitch_exclusion") or {}]
-    for prefix, b in zip(("fit_errors", "fit_errors.before_glitch_exclusion"), blocks, strict=True):
+    for prefix, b in zip((f"{at}fit_errors", f"{at}fit_errors.before_glitch_exclusion"), blocks, strict=True):
         for name in ("overall", "extension"):
             _check_stats(f"{prefix}.{name}", b.get(name))
         for i, p in enumerate(b.get("per_mass") or []):
@@ -90,7 +97,7 @@ def _check_fit_errors(d: dict[str, Any]) -> None:
         for k, lo in (("f1_hz", 0.0), ("residual_hz", -STAT_LIMIT_HZ)):
             v = g.get(k)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= STAT_LIMIT_HZ:
-                raise ValidationError(f"glitches[{i}].{k} = {v!r}: allowed [{lo:g}, {STAT_LIMIT_HZ:g}] Hz")
+                raise ValidationError(f"{at}glitches[{i}].{k} = {v!r}: allowed [{lo:g}, {STAT_LIMIT_HZ:g}] Hz")
 
 
 def _json_path(parts) -> str:
@@ -100,24 +107,9 @@ def _json_path(parts) -> str:
     return out or "<root>"
 
 
-def validate_coeffs(d: Any) -> dict[str, Any]:
-    """Validate a coefficient dictionary; raise ValidationError naming the offending field.
-
-    Checks, in order: nesting depth, schema major version, non-finite numbers, the JSON Schema, the fit
-    statistics, then the explicit consistency and plausibility checks of
-    :class:`freqmap.runtime.frequency_map.FrequencyMap` (shapes vs bases, box min < max, bounds).
-    """
-    if not isinstance(d, dict):
-        raise ValidationError("coefficient file: expected a JSON object")
-    bad = _nonfinite(d)  # first: it also bounds the nesting depth for everything after it
-    ver = d.get("schema_version")
-    if ver is None:
-        raise ValidationError("schema_version: missing field")
-    if not isinstance(ver, str) or not re.fullmatch(r"\d+\.\d+", ver) or int(ver.split(".")[0]) != 1:
-        raise ValidationError(f"schema_version: unsupported version {ver!r}; this freqmap reads major version 1")
-    if bad:
-        raise ValidationError(f"{bad}: non-finite number (NaN or inf) is not allowed")
-    schema = json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+def _check_schema(d: dict[str, Any], major: int) -> None:
+    """The JSON Schema of major version ``major``; the first error (in path order) names its field."""
+    schema = json.loads(SCHEMA_PATHS[major].read_text(encoding="utf-8"))
     errs = sorted(jsonschema.Draft202012Validator(schema).iter_errors(d), key=lambda e: list(e.absolute_path))
     if errs:
         e = errs[0]
@@ -127,9 +119,39 @@ def validate_coeffs(d: Any) -> dict[str, Any]:
             field = _json_path([*e.absolute_path, missing[0]]) if missing else field
             raise ValidationError(f"{field}: missing field")
         raise ValidationError(f"{field}: {e.message}")
-    for i, t in enumerate(d["stage1_basis"]["terms"]):
-        if len(t["exponents"]) != len(d["stage1_basis"]["variables"]):
-            raise ValidationError(f"stage1_basis.terms[{i}].exponents: length must equal number of variables")
-    _check_fit_errors(d)
-    FrequencyMap.from_dict(d)  # shapes, box order, finite values, m_offset, plausibility bounds
-    return d
+
+
+def validate_coeffs(d: Any) -> dict[str, Any]:
+    """Validate a coefficient dictionary; raise ValidationError naming the offending field.
+
+    Checks, in order: nesting depth, schema major version, non-finite numbers, the JSON Schema of that
+    version, ``model``, then per map the fit statistics and the explicit consistency and plausibility
+    checks of :class:`freqmap.runtime.frequency_map.FrequencyMap` (shapes vs bases, box min < max, bounds).
+
+    Parameters
+    ----------
+    d : dict
+        Coefficient dictionary, schema 1.x or 2.x.
+
+    Returns
+    -------
+    dict
+        The version-2 dictionary: ``d`` itself for a 2.x ``d``, its upgrade
+        (:func:`freqmap.runtime.coeffs_format.upgrade_coeffs`, a new dict) for a 1.x ``d``.
+    """
+    if not isinstance(d, dict):
+        raise ValidationError("coefficient file: expected a JSON object")
+    bad = _nonfinite(d)  # first: it also bounds the nesting depth for everything after it
+    major = schema_major(d)
+    if bad:
+        raise ValidationError(f"{bad}: non-finite number (NaN or inf) is not allowed")
+    _check_schema(d, major)
+    check_model(d)
+    for fam in families(d):
+        sec, at = map_section(d, fam), field_prefix(d, fam)
+        for i, t in enumerate(sec["stage1_basis"]["terms"]):
+            if len(t["exponents"]) != len(sec["stage1_basis"]["variables"]):
+                raise ValidationError(f"{at}stage1_basis.terms[{i}].exponents: length must equal number of variables")
+        _check_fit_errors(sec, at)
+        FrequencyMap.from_dict(d, fam)  # shapes, box order, finite values, m_offset, plausibility bounds
+    return upgrade_coeffs(d)

@@ -1,7 +1,9 @@
 """Controller-side evaluation of a fitted frequency map: numpy and the standard library only.
 
-Loads a coefficient file (``coeffs-1``; see ``freqmap.fit.coefficient_file``) with light validation (no jsonschema)
-and evaluates ``F(X, Y, m) = p(X, Y) . (M(m_e) a)`` (eq. 3.22) minus ``k_E s_E`` (eq. 3.23), with the
+Loads one map of a coefficient file (schema ``coeffs-2``, or a version-1 file through the upgrade of
+:mod:`freqmap.runtime.coeffs_format`; written by ``freqmap.fit.coefficient_file``) with light validation (no
+jsonschema): the ``family`` "vertical" (the thesis's f1, luffing plane; the default) or "lateral" (slew sway of
+the 3D model, made at one slew angle). Each family's map is evaluated the same way: ``F(X, Y, m) = p(X, Y) . (M(m_e) a)`` (eq. 3.22) minus ``k_E s_E`` (eq. 3.23), with the
 bases read from the file as data. Inputs are clamped to the validity box (or rejected), and the result is
 floored at ``f_min_hz`` and capped at ``f_max_hz``, so that it is always a finite frequency inside that
 band [Hz]. The file's numbers are checked against the plausibility bounds of :mod:`freqmap.runtime.bounds`.
@@ -20,24 +22,27 @@ import numpy as np
 from freqmap._checks import check_crane_name, parse_json_text
 from freqmap.errors import ValidationError
 from freqmap.runtime import bounds as B
+from freqmap.runtime.coeffs_format import (
+    FAMILIES,
+    OUTPUT_NAMES,
+    SCHEMA_MAJORS,
+    check_model,
+    field_prefix,
+    map_section,
+    schema_major,
+)
+from freqmap.runtime.coeffs_format import families as _families
 
-__all__ = ["FrequencyMap", "SCHEMA_MAJOR", "INPUTS"]
+__all__ = ["FAMILIES", "FrequencyMap", "SCHEMA_MAJOR", "SCHEMA_MAJORS", "INPUTS"]
 
-#: Major version of the ``coeffs-1`` coefficient-file schema this module reads.
-SCHEMA_MAJOR = 1
+#: Newest major version of the coefficient-file schema this module reads (it reads every one of
+#: :data:`SCHEMA_MAJORS`: 1 and 2).
+SCHEMA_MAJOR = SCHEMA_MAJORS[-1]
 #: Inputs of the map, in the order of the validity box and of the C header.
 INPUTS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m")
-_REQUIRED = (
-    "schema_version",
-    "crane",
-    "validity_box",
-    "stage1_basis",
-    "stage2_basis",
-    "coefficients",
-    "m_offset_kg",
-    "extension",
-    "f_min_hz",
-)
+_MAP_REQUIRED = ("validity_box", "stage1_basis", "stage2_basis", "coefficients", "m_offset_kg", "extension",
+                 "f_min_hz")
+_REQUIRED = ("crane", *_MAP_REQUIRED)
 
 
 #: Most terms a basis may have: the cubic stage-1 basis has 10, the thesis's stage 2 has 3; 64 bounds the
@@ -108,15 +113,31 @@ def _extension(ext: Any) -> tuple[float, tuple[float, float]]:
     return k_e, ext_y
 
 
+def _read(path: str | Path) -> Any:
+    """The parsed JSON of a coefficient file; ValidationError naming the file if unreadable."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, ValueError) as exc:
+        raise ValidationError(f"cannot read coefficient file {path}: {exc}") from exc
+    return parse_json_text(text, f"coefficient file {path}")
+
+
 def _pow(x: np.ndarray, e: float) -> np.ndarray:
     # ndarray ** python-scalar has fast paths for -1, 0, 0.5, 1, 2
     return x**e
 
 
 class FrequencyMap:
-    """A fitted lowest-natural-frequency map f1(lift stroke, jib stroke, tip mass, extension) [Hz].
+    """A fitted natural-frequency map f(lift stroke, jib stroke, tip mass, extension) [Hz] of one mode family.
 
-    Use :meth:`load` or :meth:`from_dict`. After each call of :meth:`lowest_frequency_hz` or
+    Use :meth:`load` or :meth:`from_dict` with ``family="vertical"`` (default: the luffing-plane mode, the
+    thesis's f1) or ``"lateral"`` (the slew sway of the 3D model, schema 2 files that carry one; made at the
+    file's ``model.slew_angle_deg``, which is no input of the map); :meth:`families` lists a file's maps.
+    Attributes ``family``, ``output_name`` (``"f_vertical_hz"`` / ``"f_lateral_hz"``), ``schema_major`` (of the
+    file), ``model_dimension`` and ``slew_angle_deg`` [deg] (None for planar files). The methods are named for
+    the thesis's f1 (``lowest_frequency_hz``); for a lateral map they return its lateral frequency [Hz].
+    Validation errors name the field where it is in the file (``maps.lateral.coefficients[0][1]`` in a
+    version-2 file, ``coefficients[0][1]`` in a version-1 file). After each call of :meth:`lowest_frequency_hz` or
     :meth:`lowest_frequency_hz_scalar` the attributes ``last_clamped``, ``last_floored`` and ``last_capped``
     tell whether an input left the validity box (clamped to it, or an extension at a jib stroke where the
     workspace rule allows none: *Validity* in :meth:`lowest_frequency_hz`) and whether the result was floored
@@ -130,16 +151,31 @@ class FrequencyMap:
     :data:`freqmap.runtime.bounds.F_MAX_HZ_DEFAULT` = 10 Hz (schema 1.0 files).
     """
 
-    def __init__(self, d: Mapping[str, Any]):
-        missing = [k for k in _REQUIRED if k not in d]
+    def __init__(self, d: Mapping[str, Any], family: str = "vertical"):
+        if not isinstance(d, Mapping):
+            raise ValidationError("coefficient file: expected a JSON object")
+        prefix = field_prefix(d, family)  # checks the schema version: "" (version 1) or "maps.<family>."
+        sec = map_section(d, family)
+        missing = [prefix + k if k in _MAP_REQUIRED else k for k in _REQUIRED if k not in sec]
         if missing:
             raise ValidationError(f"coefficient file lacks field(s): {', '.join(missing)}")
-        ver = d["schema_version"]
-        if not isinstance(ver, str) or not ver.split(".")[0].isdigit():
-            raise ValidationError(f"schema_version: expected 'MAJOR.MINOR', got {ver!r}")
-        if int(ver.split(".")[0]) != SCHEMA_MAJOR:
-            raise ValidationError(f"schema_version: unsupported major version {ver!r} (this freqmap reads 1.x)")
-        self.crane = check_crane_name(d["crane"])
+        self.family = family
+        self.output_name = OUTPUT_NAMES[family]
+        self.schema_major = schema_major(d)
+        self.model_dimension, self.slew_angle_deg = check_model(d)
+        self.crane = check_crane_name(sec["crane"])
+        try:
+            self._load_section(sec)
+        except ValidationError as exc:
+            if not prefix:
+                raise
+            raise ValidationError(prefix + str(exc)) from exc  # name the field where it is in the file
+        self.last_clamped: Any = False
+        self.last_floored: Any = False
+        self.last_capped: Any = False
+
+    def _load_section(self, d: Mapping[str, Any]) -> None:
+        """Read and check one map's fields (paths in messages relative to the map)."""
         box = d["validity_box"]
         if not isinstance(box, Mapping):
             raise ValidationError("validity_box: expected an object")
@@ -163,9 +199,6 @@ class FrequencyMap:
         self.f_min_hz = _finite("f_min_hz", d["f_min_hz"])
         self.f_max_hz = _finite("f_max_hz", d.get("f_max_hz", B.F_MAX_HZ_DEFAULT))
         B.check_band(self.f_min_hz, self.f_max_hz)
-        self.last_clamped: Any = False
-        self.last_floored: Any = False
-        self.last_capped: Any = False
         self._prepare()
         self._check_surface_in_band()
 
@@ -182,7 +215,7 @@ class FrequencyMap:
         i = int(np.argmax(f))
         if not f[i] <= self.f_max_hz:
             at = ", ".join(f"{k} = {float(g.ravel()[i]):.6g}" for k, g in zip(INPUTS, grid, strict=True))
-            raise ValidationError(f"coefficients: the f1 surface reaches {float(f[i]):.6g} Hz at {at}, above "
+            raise ValidationError(f"coefficients: the {'f1' if self.family == 'vertical' else 'f_lateral'} surface reaches {float(f[i]):.6g} Hz at {at}, above "
                                   f"f_max_hz = {self.f_max_hz:g} Hz (allowed band [{self.f_min_hz:g}, "
                                   f"{self.f_max_hz:g}] Hz)")
 
@@ -203,20 +236,32 @@ class FrequencyMap:
 
     # ---------------------------------------------------------------------------------- construction
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> FrequencyMap:
-        """Build from a parsed coefficient-file dictionary (light validation, no jsonschema)."""
+    def from_dict(cls, d: Mapping[str, Any], family: str = "vertical") -> FrequencyMap:
+        """Build from a parsed coefficient-file dictionary (light validation, no jsonschema).
+
+        Parameters
+        ----------
+        d : Mapping
+            Coefficient dictionary, schema version 1.x (one map, the vertical family) or 2.x.
+        family : {"vertical", "lateral"}, default "vertical"
+            Which of the file's maps (:meth:`families`); UnknownNameError naming the file's families if absent.
+        """
         if not isinstance(d, Mapping):
             raise ValidationError("coefficient file: expected a JSON object")
-        return cls(d)
+        return cls(d, family)
 
     @classmethod
-    def load(cls, path: str | Path) -> FrequencyMap:
-        """Load a ``coeffs-1`` JSON coefficient file [path]."""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except (OSError, ValueError) as exc:
-            raise ValidationError(f"cannot read coefficient file {path}: {exc}") from exc
-        return cls.from_dict(parse_json_text(text, f"coefficient file {path}"))
+    def load(cls, path: str | Path, family: str = "vertical") -> FrequencyMap:
+        """Load one family's map from a JSON coefficient file [path] (schema 1.x or 2.x)."""
+        return cls.from_dict(_read(path), family)
+
+    @staticmethod
+    def families(d_or_path: Mapping[str, Any] | str | Path) -> tuple[str, ...]:
+        """Mode families a coefficient file (dictionary or path) holds a map for, e.g. ``("vertical", "lateral")``.
+
+        A version-1 file holds ``("vertical",)``.
+        """
+        return _families(d_or_path if isinstance(d_or_path, Mapping) else _read(d_or_path))
 
     # ---------------------------------------------------------------------------------- evaluation
     def lowest_frequency_hz_scalar(self, x: float, y: float, m: float, s_e: float = 0.0) -> float:

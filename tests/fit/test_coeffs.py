@@ -36,18 +36,22 @@ def test_round_trip_exact(doc, tmp_path):
     p = C.save_coeffs(doc, tmp_path / "c.json")
     back = C.load_coeffs(p)
     assert back == doc
-    for row, row2 in zip(doc["coefficients"], back["coefficients"], strict=True):
+    for row, row2 in zip(C.map_section(doc)["coefficients"], C.map_section(back)["coefficients"], strict=True):
         assert [v.hex() for v in row] == [v.hex() for v in row2]
 
 
 def test_contents(doc):
-    assert doc["schema_version"] == "1.1" and doc["f_max_hz"] == 10.0
+    assert doc["schema_version"] == "2.0" and list(doc["maps"]) == ["vertical"]
+    assert doc["model"] == {"dimension": "planar", "slew_angle_deg": None}
     assert [i["name"] for i in doc["inputs"]] == ["lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m"]
+    prov = doc["provenance"]
+    doc = C.map_section(doc)
+    assert doc["f_max_hz"] == 10.0 and doc["family"] == "vertical"
+    assert doc["output"] == {"name": "f_vertical_hz", "unit": "Hz", "family": "vertical"}
     assert doc["validity_box"]["tip_mass_kg"] == [300.0, 1000.0]
     assert doc["validity_box"]["extension_m"] == [0.0, 1.5]
     assert np.shape(doc["coefficients"]) == (3, 6)
     assert doc["extension"] == {"k_e_hz_per_m": 0.15, "source": "default", "jib_stroke_range_m": [0.134, 0.59]}
-    prov = doc["provenance"]
     assert prov["source_sha256"] == C.sha256_file(APPENDIX_A)
     assert prov["exudyn_version"] is None or isinstance(prov["exudyn_version"], str)
     assert prov["created_utc"].endswith("Z") and prov["stage2_basis"] == "thesis"
@@ -68,20 +72,32 @@ def _mutated(doc, fn):
     return d
 
 
+def _v(d: dict) -> dict:
+    """The vertical map's BODY of a version-2 dictionary (the object itself, for mutation)."""
+    return d["maps"]["vertical"]
+
+
 @pytest.mark.parametrize(
     "mutate, field",
     [
-        (lambda d: d.update(schema_version="2.0"), "schema_version"),
+        (lambda d: d.update(schema_version="3.0"), "schema_version"),
         (lambda d: d.update(schema_version="x"), "schema_version"),
-        (lambda d: d.pop("coefficients"), "coefficients"),
+        (lambda d: _v(d).pop("coefficients"), "maps.vertical.coefficients"),
         (lambda d: d["provenance"].pop("source_sha256"), "provenance.source_sha256"),
-        (lambda d: d["coefficients"][1].__setitem__(2, math.nan), "coefficients[1][2]"),
-        (lambda d: d.__setitem__("m_offset_kg", math.inf), "m_offset_kg"),
-        (lambda d: d["coefficients"][0].pop(), "coefficients[0]"),
-        (lambda d: d["coefficients"].pop(), "coefficients"),
-        (lambda d: d["validity_box"].__setitem__("jib_stroke_m", [0.7, 0.1]), "validity_box.jib_stroke_m"),
+        (lambda d: _v(d)["coefficients"][1].__setitem__(2, math.nan), "maps.vertical.coefficients[1][2]"),
+        (lambda d: _v(d).__setitem__("m_offset_kg", math.inf), "maps.vertical.m_offset_kg"),
+        (lambda d: _v(d)["coefficients"][0].pop(), "maps.vertical.coefficients[0]"),
+        (lambda d: _v(d)["coefficients"].pop(), "maps.vertical.coefficients"),
+        (lambda d: _v(d)["validity_box"].__setitem__("jib_stroke_m", [0.7, 0.1]),
+         "maps.vertical.validity_box.jib_stroke_m"),
         (lambda d: d.__setitem__("crane", 7), "crane"),
-        (lambda d: d.__setitem__("f_min_hz", 0.0), "f_min_hz"),
+        (lambda d: _v(d).__setitem__("f_min_hz", 0.0), "maps.vertical.f_min_hz"),
+        (lambda d: d.pop("maps"), "maps"),
+        (lambda d: d["maps"].__setitem__("sideways", _v(d)), "maps"),
+        (lambda d: d["model"].__setitem__("dimension", "2d"), "model.dimension"),
+        (lambda d: d["model"].__setitem__("slew_angle_deg", 400.0), "model.slew_angle_deg"),
+        (lambda d: _v(d)["output"].__setitem__("name", "f_lateral_hz"), "maps.vertical.output.name"),
+        (lambda d: d["maps"].__setitem__("lateral", copy.deepcopy(_v(d))), "maps.lateral.output"),
     ],
 )
 def test_invalid_files_name_the_field(doc, mutate, field):
@@ -92,9 +108,9 @@ def test_invalid_files_name_the_field(doc, mutate, field):
 
 def test_load_rejects_nan_in_file_text(doc, tmp_path):
     p = tmp_path / "nan.json"
-    d = _mutated(doc, lambda d: d.update(f_min_hz=float("nan")))
+    d = _mutated(doc, lambda d: _v(d).update(f_min_hz=float("nan")))
     p.write_text(json.dumps(d))  # json writes NaN literally
-    with pytest.raises(ValidationError, match="^f_min_hz: non-finite"):
+    with pytest.raises(ValidationError, match="^maps.vertical.f_min_hz: non-finite"):
         C.load_coeffs(p)
     with pytest.raises(ValidationError, match="f_min_hz"):
         FrequencyMap.load(p)  # the runtime's own light validation
@@ -132,7 +148,7 @@ def test_c_header_matches_python_runtime(doc, tmp_path):
         pytest.skip("no C compiler")
     header = C.export_c_header(doc)
     assert "#ifndef TJ71F100_COEFFS_H" in header
-    for row in doc["coefficients"]:
+    for row in C.map_section(doc)["coefficients"]:
         for v in row:
             assert f"{v:.17g}" in header
     (tmp_path / "coeffs.h").write_text(header)
@@ -149,7 +165,7 @@ def test_c_header_matches_python_runtime(doc, tmp_path):
     stdin = "\n".join(" ".join(f"{v:.17g}" for v in p) for p in pts)
     out = subprocess.run([str(exe)], input=stdin, capture_output=True, text=True, check=True).stdout.split("\n")
     got = np.array([[float(t) for t in line.split()] for line in out[:n]])
-    assert out[n].split() == ["1", "1"]
+    assert out[n].split() == ["2", "0"]
     fm = FrequencyMap.from_dict(doc)
     f_py, mask = fm.lowest_frequency_hz(pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 3], return_mask=True)
     assert_allclose(got[:, 0], f_py, rtol=1e-12, atol=0)

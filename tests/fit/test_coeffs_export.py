@@ -84,7 +84,7 @@ def test_comment_text_cannot_close_the_comment(tj):
     bad["crane"] = "x */ static double inject(void){return 0;} /*"
     with pytest.raises(ValidationError, match="^crane"):
         C.export_c_header(bad)
-    d["stage1_basis"]["name"] = "q */ #define pow(a, b) 0.0 /*"
+    C.map_section(d)["stage1_basis"]["name"] = "q */ #define pow(a, b) 0.0 /*"
     d["provenance"]["created_utc"] = "now\n#define x */"
     text = C.export_c_header(d)
     comment = text[: text.index("*/\n") + 2]

@@ -13,6 +13,7 @@ import scipy.linalg
 from numpy.testing import assert_allclose
 
 from freqmap.errors import UnknownNameError, ValidationError
+from freqmap.fit import map_section
 from freqmap.fit import surface as F
 from freqmap.paths import REFERENCE_DIR
 
@@ -283,7 +284,7 @@ def test_cli_fit_json(tmp_path):
 
     doc = json.loads(r.stdout)
     assert doc["output_path"] == str(out) and out.is_file()
-    o = doc["coeffs"]["fit_errors"]["overall"]
+    o = map_section(doc["coeffs"])["fit_errors"]["overall"]
     assert_allclose([o["min_hz"], o["max_hz"]], [-0.28, 0.36], atol=0.01)
 
 
@@ -294,7 +295,7 @@ def test_cli_fit_table_output(tmp_path):
     assert r.returncode == 0, r.stderr
     import json
 
-    d = json.loads(r.stdout)["coeffs"]
+    d = map_section(json.loads(r.stdout)["coeffs"])
     assert d["validity_box"]["extension_m"] == [0.0, 1.5]
     assert d["extension"]["jib_stroke_range_m"] == [0.1, 0.6]
     assert d["fit_errors"]["excluded_glitch_points"] == 1 and d["fit_errors"]["before_glitch_exclusion"]
@@ -339,7 +340,7 @@ def test_cli_fit_takes_extension_ranges_from_the_crane_variant(tmp_path):
                         "data/reference/thesis_appendix_a.csv", "--crane", "tj71f100", "-o", str(out), "--json"],
                        capture_output=True, text=True, timeout=120, cwd=Path(__file__).resolve().parents[2])
     assert r.returncode == 0, r.stderr
-    d = json.loads(out.read_text())
+    d = map_section(json.loads(out.read_text()))
     crane = load_crane("tj71f100")
     np.testing.assert_allclose(d["extension"]["jib_stroke_range_m"], extension_jib_stroke_range_m(crane), rtol=1e-12)
     assert d["validity_box"]["extension_m"] == [0.0, 0.0]

@@ -103,7 +103,9 @@ def test_clamped_with_a_shaper(fmap, crane):
     assert all(ctl.step(1.0, 0.0, 0.33, 0.323, 0.0, tip_mass_kg=5000.0).clamped for _ in range(50))
     assert not ctl.step(1.0, 0.0, 0.33, 0.323, 0.0, tip_mass_kg=400.0).clamped
     o = ctl.step(1.0, 0.0, 0.65, 0.323, 0.0, tip_mass_kg=400.0)  # lift stroke above the box [0.185, 0.61] m
-    assert o.clamped and not o.bad_sample and o.f1_hz == ctl.map.lowest_frequency_hz(0.61, 0.323, 400.0)
+    # the scalar path (the controller's) and the array path sum in another order: equal to 1e-14
+    assert o.clamped and not o.bad_sample
+    assert o.f1_hz == pytest.approx(ctl.map.lowest_frequency_hz(0.61, 0.323, 400.0), rel=1e-14, abs=0)
 
 
 def test_valve_clipping_with_a_shaper(fmap, crane):

@@ -128,7 +128,8 @@ def test_extension_only_inside_jib_interval(fm):
 
 def test_floor_at_f_min(fits):
     d = copy.deepcopy(fits["patu655"][1])
-    d["coefficients"][0] = [v - 10.0 if j == 0 else v for j, v in enumerate(d["coefficients"][0])]
+    v = d["maps"]["vertical"]
+    v["coefficients"][0] = [v - 10.0 if j == 0 else v for j, v in enumerate(v["coefficients"][0])]
     fm = FrequencyMap.from_dict(d)
     f = fm.lowest_frequency_hz([0.1, 0.2], 0.3, 100.0)
     assert_allclose(f, fm.f_min_hz, rtol=0)
@@ -146,18 +147,18 @@ def test_filter_frequency(fm):
 
 def test_load_validation(fits, tmp_path):
     d = copy.deepcopy(fits["patu655"][1])
-    d["schema_version"] = "2.0"
-    p = tmp_path / "v2.json"
+    d["schema_version"] = "3.0"
+    p = tmp_path / "v3.json"
     p.write_text(json.dumps(d))
-    with pytest.raises(ValueError, match="schema_version.*major"):
+    with pytest.raises(ValueError, match=r"^schema_version: unsupported major version '3.0'; this freqmap reads 1.x, 2.x$"):
         FrequencyMap.load(p)
     d = copy.deepcopy(fits["patu655"][1])
-    del d["f_min_hz"]
-    with pytest.raises(ValueError, match="f_min_hz"):
+    del d["maps"]["vertical"]["f_min_hz"]
+    with pytest.raises(ValueError, match="lacks field.*maps.vertical.f_min_hz"):
         FrequencyMap.from_dict(d)
     d = copy.deepcopy(fits["patu655"][1])
-    d["stage1_basis"]["terms"].pop()
-    with pytest.raises(ValueError, match=r"coefficients\[0\]"):
+    d["maps"]["vertical"]["stage1_basis"]["terms"].pop()
+    with pytest.raises(ValueError, match=r"^maps.vertical.coefficients\[0\]"):
         FrequencyMap.from_dict(d)
 
 
