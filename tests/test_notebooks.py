@@ -27,6 +27,14 @@ Notebook 02 compares the model with the thesis before and after calibration, usi
 ``data/cranes/<name>-calibrated.toml`` when it exists. ``test_model_vs_thesis_with_a_calibrated_variant``
 runs it once more on a copy of ``data/`` (``FREQMAP_DATA_DIR``) in which a stand-in ``tj71f72-calibrated``
 exists and no other calibrated variant does, so both branches are exercised whatever ``data/cranes`` holds.
+
+A user's own input
+------------------
+Notebooks 01 and 02 take what they check as environment variables (``freqmap.report.notebook.notebook_inputs``:
+``FREQMAP_NOTEBOOK_CRANE``, ``_EIGENDATA``, ``_COEFFS``). One test runs notebook 01 on a coefficient file that
+``freqmap fit`` makes in the test; another runs notebook 02 on a crane made in the test (a renamed copy of
+tj71f72, 36 reference points, the coefficient file fitted to them), where the thesis-table comparisons must be
+skipped with their reason, and checks two of its printed numbers against the test's own computation.
 """
 
 from __future__ import annotations
@@ -165,3 +173,65 @@ def test_fit_errors_validates_a_coefficient_file_given_as_parameter(tmp_path, mo
     assert "checking ['tj71f72']" in text and "coefficient file coeffs.json (crane tj71f72)" in text
     assert "the file matches the notebook's refit" in text
     assert "every figure passed the unit-label check" in text
+
+
+def _table_row(text: str, label: str) -> list[float]:
+    """The numbers of the first printed table line that starts with ``label``."""
+    line = next(ln for ln in text.splitlines() if ln.split()[:1] == [label] and len(ln.split()) > 2)
+    return [float(v) for v in line.split()[1:] if re.fullmatch(r"[-+]?[0-9.]+(e[-+]?[0-9]+)?|nan", v)]
+
+
+@pytest.mark.slow
+def test_model_vs_thesis_on_a_users_crane_given_as_parameter(tmp_path, monkeypatch):
+    """Notebook 02 with FREQMAP_NOTEBOOK_CRANE / _EIGENDATA / _COEFFS at a crane made in the test: 'mycrane', a
+    copy of tj71f72 under another name, its reference eigendata 36 Appendix A points of tj71f72 (three masses),
+    and the coefficient file `freqmap fit` makes of them. The thesis-table comparisons are skipped with the
+    reason printed; section 1's RMS and section 5's map - model RMS are the ones computed here with the shipped
+    tj71f72 (the same variant) to the printed 3 decimals."""
+    import subprocess
+
+    import numpy as np
+    import pandas as pd
+
+    from freqmap.fit import read_eigendata
+    from freqmap.model import linearize
+    from freqmap.paths import CRANES_DIR, REFERENCE_DIR
+    from freqmap.runtime import FrequencyMap
+
+    src = (CRANES_DIR / "tj71f72.toml").read_text()
+    toml, n_name = re.subn(r'^name = "tj71f72"', 'name = "mycrane"', src, flags=re.M)
+    assert n_name == 1, "tj71f72.toml changed its layout; update this stand-in"
+    cranes = tmp_path / "cranes"
+    cranes.mkdir()
+    (cranes / "mycrane.toml").write_text(toml)
+    t = pd.read_csv(REFERENCE_DIR / "thesis_appendix_a.csv")
+    t = t[(t.crane == "tj71f72") & t.tip_mass_kg.isin([200.0, 400.0, 600.0]) & t.jib_stroke_m.isin([0.134, 0.323, 0.59])]
+    assert len(t) == 36
+    t = t.assign(crane="mycrane")
+    eig, coeffs = tmp_path / "mycrane.csv", tmp_path / "coeffs.json"
+    t.to_csv(eig, index=False)
+    r = subprocess.run([str(Path(sys.executable).parent / "freqmap"), "fit", str(eig), "--crane", "mycrane",
+                        "-o", str(coeffs)], capture_output=True, text=True,
+                       env={**os.environ, "FREQMAP_CRANE_PATH": str(cranes)})
+    assert r.returncode == 0, r.stderr
+    nb, _ = execute("02_model_vs_thesis.ipynb", tmp_path, monkeypatch, {
+        "FREQMAP_NOTEBOOK_CRANE": str(cranes / "mycrane.toml"), "FREQMAP_NOTEBOOK_EIGENDATA": str(eig),
+        "FREQMAP_NOTEBOOK_COEFFS": str(coeffs)})
+    text = _stream_text(nb)
+    assert "checking ['mycrane']; coefficient file coeffs.json" in text
+    assert "mycrane: the comparisons with the thesis's tables are skipped (mycrane is not one of the thesis's" in text
+    assert "the thesis's poses (Figures A.1-A.3) are skipped" in text
+    assert "section 5 skipped" not in text and "every figure passed the unit-label check" in text
+
+    ref = read_eigendata(eig)
+    model = np.array([linearize("tj71f72", p.lift_stroke_m, p.jib_stroke_m, p.extension_m, p.tip_mass_kg,
+                                damped=False, check_workspace=False).f1_hz for p in ref.itertuples()])
+    rms_ref = float(np.sqrt(np.mean((model - ref["f1_hz"].to_numpy()) ** 2)))
+    summary_row = text[text.rindex("crane   variant"):]  # the summary table of the last section
+    points, rms = _table_row(summary_row, "mycrane")[:2]
+    assert points == 36 and rms == pytest.approx(rms_ref, abs=6e-4), (rms, rms_ref)
+    fmap = FrequencyMap.load(coeffs)
+    d = fmap.lowest_frequency_hz(ref["lift_stroke_m"], ref["jib_stroke_m"], ref["tip_mass_kg"], ref["extension_m"]) - model
+    n, clamped, lo, hi, rms_map = _table_row(text[text.index("map - model min"):], "mycrane")
+    assert (n, clamped) == (36, 0)
+    assert (lo, hi, rms_map) == pytest.approx((d.min(), d.max(), float(np.sqrt(np.mean(d ** 2)))), abs=6e-4)

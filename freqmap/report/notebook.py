@@ -7,9 +7,10 @@ notebook asserts with :func:`assert_all_shown` that no figure bypassed it. matpl
 whatever back end is active.
 
 The data a notebook validates is a parameter (:func:`notebook_inputs`): the environment variables
-``FREQMAP_NOTEBOOK_EIGENDATA`` (an eigendata table, ``.csv`` or ``.parquet``) and ``FREQMAP_NOTEBOOK_COEFFS``
-(a coefficient file, e.g. ``out/<crane>/coeffs.json`` of ``freqmap run``). Without them a notebook uses the
-thesis's Appendix A eigendata.
+``FREQMAP_NOTEBOOK_EIGENDATA`` (an eigendata table, ``.csv`` or ``.parquet``), ``FREQMAP_NOTEBOOK_COEFFS``
+(a coefficient file, e.g. ``out/<crane>/coeffs.json`` of ``freqmap run``) and ``FREQMAP_NOTEBOOK_CRANE`` (a
+crane variant, registered name or ``.toml`` file, for the notebooks that build its model). Without them a
+notebook uses the thesis's Appendix A eigendata and the thesis's cranes.
 """
 
 from __future__ import annotations
@@ -32,13 +33,17 @@ try:  # IPython comes with the ``dev`` extra (Jupyter); outside a notebook show(
 except ImportError:  # pragma: no cover - exercised only without IPython
     Image = display = None
 
-__all__ = ["COEFFS_ENV", "EIGENDATA_ENV", "THESIS_EIGENDATA", "NotebookInputs", "assert_all_shown",
-           "check_axis_units", "notebook_inputs", "show", "xy_grid"]
+__all__ = ["COEFFS_ENV", "CRANE_ENV", "EIGENDATA_ENV", "THESIS_CRANES", "THESIS_EIGENDATA", "NotebookInputs",
+           "assert_all_shown", "check_axis_units", "notebook_inputs", "show", "xy_grid"]
 
 #: Environment variable naming the eigendata table a notebook validates against.
 EIGENDATA_ENV = "FREQMAP_NOTEBOOK_EIGENDATA"
 #: Environment variable naming the coefficient file a notebook validates.
 COEFFS_ENV = "FREQMAP_NOTEBOOK_COEFFS"
+#: Environment variable naming the crane variant (registered name or .toml file) a notebook builds the model of.
+CRANE_ENV = "FREQMAP_NOTEBOOK_CRANE"
+#: The cranes of the thesis's Appendix A (the default of the notebooks that build models).
+THESIS_CRANES = ("patu655", "tj71f72", "tj71f100")
 #: The default eigendata: the thesis's Appendix A (all three cranes).
 THESIS_EIGENDATA = REFERENCE_DIR / "thesis_appendix_a.csv"
 _UNIT = re.compile(r"\[[^\]]+\]")
@@ -90,11 +95,13 @@ def assert_all_shown() -> None:
 
 @dataclass(frozen=True)
 class NotebookInputs:
-    """What a notebook validates: an eigendata table and, optionally, a coefficient file (its dict)."""
+    """What a notebook validates: an eigendata table and, optionally, a coefficient file (its dict) and a crane
+    variant (a registered name or the path of a ``.toml`` file, as :func:`freqmap.variants.load_crane` takes it)."""
 
     eigendata: Path
     coeffs_path: Path | None
     coeffs: dict | None
+    crane: str | None = None
 
     @property
     def is_thesis_data(self) -> bool:
@@ -112,7 +119,8 @@ def _existing(path: str, var: str, suffixes: tuple[str, ...]) -> Path:
 
 
 def notebook_inputs(environ=None) -> NotebookInputs:
-    """Read :data:`EIGENDATA_ENV` and :data:`COEFFS_ENV` (default: the thesis's Appendix A, no coefficient file).
+    """Read :data:`EIGENDATA_ENV`, :data:`COEFFS_ENV` and :data:`CRANE_ENV` (default: the thesis's Appendix A, no
+    coefficient file, no crane: the thesis's cranes).
 
     With only a coefficient file given, the eigendata is the ``eigendata.parquet`` next to it (where
     ``freqmap run`` writes both) if that exists, else the thesis data. The coefficient file is loaded and
@@ -121,10 +129,14 @@ def notebook_inputs(environ=None) -> NotebookInputs:
     Raises
     ------
     ValidationError
-        A named file that does not exist or has the wrong type, or a coefficient file that fails its checks.
+        A named file that does not exist or has the wrong type, or a coefficient file that fails its checks
+        (a crane given by name is checked when the notebook loads it).
     """
     env = os.environ if environ is None else environ
     coeffs_path = coeffs = None
+    crane = env.get(CRANE_ENV) or None
+    if crane is not None and (crane.lower().endswith(".toml") or os.sep in crane):
+        crane = str(_existing(crane, CRANE_ENV, (".toml",)))
     if env.get(COEFFS_ENV):
         coeffs_path = _existing(env[COEFFS_ENV], COEFFS_ENV, (".json",))
         coeffs = load_coeffs(coeffs_path)
@@ -134,7 +146,7 @@ def notebook_inputs(environ=None) -> NotebookInputs:
         eig = coeffs_path.parent / "eigendata.parquet"
     else:
         eig = THESIS_EIGENDATA
-    return NotebookInputs(eigendata=eig, coeffs_path=coeffs_path, coeffs=coeffs)
+    return NotebookInputs(eigendata=eig, coeffs_path=coeffs_path, coeffs=coeffs, crane=crane)
 
 
 def xy_grid(sub, value):
