@@ -17,7 +17,7 @@ import pandas as pd
 from freqmap._io import atomic_write_text
 from freqmap.errors import FreqmapError, UnknownNameError
 from freqmap.fit import (
-    coeffs_from_fit,
+    coeffs_from_fits,
     export_c_header,
     fit_surface,
     get_basis,
@@ -28,7 +28,7 @@ from freqmap.fit import (
 )
 from freqmap.paths import PIPELINES_DIR
 from freqmap.report import write_report
-from freqmap.sweep import AXES, PipelineSpec, out_dir_lock, prepare_out_dir, run_sweep
+from freqmap.sweep import AXES, FAMILY_PREFIX, PipelineSpec, family_column, out_dir_lock, prepare_out_dir, run_sweep
 from freqmap.sweep import load_spec as _load_sweep_spec
 from freqmap.sweep import parse_spec as _parse_sweep_spec
 from freqmap.variants import crane_path, load_crane
@@ -83,37 +83,21 @@ def _fit_kwargs(fit: Mapping[str, Any]) -> dict[str, Any]:
     return {arg: fit[key] for key, arg in names.items() if fit.get(key) is not None}
 
 
-def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict, dict, pd.DataFrame]:
-    """Fit the eigendata of a sweep with the spec's fit options.
+def _fit_family(spec: PipelineSpec, table: pd.DataFrame, crane, family: str):
+    """Fit one mode family's lowest frequency (``f1_hz`` or ``f_lateral_1_hz``) with the spec's fit options.
 
-    Only rows with status ``ok`` enter the fit (failed and skipped rows are counted, never fitted); with
-    ``fit.exclude_mode_flagged`` also the mode-flagged rows are left out.
-
-    Returns
-    -------
-    coeffs : dict
-        Coefficient-file dict (validated).
-    fit_summary : dict
-        Counts of fitted and excluded rows (also per extension), the overall fit error [Hz], k_E [Hz/m] and its
-        source, the validity rule (:func:`freqmap.fit.validity_rule`) and the variant file's sha256.
-    table : pandas.DataFrame
-        The eigendata table.
-
-    Raises
-    ------
-    FreqmapError
-        If no point of the sweep has status ok.
+    Returns the :class:`freqmap.fit.SurfaceFit` and the family's summary (counts, errors [Hz], k_E [Hz/m]).
     """
-    table = read_eigendata(eigendata_path)
-    crane = load_crane(spec.crane_ref)
     status = table["status"].astype(str)
     use = status == "ok"
     n_flag_excl = 0
+    flag_col = FAMILY_PREFIX[family] + "mode_flag"
     if spec.fit.get("exclude_mode_flagged"):
-        flagged = table["mode_flag"].astype(str) != ""
+        flagged = table[flag_col].astype(str) != ""
         n_flag_excl = int((use & flagged).sum())
         use &= ~flagged
-    fit_in = table.loc[use, ["crane", *AXES, "f1_hz", "status"]]
+    col = family_column(family)
+    fit_in = table.loc[use, ["crane", *AXES, col, "status"]].rename(columns={col: "f1_hz"})
     rule = validity_rule(fit_in, crane)  # the same rule as `freqmap fit` with the variant
     if fit_in.empty:
         raise FreqmapError(f"no point of the sweep has status ok ({int((status == 'failed').sum())} failed, "
@@ -123,17 +107,59 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict,
                       extension_jib_stroke_range_m=rule.extension_jib_stroke_range_m,
                       extension_range_m=rule.extension_range_m, exclude_glitches=bool(spec.fit["exclude_glitches"]),
                       **_fit_kwargs(spec.fit))
-    coeffs = coeffs_from_fit(res, source_sha256=sha256_file(eigendata_path), source_name=Path(eigendata_path).name)
-    coeffs["fit_errors"]["excluded_status_rows"] = int((~(status == "ok")).sum())
     o = res.diagnostics.overall
-    summary = {"n_fitted": int(use.sum()), "n_failed": int((status == "failed").sum()),
+    summary = {"family": family, "column": col, "n_fitted": int(use.sum()), "n_failed": int((status == "failed").sum()),
                "n_skipped": int((status == "skipped").sum()), "n_mode_flagged_excluded": n_flag_excl,
                "fit_rms_hz": o.rms_hz, "fit_max_abs_hz": max(abs(o.min_hz), abs(o.max_hz)),
                "extension_rms_hz": res.diagnostics.extension.rms_hz, "k_e_hz_per_m": res.k_e_hz_per_m,
-               "fitted_point_ids": table.loc[use, "point_id"].tolist(), "spec": spec.path,
-               "evaluator": spec.evaluator, "k_e_source": res.k_e_source,
-               "extension_rule": rule.source, "per_extension": _per_extension(table, use),
-               "variant_sha256": sha256_file(crane_path(spec.crane_ref)), "variant": spec.crane_ref}
+               "fitted_point_ids": table.loc[use, "point_id"].tolist(), "k_e_source": res.k_e_source,
+               "extension_rule": rule.source, "per_extension": _per_extension(table, use)}
+    return res, summary
+
+
+def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict, dict, pd.DataFrame]:
+    """Fit the eigendata of a sweep with the spec's fit options: one map per mode family of the spec.
+
+    Only rows with status ``ok`` enter the fit (failed and skipped rows are counted, never fitted); with
+    ``fit.exclude_mode_flagged`` also the rows the family's mode tracking flagged are left out. A planar spec
+    fits the vertical family (``f1_hz``); a 3D spec (``model.dimension = "3d"``) also the lateral one
+    (``f_lateral_1_hz``), with the same options, into the same coefficient file.
+
+    Returns
+    -------
+    coeffs : dict
+        Coefficient-file dict (schema 2, validated), one map per family.
+    fit_summary : dict
+        The vertical family's counts of fitted and excluded rows (also per extension), overall fit error [Hz],
+        k_E [Hz/m] and its source, the validity rule (:func:`freqmap.fit.validity_rule`) at the top level,
+        every family's under ``"families"``, and the variant file's sha256.
+    table : pandas.DataFrame
+        The eigendata table.
+
+    Raises
+    ------
+    FreqmapError
+        If no point of the sweep has status ok, or the table lacks a family's columns.
+    """
+    eigendata_path = Path(eigendata_path)
+    table = read_eigendata(eigendata_path)
+    crane = load_crane(spec.crane_ref)
+    missing = [family_column(f) for f in spec.families if family_column(f) not in table.columns]
+    if missing:
+        raise FreqmapError(f"{eigendata_path}: no column(s) {missing} for the spec's mode families "
+                           f"{list(spec.families)} (was it swept with model.dimension = {spec.dimension!r}?)")
+    fits, fams = {}, {}
+    for fam in spec.families:
+        fits[fam], fams[fam] = _fit_family(spec, table, crane, fam)
+    model = {"dimension": spec.dimension, "slew_angle_deg": spec.slew_angle_deg if spec.dimension == "3d" else None}
+    coeffs = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata_path), source_name=eigendata_path.name,
+                              model=model)
+    n_not_ok = int((table["status"].astype(str) != "ok").sum())
+    for fam in spec.families:
+        coeffs["maps"][fam]["fit_errors"]["excluded_status_rows"] = n_not_ok
+    summary = {**fams["vertical"], "families": fams, "spec": spec.path, "evaluator": spec.evaluator,
+               "dimension": spec.dimension, "variant_sha256": sha256_file(crane_path(spec.crane_ref)),
+               "variant": spec.crane_ref}
     return coeffs, summary, table
 
 
@@ -184,5 +210,7 @@ def _run_locked(spec: PipelineSpec, out: Path, report: bool, sweep_kw: Mapping[s
     if report:
         files["report"] = str(write_report(out, table, coeffs, sw.summary, fit_summary))
     fit_summary = {k: v for k, v in fit_summary.items() if k != "fitted_point_ids"}
+    fit_summary["families"] = {f: {k: v for k, v in d.items() if k != "fitted_point_ids"}
+                               for f, d in fit_summary["families"].items()}
     return {"sweep": sw.summary, "fit": fit_summary, "files": files, "sweep_s": t_sweep,
             "total_s": time.perf_counter() - t0}

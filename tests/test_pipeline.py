@@ -14,6 +14,7 @@ import pytest
 from freqmap.fit import load_coeffs
 from freqmap.pipeline import fit_eigendata, parse_spec, run_pipeline
 from freqmap.runtime import FrequencyMap
+from freqmap.runtime.coeffs_format import map_section
 from freqmap.sweep import run_sweep
 
 FREQMAP = str(Path(sys.executable).parent / "freqmap")
@@ -74,7 +75,7 @@ def test_run_end_to_end_coefficients_match_the_eigendata_within_the_fit_error(tm
     assert out["fit"]["n_failed"] == 1 and out["fit"]["n_skipped"] == n_skipped
     assert out["fit"]["n_fitted"] == len(t) - n_failed - n_skipped
 
-    coeffs = load_coeffs(d / "coeffs.json")
+    coeffs = map_section(load_coeffs(d / "coeffs.json"))
     assert coeffs["crane"] == "tj71f100"
     assert coeffs["fit_errors"]["excluded_status_rows"] == n_failed + n_skipped
     assert coeffs["extension"]["source"] == "fitted" and coeffs["extension"]["k_e_hz_per_m"] > 0
@@ -179,7 +180,7 @@ def test_shipped_tj71f72_map_follows_the_model_at_extension_1m(shipped_tj71f72):
     lin = json.loads(cli("linearize", "tj71f72-calibrated", *args, "--extension", "1.0").stdout)
     assert ev["clamped"] is False
     assert abs(ev["f1_hz"] - lin["f1_hz"]) / lin["f1_hz"] < 0.05, (ev["f1_hz"], lin["f1_hz"])
-    coeffs = load_coeffs(out / "coeffs.json")
+    coeffs = map_section(load_coeffs(out / "coeffs.json"))
     assert coeffs["validity_box"]["extension_m"] == [0.0, 1.25]  # the variant's whole extension range
     assert coeffs["extension"]["source"] == "fitted"
     per = {p["extension_m"]: p for p in res["fit"]["per_extension"]}
@@ -191,15 +192,15 @@ def test_run_and_fit_share_one_validity_rule(shipped_tj71f72, tmp_path):
     out, _ = shipped_tj71f72
     r = cli("fit", str(out / "eigendata.parquet"), "--json")
     assert r.returncode == 0, r.stderr
-    fitted = json.loads(r.stdout)["coeffs"]
-    run = load_coeffs(out / "coeffs.json")
+    fitted = map_section(json.loads(r.stdout)["coeffs"])
+    run = map_section(load_coeffs(out / "coeffs.json"))
     assert fitted["validity_box"] == run["validity_box"]
     assert fitted["extension"]["jib_stroke_range_m"] == run["extension"]["jib_stroke_range_m"]
     assert fitted["extension"]["k_e_hz_per_m"] == run["extension"]["k_e_hz_per_m"]
     # eigendata of s_E = 0 only: both give the box [0, 0] (the map claims no extension it was not fitted to)
     t = pd.read_parquet(out / "eigendata.parquet")
     t[t["extension_m"] == 0].to_parquet(tmp_path / "e0.parquet")
-    f0 = json.loads(cli("fit", str(tmp_path / "e0.parquet"), "--json").stdout)["coeffs"]
+    f0 = map_section(json.loads(cli("fit", str(tmp_path / "e0.parquet"), "--json").stdout)["coeffs"])
     assert f0["validity_box"]["extension_m"] == [0.0, 0.0]
 
 

@@ -43,9 +43,13 @@ def _print_sweep(s: dict) -> None:
                 [[s["n_points"], s["ok"], s["failed"], s["skipped"], s["n_mode_flagged"], s.get("elapsed_s"),
                   s.get("points_per_s"), f"{s.get('executor', '')} x{s.get('workers', '')}", s.get("resumed_chunks")]])
     if s.get("mode_flagged"):
-        print_table("mode-tracking flags (first 20)", ["point", "X [m]", "Y [m]", "s_E [m]", "m [kg]", "f1 [Hz]", "flag"],
+        lateral = "lateral" in (s.get("families") or [])
+        head = ["point", "X [m]", "Y [m]", "s_E [m]", "m [kg]", "f1 [Hz]", "flag"]
+        print_table("mode-tracking flags (first 20)", head + (["f_lateral [Hz]", "lateral flag"] if lateral else []),
                     [[f["point_id"], f["lift_stroke_m"], f["jib_stroke_m"], f["extension_m"], f["tip_mass_kg"],
-                      f["f1_hz"], f["mode_flag"]] for f in s["mode_flagged"][:20]], vertical=False)
+                      f.get("f1_hz"), f.get("mode_flag", "")]
+                     + ([f.get("f_lateral_1_hz"), f.get("lateral_mode_flag", "")] if lateral else [])
+                     for f in s["mode_flagged"][:20]], vertical=False)
     if s.get("failed_points"):
         print_table("failed points (first 20)", ["point", "X [m]", "Y [m]", "s_E [m]", "m [kg]", "error"],
                     [[f["point_id"], f["lift_stroke_m"], f["jib_stroke_m"], f["extension_m"], f["tip_mass_kg"],
@@ -73,10 +77,11 @@ def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fals
 
     def human() -> None:
         _print_sweep(r["sweep"])
-        f = r["fit"]
-        typer.echo(f"fit: {f['n_fitted']} ok rows fitted; excluded {f['n_failed']} failed, {f['n_skipped']} skipped, "
-                   f"{f['n_mode_flagged_excluded']} mode-flagged; RMS {f['fit_rms_hz']:.4g} Hz, max |error| "
-                   f"{f['fit_max_abs_hz']:.4g} Hz; k_E {f['k_e_hz_per_m']:.4g} Hz/m ({f.get('k_e_source', '')})")
+        for fam, f in r["fit"]["families"].items():
+            typer.echo(f"fit ({fam} map, {f['column']}): {f['n_fitted']} ok rows fitted; excluded {f['n_failed']} "
+                       f"failed, {f['n_skipped']} skipped, {f['n_mode_flagged_excluded']} mode-flagged; RMS "
+                       f"{f['fit_rms_hz']:.4g} Hz, max |error| {f['fit_max_abs_hz']:.4g} Hz; k_E "
+                       f"{f['k_e_hz_per_m']:.4g} Hz/m ({f.get('k_e_source', '')})")
         for k, v in r["files"].items():
             typer.echo(f"wrote {k}: {v}")
         typer.echo(f"total {r['total_s']:.1f} s")

@@ -38,14 +38,14 @@ def k_e_line(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> str:
             + (f" ({rule})" if rule else ""))
 
 
-def validity_lines(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> list[str]:
+def validity_lines(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any], quantity: str = "f1") -> list[str]:
     """The "Validity box" section: the box per input, and the rows per extension value."""
     box = coeffs["validity_box"]
     lines = ["## Validity box", "", "The map is fitted inside this box; `eval` and the runtime clamp inputs into it "
              "and report `clamped`.", "", "| input | min | max |", "|---|---|---|"]
     lines += [f"| {BOX_LABELS.get(k, k)} | {lo:g} | {hi:g} |" for k, (lo, hi) in box.items()]
     lines += ["", f"- {k_e_line(coeffs, fit_summary)}",
-              f"- f1 floor f_min = {coeffs['f_min_hz']:.4g} Hz", ""]
+              f"- {quantity} floor f_min = {coeffs['f_min_hz']:.4g} Hz", ""]
     per = fit_summary.get("per_extension") or []
     if per:
         lines += ["## Rows per extension", "", "| s_E [m] | points | fitted | failed | skipped (workspace) |",
@@ -56,7 +56,7 @@ def validity_lines(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) ->
     return lines
 
 
-def residual_lines(fit_rows, fmap) -> list[str]:
+def residual_lines(fit_rows, fmap, quantity: str = "f1") -> list[str]:
     """The "Largest residuals" section: the fitted rows with the largest |map - model| [Hz], any extension."""
     ok = fit_rows[fit_rows["status"].astype(str) == "ok"]
     if ok.empty:
@@ -68,7 +68,8 @@ def residual_lines(fit_rows, fmap) -> list[str]:
     order = np.argsort(-np.abs(r))[:MAX_RESIDUAL_ROWS]
     lines = ["## Largest residuals", "", f"The {len(order)} fitted rows with the largest |map - model| of "
              f"{len(ok)} (residual = map - model; positive: the map reads high, the unsafe side for the filter):",
-             "", "| X [m] | Y [m] | m [kg] | s_E [m] | model f1 [Hz] | map f1 [Hz] | residual [Hz] | residual [%] |",
+             "", f"| X [m] | Y [m] | m [kg] | s_E [m] | model {quantity} [Hz] | map {quantity} [Hz] | residual [Hz] "
+             "| residual [%] |",
              "|---|---|---|---|---|---|---|---|"]
     for i in order:
         lines.append(f"| {cols[0][i]:g} | {cols[1][i]:g} | {cols[2][i]:g} | {cols[3][i]:g} | {sim[i]:.4f} | "

@@ -7,6 +7,10 @@ Plots (axis labels with units):
 * ``parity.png`` - map f1 over model f1 for every fitted row (1:1 line, +-5 % band);
 * ``residuals.png`` - residual map (fitted - simulated [Hz]) over (X, Y) for each tip mass;
 * ``extension.png`` - f1 over the extension stroke s_E (only when the data contain s_E > 0).
+
+A 3D run (two mode families) adds the same four plots of the lateral map, ``lateral_*.png``, and a
+"Lateral map" section. Every plot function takes ``quantity`` (the axis name, default ``"f1"``) and reads
+the family's frequency from the table's ``f1_hz`` column (:func:`family_rows` puts it there).
 """
 
 from __future__ import annotations
@@ -22,8 +26,11 @@ from freqmap._io import atomic_write_text
 from freqmap.report.markdown import provenance_lines, residual_lines, validity_lines
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import FrequencyMap
+from freqmap.runtime.coeffs_format import families as map_families
+from freqmap.runtime.coeffs_format import map_section
 
-__all__ = ["plot_surfaces", "plot_parity", "plot_residuals", "plot_extension", "error_table_md", "write_report"]
+__all__ = ["error_table_md", "family_column_name", "family_rows", "plot_extension", "plot_parity", "plot_residuals",
+           "plot_surfaces", "write_report"]
 
 
 def _ok_base(table):
@@ -32,7 +39,7 @@ def _ok_base(table):
     return t, t[t["extension_m"] == 0]
 
 
-def plot_surfaces(table, fmap, path: str | Path, crane: str) -> Path:
+def plot_surfaces(table, fmap, path: str | Path, crane: str, quantity: str = "f1") -> Path:
     """Simulated and fitted f1 overlaid, one panel per tip mass (s_E = 0; thesis Figure 3.7 as 2-D lines).
 
     Each panel shows f1 [Hz] over the lift stroke X [m], one colour per jib stroke Y [m]: the simulated points
@@ -73,7 +80,7 @@ def plot_surfaces(table, fmap, path: str | Path, crane: str) -> Path:
             ax.plot(g["lift_stroke_m"], g["f1_hz"], "o", color=c, ms=5, mec="k", mew=0.5)
         ax.set_title(f"tip mass {m:g} kg")
         ax.set_xlabel("lift stroke X [m]")
-        ax.set_ylabel("f1 [Hz]")
+        ax.set_ylabel(f"{quantity} [Hz]")
         ax.grid(alpha=0.3)
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].axis("off")
@@ -81,13 +88,13 @@ def plot_surfaces(table, fmap, path: str | Path, crane: str) -> Path:
     spare = axes[-1][-1] if n < rows * cols else axes[0][0]
     spare.legend(handles, labels, fontsize=8 if spare is not axes[0][0] else 7, title="jib stroke (lines fitted, "
                  "markers simulated)", title_fontsize=8, loc="center" if spare is not axes[0][0] else "best")
-    fig.suptitle(f"{crane}: f1 at s_E = 0, simulated (markers) and fitted map (lines)")
+    fig.suptitle(f"{crane}: {quantity} at s_E = 0, simulated (markers) and fitted map (lines)")
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return Path(path)
 
 
-def plot_parity(table, fmap, path: str | Path, crane: str) -> Path:
+def plot_parity(table, fmap, path: str | Path, crane: str, quantity: str = "f1") -> Path:
     """Parity plot: map f1 over model f1 [Hz] for every fitted row, coloured by extension, with the 1:1 line
     and a +-5 % band (points above the line: the map reads high, the unsafe side for the filter)."""
     plt = pyplot()
@@ -108,8 +115,8 @@ def plot_parity(table, fmap, path: str | Path, crane: str) -> Path:
     ax.set_xlim(line)
     ax.set_ylim(line)
     ax.set_aspect("equal")
-    ax.set_xlabel("model f1 [Hz] (eigendata)")
-    ax.set_ylabel("map f1 [Hz] (coefficient file)")
+    ax.set_xlabel(f"model {quantity} [Hz] (eigendata)")
+    ax.set_ylabel(f"map {quantity} [Hz] (coefficient file)")
     ax.set_title(f"{crane}: parity of map and model ({len(sim)} fitted rows)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -118,7 +125,7 @@ def plot_parity(table, fmap, path: str | Path, crane: str) -> Path:
     return Path(path)
 
 
-def plot_residuals(table, fmap, path: str | Path, crane: str) -> Path:
+def plot_residuals(table, fmap, path: str | Path, crane: str, quantity: str = "f1") -> Path:
     """Residual map (fitted - simulated [Hz]) over (X, Y) for each tip mass (extension 0)."""
     plt = pyplot()
     _, base = _ok_base(table)
@@ -145,13 +152,13 @@ def plot_residuals(table, fmap, path: str | Path, crane: str) -> Path:
         axes[k // cols][k % cols].axis("off")
     if sc is not None:
         fig.colorbar(sc, ax=axes.ravel().tolist(), label="residual fitted - simulated [Hz]")
-    fig.suptitle(f"{crane}: fit residuals")
+    fig.suptitle(f"{crane}: {quantity} fit residuals")
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return Path(path)
 
 
-def plot_extension(table, fmap, path: str | Path, crane: str) -> Path | None:
+def plot_extension(table, fmap, path: str | Path, crane: str, quantity: str = "f1") -> Path | None:
     """f1 over the extension stroke [m] at each pose with s_E > 0 data: simulated (dots) and fitted (lines)."""
     ok, _ = _ok_base(table)
     if not (ok["extension_m"] > 0).any():
@@ -168,8 +175,8 @@ def plot_extension(table, fmap, path: str | Path, crane: str) -> Path | None:
         ax.plot(g["extension_m"], fmap.lowest_frequency_hz(x, y, g["tip_mass_kg"].to_numpy(), g["extension_m"].to_numpy()),
                 "-", color=line.get_color(), label=f"X={x:.3g} m, Y={y:.3g} m")
     ax.set_xlabel("extension stroke s_E [m]")
-    ax.set_ylabel("f1 [Hz]")
-    ax.set_title(f"{crane}: f1 over extension, tip mass {mid['tip_mass_kg'].iloc[0]:g} kg\n"
+    ax.set_ylabel(f"{quantity} [Hz]")
+    ax.set_title(f"{crane}: {quantity} over extension, tip mass {mid['tip_mass_kg'].iloc[0]:g} kg\n"
                  "dots simulated, lines fitted (eq. 3.23, one k_E)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -203,6 +210,44 @@ def error_table_md(coeffs: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def family_rows(table, family: str):
+    """The eigendata rows with the family's lowest frequency [Hz] in ``f1_hz`` (the vertical family's column
+    already; the lateral one's ``f_lateral_1_hz``), so the plots and tables read every family alike."""
+    if family == "vertical":
+        return table
+    t = table.drop(columns=["f1_hz"]).rename(columns={"f_lateral_1_hz": "f1_hz"})
+    return t.drop(columns=["mode_flag"], errors="ignore").rename(columns={"lateral_mode_flag": "mode_flag"})
+
+
+#: Per family: plot-file prefix, axis name and section title of the report.
+_FAMILY_REPORT = {"vertical": ("", "f1", None), "lateral": ("lateral_", "f_lateral", "Lateral map")}
+
+
+def _family_section(out: Path, table, coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any], family: str,
+                    crane: str) -> list[str]:
+    """Plots and report lines of one family's map (the vertical family's are the report's main sections)."""
+    pre, qty, title = _FAMILY_REPORT[family]
+    sec = map_section(coeffs, family)
+    fs = (fit_summary.get("families") or {}).get(family, fit_summary)
+    fmap = FrequencyMap.from_dict(coeffs, family=family)
+    rows = family_rows(table, family)
+    fit_rows = rows[rows["point_id"].isin(fs.get("fitted_point_ids", rows["point_id"]))]
+    plot_surfaces(fit_rows, fmap, out / f"{pre or 'f1_'}surfaces.png", crane, qty)
+    plot_parity(fit_rows, fmap, out / f"{pre}parity.png", crane, qty)
+    plot_residuals(fit_rows, fmap, out / f"{pre}residuals.png", crane, qty)
+    ext = plot_extension(fit_rows, fmap, out / f"{pre}extension.png", crane, qty)
+    lines = [] if title is None else [f"# {title}", "", f"The {family} family's lowest frequency "
+                                      f"`{family_column_name(family)}` [Hz], fitted as the vertical one is.", ""]
+    lines += validity_lines(sec, fs, qty) + _fit_lines(sec, fs) + residual_lines(fit_rows, fmap, qty)
+    return lines + _plot_lines(ext is not None, pre, qty)
+
+
+def family_column_name(family: str) -> str:
+    """The eigendata column of a family's lowest frequency [Hz] (as ``freqmap.sweep.family_column``, which the
+    report does not import)."""
+    return {"vertical": "f1_hz", "lateral": "f_lateral_1_hz"}[family]
+
+
 def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_summary: Mapping[str, Any],
                  fit_summary: Mapping[str, Any]) -> Path:
     """Write the PNG plots and ``report.md`` into ``out_dir``.
@@ -214,10 +259,12 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     table : pandas.DataFrame
         The eigendata table of the run (all statuses).
     coeffs : mapping
-        The coefficient-file dict (:func:`freqmap.fit.coefficient_file.coeffs_from_fit`).
+        The coefficient-file dict (:func:`freqmap.fit.coefficient_file.coeffs_from_fits`); one report part
+        per map it holds.
     sweep_summary, fit_summary : mapping
         Summaries of the sweep (:func:`freqmap.sweep.run.run_sweep`) and of the fit step
-        (:func:`freqmap.pipeline.fit_eigendata`: counts per extension, k_E source, variant sha256).
+        (:func:`freqmap.pipeline.fit_eigendata`: counts per extension, k_E source, variant sha256; per
+        family under ``"families"``).
 
     Returns
     -------
@@ -226,16 +273,13 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     """
     out = Path(out_dir)
     crane = coeffs["crane"]
-    fmap = FrequencyMap.from_dict(coeffs)
-    fit_rows = table[table["point_id"].isin(fit_summary.get("fitted_point_ids", table["point_id"]))]
-    plot_surfaces(fit_rows, fmap, out / "f1_surfaces.png", crane)
-    plot_parity(fit_rows, fmap, out / "parity.png", crane)
-    plot_residuals(fit_rows, fmap, out / "residuals.png", crane)
-    ext = plot_extension(fit_rows, fmap, out / "extension.png", crane)
+    fams = map_families(coeffs)
     lines = [f"# freqmap run: {crane}", "", f"Spec `{fit_summary.get('spec', '')}`, evaluator "
-             f"`{fit_summary.get('evaluator', '')}`.", ""]
-    lines += _sweep_lines(sweep_summary) + validity_lines(coeffs, fit_summary) + _fit_lines(coeffs, fit_summary)
-    lines += residual_lines(fit_rows, fmap) + _plot_lines(ext is not None)
+             f"`{fit_summary.get('evaluator', '')}`, model {fit_summary.get('dimension', 'planar')}; maps: "
+             f"{', '.join(fams)}.", ""]
+    lines += _sweep_lines(sweep_summary) + _family_section(out, table, coeffs, fit_summary, "vertical", crane)
+    for fam in fams[1:]:
+        lines += _family_section(out, table, coeffs, fit_summary, fam, crane)
     lines += provenance_lines(coeffs, fit_summary) + _point_tables(sweep_summary)
     return atomic_write_text(out / "report.md", "\n".join(lines))
 
@@ -273,26 +317,27 @@ def _fit_lines(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> lis
     ]
 
 
-def _plot_lines(with_extension: bool) -> list[str]:
-    """The report's "Plots" section (the extension plot only when the data have s_E > 0)."""
+def _plot_lines(with_extension: bool, prefix: str = "", quantity: str = "f1") -> list[str]:
+    """The "Plots" section of a family's map (the extension plot only when the data have s_E > 0)."""
+    surf = f"{prefix or 'f1_'}surfaces.png"
     lines = [
-        "## Plots",
+        "## Plots" if not prefix else f"## Plots ({quantity})",
         "",
-        "Simulated (markers) and fitted (lines) f1 per tip mass, s_E = 0 (thesis Figure 3.7):",
+        f"Simulated (markers) and fitted (lines) {quantity} per tip mass, s_E = 0 (thesis Figure 3.7):",
         "",
-        "![f1 surfaces](f1_surfaces.png)",
+        f"![{quantity} surfaces]({surf})",
         "",
         "Parity of map and model, every fitted row:",
         "",
-        "![parity](parity.png)",
+        f"![parity]({prefix}parity.png)",
         "",
         "Residuals:",
         "",
-        "![residuals](residuals.png)",
+        f"![residuals]({prefix}residuals.png)",
         "",
     ]
     if with_extension:
-        lines += ["Extension:", "", "![extension](extension.png)", ""]
+        lines += ["Extension:", "", f"![extension]({prefix}extension.png)", ""]
     return lines
 
 
@@ -301,10 +346,16 @@ def _point_tables(s: Mapping[str, Any]) -> list[str]:
     lines: list[str] = []
     flagged = s.get("mode_flagged") or []
     if flagged:
-        lines += ["## Mode-tracking flags", "", "| point | X [m] | Y [m] | s_E [m] | m [kg] | f1 [Hz] | flag |",
-                  "|---|---|---|---|---|---|---|"]
-        lines += [f"| {f['point_id']} | {f['lift_stroke_m']:g} | {f['jib_stroke_m']:g} | {f['extension_m']:g} | "
-                  f"{f['tip_mass_kg']:g} | {f['f1_hz']:.4g} | {f['mode_flag']} |" for f in flagged[:50]]
+        lateral = any("lateral_mode_flag" in f for f in flagged) or "lateral" in (s.get("families") or [])
+        head = "| point | X [m] | Y [m] | s_E [m] | m [kg] | f1 [Hz] | flag |" + (
+            " f_lateral [Hz] | lateral flag |" if lateral else "")
+        lines += ["## Mode-tracking flags", "", head, "|---" * (9 if lateral else 7) + "|"]
+        for f in flagged[:50]:
+            row = (f"| {f['point_id']} | {f['lift_stroke_m']:g} | {f['jib_stroke_m']:g} | {f['extension_m']:g} | "
+                   f"{f['tip_mass_kg']:g} | {_fmt(f.get('f1_hz'))} | {f.get('mode_flag', '')} |")
+            if lateral:
+                row += f" {_fmt(f.get('f_lateral_1_hz'))} | {f.get('lateral_mode_flag', '')} |"
+            lines.append(row)
         lines.append("")
     failed = s.get("failed_points") or []
     if failed:

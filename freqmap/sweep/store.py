@@ -336,8 +336,9 @@ def _track_chunk(k: int, d: Mapping[str, list], first_id: int, trackers: Mapping
             cols[pre + "mac_prev"].append(m_prev)
             cols[pre + "mode_flag"].append(flag)
             if flag:
-                row[family_column(fam)], row[pre + "mode_flag"] = d[family_column(fam)][j], flag
-        if row:
+                row[pre + "mode_flag"] = flag
+        if row:  # both families' frequencies [Hz], whichever was flagged
+            row = {**{family_column(f): d[family_column(f)][j] for f in trackers}, **row}
             tally.n_flagged += 1
             if len(tally.flagged) < MAX_LISTED_POINTS:
                 tally.flagged.append({"point_id": pid, **{a: d[a][j] for a in AXES}, **row})
