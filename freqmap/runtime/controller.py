@@ -16,7 +16,22 @@ Signal flow per sample (thesis sections 3.2.3, 3.2.4, 3.3):
    with omega = tuning 2 pi F [rad/s] (eq. 3.12, 3.28), or with ``shaper=`` an input shaper
    (:class:`freqmap.runtime.InputShaper`) designed *at* F (omega = 2 pi F, see *Command filter*);
 5. the lift valve command plus the semi-active damping term (eq. 3.61), active in the +/-2 V band;
-6. both valve commands clipped to the valve's range +/- ``valve_limit_v`` (flag ``valve_saturated``).
+6. every valve command clipped to the valve's range +/- ``valve_limit_v`` (flag ``valve_saturated``).
+
+Slew channel
+------------
+With ``lateral_map`` (a :class:`freqmap.runtime.FrequencyMap` of family "lateral", from a schema-2 coefficient
+file of the 3D crane model; :meth:`Controller.from_file` loads both maps of one file) the slew joystick
+``joystick_slew_v`` of :meth:`Controller.step` goes through its own command filter of the same kind
+(``shaper`` choice), scheduled on the lateral (slew sway) frequency f_lat(X, Y, m, s_E) [Hz] at the same pose
+and tip mass: omega = tuning 2 pi f_lat for the low-pass (eq. 3.24-3.28), 2 pi f_lat for a shaper. The
+lateral map's inputs are the vertical map's (X, Y, m, s_E); the slew angle is not an input: the map is made at
+one slew angle (the file's ``model.slew_angle_deg``; 0 deg = slew rack at mid stroke, the softest, so the
+filter is on the slow, safe side elsewhere). Outputs ``slew_valve_v``, ``f_lateral_hz``,
+``omega_lateral_rad_s`` and ``lateral_clamped`` (the *Validity* rule on the lateral map's box). Without a
+lateral map there is no slew channel: ``joystick_slew_v`` must stay 0.0 (the default), and a non-zero value
+raises ValidationError at that step (it would otherwise leave the controller unfiltered, or vanish), after the
+bad-sample check (a non-finite or too large ``joystick_slew_v`` is a bad sample either way).
 
 Command filter
 --------------
@@ -43,7 +58,7 @@ rejected (``bad_field`` names the first offending input).
 
 Bad samples
 -----------
-A sample is rejected when a joystick, stroke, extension or given tip mass is not finite, when a stroke
+A sample is rejected when a joystick (lift, jib or slew), stroke, extension or given tip mass is not finite, when a stroke
 or the extension lies more than `STROKE_MARGIN_FRACTION` of its travel (at least 0.05 m) outside the
 crane's stroke range (no cylinder can be there: a sensor glitch, and the kinematics of the payload
 estimate may not even close), when a joystick exceeds twice the valve range, or when a pressure the
@@ -99,6 +114,25 @@ def filter_label(shaper: str | None, tuning: float = 0.25) -> str:
     return f"shaper {shaper}" if shaper is not None else f"low-pass {100.0 * tuning:g} %"
 
 
+def _check_map(fmap: FrequencyMap, family: str, crane, allow_crane_mismatch: bool) -> None:
+    """A controller's map: of ``family`` and of the variant's crane (:func:`same_crane`) unless allowed."""
+    if fmap.family != family:
+        raise ValidationError(f"{'frequency_map' if family == 'vertical' else 'lateral_map'}: a map of family "
+                              f"'{fmap.family}', expected '{family}' (FrequencyMap.load(path, family='{family}'))")
+    if not allow_crane_mismatch and not same_crane(fmap.crane, crane.name):
+        raise ValidationError(f"crane: the coefficient file is for crane '{fmap.crane}', the variant is "
+                              f"'{crane.name}'; use the map of this crane (or allow the mismatch explicitly)")
+
+
+def _command_filter(sample_time_s: float, shaper: str | None, zeta: float, tuning: float, shaper_zeta: float,
+                    min_f_hz: float):
+    """One channel's command filter: the adaptive low-pass (eq. 3.24-3.28) or an input shaper whose ring
+    buffer covers frequencies down to ``min_f_hz`` [Hz] (the map's ``f_min_hz``)."""
+    if shaper is None:
+        return AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
+    return InputShaper(sample_time_s, shaper, zeta=shaper_zeta, min_f1_hz=min_f_hz)
+
+
 def _plausible(lo: float, hi: float) -> tuple[float, float]:
     m = max(STROKE_MARGIN_FRACTION * (hi - lo), _STROKE_MARGIN_MIN_M)
     return lo - m, hi + m
@@ -108,16 +142,19 @@ class ControllerOutput:
     """Valve commands [V] and internal signals of the latest sample (mutated in place).
 
     ``omega_rad_s`` is the frequency the command filter ran at [rad/s]: tuning 2 pi f1 for the low-pass,
-    2 pi f1 for an input shaper.
+    2 pi f1 for an input shaper. The slew channel (module docstring, *Slew channel*): ``slew_valve_v`` [V],
+    ``f_lateral_hz`` [Hz] (NaN without a lateral map), ``omega_lateral_rad_s`` [rad/s] and ``lateral_clamped``.
     """
 
-    __slots__ = ("lift_valve_v", "jib_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s", "damping_v",
-                 "clamped", "holding", "valve_saturated", "bad_sample", "bad_field")
+    __slots__ = ("lift_valve_v", "jib_valve_v", "slew_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s",
+                 "f_lateral_hz", "omega_lateral_rad_s", "damping_v", "clamped", "lateral_clamped", "holding",
+                 "valve_saturated", "bad_sample", "bad_field")
 
     def __init__(self) -> None:
-        self.lift_valve_v = self.jib_valve_v = 0.0
+        self.lift_valve_v = self.jib_valve_v = self.slew_valve_v = 0.0
         self.tip_mass_kg = self.f1_hz = self.omega_rad_s = self.damping_v = 0.0
-        self.clamped = self.holding = self.valve_saturated = self.bad_sample = False
+        self.f_lateral_hz = self.omega_lateral_rad_s = math.nan
+        self.clamped = self.lateral_clamped = self.holding = self.valve_saturated = self.bad_sample = False
         self.bad_field = ""
 
     def as_dict(self) -> dict:
@@ -169,6 +206,9 @@ class Controller:
     shaper_zeta : float, default 0.015
         Damping ratio of the lowest mode the shaper is designed for [-], in
         :data:`freqmap.runtime.SHAPER_ZETA_RANGE` (:data:`freqmap.runtime.DEFAULT_SHAPER_ZETA`).
+    lateral_map : FrequencyMap or str, optional
+        The lateral (slew sway) map (family "lateral", of the same crane), or a coefficient file to load it
+        from; enables the slew channel (module docstring, *Slew channel*). None: no slew channel.
     """
 
     def __init__(self, frequency_map, crane, sample_time_s: float, tuning: float = 0.25, zeta: float = 0.95,
@@ -176,24 +216,24 @@ class Controller:
                  damping_full_scale_v: float = FULL_SCALE_V, damping_cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                  efficiency: float = DEFAULT_EFFICIENCY, valve_limit_v: float = VALVE_LIMIT_V,
                  estimate_mass: bool = True, allow_crane_mismatch: bool = False, shaper: str | None = None,
-                 shaper_zeta: float = DEFAULT_SHAPER_ZETA) -> None:
+                 shaper_zeta: float = DEFAULT_SHAPER_ZETA, lateral_map: FrequencyMap | str | None = None) -> None:
         self.map = frequency_map if isinstance(frequency_map, FrequencyMap) else FrequencyMap.load(frequency_map)
-        if not allow_crane_mismatch and not same_crane(self.map.crane, crane.name):
-            raise ValidationError(f"crane: the coefficient file is for crane '{self.map.crane}', the variant is "
-                                  f"'{crane.name}'; use the map of this crane (or allow the mismatch explicitly)")
+        _check_map(self.map, "vertical", crane, allow_crane_mismatch)
+        self.lateral_map = (lateral_map if lateral_map is None or isinstance(lateral_map, FrequencyMap)
+                            else FrequencyMap.load(lateral_map, family="lateral"))
+        if self.lateral_map is not None:
+            _check_map(self.lateral_map, "lateral", crane, allow_crane_mismatch)
         self.crane = crane
         self.sample_time_s = check_controller_sample_time(sample_time_s)
         self.tuning = check_tuning(tuning, warn=False)  # the low-pass's fraction of f1, with or without a shaper
-        if shaper is None:
-            self.lift_filter = AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
-            self.jib_filter = AdaptiveLowPass2(sample_time_s, zeta=zeta, tuning=tuning)
-        elif shaper in SHAPERS:
-            f_min = self.map.f_min_hz  # the map never returns less: the ring buffer covers every f1
-            self.lift_filter = InputShaper(sample_time_s, shaper, zeta=shaper_zeta, min_f1_hz=f_min)
-            self.jib_filter = InputShaper(sample_time_s, shaper, zeta=shaper_zeta, min_f1_hz=f_min)
-        else:
+        if shaper is not None and shaper not in SHAPERS:
             raise ValidationError(f"shaper: {shaper!r} is not one of {', '.join(SHAPERS)} (or None for the "
                                   "adaptive low-pass)")
+        # a shaper's ring buffer covers every frequency its map returns (never below f_min_hz)
+        self.lift_filter = _command_filter(sample_time_s, shaper, zeta, tuning, shaper_zeta, self.map.f_min_hz)
+        self.jib_filter = _command_filter(sample_time_s, shaper, zeta, tuning, shaper_zeta, self.map.f_min_hz)
+        self.slew_filter = (None if self.lateral_map is None else
+                            _command_filter(sample_time_s, shaper, zeta, tuning, shaper_zeta, self.lateral_map.f_min_hz))
         self.shaper = shaper
         self.shaper_zeta = None if shaper is None else self.lift_filter.zeta
         self.filter_label = filter_label(shaper, self.tuning)
@@ -219,12 +259,29 @@ class Controller:
         out.tip_mass_kg = min(max(float(crane.tip.gripper_rotator_mass_kg), self._m_lo), self._m_hi)
         out.f1_hz = self.map.f_min_hz
         out.omega_rad_s = self._omega_per_hz * self.map.f_min_hz
+        if self.lateral_map is not None:
+            lat = self.lateral_map
+            self._lm0, self._lm1 = lat.box["tip_mass_kg"]
+            out.f_lateral_hz = lat.f_min_hz
+            out.omega_lateral_rad_s = self._omega_per_hz * lat.f_min_hz
+
+    @classmethod
+    def from_file(cls, coeffs, crane, sample_time_s: float, **kwargs) -> Controller:
+        """A controller on both maps of one coefficient file [path]: the vertical map, and the lateral map
+        (slew channel) if the file has one (:meth:`FrequencyMap.families`).
+
+        ``kwargs`` are the constructor's (not ``lateral_map``).
+        """
+        families = FrequencyMap.families(coeffs)
+        lateral = FrequencyMap.load(coeffs, family="lateral") if "lateral" in families else None
+        return cls(FrequencyMap.load(coeffs), crane, sample_time_s, lateral_map=lateral, **kwargs)
 
     def allowed_range(self, field: str) -> tuple[float, float]:
         """The range a sample's ``field`` must lie in (see the module docstring) [the field's unit]."""
         x0, x1, y0, y1, s0, s1 = self._plausible
         j = 2.0 * self.valve_limit_v
-        ranges = {"joystick_lift_v": (-j, j), "joystick_jib_v": (-j, j), "lift_stroke_m": (x0, x1),
+        ranges = {"joystick_lift_v": (-j, j), "joystick_jib_v": (-j, j), "joystick_slew_v": (-j, j),
+                  "lift_stroke_m": (x0, x1),
                   "jib_stroke_m": (y0, y1), "extension_m": (s0, s1), "lift_pressure_a_pa": PRESSURE_RANGE_PA,
                   "lift_pressure_b_pa": PRESSURE_RANGE_PA, "tip_mass_kg": (-math.inf, math.inf)}
         if field not in ranges:
@@ -232,7 +289,7 @@ class Controller:
         return ranges[field]
 
     def bad_field(self, joystick_lift_v, joystick_jib_v, lift_stroke_m, jib_stroke_m, extension_m,
-                  lift_pressure_a_pa, lift_pressure_b_pa, tip_mass_kg) -> str:
+                  lift_pressure_a_pa, lift_pressure_b_pa, tip_mass_kg, joystick_slew_v=0.0) -> str:
         """Name of the first input that makes this sample bad (module docstring), ``""`` if none.
 
         Comparisons only (NaN fails every one), no allocation: the names are constants.
@@ -242,6 +299,8 @@ class Controller:
             return "joystick_lift_v"
         if not -j <= joystick_jib_v <= j:
             return "joystick_jib_v"
+        if not -j <= joystick_slew_v <= j:
+            return "joystick_slew_v"
         x0, x1, y0, y1, s0, s1 = self._plausible
         if not x0 <= lift_stroke_m <= x1:
             return "lift_stroke_m"
@@ -267,7 +326,7 @@ class Controller:
 
     def step(self, joystick_lift_v: float, joystick_jib_v: float, lift_stroke_m: float, jib_stroke_m: float,
              extension_m: float = 0.0, lift_pressure_a_pa: float = math.nan, lift_pressure_b_pa: float = math.nan,
-             tip_mass_kg: float | None = None) -> ControllerOutput:
+             tip_mass_kg: float | None = None, *, joystick_slew_v: float = 0.0) -> ControllerOutput:
         """Process one sample; returns the (reused) :class:`ControllerOutput`.
 
         Parameters
@@ -280,20 +339,27 @@ class Controller:
             Lift-cylinder piston- and rod-side pressures [Pa] (needed unless ``tip_mass_kg`` is given).
         tip_mass_kg : float, optional
             Known total tip mass [kg]; bypasses the estimator. Required without an estimator.
+        joystick_slew_v : float, default 0.0
+            Slew command [V], filtered on the lateral map (module docstring, *Slew channel*); must be 0.0
+            without a lateral map (ValidationError otherwise).
 
         Returns
         -------
         ControllerOutput
-            The same object every call: valve commands [V], tip mass [kg], f1 [Hz], omega [rad/s],
-            damping term [V] and the clamped / holding / valve_saturated / bad_sample flags of this
-            sample. A bad sample leaves the previous values in place (module docstring).
+            The same object every call: valve commands [V], tip mass [kg], f1 and f_lat [Hz], omega [rad/s],
+            damping term [V] and the clamped / lateral_clamped / holding / valve_saturated / bad_sample flags
+            of this sample. A bad sample leaves the previous values in place (module docstring).
         """
         out = self.out
         bad = self.bad_field(joystick_lift_v, joystick_jib_v, lift_stroke_m, jib_stroke_m, extension_m,
-                             lift_pressure_a_pa, lift_pressure_b_pa, tip_mass_kg)
+                             lift_pressure_a_pa, lift_pressure_b_pa, tip_mass_kg, joystick_slew_v)
         if bad:
             out.bad_sample, out.bad_field = True, bad
             return out
+        if self.slew_filter is None and joystick_slew_v != 0.0:
+            raise ValidationError(f"joystick_slew_v = {joystick_slew_v!r} V: this Controller has no slew channel "
+                                  "(no lateral map); give lateral_map= (a coefficient file with a lateral map) or "
+                                  "keep joystick_slew_v = 0.0")
         if tip_mass_kg is None:
             if self.estimator is None:
                 raise ValidationError("tip_mass_kg: required by a Controller built with estimate_mass=False")
@@ -319,15 +385,30 @@ class Controller:
                 and lift_pressure_b_pa == lift_pressure_b_pa:  # not NaN ("not measured")
             damp = self.damper.step(joystick_lift_v, lift_stroke_m, lift_pressure_a_pa, lift_pressure_b_pa)
         lift += damp
+        slew = 0.0 if self.slew_filter is None else self._slew(joystick_slew_v, lift_stroke_m, jib_stroke_m, m,
+                                                                 extension_m, m_in)
         lim = self.valve_limit_v
-        sat = not (-lim <= lift <= lim and -lim <= jib <= lim)
+        sat = not (-lim <= lift <= lim and -lim <= jib <= lim and -lim <= slew <= lim)
         if sat:
             lift = lim if lift > lim else (-lim if lift < -lim else lift)
             jib = lim if jib > lim else (-lim if jib < -lim else jib)
-        out.lift_valve_v, out.jib_valve_v, out.valve_saturated = lift, jib, sat
+            slew = lim if slew > lim else (-lim if slew < -lim else slew)
+        out.lift_valve_v, out.jib_valve_v, out.slew_valve_v, out.valve_saturated = lift, jib, slew, sat
         out.tip_mass_kg, out.f1_hz, out.omega_rad_s, out.damping_v = m, f1, omega, damp
         # the map has seen the strokes and the extension as given (its rule includes extension outside the
         # k_E interval); the mass it saw is limited to the crane's range, so the given/estimated one is checked
         out.clamped = self.map.last_clamped or not self._m0 <= m_in <= self._m1
         out.bad_sample, out.bad_field = False, ""
         return out
+
+    def _slew(self, joystick_slew_v: float, x: float, y: float, m: float, s_e: float, m_in: float) -> float:
+        """The slew channel of one (valid) sample: f_lat from the lateral map at the pose and the mass ``m``
+        limited to the crane's range, the slew filter at omega = tuning 2 pi f_lat (eq. 3.24-3.28; 2 pi f_lat
+        for a shaper); sets ``f_lateral_hz``, ``omega_lateral_rad_s``, ``lateral_clamped``; returns the
+        filtered command [V] (before clipping)."""
+        out, lat = self.out, self.lateral_map
+        f_lat = lat.lowest_frequency_hz_scalar(x, y, m, s_e)  # eq. 3.22-3.23 on the lateral map's coefficients
+        omega = self._omega_per_hz * f_lat  # rad/s only inside the filter maths
+        out.f_lateral_hz, out.omega_lateral_rad_s = f_lat, omega
+        out.lateral_clamped = lat.last_clamped or not self._lm0 <= m_in <= self._lm1
+        return self.slew_filter.step_omega(joystick_slew_v, omega)
