@@ -15,7 +15,14 @@ import numpy as np
 import pytest
 
 from freqmap.cli._spatial import lowest_mode_column, spatial_drawing
-from freqmap.model import CraneModel, Fidelity, OperatingPoint, SpatialCraneModel, linearize_model, linearize_spatial
+from freqmap.model import (
+    CraneModel,
+    Fidelity,
+    OperatingPoint,
+    SpatialCraneModel,
+    linearize_model,
+    linearize_spatial,
+)
 from freqmap.report.spatial_plot import CYLINDER_JOINTS, LINK_JOINTS, MODE_SHAPE_FRACTION, plot_spatial_modes
 from freqmap.variants import kinematics, load_crane
 
