@@ -14,6 +14,12 @@ shaper designed at f1 for the damping ratio ``--shaper-zeta`` (:class:`freqmap.r
 tune`` recommends one). The output CSV's ``filter`` column names the filter that ran, e.g. ``shaper zvd`` or
 ``low-pass 25 %`` (the same text as the summary's ``filter``), and ``omega_rad_s`` is the frequency it ran at
 (tuning 2 pi f1 for the low-pass, 2 pi f1 for a shaper).
+
+Slew channel: a log with a ``joystick_slew_v`` column needs a coefficient file with a lateral map (schema 2,
+3D crane model; refused before the run otherwise, naming the file's families). The slew command is then
+filtered on the lateral frequency (:class:`freqmap.runtime.Controller`, *Slew channel*) and the output CSV
+gains ``slew_valve_v``, ``f_lateral_hz``, ``omega_lateral_rad_s`` and the flag ``lateral_clamped``; a log
+without that column runs and writes exactly as before.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record
 from freqmap.errors import ValidationError
-from freqmap.fit import load_coeffs
+from freqmap.fit import families, load_coeffs
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import (
     DEFAULT_EFFICIENCY,
@@ -50,7 +56,8 @@ __all__ = ["BAD_SAMPLE_MODES", "ESTIMATOR_MAX_SAMPLE_TIME_S", "OPTIONAL", "PLOT_
 
 #: Columns of a controller log. ``tip_mass_kg`` may replace the two pressures (bypasses the estimator).
 REQUIRED = ("time_s", "joystick_lift_v", "lift_stroke_m", "jib_stroke_m")
-OPTIONAL = ("joystick_jib_v", "extension_m", "lift_pressure_a_pa", "lift_pressure_b_pa", "tip_mass_kg")
+OPTIONAL = ("joystick_jib_v", "joystick_slew_v", "extension_m", "lift_pressure_a_pa", "lift_pressure_b_pa",
+            "tip_mass_kg")
 #: What ``--on-bad-sample`` accepts.
 BAD_SAMPLE_MODES = ("refuse", "hold")
 #: Longest sample time the payload estimator runs at [s]: its stroke differentiators (5 Hz, critically
@@ -61,6 +68,9 @@ ESTIMATOR_MAX_SAMPLE_TIME_S = 0.5 / (2.0 * math.pi * 5.0)
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 _OUT_COLUMNS = ("lift_valve_v", "jib_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s", "damping_v")
 _FLAGS = ("clamped", "holding", "valve_saturated", "bad_sample")
+# with a joystick_slew_v column (the slew channel on the lateral map)
+_SLEW_COLUMNS = ("slew_valve_v", "f_lateral_hz", "omega_lateral_rad_s")
+_SLEW_FLAGS = ("lateral_clamped",)
 
 
 def _read_csv(path: Path) -> pd.DataFrame:
@@ -129,13 +139,15 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
             damping_full_scale_v: float = FULL_SCALE_V, efficiency: float = DEFAULT_EFFICIENCY,
             valve_limit_v: float = VALVE_LIMIT_V, on_bad_sample: str = "refuse",
             allow_crane_mismatch: bool = False, shaper: str | None = None,
-            shaper_zeta: float = DEFAULT_SHAPER_ZETA):
+            shaper_zeta: float = DEFAULT_SHAPER_ZETA, lateral_map: FrequencyMap | None = None):
     """Run :class:`freqmap.runtime.controller.Controller` over a validated log; returns the output DataFrame.
 
     A log with ``tip_mass_kg`` bypasses the payload estimator (which then is not built). A bad sample
     raises ValidationError naming ``log``, the row and the column, or with ``on_bad_sample="hold"`` is held
     and flagged. ``shaper`` (one of :data:`freqmap.runtime.SHAPERS`) replaces the low-pass by an input
-    shaper; the output's last column ``filter`` names the filter (``Controller.filter_label``).
+    shaper; the output's last column ``filter`` names the filter (``Controller.filter_label``). A log with
+    ``joystick_slew_v`` needs ``lateral_map`` (family "lateral"; ValidationError otherwise) and gets the
+    slew channel's columns (module docstring).
     """
     if on_bad_sample not in BAD_SAMPLE_MODES:
         raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
@@ -145,31 +157,36 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
             f"{log}: sample time {h:.6g} s ({1 / h:.4g} Hz) is too slow for the payload estimate: its 5 Hz stroke "
             f"differentiators need h <= {ESTIMATOR_MAX_SAMPLE_TIME_S:.4g} s (>= {1 / ESTIMATOR_MAX_SAMPLE_TIME_S:.3g} "
             "Hz); give a tip_mass_kg column to bypass the estimator")
+    slew = "joystick_slew_v" in df.columns
+    if slew and lateral_map is None:
+        raise ValidationError(f"{log}: column 'joystick_slew_v' needs a coefficient file with a lateral map (the slew "
+                              "channel is filtered on f_lateral); this one has only the vertical map")
     ctl = Controller(fmap, crane, h, tuning=tuning, zeta=zeta, damping=damping, damping_gain=damping_gain,
                      damping_full_scale_v=damping_full_scale_v, efficiency=efficiency, valve_limit_v=valve_limit_v,
                      estimate_mass=estimate, allow_crane_mismatch=allow_crane_mismatch, shaper=shaper,
-                     shaper_zeta=shaper_zeta)
+                     shaper_zeta=shaper_zeta, lateral_map=lateral_map if slew else None)
     n = len(df)
-    res = {c: np.empty(n) for c in _OUT_COLUMNS} | {c: np.zeros(n, dtype=bool) for c in _FLAGS}
+    cols, flags = (*_OUT_COLUMNS, *(_SLEW_COLUMNS if slew else ())), (*_FLAGS, *(_SLEW_FLAGS if slew else ()))
+    res = {c: np.empty(n) for c in cols} | {c: np.zeros(n, dtype=bool) for c in flags}
     get = lambda c, d: df[c].to_numpy() if c in df.columns else np.full(n, d)  # noqa: E731
-    jl, jj = get("joystick_lift_v", 0.0), get("joystick_jib_v", 0.0)
+    jl, jj, js = get("joystick_lift_v", 0.0), get("joystick_jib_v", 0.0), get("joystick_slew_v", 0.0)
     x, y, s = get("lift_stroke_m", 0.0), get("jib_stroke_m", 0.0), get("extension_m", 0.0)
     pa, pb = get("lift_pressure_a_pa", np.nan), get("lift_pressure_b_pa", np.nan)
     mk = None if estimate else df["tip_mass_kg"].to_numpy()
     for i in range(n):
-        o = ctl.step(jl[i], jj[i], x[i], y[i], s[i], pa[i], pb[i], None if mk is None else mk[i])
+        o = ctl.step(jl[i], jj[i], x[i], y[i], s[i], pa[i], pb[i], None if mk is None else mk[i], joystick_slew_v=js[i])
         if o.bad_sample and on_bad_sample == "refuse":
             lo, hi = ctl.allowed_range(o.bad_field)
             v = df[o.bad_field].iloc[i].item() if o.bad_field in df.columns else None
             raise ValidationError(
                 f"{log}: row {i + 2}, column '{o.bad_field}' = {v!r}: not a plausible reading (allowed a finite number "
                 f"in [{lo:.6g}, {hi:.6g}]); --on-bad-sample hold holds the last output for such rows and flags them")
-        for c in _OUT_COLUMNS:
+        for c in cols:
             res[c][i] = getattr(o, c)
-        for c in _FLAGS:
+        for c in flags:
             res[c][i] = getattr(o, c)
     out = pd.DataFrame({"time_s": df["time_s"].to_numpy()})
-    for c in (*_OUT_COLUMNS, *_FLAGS):
+    for c in (*cols, *flags):
         out["tip_mass_estimate_kg" if c == "tip_mass_kg" else c] = res[c]
     out["filter"] = ctl.filter_label
     return out
@@ -228,9 +245,14 @@ def plot_log(df, out, path: Path) -> None:
     if "joystick_jib_v" in df.columns:
         ax[0].plot(t, df["joystick_jib_v"], "--", label="joystick jib")
         ax[0].plot(t, out["jib_valve_v"], label="jib valve (filtered)")
+    if "slew_valve_v" in out.columns:
+        ax[0].plot(t, df["joystick_slew_v"], ":", label="joystick slew")
+        ax[0].plot(t, out["slew_valve_v"], label="slew valve (filtered on f_lateral)")
     ax[0].set_ylabel("command [V]")
     ax[0].legend(loc="best", fontsize=8)
     ax[1].plot(t, out["f1_hz"], label="f1 from the map")
+    if "f_lateral_hz" in out.columns:
+        ax[1].plot(t, out["f_lateral_hz"], label="f_lateral from the lateral map")
     name = str(out["filter"].iloc[0]) if "filter" in out.columns else "filter"
     ax[1].plot(t, out["omega_rad_s"] / (2 * np.pi), label=f"{name}: frequency it ran at")
     ax[1].set_ylabel("frequency [Hz]")
@@ -286,6 +308,18 @@ def _variant(d: dict, crane: str | None, coeffs: Path, allow_mismatch: bool):
     return variant
 
 
+def _lateral_map(d: dict, df, coeffs: Path, log: Path) -> FrequencyMap | None:
+    """The lateral map for a log with ``joystick_slew_v`` (None without that column); refused, naming the
+    file's families, when the coefficient file has none."""
+    if "joystick_slew_v" not in df.columns:
+        return None
+    have = families(d)
+    if "lateral" not in have:
+        raise ValidationError(f"{log}: column 'joystick_slew_v' needs a lateral map to filter the slew command on; "
+                              f"{coeffs} has: {', '.join(have)} (a 3D model's coefficient file has vertical, lateral)")
+    return FrequencyMap.from_dict(d, "lateral")
+
+
 def register(app: typer.Typer) -> None:
     """Add `freqmap filter` to ``app``."""
 
@@ -334,10 +368,12 @@ def register(app: typer.Typer) -> None:
         variant = _variant(d, crane, coeffs, allow_crane_mismatch)
         _check_outputs(output, plot)
         df, h = read_log(log, on_bad_sample)
+        lateral = _lateral_map(d, df, coeffs, log)
         out = run_log(df, h, FrequencyMap.from_dict(d), variant, log=log, tuning=tuning, zeta=zeta,
                       damping=not no_damping, damping_gain=damping_gain, damping_full_scale_v=damping_full_scale_v,
                       efficiency=efficiency, valve_limit_v=valve_limit_v, on_bad_sample=on_bad_sample,
-                      allow_crane_mismatch=allow_crane_mismatch, shaper=shaper, shaper_zeta=shaper_zeta)
+                      allow_crane_mismatch=allow_crane_mismatch, shaper=shaper, shaper_zeta=shaper_zeta,
+                      lateral_map=lateral)
         atomic_write_text(output, out.to_csv(index=False))
         if plot is not None:
             plot_log(df, out, plot)
@@ -348,4 +384,7 @@ def register(app: typer.Typer) -> None:
                    "tip_mass_kg_range": [float(out["tip_mass_estimate_kg"].min()),
                                          float(out["tip_mass_estimate_kg"].max())],
                    **{f"{c}_samples": int(out[c].sum()) for c in _FLAGS}}
+        if lateral is not None:
+            summary |= {"f_lateral_hz_range": [float(out["f_lateral_hz"].min()), float(out["f_lateral_hz"].max())],
+                        "lateral_clamped_samples": int(out["lateral_clamped"].sum())}
         emit(summary, as_json, lambda: print_record(f"freqmap filter: {log} -> {output}", summary))

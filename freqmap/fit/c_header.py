@@ -5,6 +5,11 @@ The header is what goes onto a controller programmed in C. ``<prefix>_f1_hz`` is
 same eq. 3.22 sum, eq. 3.23 inside the stored jib-stroke interval and the band ``[f_min_hz, f_max_hz]``.
 Floats are printed with ``%.17g``, so the C constants are the file's doubles exactly.
 
+A schema-2 file with a lateral map (3D crane model) also gets ``<prefix>_f_lateral_hz()``: the same
+computation on its own constants ``<prefix>_lat_*`` (macros ``<PREFIX>_LAT_*``), i.e.
+``FrequencyMap(d, family="lateral").lowest_frequency_hz``; ``<prefix>_f1_hz`` stays the vertical map, so
+firmware written for a version-1 header compiles unchanged.
+
 With ``shaper=`` (``freqmap export --format c-header --shaper zvd``) the header also carries the command
 filter chosen for the crane (``freqmap tune``): the input shaper's amplitudes and phase offsets, the very
 numbers of :func:`freqmap.runtime.shaper_impulses` and :class:`freqmap.runtime.InputShaper`, the design

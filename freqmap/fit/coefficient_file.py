@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-from importlib import metadata
 from collections.abc import Mapping
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 

@@ -28,7 +28,14 @@ from freqmap.errors import ValidationError
 from freqmap.paths import SCHEMAS_DIR
 from freqmap.runtime import FrequencyMap
 from freqmap.runtime.bounds import F_MAX_HZ_LIMIT
-from freqmap.runtime.coeffs_format import check_model, families, field_prefix, map_section, schema_major, upgrade_coeffs
+from freqmap.runtime.coeffs_format import (
+    check_model,
+    families,
+    field_prefix,
+    map_section,
+    schema_major,
+    upgrade_coeffs,
+)
 
 __all__ = ["SCHEMA_VERSION", "SCHEMA_PATH", "SCHEMA_PATHS", "validate_coeffs"]
 

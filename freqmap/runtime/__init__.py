@@ -1,6 +1,7 @@
 """What goes onto a controller: numpy and the standard library only (plus ``freqmap.errors``, ``freqmap._checks``).
 
-Modules: ``frequency_map`` (evaluate a coefficient file, eq. 3.22-3.23), ``bounds`` (its plausibility bounds), ``lowpass`` (the adaptive
+Modules: ``frequency_map`` (evaluate one map of a coefficient file, eq. 3.22-3.23), ``coeffs_format`` (the file's
+layout: schema versions, one map per mode family, the v1 -> v2 upgrade), ``bounds`` (its plausibility bounds), ``lowpass`` (the adaptive
 second-order filter, eq. 3.12, 3.26-3.28), ``first_order`` (eq. 3.11), ``ramp`` (section 4.2),
 ``signals`` (offline helpers), ``damping`` (section 3.3), ``payload`` (section 3.2.4, 4.3),
 ``scalar_kinematics`` (the per-sample geometry) and ``controller`` (all of it per sample).
@@ -9,6 +10,11 @@ second-order filter, eq. 3.12, 3.26-3.28), ``first_order`` (eq. 3.11), ``ramp`` 
 
 from freqmap.runtime.bounds import (
     F_MAX_HZ_DEFAULT,
+)
+from freqmap.runtime.coeffs_format import (
+    FAMILIES,
+    map_section,
+    upgrade_coeffs,
 )
 from freqmap.runtime.controller import (
     PRESSURE_RANGE_PA,
@@ -86,6 +92,7 @@ __all__ = [
     "DEFAULT_MAX_VELOCITY_M_S",
     "DEFAULT_SHAPER_ZETA",
     "Derivatives",
+    "FAMILIES",
     "FULL_SCALE_V",
     "F_HPMAX_N",
     "F_MAX_HZ_DEFAULT",
@@ -119,10 +126,12 @@ __all__ = [
     "dynamic_tip_mass_kg",
     "first_order_tustin_coefficients",
     "highpass_tustin_coefficients",
+    "map_section",
     "shaper_impulses",
     "simulate",
     "static_tip_mass_kg",
     "tustin_coefficients",
+    "upgrade_coeffs",
 ]
 
 #: names that left the runtime (the controller side runs no benchmarks) -> where they are now
