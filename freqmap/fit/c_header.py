@@ -131,7 +131,21 @@ static inline long @p@_shaper_buffer_samples(double h)
 """
 
 
-def _shaper_block(kind: str, zeta: float) -> str:
+# The slew channel's ring buffer (a file with a lateral map): sized for the lateral map's f_min_hz.
+_LAT_SHAPER = """
+/* Slew channel (lateral map): the same rule with f_k = @p@_f_lateral_hz(X, Y, m, s_E, &clamped), omega_k
+ * limited to [2 pi @p@_lat_f_min_hz, @p@_shaper_max_omega_h / h], and a ring buffer of
+ * @p@_lat_shaper_buffer_samples(h) slots (the longest delay at the lateral map's f_min_hz, plus 3). */
+static inline long @p@_lat_shaper_buffer_samples(double h)
+{
+    double span = @p@_shaper_phases_rad[@P@_SHAPER_N - 1]
+                  / (@two_pi@ * @p@_lat_f_min_hz * @p@_shaper_damped_ratio * h);
+    return (long)ceil(span) + 3;
+}
+"""
+
+
+def _shaper_block(kind: str, zeta: float, lateral: bool = False) -> str:
     """The shaper's constants and rule (``_SHAPER``) for ``kind`` designed at damping ratio ``zeta``."""
     if kind not in SHAPERS:
         raise ValidationError(f"shaper: {kind!r} is not one of {', '.join(SHAPERS)}")
@@ -142,7 +156,7 @@ def _shaper_block(kind: str, zeta: float) -> str:
               "max_omega_h": _c(SHAPER_MAX_OMEGA_H), "two_pi": _c(two_pi),
               "amps": ", ".join(_c(a) for a in amps), "phases": ", ".join(_c(two_pi * t) for t in times),
               "times": ", ".join(_c(t) for t in times)}
-    text = _SHAPER
+    text = _SHAPER + (_LAT_SHAPER if lateral else "")
     for k, v in fields.items():
         text = text.replace(f"@{k}@", v)
     return text
@@ -260,7 +274,8 @@ def export_c_header(d: dict[str, Any], prefix: str | None = None, *, shaper: str
         Also write the input shaper's constants (``<PREFIX>_SHAPER_N``, ``<PREFIX>_SHAPER_NAME``,
         ``<prefix>_shaper_amplitudes``, ``<prefix>_shaper_phases_rad``, ``<prefix>_shaper_times_periods``,
         ``<prefix>_shaper_zeta``, ``<prefix>_shaper_damped_ratio``, ``<prefix>_shaper_max_omega_h``) and
-        ``<prefix>_shaper_buffer_samples(h)``, with the ring-buffer rule in a comment (designed on f1).
+        ``<prefix>_shaper_buffer_samples(h)``, with the ring-buffer rule in a comment (designed on f1); with a
+        lateral map also ``<prefix>_lat_shaper_buffer_samples(h)`` for the slew channel (its f_min_hz).
     shaper_zeta : float, default 0.015
         Design damping ratio of the shaper [-] (:data:`freqmap.runtime.DEFAULT_SHAPER_ZETA`), in
         :data:`freqmap.runtime.SHAPER_ZETA_RANGE`.
@@ -272,7 +287,7 @@ def export_c_header(d: dict[str, Any], prefix: str | None = None, *, shaper: str
         / ``_MINOR`` are the version of the file as given (1.x stays 1.x).
     """
     v2 = validate_coeffs(d)
-    filt = "" if shaper is None else _shaper_block(shaper, shaper_zeta)
+    filt = "" if shaper is None else _shaper_block(shaper, shaper_zeta, "lateral" in families(v2))
     p = default_prefix(v2["crane"]) if prefix is None else prefix
     if not isinstance(p, str) or not _PREFIX.fullmatch(p):
         raise ValidationError(f"prefix = {p!r}: must be a C identifier of 1-40 characters (letters, digits, _), "

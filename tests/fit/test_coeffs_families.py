@@ -322,3 +322,31 @@ def test_cli_refuses_a_family_the_file_lacks(tmp_path):
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, (cmd, r.stderr)
         assert ("it has: vertical" in r.stderr or "valid: vertical, lateral" in r.stderr
                 or "every map" in r.stderr), r.stderr
+
+
+LAT_SHAPER_MAIN = r"""
+#include <stdio.h>
+#include "coeffs.h"
+int main(void) {
+    printf("%ld %ld %ld %ld\n", tj71f72_shaper_buffer_samples(0.002), tj71f72_lat_shaper_buffer_samples(0.002),
+           tj71f72_shaper_buffer_samples(1e-4), tj71f72_lat_shaper_buffer_samples(1e-4));
+    return 0;
+}
+"""
+
+
+def test_c_header_shaper_sizes_the_slew_buffer_for_the_lateral_map(doc, tmp_path):
+    from freqmap.runtime import InputShaper
+
+    header = export_c_header(doc, shaper="2hump_ei", shaper_zeta=0.02)
+    exe = _compile(tmp_path, header, LAT_SHAPER_MAIN)
+    got = [int(t) for t in subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()]
+    want = [InputShaper(h, "2hump_ei", zeta=0.02, min_f1_hz=FrequencyMap.from_dict(doc, fam).f_min_hz).buffer_samples
+            for h in (0.002, 1e-4) for fam in ("vertical", "lateral")]
+    assert got == want and got[0] != got[1]
+    assert "tj71f72_lat_shaper_buffer_samples" not in export_c_header(_vertical_only(doc), shaper="zv")
+
+
+def _vertical_only(doc):
+    """The file with its vertical map only (a planar file)."""
+    return {**doc, "maps": {"vertical": doc["maps"]["vertical"]}, "model": {"dimension": "planar", "slew_angle_deg": None}}
