@@ -28,7 +28,15 @@ from freqmap.fit import (
 )
 from freqmap.paths import PIPELINES_DIR
 from freqmap.report import write_report
-from freqmap.sweep import AXES, FAMILY_PREFIX, PipelineSpec, family_column, out_dir_lock, prepare_out_dir, run_sweep
+from freqmap.sweep import (
+    AXES,
+    FAMILY_PREFIX,
+    PipelineSpec,
+    family_column,
+    out_dir_lock,
+    prepare_out_dir,
+    run_sweep,
+)
 from freqmap.sweep import load_spec as _load_sweep_spec
 from freqmap.sweep import parse_spec as _parse_sweep_spec
 from freqmap.variants import crane_path, load_crane
