@@ -103,3 +103,14 @@ def test_shipped_3d_maps_follow_the_3d_model_between_grid_nodes(shipped_3d, poin
         assert not fm.last_clamped
         # the vertical map is the planar pipeline's basis on the same grid; the lateral fit is of the same kind
         assert abs(got / want - 1.0) < 0.08, (fam, got, want)
+
+
+@pytest.mark.parametrize("name", ["tj71f72-3d", "tj71f100-3d", "patu655-3d"])
+def test_shipped_3d_specs_are_3d_specs_of_their_planar_twins(name):
+    """Each shipped 3D spec sweeps its planar pipeline's crane and grid (so the vertical maps compare)."""
+    from freqmap.pipeline import load_spec, pipeline_path
+
+    s3, s2 = load_spec(pipeline_path(name)), load_spec(pipeline_path(name.removesuffix("-3d")))
+    assert s3.dimension == "3d" and s3.families == ("vertical", "lateral") and s3.slew_angle_deg == 0.0
+    assert (s3.crane_ref, s3.grid, s3.fit) == (s2.crane_ref, s2.grid, s2.fit)
+    assert s3.out_dir.endswith(name)
