@@ -128,8 +128,8 @@ def test_extension_only_inside_jib_interval(fm):
 
 def test_floor_at_f_min(fits):
     d = copy.deepcopy(fits["patu655"][1])
-    v = d["maps"]["vertical"]
-    v["coefficients"][0] = [v - 10.0 if j == 0 else v for j, v in enumerate(v["coefficients"][0])]
+    body = d["maps"]["vertical"]
+    body["coefficients"][0] = [v - 10.0 if j == 0 else v for j, v in enumerate(body["coefficients"][0])]
     fm = FrequencyMap.from_dict(d)
     f = fm.lowest_frequency_hz([0.1, 0.2], 0.3, 100.0)
     assert_allclose(f, fm.f_min_hz, rtol=0)
