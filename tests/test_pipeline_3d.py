@@ -114,3 +114,26 @@ def test_shipped_3d_specs_are_3d_specs_of_their_planar_twins(name):
     assert s3.dimension == "3d" and s3.families == ("vertical", "lateral") and s3.slew_angle_deg == 0.0
     assert (s3.crane_ref, s3.grid, s3.fit) == (s2.crane_ref, s2.grid, s2.fit)
     assert s3.out_dir.endswith(name)
+
+
+def test_freqmap_fit_of_3d_eigendata_is_the_runs_two_maps(shipped_3d, tmp_path):
+    """`freqmap fit` of a 3D sweep's eigendata fits both families: the same coefficients as `freqmap run`; a CSV
+    copy (no manifest) needs the slew angle given."""
+    out, _ = shipped_3d
+    r = subprocess.run([FREQMAP, "fit", str(out / "eigendata.parquet"), "-o", str(tmp_path / "refit.json")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "(vertical map)" in r.stdout and "(lateral map)" in r.stdout
+    a, b = load_coeffs(tmp_path / "refit.json"), load_coeffs(out / "coeffs.json")
+    assert a["model"] == b["model"] == {"dimension": "3d", "slew_angle_deg": 0.0}
+    for fam in ("vertical", "lateral"):
+        for key in ("coefficients", "validity_box", "extension", "f_min_hz"):
+            assert a["maps"][fam][key] == b["maps"][fam][key], (fam, key)
+    pd.read_parquet(out / "eigendata.parquet").drop(columns=["mode_shape", "lateral_mode_shape"]).to_csv(
+        tmp_path / "e.csv", index=False)
+    r = subprocess.run([FREQMAP, "fit", str(tmp_path / "e.csv")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "give --slew-angle-deg" in r.stderr
+    r = subprocess.run([FREQMAP, "fit", str(tmp_path / "e.csv"), "--slew-angle-deg", "0", "--json"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["coeffs"]["maps"]["lateral"]["coefficients"] == b["maps"]["lateral"]["coefficients"]

@@ -20,7 +20,8 @@ from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit import (
     DEFAULT_POINTS_PER_AXIS,
     FAMILIES,
-    coeffs_from_fit,
+    coeffs_from_fits,
+    eigendata_manifest,
     export_c_header,
     families,
     load_coeffs,
@@ -49,8 +50,8 @@ def _range(v) -> tuple[float, float] | None:
     return float(v[0]), float(v[1])
 
 
-def _print_fit(coeffs: dict, out: Path | None) -> None:
-    d = map_section(coeffs, "vertical")
+def _print_fit(coeffs: dict, out: Path | None, family: str = "vertical") -> None:
+    d = map_section(coeffs, family)
     e = d["fit_errors"]
     rows = [
         (p["tip_mass_kg"], p["count"], p["min_hz"], p["max_hz"], p["rms_hz"], p["cv_rms_hz"])  # None prints as n/a
@@ -125,12 +126,18 @@ def fit_cmd(
         typer.Option("--variant", help="Crane variant (name or TOML) for the extension ranges; "
                      "defaults to --crane when that is a registered variant."),
     ] = None,
+    slew_angle_deg: Annotated[
+        float | None,
+        typer.Option("--slew-angle-deg", help="Slew angle [deg] of a 3D sweep's eigendata without a freqmap "
+                     "manifest (a CSV); read from the eigendata.parquet of freqmap sweep otherwise."),
+    ] = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Fit the two-stage frequency surface and print its error table and glitch list.
 
     The extension validity range and the jib-stroke interval where eq. 3.23 applies (jib angles
-    0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly.
+    0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly. Eigendata of a 3D sweep
+    (with ``f_lateral_1_hz``) gives a file with both maps, vertical and lateral, fitted with the same options.
     """
     table = F.read_eigendata(eigendata)
     extension_jib_stroke_range, extension_range = _variant_ranges(
@@ -140,20 +147,65 @@ def fit_cmd(
         kw["m_offset_kg"] = mass_offset_kg
     if extension_slope is not None:
         kw["extension_slope_hz_per_m"] = extension_slope
-    res = F.fit_surface(
-        table,
-        crane=crane,
-        stage1_basis=stage1_basis,
-        stage2_basis=stage2_basis,
-        extension_jib_stroke_range_m=_range(extension_jib_stroke_range),
-        extension_range_m=_range(extension_range),
-        exclude_glitches=exclude_glitches,
-        **kw,
-    )
-    d = coeffs_from_fit(res, source_sha256=sha256_file(eigendata), source_name=eigendata.name)
+    fits = {}
+    for fam, rows in _family_tables(table).items():
+        fits[fam] = F.fit_surface(
+            rows,
+            crane=crane,
+            stage1_basis=stage1_basis,
+            stage2_basis=stage2_basis,
+            extension_jib_stroke_range_m=_range(extension_jib_stroke_range),
+            extension_range_m=_range(extension_range),
+            exclude_glitches=exclude_glitches,
+            **kw,
+        )
+    model = _eigendata_model(eigendata, slew_angle_deg) if "lateral" in fits else None
+    d = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata), source_name=eigendata.name, model=model)
     if output is not None:
         save_coeffs(d, output)
-    emit({"output_path": None if output is None else str(output), "coeffs": d}, as_json, lambda: _print_fit(d, output))
+
+    def human() -> None:
+        for fam in fits:
+            _print_fit(d, None, fam)
+        if output is not None:
+            typer.echo(f"wrote {output}")
+
+    emit({"output_path": None if output is None else str(output), "coeffs": d}, as_json, human)
+
+
+#: The eigendata column of each family's lowest frequency [Hz] (a 3D sweep writes both; freqmap.sweep.store).
+_FAMILY_COLUMNS = {"vertical": "f1_hz", "lateral": "f_lateral_1_hz"}
+
+
+def _family_tables(table):
+    """The table once per family it holds, with that family's lowest frequency in ``f1_hz`` (what the fit reads);
+    the lateral family when ``f_lateral_1_hz`` is there (the eigendata of a 3D sweep)."""
+    out = {"vertical": table}
+    if "f_lateral_1_hz" in table.columns:
+        out["lateral"] = table.drop(columns=["f1_hz"]).rename(columns={"f_lateral_1_hz": "f1_hz"})
+    return out
+
+
+def _eigendata_model(path: Path, slew_angle_deg: float | None) -> dict:
+    """The coefficient file's ``model`` for eigendata with a lateral family: 3D, at the sweep's slew angle [deg]
+    (from the Parquet file's manifest, else ``--slew-angle-deg``).
+
+    Raises
+    ------
+    ValidationError
+        Neither the file nor the option gives the slew angle, or the two disagree.
+    """
+    psi = eigendata_manifest(path).get("slew_angle_deg")
+    if slew_angle_deg is not None:
+        check_range("--slew-angle-deg", slew_angle_deg, -180.0, 180.0, "deg")
+        if psi is not None and float(psi) != float(slew_angle_deg):
+            raise ValidationError(f"--slew-angle-deg {slew_angle_deg:g}: the eigendata {path} was swept at "
+                                  f"slew angle {float(psi):g} deg")
+        psi = slew_angle_deg
+    if psi is None:
+        raise ValidationError(f"{path} holds a lateral family (f_lateral_1_hz) but no slew angle: give "
+                              "--slew-angle-deg (the slew angle the 3D sweep was made at [deg])")
+    return {"dimension": "3d", "slew_angle_deg": float(psi)}
 
 
 def eval_cmd(

@@ -35,6 +35,7 @@ from freqmap.fit.diagnostics import (
     MassDiagnostics,
 )
 from freqmap.fit.eigendata import (
+    eigendata_manifest,
     read_eigendata,
     select_crane,
 )
@@ -105,6 +106,7 @@ __all__ = [
     "lookup_table",
     "loo_residuals",
     "map_section",
+    "eigendata_manifest",
     "read_eigendata",
     "save_coeffs",
     "select_crane",

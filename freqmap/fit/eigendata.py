@@ -6,15 +6,17 @@ Required columns ``lift_stroke_m, jib_stroke_m, tip_mass_kg, f1_hz, status``; op
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 
 from freqmap.errors import UnknownNameError, ValidationError
 
 __all__ = ["PLAUSIBLE_RANGES", "REQUIRED_COLUMNS", "NUMERIC_COLUMNS", "read_eigendata", "select_crane",
-           "eigendata_columns"]
+           "eigendata_columns", "eigendata_manifest"]
 
 #: Columns every eigendata table must have.
 REQUIRED_COLUMNS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "f1_hz", "status")
@@ -128,3 +130,14 @@ def _check_plausible(name: str, v: np.ndarray, rows: pd.Index) -> None:
         raise ValidationError(
             f"eigendata row {rows[i]}: {name} = {v[i]:.6g} {unit} is outside the plausible range [{lo:g}, {hi:g}] "
             f"{unit} of {why} ({bad.size} row(s) outside); fix or drop the row(s) before fitting")
+
+
+def eigendata_manifest(path: str | Path) -> dict:
+    """The sweep manifest a ``freqmap sweep`` wrote into an ``eigendata.parquet``'s metadata (grid, model,
+    ``dimension``, ``slew_angle_deg`` [deg], ...); ``{}`` for a CSV or a Parquet file without one."""
+    try:
+        meta = pq.read_schema(path).metadata or {}
+        man = json.loads(meta.get(b"freqmap_manifest", b"{}"))
+    except Exception:  # noqa: BLE001 - not Parquet, or another tool's metadata: no manifest
+        return {}
+    return man if isinstance(man, dict) else {}
