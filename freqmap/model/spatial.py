@@ -61,7 +61,14 @@ from exudyn.itemInterface import (
 
 from freqmap.errors import ValidationError
 from freqmap.model.assembly import ON_AXIS_TOL_M, SpringInfo, set_spring_preload, spring_tension_n
-from freqmap.model.beams import CONTACT_ARM_M, RIGID_FACTOR, Beam, crane_layout, frame_point_xy
+from freqmap.model.beams import (
+    CONTACT_ARM_M,
+    RIGID_FACTOR,
+    STATION_MERGE_M,
+    Beam,
+    crane_layout,
+    frame_point_xy,
+)
 from freqmap.model.build import CraneModel
 from freqmap.model.interface import SystemCache
 from freqmap.model.parameters import Fidelity, OperatingPoint, mid_stroke_point
@@ -84,6 +91,8 @@ SHEAR_FACTOR = 10.0
 SPATIAL_ELEMENTS_PER_BOOM = 2
 #: Smallest tip mass [kg] when the tip lies off the extension's axis (as the planar model).
 MIN_OFFSET_TIP_MASS_KG = 1e-2
+#: An offset marker within this distance [m] of an element end moves with that node's rotation only.
+LUG_AT_NODE_M = 1e-12
 #: Coordinates of a rigid-body node and of a point node that move in the luffing plane (x, y, angle z).
 INPLANE_RIGID = (0, 1, 5)
 INPLANE_POINT = (0, 1)
@@ -151,6 +160,9 @@ class SpatialBuilder:
         #: nodes of elements that carry a marker off the beam axis (their angle columns of K are completed
         #: by a central difference: docs/exudyn-notes.md, "Offset markers on 3D beams")
         self.offset_nodes: set[int] = set()
+        #: the nodes whose rotation moves a ``MarkerBodyPosition`` (the node at the marker, or both of a
+        #: mid-element marker): their angle columns of the hybrid tangent come from differences
+        self.lug_nodes: set[int] = set()
         #: nodes whose coordinates each node's forces depend on (elements and connectors), for the
         #: column grouping of the tangent's finite differences
         self.node_links: dict[int, set[int]] = {}
@@ -218,17 +230,24 @@ class SpatialBuilder:
         le = float(beam.s_nodes[i + 1] - beam.s_nodes[i])
         if abs(t) >= ON_AXIS_TOL_M:
             self.offset_nodes.update((int(beam.nodes[i]), int(beam.nodes[i + 1])))
+        # the rotations that move the marker point (at an element end only that node's; else both, on the
+        # axis too: a mass at a dropped optional station): the hybrid tangent's difference columns
+        ends = [j for j, d in ((i, x), (i + 1, le - x)) if abs(d) <= LUG_AT_NODE_M]
+        self.lug_nodes.update(int(beam.nodes[j]) for j in (ends or (i, i + 1)))
         m = self.mbs.AddMarker(MarkerBodyPosition(bodyNumber=beam.elements[i], localPosition=[x - 0.5 * le, t, 0.0]))
         self.marker_nodes[m] = (int(beam.nodes[i]), int(beam.nodes[i + 1]))
         return m
 
     def add_mass(self, name: str, beam: Beam, s: float, t: float, mass: float, pos, group: str,
                  stiffness: float) -> None:
-        """Point mass [kg] at (s, t) [m]: on the node if on the axis, else its own node at ``pos`` [m] (x, y)
-        held by a Cartesian spring of ``stiffness`` [N/m] in all three directions."""
+        """Point mass [kg] at (s, t) [m]: on the node if on the axis at a node, else its own node at ``pos``
+        [m] (x, y) held by a Cartesian spring of ``stiffness`` [N/m] in all three directions (as the planar
+        :meth:`freqmap.model.assembly.SystemBuilder.add_mass`: an optional station too close to another has
+        no node of its own)."""
         mbs = self.mbs
-        if abs(t) < ON_AXIS_TOL_M:
-            mp = mbs.AddObject(ObjectMassPoint(nodeNumber=beam.nodes[beam.node_at(s)], mass=mass))
+        j = int(np.argmin(np.abs(beam.s_nodes - s)))
+        if abs(t) < ON_AXIS_TOL_M and abs(beam.s_nodes[j] - s) <= STATION_MERGE_M:
+            mp = mbs.AddObject(ObjectMassPoint(nodeNumber=beam.nodes[j], mass=mass))
         else:
             n = mbs.AddNode(NodePoint(referenceCoordinates=[float(pos[0]), float(pos[1]), 0.0]))
             mp = mbs.AddObject(ObjectMassPoint(nodeNumber=n, mass=mass))
@@ -353,6 +372,9 @@ class SpatialCraneModel:
         self.inplane_mask: np.ndarray | None = None
         #: column groups of the tangent's finite differences (per build; freqmap.model.spatial_modes)
         self.fd_groups: list | None = None
+        #: column groups and columns of the hybrid tangent's differences (per build)
+        self.fd_groups_hybrid: list | None = None
+        self.hybrid_columns: np.ndarray | None = None
         #: the planar model at the same point: its rigid-body cylinder tensions start the 3D statics
         #: (the loads are in the luffing plane, so they are the 3D model's too); re-posed, cheap
         self.planar_twin: CraneModel | None = None
@@ -399,7 +421,7 @@ class SpatialCraneModel:
         self._four_bar_and_springs(B, mk, j10, lay.j10_mass_kg, frames)
         self.builder, self.mbs, self.beams, self.layout = B, B.mbs, beams, lay
         self.cache = SystemCache()
-        self.fd_groups = None
+        self.fd_groups = self.fd_groups_hybrid = self.hybrid_columns = None
         self.point = p
         write_cylinders(B.mbs, c, B.springs, p)
         B.mbs.Assemble()

@@ -2,9 +2,10 @@
 
 1. Statics at the commanded strokes (:func:`freqmap.model.solve_static`; the loads are in the luffing plane,
    so the static state is planar).
-2. M, K at the static state (Exudyn's assembly and tangent stiffness, as :mod:`freqmap.model.linear_system`)
-   and the constraint nullspace. All constraints of the 3D model fix one coordinate or tie two coordinates
-   of coincident nodes, so the nullspace basis is built directly (one row per group of tied coordinates,
+2. M, K at the static state (Exudyn's assembly, as :mod:`freqmap.model.linear_system`; the tangent stiffness
+   is Exudyn's analytic Jacobian with the lug nodes' angle columns from central differences,
+   :func:`hybrid_tangent`) and the constraint nullspace. All constraints of the 3D model fix one coordinate
+   or tie two coordinates of coincident nodes, so the nullspace basis is built directly (one row per group of tied coordinates,
    entries 1/sqrt(group size): orthonormal, the same space as the SVD's; :func:`selection_nullspace`).
 3. The structure and its loads are symmetric about the luffing plane, so at a planar static state M and K
    do not couple the in-plane coordinates (x, y, angle z) with the out-of-plane ones (z, angles x and y).
@@ -40,8 +41,8 @@ from freqmap.model.statics import STATIC_PATHS, solve_static, static_solver_sett
 from freqmap.variants import CraneVariant
 
 __all__ = ["COUPLING_TOL", "FAMILIES", "FD_STEP", "SLEW_SHARE_LABEL", "SpatialLinearizationResult",
-           "linearize_3d", "linearize_spatial", "selection_nullspace", "spatial_energy_shares",
-           "spatial_matrices", "tangent_stiffness"]
+           "hybrid_tangent", "linearize_3d", "linearize_spatial", "selection_nullspace",
+           "spatial_energy_shares", "spatial_matrices", "tangent_stiffness"]
 
 #: Largest relative in-plane/out-of-plane coupling of K and M for the two block solves.
 COUPLING_TOL = 1e-9
@@ -187,24 +188,121 @@ def tangent_stiffness(model: SpatialCraneModel, solver: exu.MainSolverStatic, n:
     return 0.5 * (K + K.T)
 
 
-def spatial_matrices(model: SpatialCraneModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _hybrid_groups(model: SpatialCraneModel) -> list[list[tuple[int, list[int]]]]:
+    """Column groups of the hybrid tangent's differences: the angle columns of the nodes with offset markers.
+
+    Only those columns (and, by symmetry, rows) of Exudyn's analytic Jacobian are wrong (docs/exudyn-notes.md,
+    "Tangent of the 3D model"). The nodes of ``builder.offset_nodes`` are coloured as in :func:`_fd_groups`
+    (no two of a colour act on a common node); per colour the in-plane angle (z) is one column group and
+    the out-of-plane angles (x, y) two. An in-plane and an out-of-plane group are then perturbed together:
+    at a planar state an out-of-plane perturbation changes the in-plane residual only at second order,
+    which a central difference cancels (and vice versa), so each column keeps only the rows of its own
+    plane. Returns groups of (perturbed column, rows it can change).
+    """
+    mbs, links, mask = model.mbs, model.builder.node_links, model.inplane_mask
+    info = {nd: (mbs.GetNodeODE2Index(nd), len(mbs.GetNodeParameter(nd, "referenceCoordinates"))) for nd in links}
+    colours: list[tuple[list[int], set[int]]] = []
+    for nd in sorted(model.builder.lug_nodes, key=lambda x: (-len(links[x]), x)):
+        for members, covered in colours:
+            if not (links[nd] & covered):
+                members.append(nd)
+                covered.update(links[nd])
+                break
+        else:
+            colours.append(([nd], set(links[nd])))
+    planes: dict[bool, list] = {True: [], False: []}
+    for members, _cov in colours:
+        for k in (5, 3, 4):  # angles z (in-plane), x, y (out of plane)
+            g = []
+            for nd in members:
+                c = info[nd][0] + k
+                rows = [info[o][0] + j for o in sorted(links[nd]) for j in range(info[o][1])]
+                g.append((c, [r for r in rows if mask[r] == mask[c]]))
+            planes[bool(mask[g[0][0]])].append(g)
+    ins, outs = planes[True], planes[False]
+    return [(ins[i] if i < len(ins) else []) + (outs[i] if i < len(outs) else [])
+            for i in range(max(len(ins), len(outs)))]
+
+
+def _fd_columns(model: SpatialCraneModel, solver: exu.MainSolverStatic, n: int, groups: list) -> np.ndarray:
+    """Central differences -d(residual)/dq of the grouped columns (zero elsewhere) at the current state."""
+    mbs = model.mbs
+    sd = mbs.systemData
+    cur = exu.ConfigurationType.Current
+    q0 = np.asarray(sd.GetODE2Coordinates(configuration=cur))
+    q = q0.copy()
+    K = np.zeros((n, n))
+    for g in groups:
+        cols = [c for c, _r in g]
+        r = []
+        for sgn in (1.0, -1.0):
+            q[cols] = q0[cols] + sgn * FD_STEP
+            sd.SetODE2Coordinates(q, configuration=cur)
+            solver.ComputeODE2RHS(mbs)
+            r.append(np.array(solver.GetSystemResidual())[:n])
+        q[cols] = q0[cols]
+        d = (r[1] - r[0]) / (2 * FD_STEP)
+        for c, rows in g:
+            K[rows, c] = d[rows]
+    sd.SetODE2Coordinates(q0, configuration=cur)
+    return K
+
+
+def hybrid_tangent(model: SpatialCraneModel, K_fd: np.ndarray, K_analytic: np.ndarray) -> np.ndarray:
+    """Tangent stiffness [N/m, N, N m/rad]: Exudyn's analytic ``K_analytic`` with the columns of the offset
+    nodes' angles replaced by the differences ``K_fd`` (:func:`_hybrid_groups`), the in-plane/out-of-plane
+    entries zeroed, symmetrised: the same matrix as :func:`tangent_stiffness` up to round-off.
+
+    The residual's own Jacobian is not symmetric in these entries: d(force)/d(lug angle) (the columns)
+    differs from d(angle residual)/d(displacement) (the rows) by up to 4e7 N/rad on TJ71F100. Exudyn's
+    analytic Jacobian is symmetric and equals the differences in the rows (within 6e2 against entries of
+    1e9..1e11) but not in the columns, and within 4e3 elsewhere. So the symmetrised matrix is
+    1/2 (FD column + analytic row) where one index is an offset node's angle, the FD block between two
+    such angles, and the analytic value elsewhere - what :func:`tangent_stiffness` gives from
+    differences of every column (docs/exudyn-notes.md, "Tangent of the 3D model").
+    """
+    if model.hybrid_columns is None:
+        model.hybrid_columns = np.array(sorted(c for g in model.fd_groups_hybrid for c, _r in g), dtype=int)
+    cols = model.hybrid_columns
+    K = np.array(K_analytic, dtype=float)
+    K[:, cols] = K_fd[:, cols]  # the rows of these angles are right in the analytic Jacobian, the columns not
+    mask = model.inplane_mask
+    K[np.ix_(mask, ~mask)] = 0.0
+    K[np.ix_(~mask, mask)] = 0.0
+    return 0.5 * (K + K.T)
+
+
+def spatial_matrices(model: SpatialCraneModel, tangent: str = "hybrid"
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Full M [kg, kg m, ...], K [N/m, ...] at the current (static) state and the nullspace basis N (rows).
 
     M from Exudyn's assembly and the constraint Jacobian as in :func:`freqmap.model.linear_system.linear_system`
-    (docs/exudyn-notes.md, "Linearised system"); K by :func:`tangent_stiffness`; the nullspace is :func:`selection_nullspace` (an SVD only if the constraints are
-    not of that kind), cached while the constraint Jacobian is unchanged.
+    (docs/exudyn-notes.md, "Linearised system"); K by :func:`hybrid_tangent` (``tangent='hybrid'``: Exudyn's
+    analytic Jacobian, differences only where it is wrong) or :func:`tangent_stiffness` (``'fd'``: all
+    columns by differences, the reference the hybrid is tested against); the nullspace is
+    :func:`selection_nullspace` (an SVD only if the constraints are not of that kind), cached while the
+    constraint Jacobian is unchanged.
     """
+    if tangent not in ("hybrid", "fd"):
+        raise ValueError(f"tangent = {tangent!r}: expected 'hybrid' or 'fd'")
     mbs, sim, solver = model.mbs, _sim(), model.cache.linear_solver
     with quiet_exudyn():
         solver.InitializeSolver(mbs, sim)
         n = solver.GetODE2size()
         # the residual differences first: a mass-matrix computation before them spoiled the residuals
-        K = tangent_stiffness(model, solver, n)
+        if tangent == "fd":
+            K = tangent_stiffness(model, solver, n)
+        else:
+            if model.fd_groups_hybrid is None:  # per build
+                model.fd_groups_hybrid = _hybrid_groups(model)
+            K_fd = _fd_columns(model, solver, n, model.fd_groups_hybrid)
         solver.ComputeMassMatrix(mbs)
         M = np.array(solver.GetSystemMassMatrix())[:n, :n]
         # the ODE2 Jacobian call (re)initialises the whole system Jacobian; without it the constraint block
         # read below held stale memory (docs/exudyn-notes.md, "Tangent of the 3D model")
         solver.ComputeJacobianODE2RHS(mbs, scalarFactor_ODE2=-1, scalarFactor_ODE2_t=0, scalarFactor_ODE1=0)
+        if tangent == "hybrid":
+            K = hybrid_tangent(model, K_fd, np.asarray(solver.GetSystemJacobian())[:n, :n])
         solver.ComputeJacobianAE(mbs, scalarFactor_ODE2=1., scalarFactor_ODE2_t=0., scalarFactor_ODE1=0.,
                                  velocityLevel=False)
         C = np.array(np.asarray(solver.GetSystemJacobian())[:n, n + solver.GetODE1size():])
@@ -450,8 +548,8 @@ def _classify(model: SpatialCraneModel, M: np.ndarray, N: np.ndarray, modes: lis
     return res
 
 
-def linearize_spatial(model: SpatialCraneModel, n_modes: int = 6, paths: tuple[str, ...] = STATIC_PATHS
-                      ) -> SpatialLinearizationResult:
+def linearize_spatial(model: SpatialCraneModel, n_modes: int = 6, paths: tuple[str, ...] = STATIC_PATHS, *,
+                      tangent: str = "hybrid") -> SpatialLinearizationResult:
     """Statics, the two families' eigen solves and the mode labels of a :class:`SpatialCraneModel`.
 
     Parameters
@@ -462,6 +560,8 @@ def linearize_spatial(model: SpatialCraneModel, n_modes: int = 6, paths: tuple[s
         Modes returned (at least until both families have a structural mode).
     paths : tuple of str
         Static strategies (:func:`freqmap.model.solve_static`).
+    tangent : str
+        'hybrid' (default) or 'fd': the tangent stiffness of :func:`spatial_matrices`.
 
     Returns
     -------
@@ -476,7 +576,7 @@ def linearize_spatial(model: SpatialCraneModel, n_modes: int = 6, paths: tuple[s
         t0 = time.perf_counter()
         st = solve_static(model, paths=paths)
         t1 = time.perf_counter()
-        M, K, N = spatial_matrices(model)
+        M, K, N = spatial_matrices(model, tangent)
         Ns = model.cache.nullspace[2]
         Mr = np.asarray((Ns @ np.asarray(Ns @ M).T).T)
         Kr = np.asarray((Ns @ np.asarray(Ns @ K).T).T)

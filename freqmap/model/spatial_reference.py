@@ -68,6 +68,8 @@ class SpatialCantileverModel:
         self.base_spring = None
         self.n_builds = 1
         self.fd_groups: list | None = None
+        self.fd_groups_hybrid: list | None = None
+        self.hybrid_columns: np.ndarray | None = None
         beam = Beam("beam", np.zeros(2), np.array([1.0, 0.0]), length_m, ei_in_n_m2, ea_n, mu_kg_m, n_elements)
         beam.mesh()
         B = SpatialBuilder(0.0)
