@@ -31,7 +31,13 @@ x horizontal towards the tip, y up, z lateral; the luffing plane is z = 0.
   the four-bar pin J10 laterally to the link pin J8 on the lift boom (the link is pinned about z), and the
   rear pad laterally (a z spring beside the contact spring).
 
-The model is rebuilt for every operating point (no re-pose yet); never pickle it.
+**Re-pose.** A new operating point of the same extension whose mesh and marker places are unchanged is
+written into the built system (node reference coordinates, element lengths and sections, marker offsets,
+point-mass nodes, J10, the cylinders, the tip mass, k_slew; the state reset as at a build) instead of a
+rebuild; the model keeps up to ``MAX_SYSTEMS`` built systems, since the lift boom's mesh follows the J10
+lug station (the jib stroke). The result equals a fresh build's bit for bit
+(``tests/model/test_spatial_repose.py``), so no point depends on the previous one. The builder:
+:mod:`freqmap.model.spatial_builder`. Never pickle the model.
 """
 
 from __future__ import annotations
@@ -41,30 +47,13 @@ import math
 
 import exudyn as exu
 import numpy as np
-from exudyn.itemInterface import (
-    CoordinateConstraint,
-    CoordinateSpringDamper,
-    LoadMassProportional,
-    MarkerBodyMass,
-    MarkerBodyPosition,
-    MarkerNodeCoordinate,
-    MarkerNodePosition,
-    NodePoint,
-    NodePointGround,
-    NodeRigidBodyRxyz,
-    ObjectBeamGeometricallyExact,
-    ObjectConnectorCartesianSpringDamper,
-    ObjectConnectorSpringDamper,
-    ObjectGround,
-    ObjectMassPoint,
-)
+from exudyn.itemInterface import NodePoint, ObjectMassPoint
 
 from freqmap.errors import ValidationError
 from freqmap.model.assembly import ON_AXIS_TOL_M, SpringInfo, set_spring_preload, spring_tension_n
 from freqmap.model.beams import (
     CONTACT_ARM_M,
     RIGID_FACTOR,
-    STATION_MERGE_M,
     Beam,
     crane_layout,
     frame_point_xy,
@@ -75,6 +64,13 @@ from freqmap.model.parameters import Fidelity, OperatingPoint, mid_stroke_point
 from freqmap.model.quiet import quiet_exudyn
 from freqmap.model.repose import pose_frames, write_cylinders
 from freqmap.model.slew import slew_stiffness_n_m_rad
+from freqmap.model.spatial_builder import (
+    SpatialBuilder,
+    beam_reference,
+    marker_placement,
+    mass_node_index,
+    residual_flexibility_section,
+)
 from freqmap.runtime import ScalarGeometry
 from freqmap.variants import CraneVariant
 
@@ -91,8 +87,12 @@ SHEAR_FACTOR = 10.0
 SPATIAL_ELEMENTS_PER_BOOM = 2
 #: Smallest tip mass [kg] when the tip lies off the extension's axis (as the planar model).
 MIN_OFFSET_TIP_MASS_KG = 1e-2
-#: An offset marker within this distance [m] of an element end moves with that node's rotation only.
-LUG_AT_NODE_M = 1e-12
+#: Built systems a model keeps for re-posing: the lift boom's mesh changes with the J10 lug station (the jib
+#: stroke), so a grid of one extension cycles through a few meshes.
+MAX_SYSTEMS = 8
+#: The attributes of one built system (swapped together when a kept system is re-posed).
+_SYSTEM_ATTRS = ("builder", "mbs", "beams", "layout", "cache", "fd_groups", "fd_groups_hybrid", "hybrid_columns",
+                 "inplane_mask", "base_spring", "point")
 #: Coordinates of a rigid-body node and of a point node that move in the luffing plane (x, y, angle z).
 INPLANE_RIGID = (0, 1, 5)
 INPLANE_POINT = (0, 1)
@@ -104,191 +104,6 @@ def spatial_fidelity(fidelity: Fidelity | None = None) -> Fidelity:
     f = fidelity or Fidelity()
     return dataclasses.replace(f, elements_per_boom=max(f.elements_per_boom, SPATIAL_ELEMENTS_PER_BOOM),
                                elements_pillar=max(f.elements_pillar, SPATIAL_ELEMENTS_PER_BOOM))
-
-
-def residual_flexibility_section(stiff: tuple, le: float) -> tuple:
-    """Section stiffness of one element with MacNeal's residual bending flexibility in the shear terms.
-
-    A two-node element with linear interpolation and one-point integration bends too stiffly by a term of
-    order (le / wavelength)^2 (a cantilever with a tip mass: +0.72 % at 4 elements, +0.16 % at 8). Adding
-    le^2 / (12 EI) to the shear flexibility, GA_eff = 1 / (1/GA + le^2 / (12 EI)), makes the element's
-    static stiffness equal to the cubic Euler-Bernoulli element's for end loads (MacNeal 1978); shear in
-    local y pairs with bending about local z, shear in z with bending about y.
-
-    Parameters
-    ----------
-    stiff : tuple
-        (EA, GA_y, GA_z, GJ, EI_y, EI_z) [N, N m^2].
-    le : float
-        Element length [m].
-    """
-    ea, ga_y, ga_z, gj, ei_y, ei_z = stiff
-    return (ea, 1.0 / (1.0 / ga_y + le * le / (12.0 * ei_z)), 1.0 / (1.0 / ga_z + le * le / (12.0 * ei_y)),
-            gj, ei_y, ei_z)
-
-
-class SpatialBuilder:
-    """One 3D Exudyn system under construction (the attributes :func:`freqmap.model.solve_static` reads:
-    ``mbs``, ``gravity_m_s2``, ``gravity_loads``; and the bookkeeping of :class:`SpatialCraneModel`).
-
-    Parameters
-    ----------
-    gravity_m_s2 : float
-        Gravity [m/s^2] (downwards, -y).
-    stiffness_damping_s : float
-        Stiffness-proportional damping [s] of the beams.
-    """
-
-    def __init__(self, gravity_m_s2: float, stiffness_damping_s: float = 0.0) -> None:
-        self.system_container = exu.SystemContainer()
-        self.mbs = self.system_container.AddSystem()
-        self.gravity_m_s2 = gravity_m_s2
-        self.stiffness_damping_s = stiffness_damping_s
-        self.ground = self.mbs.AddObject(ObjectGround())
-        gn = self.mbs.AddNode(NodePointGround())
-        self.ground_coord = self.mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=gn, coordinate=0))
-        self.groups: dict[str, list[int]] = {}
-        self.gravity_loads: list[int] = []
-        self.mass_points: dict[str, int] = {}
-        self.springs: dict[str, SpringInfo] = {}
-        #: (object, coordinate spring name) of the base angle springs: 'base_pitch', 'base_roll', 'slew_drive'
-        self.coordinate_springs: dict[str, tuple[int, int, int, float]] = {}
-        #: Cartesian springs: name -> (object, marker0, marker1, stiffness per axis [N/m])
-        self.cartesian_springs: dict[str, tuple[int, int, int, tuple]] = {}
-        #: per beam: list of (element, length [m], stiffness diag, reference rotation 3x3, node numbers)
-        self.elements: dict[str, list] = {}
-        #: nodes of elements that carry a marker off the beam axis (their angle columns of K are completed
-        #: by a central difference: docs/exudyn-notes.md, "Offset markers on 3D beams")
-        self.offset_nodes: set[int] = set()
-        #: the nodes whose rotation moves a ``MarkerBodyPosition`` (the node at the marker, or both of a
-        #: mid-element marker): their angle columns of the hybrid tangent come from differences
-        self.lug_nodes: set[int] = set()
-        #: nodes whose coordinates each node's forces depend on (elements and connectors), for the
-        #: column grouping of the tangent's finite differences
-        self.node_links: dict[int, set[int]] = {}
-        self.marker_nodes: dict[int, tuple[int, ...]] = {}
-
-    def link(self, nodes) -> None:
-        """Record that the forces of an element or connector couple ``nodes``."""
-        nodes = {int(x) for x in nodes}
-        for a in nodes:
-            self.node_links.setdefault(a, {a}).update(nodes)
-
-    def node_marker(self, node: int) -> int:
-        """Position marker on a node."""
-        m = self.mbs.AddMarker(MarkerNodePosition(nodeNumber=node))
-        self.marker_nodes[m] = (int(node),)
-        return m
-
-    def add_gravity(self, body: int) -> None:
-        """Mass-proportional gravity load on ``body``."""
-        m = self.mbs.AddMarker(MarkerBodyMass(bodyNumber=body))
-        self.gravity_loads.append(self.mbs.AddLoad(LoadMassProportional(
-            markerNumber=m, loadVector=[0.0, -self.gravity_m_s2, 0.0])))
-
-    def add_beam(self, beam: Beam, origin, angle: float, group: str, stiff: tuple, inertia: tuple) -> None:
-        """Geometrically exact elements of a meshed ``beam`` in the body frame (``origin`` [m], ``angle`` [rad]).
-
-        ``stiff`` = (EA, GA, GA, GJ, EI_lat, EI) [N, N m^2], ``inertia`` = (rho J, rho I_y, rho I_z) [kg m].
-        """
-        pts, (sx, sy) = beam.global_node_list(origin, angle)
-        th = math.atan2(sy, sx)
-        mbs = self.mbs
-        beam.nodes = [mbs.AddNode(NodeRigidBodyRxyz(referenceCoordinates=[x, y, 0.0, 0.0, 0.0, th]))
-                      for x, y in pts]
-        c, s = math.cos(th), math.sin(th)
-        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        beam.elements = []
-        self.elements[group] = []
-        for i in range(len(pts) - 1):
-            le = float(beam.s_nodes[i + 1] - beam.s_nodes[i])
-            sec = exu.BeamSection()
-            k_el = residual_flexibility_section(stiff, le)
-            sec.stiffnessMatrix = np.diag(k_el).tolist()
-            sec.dampingMatrix = (self.stiffness_damping_s * np.diag(k_el)).tolist()
-            sec.inertia = np.diag(inertia).tolist()
-            sec.massPerLength = float(beam.mu)
-            e = mbs.AddObject(ObjectBeamGeometricallyExact(nodeNumbers=[beam.nodes[i], beam.nodes[i + 1]],
-                                                           length=le, sectionData=sec))
-            beam.elements.append(e)
-            self.elements[group].append((e, le, np.array(k_el, float), rot, (beam.nodes[i], beam.nodes[i + 1])))
-            self.link((beam.nodes[i], beam.nodes[i + 1]))
-            self.add_gravity(e)
-        self.groups.setdefault(group, []).extend(beam.nodes)
-
-    def marker(self, beam: Beam, s: float, t: float) -> int:
-        """Position marker at axis coordinate s [m], in-plane offset t [m] (a rigid lug off the axis).
-
-        The element's local x runs over [-le/2, le/2]; :meth:`Beam.locate` always returns an element that
-        contains the point (docs/exudyn-notes.md, "Markers outside their element").
-        """
-        if abs(t) < ON_AXIS_TOL_M:
-            j = int(np.argmin(np.abs(beam.s_nodes - s)))
-            if abs(beam.s_nodes[j] - s) < 1e-6:
-                return self.node_marker(beam.nodes[j])
-        i, x = beam.locate(s)
-        le = float(beam.s_nodes[i + 1] - beam.s_nodes[i])
-        if abs(t) >= ON_AXIS_TOL_M:
-            self.offset_nodes.update((int(beam.nodes[i]), int(beam.nodes[i + 1])))
-        # the rotations that move the marker point (at an element end only that node's; else both, on the
-        # axis too: a mass at a dropped optional station): the hybrid tangent's difference columns
-        ends = [j for j, d in ((i, x), (i + 1, le - x)) if abs(d) <= LUG_AT_NODE_M]
-        self.lug_nodes.update(int(beam.nodes[j]) for j in (ends or (i, i + 1)))
-        m = self.mbs.AddMarker(MarkerBodyPosition(bodyNumber=beam.elements[i], localPosition=[x - 0.5 * le, t, 0.0]))
-        self.marker_nodes[m] = (int(beam.nodes[i]), int(beam.nodes[i + 1]))
-        return m
-
-    def add_mass(self, name: str, beam: Beam, s: float, t: float, mass: float, pos, group: str,
-                 stiffness: float) -> None:
-        """Point mass [kg] at (s, t) [m]: on the node if on the axis at a node, else its own node at ``pos``
-        [m] (x, y) held by a Cartesian spring of ``stiffness`` [N/m] in all three directions (as the planar
-        :meth:`freqmap.model.assembly.SystemBuilder.add_mass`: an optional station too close to another has
-        no node of its own)."""
-        mbs = self.mbs
-        j = int(np.argmin(np.abs(beam.s_nodes - s)))
-        if abs(t) < ON_AXIS_TOL_M and abs(beam.s_nodes[j] - s) <= STATION_MERGE_M:
-            mp = mbs.AddObject(ObjectMassPoint(nodeNumber=beam.nodes[j], mass=mass))
-        else:
-            n = mbs.AddNode(NodePoint(referenceCoordinates=[float(pos[0]), float(pos[1]), 0.0]))
-            mp = mbs.AddObject(ObjectMassPoint(nodeNumber=n, mass=mass))
-            self.cartesian(f"{name}_attachment", self.marker(beam, s, t), self.node_marker(n), (stiffness,) * 3)
-            self.groups.setdefault(group, []).append(n)
-        self.mass_points[name] = mp
-        self.add_gravity(mp)
-
-    def cartesian(self, name: str, m0: int, m1: int, k: tuple) -> None:
-        """Cartesian spring [N/m per global axis] between two position markers."""
-        o = self.mbs.AddObject(ObjectConnectorCartesianSpringDamper(markerNumbers=[m0, m1], stiffness=list(k)))
-        self.link(self.marker_nodes[m0] + self.marker_nodes[m1])
-        self.cartesian_springs[name] = (o, m0, m1, tuple(float(v) for v in k))
-
-    def add_spring(self, name: str, kind: str, m0: int, m1: int, length: float, stiffness: float,
-                   damping: float = 0.0) -> None:
-        """Axial spring (length [m], stiffness [N/m], damping [N s/m]) between two markers."""
-        self.link(self.marker_nodes[m0] + self.marker_nodes[m1])
-        o = self.mbs.AddObject(ObjectConnectorSpringDamper(markerNumbers=[m0, m1], referenceLength=length,
-                                                           stiffness=stiffness, damping=damping, force=0.0))
-        self.springs[name] = SpringInfo(name, kind, o, (m0, m1), length, stiffness, 0.0)
-
-    def coordinate(self, node: int, k: int) -> int:
-        """Marker on coordinate ``k`` of ``node``."""
-        return self.mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=node, coordinate=k))
-
-    def fix(self, node: int, k: int) -> None:
-        """Coordinate ``k`` of ``node`` fixed (a linear constraint to ground)."""
-        self.mbs.AddObject(CoordinateConstraint(markerNumbers=[self.ground_coord, self.coordinate(node, k)]))
-
-    def tie(self, node0: int, node1: int, coords: tuple) -> None:
-        """Equal coordinates ``coords`` of two nodes (linear constraints)."""
-        for k in coords:
-            self.mbs.AddObject(CoordinateConstraint(markerNumbers=[self.coordinate(node0, k),
-                                                                   self.coordinate(node1, k)]))
-
-    def ground_spring(self, name: str, node: int, k: int, stiffness: float) -> None:
-        """Spring [N m/rad] from coordinate ``k`` of ``node`` to ground."""
-        o = self.mbs.AddObject(CoordinateSpringDamper(markerNumbers=[self.ground_coord, self.coordinate(node, k)],
-                                                      stiffness=float(stiffness)))
-        self.coordinate_springs[name] = (o, node, k, float(stiffness))
 
 
 def _section(crane: CraneVariant, f: Fidelity, name: str, beam: Beam, lump_list: list) -> tuple[tuple, tuple]:
@@ -321,6 +136,15 @@ def _section(crane: CraneVariant, f: Fidelity, name: str, beam: Beam, lump_list:
     rho_y = max((i_lat - lat_pts) / length, mu * ei_lat / ea)
     rho_z = mu * ei / ea
     return stiff, (rho_j, rho_y, rho_z)
+
+
+def _pin_indices(beams: dict[str, Beam], st: dict) -> tuple:
+    """The pins J1, J2, J4 as ((beam, node index), (beam, node index))."""
+    def at(b: str, s: float) -> tuple[str, int]:
+        return b, beams[b].node_at(s)
+    return ((at("pillar", st["pillar"]["J1"][0]), at("lift_boom", 0.0)),
+            (at("lift_boom", st["lift_boom"]["J2"][0]), at("jib_boom", st["jib_boom"]["J2"][0])),
+            (at("jib_boom", st["jib_boom"]["J4"][0]), at("extension", st["extension"]["J4"][0])))
 
 
 class SpatialCraneModel:
@@ -379,11 +203,20 @@ class SpatialCraneModel:
         #: (the loads are in the luffing plane, so they are the 3D model's too); re-posed, cheap
         self.planar_twin: CraneModel | None = None
         self._tension_estimate: dict[str, float] = {}
+        #: re-pose a point of the same extension (and mesh) instead of rebuilding; False: always rebuild
+        self.repose = True
+        #: the built systems kept for re-posing (most recently used first, at most MAX_SYSTEMS)
+        self._systems: list[dict] = []
         self.set_point(point, slew_angle_deg)
 
     # ------------------------------------------------------------------ build
     def set_point(self, point: OperatingPoint, slew_angle_deg: float | None = None) -> None:
-        """Build the system for ``point`` [m, kg] and ``slew_angle_deg`` [deg] (None: keep the angle)."""
+        """Move the model to ``point`` [m, kg] and ``slew_angle_deg`` [deg] (None: keep the angle).
+
+        Re-poses the built system (``self.repose``) when the extension, the mesh and every marker's place in it
+        are unchanged (the lift boom's J10 lug station moves with the jib stroke), else rebuilds; either
+        way the result does not depend on the previous point.
+        """
         psi = self.slew_angle_deg if slew_angle_deg is None else float(slew_angle_deg)
         k_slew = slew_stiffness_n_m_rad(self.crane.slew, self.crane.hydraulics, math.radians(psi))
         if self.planar_twin is None:
@@ -393,16 +226,18 @@ class SpatialCraneModel:
             self.planar_twin.set_point(point)
         self._tension_estimate = self.planar_twin.static_tension_estimate_n()
         with quiet_exudyn():
-            self._build(point, k_slew)
+            j10, frames = pose_frames(self.geometry, point, self.crane.name)
+            lay = crane_layout(self.crane, self.fidelity, point.extension_m)
+            self.beams_tmp, self.layout_tmp = lay.beams, lay
+            self._lug_stations(lay.beams, lay.axis_points, j10, frames)
+            if not (self.repose and self._repose_any(point, k_slew, j10, frames, lay)):
+                self._build(point, k_slew, j10, frames, lay)
+                self._systems = [self._system_state()] + self._systems[:MAX_SYSTEMS - 1]
         self.slew_angle_deg, self.k_slew_n_m_rad = psi, k_slew
 
-    def _build(self, p: OperatingPoint, k_slew: float) -> None:
+    def _build(self, p: OperatingPoint, k_slew: float, j10, frames: dict, lay) -> None:
         c, f = self.crane, self.fidelity
-        j10, frames = pose_frames(self.geometry, p, c.name)
-        lay = crane_layout(c, f, p.extension_m)
         beams, st = lay.beams, lay.axis_points
-        self.beams_tmp, self.layout_tmp = beams, lay
-        self._lug_stations(beams, st, j10, frames)
         B = SpatialBuilder(f.gravity_m_s2, c.damping.stiffness_proportional_s)
         for b, beam in beams.items():
             stiff, inertia = _section(c, f, b, beam, lay.lumps.get(b, []))
@@ -429,22 +264,108 @@ class SpatialCraneModel:
         self._masks()
         self.check_reference_pose()
 
+    def _system_state(self) -> dict:
+        return {a: getattr(self, a) for a in _SYSTEM_ATTRS}
+
+    def _repose_any(self, p: OperatingPoint, k_slew: float, j10, frames: dict, lay) -> bool:
+        """Re-pose the current system, else another kept one of the same extension whose mesh fits (made the
+        current one); False if none fits."""
+        if self.builder is None:
+            return False
+        current = self._system_state()
+        others = [d for d in self._systems if d["builder"] is not self.builder]
+        for d in [current] + others:
+            if d["point"].extension_m != p.extension_m:
+                continue
+            for a, v in d.items():
+                setattr(self, a, v)
+            if self._repose(p, k_slew, j10, frames, lay):
+                self._systems = [self._system_state()] + [o for o in self._systems if o["builder"] is not self.builder]
+                return True
+        for a, v in current.items():
+            setattr(self, a, v)
+        return False
+
+    def _repose(self, p: OperatingPoint, k_slew: float, j10, frames: dict, lay) -> bool:
+        """Write the pose ``p`` into the built system if its mesh and every marker's and mass's place in it are
+        unchanged (else False: rebuild). Values are computed by the build's own functions, so the result
+        equals a fresh build's (``tests/model/test_spatial_repose.py``); the state is reset as a build's."""
+        B, beams, st = self.builder, lay.beams, lay.axis_points
+        if (B is None or self.point is None or p.extension_m != self.point.extension_m
+                or any(len(beams[b].s_nodes) != len(self.beams[b].s_nodes) for b in beams)
+                or _pin_indices(beams, st) != B.pin_indices):
+            return False
+        places = {m: (b, *self._lateral_lug_st(beams, frames, B.lateral_lugs[m], j10), pl)
+                  if m in B.lateral_lugs else (b, s, t, pl) for m, (b, s, t, pl) in B.placements.items()}
+        new_places = {m: marker_placement(beams[b], s, t) for m, (b, s, t, _pl) in places.items()}
+        if any(new_places[m][0] != places[m][3] for m in places) or \
+                any(mass_node_index(beams[b], s, t) != j for b, s, t, j in B.mass_places):
+            return False
+        mbs = self.mbs
+        for b, beam in beams.items():
+            old = self.beams[b]
+            beam.nodes, beam.elements = old.nodes, old.elements
+            pts, th, rot = beam_reference(beam, *frames[b])
+            for n, (x, y) in zip(beam.nodes, pts, strict=True):
+                mbs.SetNodeParameter(n, "referenceCoordinates", [x, y, 0.0, 0.0, 0.0, th])
+            stiff, inertia = B.sections[b]
+            for i, (e, le_old, k_old, _rot, nds) in enumerate(B.elements[b]):
+                le, k_el, sec = B.section(beam, i, stiff, inertia)
+                if le != le_old:
+                    mbs.SetObjectParameter(e, "length", le)
+                    mbs.SetObjectParameter(e, "sectionData", sec)
+                    k_old = np.array(k_el, float)
+                B.elements[b][i] = (e, le, k_old, rot, nds)
+        for m, (b, s, t, _pl) in places.items():
+            B.placements[m] = [b, s, t, new_places[m][0]]
+            if new_places[m][1] is not None:
+                mbs.SetMarkerParameter(m, "localPosition", new_places[m][1])
+        for n, b, s, t in B.free_nodes:
+            q = frame_point_xy(beams[b].local_point(s, t), frames[b])
+            mbs.SetNodeParameter(n, "referenceCoordinates", [float(q[0]), float(q[1]), 0.0])
+        mbs.SetNodeParameter(B.j10_node, "referenceCoordinates", [float(j10[0]), float(j10[1]), 0.0])
+        s5, t5 = st["extension"]["J5"]
+        m_tip = p.tip_mass_kg if abs(t5) < ON_AXIS_TOL_M else max(p.tip_mass_kg, MIN_OFFSET_TIP_MASS_KG)
+        mbs.SetObjectParameter(B.mass_points["tip"], "mass", m_tip)
+        o, node, k, _k = B.coordinate_springs["slew_drive"]
+        mbs.SetObjectParameter(o, "stiffness", float(k_slew))
+        B.coordinate_springs["slew_drive"] = (o, node, k, float(k_slew))
+        write_cylinders(mbs, self.crane, B.springs, p)
+        self._reset_state()
+        self.beams, self.layout, self.point = beams, lay, p
+        self.cache.beam_operators = self.cache.absolute_tolerance_n = None  # element lengths may change
+        self.check_reference_pose()
+        return True
+
+    def _reset_state(self) -> None:
+        """Zero coordinates and velocities (initial and current) and full gravity, as at a build (the cylinders'
+        preloads and stiffnesses: :func:`freqmap.model.repose.write_cylinders`)."""
+        mbs, B = self.mbs, self.builder
+        for ld in B.gravity_loads:
+            mbs.SetLoadParameter(ld, "loadVector", [0.0, -B.gravity_m_s2, 0.0])
+        z = np.zeros(mbs.systemData.ODE2Size())
+        for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+            mbs.systemData.SetODE2Coordinates(z, configuration=cfg)
+            mbs.systemData.SetODE2Coordinates_t(z, configuration=cfg)
+
+    def _lateral_lug_st(self, beams: dict, frames: dict, body: str, j10) -> tuple[float, float]:
+        """(s, t) [m] of a lateral hold's lug point at this pose: J10 on 'lift_boom', the pad on 'jib_boom'."""
+        p_global = j10 if body == "lift_boom" else self._pad_point(beams, self.layout_tmp.axis_points, frames)
+        return self._axis_coordinates_of(beams[body], frames[body], p_global)
+
     def _joints(self, B: SpatialBuilder, beams: dict[str, Beam], st: dict, k_slew: float) -> None:
         """Base (fixed displacements, three angle springs) and the pins J1, J2, J4 (exact revolutes about z)."""
         c = self.crane
-        pil, lift, jib, ext = beams["pillar"], beams["lift_boom"], beams["jib_boom"], beams["extension"]
-        n0 = pil.nodes[0]
+        n0 = beams["pillar"].nodes[0]
         for k in (0, 1, 2):
             B.fix(n0, k)
         B.ground_spring("base_roll", n0, 3, c.lateral.base_roll_stiffness_n_m_rad)
         B.ground_spring("slew_drive", n0, 4, k_slew)
         B.ground_spring("base_pitch", n0, 5, c.pillar.base_rotational_stiffness_n_m_rad)
         self.base_spring = (n0, 5, c.pillar.base_rotational_stiffness_n_m_rad)
-        pins = ((pil.nodes[pil.node_at(st["pillar"]["J1"][0])], lift.nodes[lift.node_at(0.0)]),
-                (lift.nodes[lift.node_at(st["lift_boom"]["J2"][0])], jib.nodes[jib.node_at(st["jib_boom"]["J2"][0])]),
-                (jib.nodes[jib.node_at(st["jib_boom"]["J4"][0])], ext.nodes[ext.node_at(st["extension"]["J4"][0])]))
-        for a, b in pins:
-            B.tie(a, b, (0, 1, 2, 3, 4))
+        B.pin_indices = _pin_indices(beams, st)
+        for (ba, ia), (bb, ib) in B.pin_indices:
+            B.tie(beams[ba].nodes[ia], beams[bb].nodes[ib], (0, 1, 2, 3, 4))
 
     def _four_bar_and_springs(self, B: SpatialBuilder, mk: dict, j10, m10: float, frames: dict) -> None:
         """J10 (point mass, held laterally by the lift boom), cylinders, link, coupler, rear pad (contact and
@@ -455,7 +376,7 @@ class SpatialCraneModel:
         with the lift boom; the extension's pad point moves with the jib's point there.
         """
         f, fb, mbs = self.fidelity, self.crane.four_bar, B.mbs
-        n10 = mbs.AddNode(NodePoint(referenceCoordinates=[float(j10[0]), float(j10[1]), 0.0]))
+        n10 = B.j10_node = mbs.AddNode(NodePoint(referenceCoordinates=[float(j10[0]), float(j10[1]), 0.0]))
         B.mass_points["J10"] = mbs.AddObject(ObjectMassPoint(nodeNumber=n10, mass=m10))
         B.add_gravity(B.mass_points["J10"])
         B.groups.setdefault("four_bar", []).append(n10)
@@ -469,10 +390,13 @@ class SpatialCraneModel:
         B.add_spring("rear_pad", "contact", mk["jib_boom", "RB"], mk["extension", "RB"], CONTACT_ARM_M,
                      f.contact_stiffness_n_m)
         # out-of-plane holds the planar model never needed (the link and the pad are pinned/guided about z)
-        B.cartesian("four_bar_lateral", self._lug_at(B, "lift_boom", j10, frames), m10k, (0.0, 0.0, k_r))
+        lug = self._lug_at(B, "lift_boom", j10, frames)
+        B.lateral_lugs[lug] = "lift_boom"
+        B.cartesian("four_bar_lateral", lug, m10k, (0.0, 0.0, k_r))
         pad = self._pad_point(self.beams_tmp, self.layout_tmp.axis_points, frames)
-        B.cartesian("rear_pad_lateral", self._lug_at(B, "jib_boom", pad, frames), mk["extension", "RB"],
-                    (0.0, 0.0, f.contact_stiffness_n_m))
+        lug = self._lug_at(B, "jib_boom", pad, frames)
+        B.lateral_lugs[lug] = "jib_boom"
+        B.cartesian("rear_pad_lateral", lug, mk["extension", "RB"], (0.0, 0.0, f.contact_stiffness_n_m))
 
     @staticmethod
     def _axis_coordinates_of(beam: Beam, frame: tuple, p_global) -> tuple[float, float]:
