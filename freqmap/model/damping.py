@@ -1,18 +1,36 @@
 """Damping ratios of the undamped modes: complex eigenvalues of M s^2 + D s + K (eq. 3.10), paired by assignment.
 
-Two solvers of the damped problem, one pairing:
+Three solvers of the damped problem:
 
-* ``method="ritz"`` (default): Rayleigh-Ritz of the quadratic problem on the basis [V, K^-1 D V] (V the
-  returned undamped modes). The exact damped mode x satisfies K x = -(s^2 M + s D) x; with V spanning the
-  K^-1 M x part, K^-1 D V is the quasi-static response of every other mode to the damping forces of the
-  returned ones (the first correction of a projection onto V alone). The projected first-order matrix is
-  4n x 4n instead of 2N x 2N (N ~ 93 DOF). Its error is second order in the damping coupling to the
-  modes outside the basis: against the full solve |delta zeta| < 1e-6 on the shipped variants
-  (``freqmap/bench/damping.py``, ``tests/model/test_damping.py``).
+* ``method="ritz"`` (default): the lightly damped modes by Rayleigh quotient iteration on a small Ritz
+  basis, the heavily damped ones by their modal (first-order perturbation) estimate. A mode is *light* when
+  its modal estimate zeta_i = v_i^T D v_i / (2 omega_i) is below ``LIGHT_MODAL_ZETA`` (1.0; on the shipped
+  variants every well-paired mode whose exact zeta is below 0.3 has a modal estimate below 0.43). The basis is
+  [V, K^-1 D V_L, (K^-1 D)^2 V_L] (V all undamped modes, V_L the light ones): the exact damped mode x of a
+  light mode satisfies K x = -(s^2 M + s D) x, so V spans its K^-1 M x part and the two Krylov blocks of
+  K^-1 D its damping correction to second order. On that basis (M-orthonormal, about 16 + 2 x 5 columns)
+  each light root is found by the two-sided (complex-symmetric) nonlinear Rayleigh quotient iteration:
+  y = Q(s)^-1 Q'(s) x, then s solves x^T Q(s) x = 0 (cubic convergence: 3-4 iterations from the modal
+  estimate), all light modes at once in one batched solve. A root belongs to its mode when the iteration
+  converged, the root is underdamped, and its MAC with that mode is at least ``MAC_MIN`` and the largest
+  over all modes. A light mode whose iteration ended on another mode's root keeps its modal estimate if
+  that is at least ``STRICT_MODAL_ZETA``; below it, or when the iteration did not converge or two modes
+  found the same root, the whole point falls back to ``"projected"`` (over 200 random points: 23-31 % of
+  the PATU 655 points, whose modes 3-5 couple strongly through the cylinder dampers, and 0-0.5 % of the
+  TJ points). Heavily damped modes (modal estimate >= 1) keep the modal estimate (``mac`` NaN): their
+  exact ratios differ from it by a median 4-7 % (90th percentile ~20 %); no accuracy is claimed for them.
+  Against the full solve over 200 random points per variant |delta zeta| <= 2.6e-5 for the modes with
+  zeta < 0.3 and MAC >= 0.9 (1.03e-4 on TJ71F72 (calibrated): the full solve's error, below), equal to
+  ``"projected"`` (``tests/model/test_damping_ratios.py``; docs/exudyn-notes.md, "Damping ratios").
+* ``method="projected"``: Rayleigh-Ritz of the quadratic problem on the basis [V, K^-1 D V] (V the
+  returned undamped modes): every root of the projected first-order matrix (4n x 4n instead of 2N x 2N,
+  N ~ 93 DOF), paired by the assignment below. The ``"ritz"`` method before issue 15's second round.
 * ``method="full"``: the reference, the complex eigenvectors of the whole 2N x 2N first-order matrix
-  [[0, I], [-M^-1 K, -M^-1 D]] (M by Cholesky).
+  [[0, I], [-M^-1 K, -M^-1 D]] (M by Cholesky). Its roots carry the stiff springs' round-off: at ~4 % of
+  the TJ71F72 (calibrated) points its mode-1 root lies 0.1-0.3 % off the accurate undamped omega_1 (zeta
+  off by up to 1e-4), where the projected solves agree with omega_1.
 
-Pairing: damped roots s (Im s >= 0; a complex pair counts once, real roots one by one) are assigned to the
+Pairing (``"projected"``, ``"full"``): damped roots s (Im s >= 0; a complex pair counts once, real roots one by one) are assigned to the
 undamped modes by :func:`scipy.optimize.linear_sum_assignment` on the cost 1 - MAC between the damped mode
 shape and the undamped one (MAC = |v_i^T M x|^2 / (x^H M x), v_i M-normalised), not by the nearest |s|
 (which gave two modes the same root). zeta = -Re(s)/|s| for a complex root. An overdamped mode has two real
@@ -30,10 +48,21 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import linear_sum_assignment
 
-__all__ = ["DAMPING_METHODS", "MAC_MIN", "DampedModes", "damped_modes"]
+__all__ = ["DAMPING_METHODS", "LIGHT_MODAL_ZETA", "MAC_MIN", "RQI_MAX_ITERATIONS", "RQI_TOL", "STRICT_MODAL_ZETA",
+           "DampedModes",
+           "damped_modes"]
 
 #: Solvers of the damped problem (see the module docstring).
-DAMPING_METHODS = ("ritz", "full")
+DAMPING_METHODS = ("ritz", "projected", "full")
+#: Modes with a modal estimate v^T D v / (2 omega) [-] below this are solved by the iteration (``"ritz"``).
+LIGHT_MODAL_ZETA = 1.0
+#: A light mode below this modal estimate [-] whose iteration ends on another mode's root sends the point to
+#: ``"projected"`` (above it, the mode keeps its modal estimate).
+STRICT_MODAL_ZETA = 0.6
+#: Iterations of the Rayleigh quotient iteration before the point falls back to ``"projected"``.
+RQI_MAX_ITERATIONS = 8
+#: Converged when every light root moved by less than this share of |s| [-] in the last iteration.
+RQI_TOL = 1e-11
 #: A pairing with a lower MAC [-] is not trusted: the mode gets the modal estimate (:func:`_pair`).
 MAC_MIN = 0.5
 #: Roots with |Im s| below this share of |s| count as real (overdamped).
@@ -122,42 +151,114 @@ def _mac(Xr: np.ndarray, MV: np.ndarray, Mx_diag: np.ndarray) -> np.ndarray:
     return np.abs(MV.T @ Xr) ** 2 / np.maximum(Mx_diag, 1e-300)
 
 
-def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
-                 method: str = "ritz", K_factor: tuple | None = None) -> DampedModes:
-    """Damping ratios of the undamped modes ``V`` (M-normalised columns, angular frequencies ``omega``).
+def _light_basis(M: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray, MV: np.ndarray,
+                 DV: np.ndarray, Dv: np.ndarray, light: np.ndarray, c: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """Projected stiffness Kb and damping Db on the M-orthonormal basis [V, W], W spanning K^-1 D V_L and
+    (K^-1 D)^2 V_L (M-orthogonal to V; the projected mass is the identity).
 
-    Parameters
-    ----------
-    M, K, D : ndarray
-        Reduced mass [kg, ...], stiffness [N/m, ...] and damping [N s/m, ...] matrices (symmetric).
-    V : ndarray
-        (N, n) M-normalised undamped mode shapes.
-    omega : ndarray
-        Their angular frequencies [rad/s] (<= 0 for rigid/zero modes: not paired, zeta 0).
-    method : {"ritz", "full"}
-        Projected solve (default) or the full 2N x 2N reference (module docstring).
-    K_factor : tuple, optional
-        ``scipy.linalg.cho_factor(K)`` if already computed (``method="ritz"``).
-
-    Returns
-    -------
-    DampedModes
-
-    Raises
-    ------
-    ValueError
-        For an unknown ``method``.
-    numpy.linalg.LinAlgError
-        If K (ritz) or M (full) is not positive definite.
+    The K-products follow from K Z1 = D V_L, K Z2 = D Z1 and K V = M V diag(omega^2), so the stiff K
+    (1e9-1e10 N/m springs) is never multiplied out.
     """
+    Z1 = sla.cho_solve(c, DV[:, light], check_finite=False)
+    DZ1 = D @ Z1
+    Z = np.hstack([Z1, sla.cho_solve(c, DZ1, check_finite=False)])
+    KZ = np.hstack([DV[:, light], DZ1])
+    for _ in range(2):  # M-orthogonal to V (twice: Z1 is mostly beta v_L, the stiffness-proportional part)
+        C = MV.T @ Z
+        Z -= V @ C
+        KZ -= MV @ (omega[:, None] ** 2 * C)
+    e, U = np.linalg.eigh(Z.T @ (M @ Z))
+    ok = e > 1e-12 * max(float(e[-1]), 1e-300)
+    T = U[:, ok] / np.sqrt(e[ok])
+    W, KW = Z @ T, KZ @ T
+    nv, k = V.shape[1], W.shape[1]
+    Kb = np.zeros((nv + k, nv + k))
+    Kb[np.arange(nv), np.arange(nv)] = omega ** 2
+    Kb[nv:, nv:] = W.T @ KW
+    Db = np.empty((nv + k, nv + k))
+    Db[:nv, :nv] = Dv
+    Db[nv:, :nv] = W.T @ DV
+    Db[:nv, nv:] = Db[nv:, :nv].T
+    Db[nv:, nv:] = W.T @ (D @ W)
+    return 0.5 * (Kb + Kb.T), 0.5 * (Db + Db.T)
+
+
+def _rqi(Kb: np.ndarray, Db: np.ndarray, light: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                                      bool]:
+    """Two-sided nonlinear Rayleigh quotient iteration for the roots of (s^2 I + s Db + Kb) x = 0 (all light
+    modes at once), started from the unit vectors of the ``light`` modes and the roots ``s``.
+
+    Returns the roots, the vectors (rows, normalised) and whether every root converged (``RQI_TOL``; False
+    also when Q(s) came out exactly singular).
+    """
+    m, r = len(light), Kb.shape[0]
+    X = np.zeros((m, r), complex)
+    X[np.arange(m), light] = 1.0
+    XD = Db[light].astype(complex)
+    diag = np.arange(r) * (r + 1)
+    done = False
+    for _ in range(RQI_MAX_ITERATIONS):
+        Q = Kb + s[:, None, None] * Db
+        Q.reshape(m, r * r)[:, diag] += (s * s)[:, None]
+        try:
+            Y = np.linalg.solve(Q, (2.0 * s[:, None] * X + XD)[:, :, None])[:, :, 0]  # y = Q(s)^-1 Q'(s) x
+        except np.linalg.LinAlgError:  # Q(s) exactly singular: s is a root, but x is unknown (fall back)
+            break
+        X = Y / np.linalg.norm(Y, axis=1)[:, None]
+        XD = X @ Db
+        a, b, cc = (X * X).sum(axis=1), (XD * X).sum(axis=1), ((X @ Kb) * X).sum(axis=1)
+        disc = np.sqrt(b * b - 4.0 * a * cc)
+        r1, r2 = (-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)
+        sn = np.where(np.abs(r1 - s) <= np.abs(r2 - s), r1, r2)  # x^T Q(s) x = 0, the root nearest s
+        step = np.abs(sn - s)
+        s = sn
+        if bool(np.all(step <= RQI_TOL * np.abs(s))):
+            done = True
+            break
+    return s, X, done
+
+
+def _ritz(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
+          K_factor: tuple | None) -> DampedModes | None:
+    """The ``"ritz"`` method (module docstring); None where a light root is not accepted (fall back)."""
+    MV, DV = M @ V, D @ V
+    Dv = V.T @ DV
+    Dv = 0.5 * (Dv + Dv.T)
+    d = Dv.diagonal().copy()
+    live = omega > 0
+    w = np.where(live, omega, 1.0)
+    zeta = np.where(live, d / (2.0 * w), 0.0)  # modal (first-order) estimate
+    root = np.where(zeta < 1.0, w * (-zeta + 1j * np.sqrt(np.abs(1.0 - zeta * zeta))),
+                    w * (-zeta + np.sqrt(np.abs(zeta * zeta - 1.0))) + 0j)
+    roots = np.where(live, root, np.nan + 0j)
+    mac = np.where(live, np.nan, 0.0)
+    light = np.flatnonzero(live & (zeta < LIGHT_MODAL_ZETA))
+    if light.size:
+        c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
+        Kb, Db = _light_basis(M, D, V, omega, MV, DV, Dv, light, c)
+        s, X, done = _rqi(Kb, Db, light, roots[light])
+        nv = V.shape[1]
+        mx = np.abs(X[:, :nv]) ** 2  # MAC with the undamped modes (rows of X have unit norm, Mb = I)
+        own = mx[np.arange(light.size), light]
+        s = np.where(s.imag < 0, s.conj(), s)
+        # a root is this mode's when its largest MAC is with this mode and at least MAC_MIN; a mode whose
+        # iteration ended on another mode's root keeps its modal estimate (as the assignment does below MAC_MIN)
+        mine = (np.argmax(mx, axis=1) == light) & (own >= MAC_MIN) & (s.imag > _REAL_TOL * np.abs(s))
+        sm = s[mine]
+        if (not done or len(set(np.round(sm / np.max(np.abs(s)), 9).tolist())) < sm.size
+                or bool(np.any(~mine & (zeta[light] < STRICT_MODAL_ZETA)))):
+            return None
+        li = light[mine]
+        zeta[li], roots[li], mac[li] = -sm.real / np.abs(sm), sm, own[mine]
+    return DampedModes(zeta, roots, mac, zeta >= 1.0)
+
+
+def _projected(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
+               K_factor: tuple | None) -> DampedModes:
+    """The ``"projected"`` method: every root of the projection onto [V, K^-1 D V], paired (module docstring)."""
     MV = M @ V
     DV = D @ V
     modal_d = np.einsum("ij,ij->j", V, DV)
-    if method == "full":
-        s, X = _first_order_modes(M, K, D)
-        return _pair(s, _mac(X, MV, np.einsum("ij,ij->j", X.conj(), M @ X).real), omega, modal_d)
-    if method != "ritz":
-        raise ValueError(f"damping method {method!r}: allowed {DAMPING_METHODS}")
     c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
     # the correction directions K^-1 D V, M-orthogonal to V; their K-products follow from K Z = D V and
     # K V = M V diag(omega^2), so the stiff K (1e9-1e10 N/m springs) is never multiplied out
@@ -174,5 +275,50 @@ def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, ome
     Mb, Kb, Db = 0.5 * (Mb + Mb.T), 0.5 * (Kb + Kb.T), 0.5 * (Db + Db.T)
     s, Q = _first_order_modes(Mb, Kb, Db)
     MbQ = Mb @ Q
-    return _pair(s, _mac(Q, B.T @ MV, np.einsum("ij,ij->j", Q.conj(), MbQ).real), omega,
-                 modal_d)
+    return _pair(s, _mac(Q, B.T @ MV, np.einsum("ij,ij->j", Q.conj(), MbQ).real), omega, modal_d)
+
+
+def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
+                 method: str = "ritz", K_factor: tuple | None = None) -> DampedModes:
+    """Damping ratios of the undamped modes ``V`` (M-normalised columns, angular frequencies ``omega``).
+
+    Parameters
+    ----------
+    M, K, D : ndarray
+        Reduced mass [kg, ...], stiffness [N/m, ...] and damping [N s/m, ...] matrices (symmetric).
+    V : ndarray
+        (N, n) M-normalised undamped mode shapes.
+    omega : ndarray
+        Their angular frequencies [rad/s] (<= 0 for rigid/zero modes: not paired, zeta 0).
+    method : {"ritz", "projected", "full"}
+        Iterative solve of the light modes (default), projected solve, or the full 2N x 2N reference
+        (module docstring).
+    K_factor : tuple, optional
+        ``scipy.linalg.cho_factor(K)`` if already computed (``"ritz"``, ``"projected"``).
+
+    Returns
+    -------
+    DampedModes
+        For ``"ritz"``, ``mac`` is NaN for the heavily damped modes (modal estimate, not paired).
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``method``.
+    numpy.linalg.LinAlgError
+        If K (ritz, projected) or M (full) is not positive definite.
+    """
+    if method == "full":
+        MV = M @ V
+        s, X = _first_order_modes(M, K, D)
+        return _pair(s, _mac(X, MV, np.einsum("ij,ij->j", X.conj(), M @ X).real), omega,
+                     np.einsum("ij,ij->j", V, D @ V))
+    if method not in DAMPING_METHODS:
+        raise ValueError(f"damping method {method!r}: allowed {DAMPING_METHODS}")
+    if method == "ritz":
+        c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
+        out = _ritz(M, K, D, V, omega, c)
+        if out is not None:
+            return out
+        K_factor = c
+    return _projected(M, K, D, V, omega, K_factor)

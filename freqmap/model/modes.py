@@ -118,7 +118,7 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
         Also compute damping ratios (zeros otherwise).
     all_shares : bool
         False: modes after f1 are left 'unclassified' (no energy shares; the fast path of the sweeps).
-    damping_method : {"ritz", "full"}
+    damping_method : {"ritz", "projected", "full"}
         Solver of the damped problem (:func:`freqmap.model.damping.damped_modes`).
 
     Returns

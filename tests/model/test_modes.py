@@ -64,7 +64,8 @@ def test_dense_method_is_todays_solve(tj71f72):
     M, K, _, N = linear_system(model, damped=False)
     Mr, Kr = project(model, N, M), project(model, N, K)
     lam, V = lowest_eigenpairs(Kr, Mr, 6, method="dense")
-    w, v = sla.eigh(Kr, Mr, driver="gvd", check_finite=False)
+    with single_thread_blas():  # as lowest_eigenpairs: multi-threaded OpenBLAS rounds differently
+        w, v = sla.eigh(Kr, Mr, driver="gvd", check_finite=False)
     assert np.array_equal(lam, w[:6]) and np.array_equal(V, v[:, :6])
     with pytest.raises(ValueError, match="eigen method"):
         lowest_eigenpairs(Kr, Mr, 6, method="lanczos")
