@@ -207,6 +207,7 @@ class SpatialCraneModel:
         self.repose = True
         #: the built systems kept for re-posing (most recently used first, at most MAX_SYSTEMS)
         self._systems: list[dict] = []
+        self._layouts: dict[float, object] = {}
         self.set_point(point, slew_angle_deg)
 
     # ------------------------------------------------------------------ build
@@ -227,7 +228,7 @@ class SpatialCraneModel:
         self._tension_estimate = self.planar_twin.static_tension_estimate_n()
         with quiet_exudyn():
             j10, frames = pose_frames(self.geometry, point, self.crane.name)
-            lay = crane_layout(self.crane, self.fidelity, point.extension_m)
+            lay = self._layout(point.extension_m)
             self.beams_tmp, self.layout_tmp = lay.beams, lay
             self._lug_stations(lay.beams, lay.axis_points, j10, frames)
             if not (self.repose and self._repose_any(point, k_slew, j10, frames, lay)):
@@ -263,6 +264,18 @@ class SpatialCraneModel:
         self.n_builds += 1
         self._masks()
         self.check_reference_pose()
+
+    def _layout(self, extension_m: float):
+        """:func:`freqmap.model.beams.crane_layout` at ``extension_m`` [m], computed once per extension: a copy
+        whose beams take new stations and meshes (the lug stations) without touching the kept one."""
+        lay = self._layouts.get(extension_m)
+        if lay is None:
+            lay = self._layouts[extension_m] = crane_layout(self.crane, self.fidelity, extension_m)
+            if len(self._layouts) > 4 * MAX_SYSTEMS:
+                self._layouts.pop(next(iter(self._layouts)))
+        beams = {b: dataclasses.replace(bm, stations=list(bm.stations), optional_stations=list(bm.optional_stations),
+                                        nodes=[], elements=[]) for b, bm in lay.beams.items()}
+        return dataclasses.replace(lay, beams=beams)
 
     def _system_state(self) -> dict:
         return {a: getattr(self, a) for a in _SYSTEM_ATTRS}
@@ -309,13 +322,13 @@ class SpatialCraneModel:
             for n, (x, y) in zip(beam.nodes, pts, strict=True):
                 mbs.SetNodeParameter(n, "referenceCoordinates", [x, y, 0.0, 0.0, 0.0, th])
             stiff, inertia = B.sections[b]
-            for i, (e, le_old, k_old, _rot, nds) in enumerate(B.elements[b]):
-                le, k_el, sec = B.section(beam, i, stiff, inertia)
-                if le != le_old:
-                    mbs.SetObjectParameter(e, "length", le)
+            for i, (e, le_old, k_el, _rot, nds) in enumerate(B.elements[b]):
+                if float(beam.s_nodes[i + 1] - beam.s_nodes[i]) != le_old:  # the element length as the build's
+                    le_old, k_new, sec = B.section(beam, i, stiff, inertia)
+                    mbs.SetObjectParameter(e, "length", le_old)
                     mbs.SetObjectParameter(e, "sectionData", sec)
-                    k_old = np.array(k_el, float)
-                B.elements[b][i] = (e, le, k_old, rot, nds)
+                    k_el = np.array(k_new, float)
+                B.elements[b][i] = (e, le_old, k_el, rot, nds)
         for m, (b, s, t, _pl) in places.items():
             B.placements[m] = [b, s, t, new_places[m][0]]
             if new_places[m][1] is not None:

@@ -217,7 +217,7 @@ def _hybrid_groups(model: SpatialCraneModel) -> list[list[tuple[int, list[int]]]
             for nd in members:
                 c = info[nd][0] + k
                 rows = [info[o][0] + j for o in sorted(links[nd]) for j in range(info[o][1])]
-                g.append((c, [r for r in rows if mask[r] == mask[c]]))
+                g.append((c, np.array([r for r in rows if mask[r] == mask[c]], dtype=np.intp)))
             planes[bool(mask[g[0][0]])].append(g)
     ins, outs = planes[True], planes[False]
     return [(ins[i] if i < len(ins) else []) + (outs[i] if i < len(outs) else [])
@@ -266,10 +266,12 @@ def hybrid_tangent(model: SpatialCraneModel, K_fd: np.ndarray, K_analytic: np.nd
     cols = model.hybrid_columns
     K = np.array(K_analytic, dtype=float)
     K[:, cols] = K_fd[:, cols]  # the rows of these angles are right in the analytic Jacobian, the columns not
-    mask = model.inplane_mask
-    K[np.ix_(mask, ~mask)] = 0.0
-    K[np.ix_(~mask, mask)] = 0.0
-    return 0.5 * (K + K.T)
+    K += K.T
+    K *= 0.5
+    i_in, i_out = np.flatnonzero(model.inplane_mask), np.flatnonzero(~model.inplane_mask)
+    K[np.ix_(i_in, i_out)] = 0.0
+    K[np.ix_(i_out, i_in)] = 0.0
+    return K
 
 
 def spatial_matrices(model: SpatialCraneModel, tangent: str = "hybrid"
@@ -301,11 +303,13 @@ def spatial_matrices(model: SpatialCraneModel, tangent: str = "hybrid"
         # the ODE2 Jacobian call (re)initialises the whole system Jacobian; without it the constraint block
         # read below held stale memory (docs/exudyn-notes.md, "Tangent of the 3D model")
         solver.ComputeJacobianODE2RHS(mbs, scalarFactor_ODE2=-1, scalarFactor_ODE2_t=0, scalarFactor_ODE1=0)
-        if tangent == "hybrid":
-            K = hybrid_tangent(model, K_fd, np.asarray(solver.GetSystemJacobian())[:n, :n])
         solver.ComputeJacobianAE(mbs, scalarFactor_ODE2=1., scalarFactor_ODE2_t=0., scalarFactor_ODE1=0.,
                                  velocityLevel=False)
-        C = np.array(np.asarray(solver.GetSystemJacobian())[:n, n + solver.GetODE1size():])
+        # one read of the system Jacobian (0.35 ms each on TJ71F72): the AE call leaves the ODE2 block as it was
+        J = np.asarray(solver.GetSystemJacobian())
+        if tangent == "hybrid":
+            K = hybrid_tangent(model, K_fd, J[:n, :n])
+        C = np.array(J[:n, n + solver.GetODE1size():])
         solver.FinalizeSolver(mbs, sim)
     cache = model.cache.nullspace
     if cache is None or cache[0].shape != C.shape or not np.array_equal(cache[0], C):
