@@ -32,8 +32,8 @@ def bench_model_3d(crane_names: list[str], n_points: int = 10, fidelity: Fidelit
 
     Each pass runs ``n_points`` random points (zero extension, slew angle 0) through one model (built before
     the pass), as a sweep's evaluator does (:meth:`SpatialCraneModel.set_point`: a re-pose of a kept system
-    where the mesh fits, else a build; the random jib strokes make most points of a short pass builds, a
-    sweep's inner loop over the tip mass re-poses), then the statics, the hybrid tangent, the two block eigen solves
+    where the mesh fits, else a build: ``builds_per_pass``, 1-2 of 10 random points on the calibrated TJ71F72,
+    TJ71F100 and PATU 655; a sweep's inner loop over the tip mass re-poses), then the statics, the hybrid tangent, the two block eigen solves
     and the labels (:func:`freqmap.model.linearize_spatial`, two modes). Its reference, run right after the
     pass: the bare dense eigen solve of all eigenpairs of each point's full reduced K, M
     (:func:`bare_dense_eigh`, the planar benchmark's reference). ``ratio`` is the median over passes of pass
