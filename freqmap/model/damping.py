@@ -49,8 +49,7 @@ import scipy.linalg as sla
 from scipy.optimize import linear_sum_assignment
 
 __all__ = ["DAMPING_METHODS", "LIGHT_MODAL_ZETA", "MAC_MIN", "RQI_MAX_ITERATIONS", "RQI_TOL", "STRICT_MODAL_ZETA",
-           "DampedModes",
-           "damped_modes"]
+           "DampedModes", "damped_modes"]
 
 #: Solvers of the damped problem (see the module docstring).
 DAMPING_METHODS = ("ritz", "projected", "full")

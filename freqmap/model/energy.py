@@ -176,9 +176,10 @@ def _cylinder_length_rates(model: StructuralModel, phis: np.ndarray, q_static: n
     # absolute coordinates = reference (the node parameter: a re-pose rewrites it) + displacement
     ref = {nd: mbs.GetNodeParameter(nd, "referenceCoordinates") for nd in nodes}
     qa = [ref[nd][c] + d for (nd, c), d in zip(refs, q_static[idx].tolist(), strict=True)]
-    ph = phis[idx].T.tolist()                                # per mode
-    out = {}
-    for n, mks in cyl:
+    # dL/dq is linear in the mode shape: one gradient row per cylinder (over the coordinates idx), then one
+    # product for all modes
+    grad = np.zeros((len(cyl), len(idx)))
+    for row, (_n, mks) in enumerate(cyl):
         geo = []
         for terms, t, (cx, cy) in mks:  # position p; for an offset also the unit tangent and 1/|r'|
             px, py, rx, ry = _hermite_sums(terms, qa)
@@ -193,19 +194,15 @@ def _cylinder_length_rates(model: StructuralModel, phis: np.ndarray, q_static: n
         (p0x, p0y, *_), (p1x, p1y, *_) = geo
         d = math.hypot(p1x - p0x, p1y - p0y)
         ux, uy = (p1x - p0x) / d, (p1y - p0y) / d
-        vals = []
-        for v in ph:
-            dl = 0.0
-            for sign, (terms, t, _c), (_px, _py, tx, ty, inv) in zip((-1.0, 1.0), mks, geo, strict=True):
-                dx, dy, drx, dry = _hermite_sums(terms, v)
-                if t:  # d(t n) = t rot90((I - tau tau^T) dr' / |r'|)
-                    w = tx * drx + ty * dry
-                    dtx, dty = (drx - w * tx) * inv, (dry - w * ty) * inv
-                    dx, dy = dx - t * dty, dy + t * dtx
-                dl += sign * (ux * dx + uy * dy)
-            vals.append(dl)
-        out[n] = np.array(vals)
-    return out
+        g = grad[row]
+        for sign, (terms, t, _c), (_px, _py, tx, ty, inv) in zip((-1.0, 1.0), mks, geo, strict=True):
+            # dp = S dr + t rot90((I - tau tau^T) dr' / |r'|); dL = u . (dp1 - dp0)
+            ox, oy = t * inv * (ux * tx * ty + uy * (1.0 - tx * tx)), -t * inv * (ux * (1.0 - ty * ty) + uy * tx * ty)
+            for ix, iy, a, b in terms:
+                g[ix] += sign * (ux * a + ox * b)
+                g[iy] += sign * (uy * a + oy * b)
+    dl = grad @ phis[idx]
+    return {n: dl[row] for row, (n, _mks) in enumerate(cyl)}
 
 
 def _share_layout(model: StructuralModel) -> tuple:

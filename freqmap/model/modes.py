@@ -18,6 +18,7 @@ import time
 import exudyn as exu
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import blas, lapack
 
 from freqmap.errors import SolverError
 from freqmap.model.blas import single_thread_blas
@@ -26,12 +27,19 @@ from freqmap.model.energy import energy_shares
 from freqmap.model.interface import StructuralModel
 from freqmap.model.linear_system import linear_system, project
 
-__all__ = ["F_MIN_HZ", "SPURIOUS_SHARE", "lowest_eigenpairs", "modal_analysis"]
+__all__ = ["EIGEN_BISECTION_TOL", "F_MIN_HZ", "SPURIOUS_SHARE", "lowest_eigenpairs", "modal_analysis"]
 
 #: Modes below this frequency [Hz] count as rigid-body/zero modes.
 F_MIN_HZ = 0.01
 #: A mode with more than this share of its strain energy in stiff attachment springs is spurious.
 SPURIOUS_SHARE = 0.5
+#: Bisection tolerance of the inverted pencil's eigenvalues, relative to the largest (1/lambda_1) [-]. LAPACK's
+#: default (every eigenvalue to full relative accuracy, ~50 bisection steps each for the smallest mu) cost
+#: ~130 us of the ~440 us solve; the Rayleigh-Ritz step that follows restores full accuracy from the
+#: inverse-iteration vectors: over 600 points of all six variants the 16 lowest eigenvalues moved by <= 1e-8
+#: relative against the full-accuracy driver, f1 agreed with the refined reference as before (4.6e-9) and
+#: V^T M V = I to 3e-15.
+EIGEN_BISECTION_TOL = 1e-9
 #: Modes solved beyond the requested ones, so that f1 is found even behind spurious/rigid modes.
 EXTRA_MODES = 6
 
@@ -185,7 +193,8 @@ def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int, method: str = "inver
     """Lowest ``n`` eigenpairs of K v = lambda M v (symmetric, M positive definite; reads the lower triangles).
 
     ``method="inverse"`` (default) solves the inverted pencil M v = mu K v for its ``n`` largest mu = 1/lambda
-    (LAPACK sygvx, subset by index) and refines them by Rayleigh-Ritz on (K, M). The stiff attachment springs
+    (LAPACK potrf, sygst, syevx subset by index with the bisection tolerance ``EIGEN_BISECTION_TOL``, trsm:
+    the steps of sygvx) and refines them by Rayleigh-Ritz on (K, M). The stiff attachment springs
     (1e9-1e10 N/m against omega^2 ~ 400, lambda_max ~ 1e14) put the largest eigenvalues of (K, M) 12 orders
     above f1: a dense solve of (K, M) is accurate to eps x lambda_max absolute, i.e. at best ~1e-6
     relative in f1 and ~5e-4 at points with a very short element (TJ71F72 at s_E = 0.066 m), and the subset
@@ -216,13 +225,30 @@ def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int, method: str = "inver
     n = min(n, N)
     with single_thread_blas():
         if method == "inverse":
-            try:
-                _, X = sla.eigh(M, K, subset_by_index=[N - n, N - 1], driver="gvx", check_finite=False)
-            except np.linalg.LinAlgError:  # K not positive definite
-                pass
-            else:
+            X = _inverse_pencil_vectors(K, M, n)
+            if X is not None:
                 # Rayleigh-Ritz on the n vectors: accurate eigenvalues, M-orthonormal vectors
                 w, Y = sla.eigh(X.T @ (K @ X), X.T @ (M @ X), check_finite=False)
                 return w, X @ Y
         w, v = sla.eigh(K, M, driver="gvd", check_finite=False)
     return w[:n], v[:, :n]
+
+
+def _inverse_pencil_vectors(K: np.ndarray, M: np.ndarray, n: int) -> np.ndarray | None:
+    """Eigenvectors of the ``n`` largest mu of M v = mu K v (LAPACK potrf, sygst, syevx, trsm: what sygvx
+    does, with the bisection tolerance ``EIGEN_BISECTION_TOL`` x max diag(L^-1 M L^-T) instead of full
+    relative accuracy per eigenvalue); None if K is not positive definite."""
+    N = K.shape[0]
+    L, info = lapack.dpotrf(K, lower=1, clean=1)
+    if info:
+        return None
+    A, info = lapack.dsygst(M, L, itype=1, lower=1)
+    # max diag(A) <= mu_1 <= N max diag(A) (A positive semi-definite): the tolerance is ~EIGEN_BISECTION_TOL
+    # relative to mu_1 (= 1 / lambda_1)
+    abstol = EIGEN_BISECTION_TOL * float(np.max(np.diagonal(A)))
+    if not info:
+        _, Y, m, _, info = lapack.dsyevx(A, compute_v=1, range="I", lower=1, il=N - n + 1, iu=N, abstol=abstol)
+    if info or m != n:  # pragma: no cover - LAPACK failures: the full-accuracy driver
+        _, Y = sla.eigh(M, K, subset_by_index=[N - n, N - 1], driver="gvx", check_finite=False)
+        return Y
+    return blas.dtrsm(1.0, L, Y, side=0, lower=1, trans_a=1)  # x = L^-T y
