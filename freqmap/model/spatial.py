@@ -287,19 +287,20 @@ class SpatialCraneModel:
             return False
         current = self._system_state()
         others = [d for d in self._systems if d["builder"] is not self.builder]
+        memo: dict = {}  # marker places in the new mesh, shared by the tries (the same (beam, s, t) recur)
         for d in [current] + others:
             if d["point"].extension_m != p.extension_m:
                 continue
             for a, v in d.items():
                 setattr(self, a, v)
-            if self._repose(p, k_slew, j10, frames, lay):
+            if self._repose(p, k_slew, j10, frames, lay, memo):
                 self._systems = [self._system_state()] + [o for o in self._systems if o["builder"] is not self.builder]
                 return True
         for a, v in current.items():
             setattr(self, a, v)
         return False
 
-    def _repose(self, p: OperatingPoint, k_slew: float, j10, frames: dict, lay) -> bool:
+    def _repose(self, p: OperatingPoint, k_slew: float, j10, frames: dict, lay, memo: dict) -> bool:
         """Write the pose ``p`` into the built system if its mesh and every marker's and mass's place in it are
         unchanged (else False: rebuild). Values are computed by the build's own functions, so the result
         equals a fresh build's (``tests/model/test_spatial_repose.py``); the state is reset as a build's."""
@@ -310,7 +311,10 @@ class SpatialCraneModel:
             return False
         places = {m: (b, *self._lateral_lug_st(beams, frames, B.lateral_lugs[m], j10), pl)
                   if m in B.lateral_lugs else (b, s, t, pl) for m, (b, s, t, pl) in B.placements.items()}
-        new_places = {m: marker_placement(beams[b], s, t) for m, (b, s, t, _pl) in places.items()}
+        for b, s, t, _pl in places.values():
+            if (b, s, t) not in memo:
+                memo[b, s, t] = marker_placement(beams[b], s, t)
+        new_places = {m: memo[b, s, t] for m, (b, s, t, _pl) in places.items()}
         if any(new_places[m][0] != places[m][3] for m in places) or \
                 any(mass_node_index(beams[b], s, t) != j for b, s, t, j in B.mass_places):
             return False

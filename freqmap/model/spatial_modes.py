@@ -216,8 +216,8 @@ def _hybrid_groups(model: SpatialCraneModel) -> list[list[tuple[int, list[int]]]
             g = []
             for nd in members:
                 c = info[nd][0] + k
-                rows = [info[o][0] + j for o in sorted(links[nd]) for j in range(info[o][1])]
-                g.append((c, np.array([r for r in rows if mask[r] == mask[c]], dtype=np.intp)))
+                rows = np.array([info[o][0] + j for o in sorted(links[nd]) for j in range(info[o][1])], dtype=np.intp)
+                g.append((c, rows[mask[rows] == mask[c]]))
             planes[bool(mask[g[0][0]])].append(g)
     ins, outs = planes[True], planes[False]
     return [(ins[i] if i < len(ins) else []) + (outs[i] if i < len(outs) else [])
