@@ -72,10 +72,11 @@ def _bench_model_3d(cranes: list[str], n_points: int, repeats: int, model_dim: s
     rows = bench_model_3d(cranes, n_points=n_points, repeats=repeats)
     emit({"model_3d": rows}, as_json, lambda: print_table(
         f"3D model benchmark: best and median of {repeats} passes, ratio to the bare eigh of the full reduced "
-        "matrices: median", ["crane", "ms/point", "median", "DOF", "eigh ms", "ratio", "static ms", "tangent ms",
-                             "block eigh ms"],
+        "matrices: median", ["crane", "ms/point", "median", "DOF", "eigh ms", "ratio", "set_point ms", "static ms",
+                             "tangent ms", "block eigh ms", "builds per pass"],
         [(r["crane"], r["ms_per_point"], r["ms_per_point_median"], r["dof"], r["eigh_ms"], r["ratio"],
-          r["static_ms"], r["tangent_ms"], r["block_eigh_ms"]) for r in rows]))
+          r.get("set_point_ms"), r["static_ms"], r["tangent_ms"], r["block_eigh_ms"], r.get("builds_per_pass"))
+         for r in rows]))
 
 
 @bench_app.command("sweep")
