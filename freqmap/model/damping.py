@@ -8,12 +8,14 @@ Three solvers of the damped problem:
   variants every well-paired mode whose exact zeta is below 0.3 has a modal estimate below 0.43). The basis is
   [V, K^-1 D V_L, (K^-1 D)^2 V_L] (V all undamped modes, V_L the light ones): the exact damped mode x of a
   light mode satisfies K x = -(s^2 M + s D) x, so V spans its K^-1 M x part and the two Krylov blocks of
-  K^-1 D its damping correction to second order. On that basis (M-orthonormal, about 16 + 2 x 5 columns)
-  each light root is found by the two-sided (complex-symmetric) nonlinear Rayleigh quotient iteration:
-  y = Q(s)^-1 Q'(s) x, then s solves x^T Q(s) x = 0 (cubic convergence: 3-4 iterations from the modal
-  estimate), all light modes at once in one batched solve. A root belongs to its mode when the iteration
-  converged, the root is underdamped, and its MAC with that mode is at least ``MAC_MIN`` and the largest
-  over all modes. A light mode whose iteration ended on another mode's root keeps its modal estimate if
+  K^-1 D its damping correction to second order; of V only the modes up to ``RITZ_EXTRA_MODES`` above the
+  highest light one enter (the higher ones act through the K^-1 D blocks). On that basis (M-orthonormal,
+  ~8 + 2 x 5 columns) each light root is found by the two-sided (complex-symmetric) nonlinear Rayleigh
+  quotient iteration: y = Q(s)^-1 Q'(s) x, then s solves x^T Q(s) x = 0 (cubic convergence: 3-4 iterations
+  from the modal estimate), all light modes at once in one batched solve. A root belongs to its mode when the
+  iteration converged, the root is underdamped, and its MAC with that mode is at least ``MAC_MIN`` (then
+  no other mode's MAC is larger). A light mode whose iteration ended on another mode's root keeps its modal
+  estimate if
   that is at least ``STRICT_MODAL_ZETA``; below it, or when the iteration did not converge or two modes
   found the same root, the whole point falls back to ``"projected"`` (over 200 random points: 23-31 % of
   the PATU 655 points, whose modes 3-5 couple strongly through the cylinder dampers, and 0-0.5 % of the
@@ -30,9 +32,10 @@ Three solvers of the damped problem:
   the TJ71F72 (calibrated) points its mode-1 root lies 0.1-0.3 % off the accurate undamped omega_1 (zeta
   off by up to 1e-4), where the projected solves agree with omega_1.
 
-Pairing (``"projected"``, ``"full"``): damped roots s (Im s >= 0; a complex pair counts once, real roots one by one) are assigned to the
-undamped modes by :func:`scipy.optimize.linear_sum_assignment` on the cost 1 - MAC between the damped mode
-shape and the undamped one (MAC = |v_i^T M x|^2 / (x^H M x), v_i M-normalised), not by the nearest |s|
+Pairing (``"projected"``, ``"full"``): damped roots s (Im s >= 0; a complex pair counts once, real roots one
+by one) are assigned to the undamped modes by :func:`scipy.optimize.linear_sum_assignment` on the cost
+1 - MAC between the damped mode shape and the undamped one (MAC = |v_i^T M x|^2 / (x^H M x), v_i
+M-normalised), not by the nearest |s|
 (which gave two modes the same root). zeta = -Re(s)/|s| for a complex root. An overdamped mode has two real
 roots s1, s2 of one shape; it is reported as zeta = -(s1 + s2) / (2 sqrt(s1 s2)) >= 1 (the single degree of
 freedom identity s1 s2 = omega^2, s1 + s2 = -2 zeta omega), its second root taken from the unassigned real
@@ -48,8 +51,8 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import linear_sum_assignment
 
-__all__ = ["DAMPING_METHODS", "LIGHT_MODAL_ZETA", "MAC_MIN", "RQI_MAX_ITERATIONS", "RQI_TOL", "STRICT_MODAL_ZETA",
-           "DampedModes", "damped_modes"]
+__all__ = ["DAMPING_METHODS", "LIGHT_MODAL_ZETA", "MAC_MIN", "RITZ_EXTRA_MODES", "RQI_MAX_ITERATIONS", "RQI_TOL",
+           "STRICT_MODAL_ZETA", "DampedModes", "damped_modes"]
 
 #: Solvers of the damped problem (see the module docstring).
 DAMPING_METHODS = ("ritz", "projected", "full")
@@ -58,10 +61,15 @@ LIGHT_MODAL_ZETA = 1.0
 #: A light mode below this modal estimate [-] whose iteration ends on another mode's root sends the point to
 #: ``"projected"`` (above it, the mode keeps its modal estimate).
 STRICT_MODAL_ZETA = 0.6
+#: Undamped modes above the highest light one that enter the iteration's Ritz basis (the higher ones act
+#: through the K^-1 D blocks, which hold their quasi-static response).
+RITZ_EXTRA_MODES = 3
 #: Iterations of the Rayleigh quotient iteration before the point falls back to ``"projected"``.
 RQI_MAX_ITERATIONS = 8
-#: Converged when every light root moved by less than this share of |s| [-] in the last iteration.
-RQI_TOL = 1e-11
+#: Converged when every light root moved by less than this share of |s| [-] in the last iteration (the
+#: convergence is cubic: the root is then exact to far below the 1e-4 needed in zeta; 1e-11 took one iteration
+#: more and changed zeta by < 1e-12).
+RQI_TOL = 1e-7
 #: A pairing with a lower MAC [-] is not trusted: the mode gets the modal estimate (:func:`_pair`).
 MAC_MIN = 0.5
 #: Roots with |Im s| below this share of |s| count as real (overdamped).
@@ -193,19 +201,23 @@ def _rqi(Kb: np.ndarray, Db: np.ndarray, light: np.ndarray, s: np.ndarray) -> tu
     m, r = len(light), Kb.shape[0]
     X = np.zeros((m, r), complex)
     X[np.arange(m), light] = 1.0
+    DK = np.hstack([Db, Kb])  # [Db x, Kb x] in one product
     XD = Db[light].astype(complex)
-    diag = np.arange(r) * (r + 1)
+    ii = np.arange(r)
     done = False
     for _ in range(RQI_MAX_ITERATIONS):
         Q = Kb + s[:, None, None] * Db
-        Q.reshape(m, r * r)[:, diag] += (s * s)[:, None]
+        Q[:, ii, ii] += (s * s)[:, None]
+        XD += (2.0 * s)[:, None] * X  # Q'(s) x = (2 s I + Db) x
         try:
-            Y = np.linalg.solve(Q, (2.0 * s[:, None] * X + XD)[:, :, None])[:, :, 0]  # y = Q(s)^-1 Q'(s) x
+            Y = np.linalg.solve(Q, XD[:, :, None])[:, :, 0]  # y = Q(s)^-1 Q'(s) x
         except np.linalg.LinAlgError:  # Q(s) exactly singular: s is a root, but x is unknown (fall back)
             break
         X = Y / np.linalg.norm(Y, axis=1)[:, None]
-        XD = X @ Db
-        a, b, cc = (X * X).sum(axis=1), (XD * X).sum(axis=1), ((X @ Kb) * X).sum(axis=1)
+        XDK = X @ DK
+        XD = XDK[:, :r]
+        b, cc = (XDK.reshape(m, 2, r) * X[:, None, :]).sum(axis=2).T
+        a = (X * X).sum(axis=1)
         disc = np.sqrt(b * b - 4.0 * a * cc)
         r1, r2 = (-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)
         sn = np.where(np.abs(r1 - s) <= np.abs(r2 - s), r1, r2)  # x^T Q(s) x = 0, the root nearest s
@@ -234,14 +246,15 @@ def _ritz(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.
     light = np.flatnonzero(live & (zeta < LIGHT_MODAL_ZETA))
     if light.size:
         c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
-        Kb, Db = _light_basis(M, D, V, omega, MV, DV, Dv, light, c)
+        nv = min(V.shape[1], int(light[-1]) + 1 + RITZ_EXTRA_MODES)
+        Kb, Db = _light_basis(M, D, V[:, :nv], omega[:nv], MV[:, :nv], DV[:, :nv], Dv[:nv, :nv], light, c)
         s, X, done = _rqi(Kb, Db, light, roots[light])
-        nv = V.shape[1]
         mx = np.abs(X[:, :nv]) ** 2  # MAC with the undamped modes (rows of X have unit norm, Mb = I)
         own = mx[np.arange(light.size), light]
         s = np.where(s.imag < 0, s.conj(), s)
-        # a root is this mode's when its largest MAC is with this mode and at least MAC_MIN; a mode whose
-        # iteration ended on another mode's root keeps its modal estimate (as the assignment does below MAC_MIN)
+        # a root is this mode's when its MAC with this mode is at least MAC_MIN (0.5: then no other mode's is
+        # larger, the MACs with M-orthonormal modes sum to <= 1); a mode whose iteration ended on another mode's
+        # root keeps its modal estimate (as the assignment does below MAC_MIN)
         mine = (np.argmax(mx, axis=1) == light) & (own >= MAC_MIN) & (s.imag > _REAL_TOL * np.abs(s))
         sm = s[mine]
         if (not done or len(set(np.round(sm / np.max(np.abs(s)), 9).tolist())) < sm.size
