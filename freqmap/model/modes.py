@@ -2,8 +2,10 @@
 
 * **Eigen**: the generalised symmetric problem K v = lambda M v of the constraint-projected matrices
   (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes; :func:`lowest_eigenpairs`).
-* **Damping**: when the variant has damping, the complex roots of M s^2 + D s + K (eq. 3.10) paired with the
-  undamped modes by an assignment on the MAC (:mod:`freqmap.model.damping`): zeta = -Re(s)/|s|.
+* **Damping**: when the variant has damping, the complex roots of M s^2 + D s + K (eq. 3.10) of the lightly
+  damped modes by a Rayleigh quotient iteration on a small Ritz basis, the heavily damped ones by their modal
+  estimate, with the projected solve paired by an assignment on the MAC as the fallback
+  (:mod:`freqmap.model.damping`): zeta = -Re(s)/|s|.
 * **Mode identification** by the modal energy shares (:mod:`freqmap.model.energy`). Modes below
   ``F_MIN_HZ`` (rigid-body/zero) and modes whose strain energy sits mainly in the stiff attachment springs
   (spurious: more than ``SPURIOUS_SHARE`` in 'pins_links') are excluded; the lowest remaining mode is f1,
