@@ -12,7 +12,9 @@ import contextlib
 import math
 import multiprocessing as mp
 import os
+import sys
 import tempfile
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -127,6 +129,51 @@ def cpu_reference(n_iter: int = REFERENCE_ITERATIONS, n_proc: int = 2) -> dict:
     alone = _reference_run(1, n_iter)
     both = _reference_run(n_proc, n_iter)
     return {"alone_s": alone, "side_by_side_s": both, "speedup": n_proc * alone / both, "processes": n_proc}
+
+
+# --------------------------------------------------------------------------- workload reference
+def _workload_child(spec: PipelineSpec, points: Sequence[dict], barrier, queue) -> None:
+    """One copy of the sweep's own work in a child: build the evaluator, warm up, wait at ``barrier``, evaluate
+    every point of ``points`` and put (start, stop) [s] on ``queue``."""
+    evaluate = resolve_factory(spec.evaluator)(spec.crane_ref, dict(spec.evaluator_options), spec.n_modes)
+    _evaluator_pass(evaluate, points[:3])
+    barrier.wait()
+    t0 = time.monotonic()
+    _evaluator_pass(evaluate, points)
+    queue.put((t0, time.monotonic()))
+
+
+def _workload_run(spec: PipelineSpec, points: Sequence[dict], n_proc: int) -> float:
+    """Wall time [s] of ``n_proc`` copies of :func:`_workload_child` started together."""
+    method = "fork" if sys.platform.startswith("linux") and threading.active_count() == 1 else "spawn"
+    ctx = mp.get_context(method)
+    barrier, queue = ctx.Barrier(n_proc), ctx.Queue()
+    procs = [ctx.Process(target=_workload_child, args=(spec, points, barrier, queue)) for _ in range(n_proc)]
+    for p in procs:
+        p.start()
+    spans = [queue.get() for _ in procs]
+    for p in procs:
+        p.join()
+    return max(s[1] for s in spans) - min(s[0] for s in spans)
+
+
+def workload_reference(spec: PipelineSpec, points: Sequence[dict], n_proc: int = 2) -> dict:
+    """The sweep's own work run side by side without the sweep engine: the evaluator over ``points`` in one
+    process, then in ``n_proc`` processes at once (each all the points, no pool, no chunks, no files).
+
+    The CPU reference (:func:`cpu_reference`) measures what two cores give a cache-resident loop; this one
+    what they give the crane model itself (its dense kernels share caches and memory bandwidth). The sweep's
+    speed-up over this one is the sweep engine's own parallel efficiency.
+
+    Returns
+    -------
+    dict
+        ``alone_s``, ``side_by_side_s`` [s] and ``speedup`` [-] = ``n_proc`` x alone / side by side.
+    """
+    alone = _workload_run(spec, points, 1)
+    both = _workload_run(spec, points, n_proc)
+    return {"alone_s": alone, "side_by_side_s": both, "speedup": n_proc * alone / both, "processes": n_proc,
+            "n_points": len(points)}
 
 
 # ------------------------------------------------------------------ bare evaluator vs model path
@@ -287,7 +334,8 @@ def bench_rss(crane: str = "tj71f72", evaluator: str = "exudyn", fidelity: Mappi
 def bench_sweep(crane: str = "tj71f72", n_points: int = 2000, workers: Sequence[int] = (1, 2),
                 evaluator: str = "analytic", fidelity: Mapping[str, Any] | None = None,
                 chunk_points: int = DEFAULT_CHUNK_POINTS, out_dir: str | Path | None = None,
-                reference_iterations: int = 0, n_extensions: int | None = None) -> dict:
+                reference_iterations: int = 0, n_extensions: int | None = None,
+                workload_points: int = 0) -> dict:
     """Time sweeps of about ``n_points`` points (a square-ish X x Y grid at 4 masses) for each worker count.
 
     With ``reference_iterations`` > 0 the machine's two-process reference (:func:`cpu_reference`) runs before
@@ -314,15 +362,19 @@ def bench_sweep(crane: str = "tj71f72", n_points: int = 2000, workers: Sequence[
         Iterations of the CPU reference (0: none).
     n_extensions : int, optional
         Extensions of the grid (default: 4 for a crane with an extension, else 1).
+    workload_points : int
+        Points of the workload reference (:func:`workload_reference`; 0: none), run after the sweeps.
 
     Returns
     -------
     dict
         ``{"crane", "evaluator", "n_points", "runs": [{"workers", "elapsed_s", "points_per_s", ...}]}``;
-        ``elapsed_s`` [s]; ``points_per_s`` counts evaluated (not skipped) points over the evaluation wall time,
-        including worker start-up and model build (not the parent's one-off set-up of the chunk writer);
-        ``scaling`` [-]; with the reference also ``reference`` (both runs), ``reference_speedup`` [-] and
-        ``parallel_efficiency`` [-].
+        ``elapsed_s`` [s] the whole sweep (worker start, warm-up, chunks, consolidation), ``warmup_s`` [s] its
+        worker start and warm-up; ``points_per_s`` counts evaluated (not skipped) points over the evaluation
+        wall time after the warm-up (the steady state, as both references are timed); ``scaling`` [-] its
+        ratio most workers / 1, ``wall_scaling`` [-] the ratio of the whole sweeps' wall times; with the reference also ``reference`` (both runs), ``reference_speedup`` [-] and
+        ``parallel_efficiency`` [-]; with the workload reference also ``workload_reference`` and
+        ``engine_efficiency`` [-] (the sweep's speed-up over the workload's own).
     """
     spec = _bench_spec(crane, n_points, evaluator, fidelity, chunk_points, n_extensions)
     # process-wide one-offs of the parent are not charged to the runs: pyarrow's first table (~0.25 s)
@@ -334,16 +386,22 @@ def bench_sweep(crane: str = "tj71f72", n_points: int = 2000, workers: Sequence[
         for w in workers:
             r = run_sweep(spec, out_dir=Path(tmp) / f"w{w}", workers=w, restart=True)
             s = r.summary
-            runs.append({"workers": w, "elapsed_s": s["elapsed_s"], "points_per_s": s["points_per_s"],
+            runs.append({"workers": w, "elapsed_s": s["elapsed_s"], "warmup_s": s.get("warmup_s"),
+                         "points_per_s": s["points_per_s"],
                          "evaluated_points": s["evaluated_points"], "ok": s["ok"], "failed": s["failed"],
                          "skipped": s["skipped"]})
     if refs:
         refs.append(cpu_reference(reference_iterations, n_par))
     by_w = {r["workers"]: r["points_per_s"] for r in runs}
     scaling = by_w[n_par] / by_w[1] if 1 in by_w and n_par in by_w and by_w[1] else float("nan")
+    wall = {r["workers"]: r["elapsed_s"] for r in runs}
+    wall_scaling = wall[1] / wall[n_par] if 1 in wall and n_par in wall and wall[n_par] else float("nan")
     out = {"crane": crane, "evaluator": evaluator, "n_points": spec.grid.n_points, "chunk_points": chunk_points,
-           "grid_shape": list(spec.grid.shape), "runs": runs, "scaling": scaling}
+           "grid_shape": list(spec.grid.shape), "runs": runs, "scaling": scaling, "wall_scaling": wall_scaling}
     if refs:
         ref = float(np.mean([r["speedup"] for r in refs]))
         out.update({"reference": refs, "reference_speedup": ref, "parallel_efficiency": scaling / ref})
+    if workload_points and n_par > 1:
+        wl = workload_reference(spec, _workspace_points(spec, workload_points), n_par)
+        out.update({"workload_reference": wl, "engine_efficiency": scaling / wl["speedup"]})
     return out

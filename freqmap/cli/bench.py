@@ -56,7 +56,7 @@ def model_cmd(
     rows = bench_model(crane or available_cranes(), n_points=n_points, repeats=repeats)
     emit({"model": rows}, as_json, lambda: print_table(
         f"model benchmark: best and median of {repeats} passes, ratio to the bare eigh: median "
-        "(targets: <= 5 ms per point, ratio <= 3)",
+        "(issue 15 target: ratio <= 2.0)",
         ["crane", "ms/point", "median", "DOF", "eigh ms", "ratio"],
         [(r["crane"], r["ms_per_point"], r["ms_per_point_median"], r["dof"], r["eigh_ms"], r["ratio"])
          for r in rows]))
@@ -102,7 +102,8 @@ def sweep_cmd(
                                                "(run before and after the sweeps).")] = False,
     as_json: JsonFlag = False,
 ) -> None:
-    """Points/s per worker count, parallel speed-up against the machine's own two-process reference, engine
+    """Points/s per worker count, parallel speed-up against the machine's own two-process reference (a CPU loop)
+    and against the evaluator's own (the same points in two plain processes, no sweep engine), engine
     overhead against the bare evaluator, the evaluator against the model path on the same points, and the
     evaluator's resident memory over a slice, extrapolated to 100,000 points.
 
@@ -120,7 +121,8 @@ def sweep_cmd(
                            max_points=bare_points, repeats=repeats, n_extensions=extensions) if bare_points else None
     res = bench_sweep(crane=crane, n_points=n_points, workers=sorted(set(workers or (1, ncpu))),
                       evaluator=evaluator, chunk_points=chunk_points, fidelity=fidelity, n_extensions=extensions,
-                      reference_iterations=0 if no_reference else REFERENCE_ITERATIONS)
+                      reference_iterations=0 if no_reference else REFERENCE_ITERATIONS,
+                      workload_points=0 if no_reference else n_points)
     one = next((r["points_per_s"] for r in res["runs"] if r["workers"] == 1), None)
     if bare is not None:
         res["bare"] = bare
@@ -136,12 +138,19 @@ def _print_sweep(res: dict, evaluator: str, undamped: bool) -> None:
     """The human tables of ``bench sweep``."""
     rows = [(r["workers"], r["points_per_s"], r["elapsed_s"], r["ok"], r["failed"], r["skipped"])
             for r in res["runs"]]
-    rows.append(("speed-up", res["scaling"], "", "", "", ""))
+    rows.append(("speed-up", res["scaling"], "steady state (after each worker's warm-up point)", "", "", ""))
+    rows.append(("wall speed-up", res.get("wall_scaling"), "whole sweeps: start, warm-up, chunks, consolidation",
+                 "", "", ""))
     if "reference_speedup" in res:
         ref = res["reference"]
         rows.append(("reference", res["reference_speedup"], "2-process CPU loop, before/after "
                      + "/".join(f"{r['speedup']:.2f}" for r in ref), f"{ref[0]['alone_s']:.2f} s alone", "", ""))
         rows.append(("efficiency", res["parallel_efficiency"], "speed-up / reference", "", "", ""))
+    if "workload_reference" in res:
+        wl = res["workload_reference"]
+        rows.append(("workload ref", wl["speedup"], f"the evaluator alone vs {wl['processes']} side by side, "
+                     f"{wl['n_points']} points, no engine", f"{wl['alone_s']:.2f} s alone", "", ""))
+        rows.append(("engine eff.", res["engine_efficiency"], "speed-up / workload ref", "", "", ""))
     bare = res.get("bare")
     if bare is not None:
         rows.append(("engine overhead", res["engine_overhead"], f"bare {bare['ms_per_point']:.3g} ms/pt", "", "", ""))

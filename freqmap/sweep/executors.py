@@ -65,6 +65,8 @@ DEAD_WORKER_ERRORS: tuple[type[BaseException], ...] = (BrokenProcessPool, Killed
 #: PR_SET_PDEATHSIG, which Linux only offers).
 PARENT_WATCH_INTERVAL_S = 0.5
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+#: Longest wait [s] of a warmed worker for the others (a worker that never comes leaves the barrier broken).
+WARM_UP_TIMEOUT_S = 120.0
 
 
 # ---------------------------------------------------------------------------------------- worker side
@@ -270,10 +272,35 @@ def _exit_with_parent(parent_pid: int) -> None:  # pragma: no cover - runs in wo
     threading.Thread(target=watch, name="freqmap-parent-watch", daemon=True).start()
 
 
-def _worker_init(parent_pid: int | None = None) -> None:  # pragma: no cover - runs in worker processes
+def warm_up(task: ChunkTask) -> None:
+    """Build this process's evaluator for ``task`` and evaluate the first workspace point of its chunk once
+    (result discarded), so that the sweep's chunks run on a warm process: the first points of a fresh worker
+    cost ~3x a later one (model build, first-touch of its memory, lazy initialisations).
+
+    The next chunk starts with ``reset`` as every chunk does, so the results do not change (a reset model is a
+    fresh build, bit for bit). A failure here is no failure of the sweep: the point is evaluated again in its
+    chunk and recorded there.
+    """
+    try:
+        crane = _worker_crane(task.crane_ref)
+        pts = grid_points(task.grid, task.start, task.stop)
+        ok, _ = workspace_check(crane, pts["lift_stroke_m"], pts["jib_stroke_m"], pts["extension_m"],
+                                pts["tip_mass_kg"])
+        idx = np.flatnonzero(ok)
+        if idx.size:
+            j = int(idx[0])
+            _worker_evaluator(task)({k: (int(v[j]) if k == "point_id" else float(v[j])) for k, v in pts.items()},
+                                    True)
+    except Exception:  # noqa: BLE001 - recorded where it counts: in the point's chunk
+        pass
+
+
+def _worker_init(parent_pid: int | None = None, warm_task: ChunkTask | None = None,
+                 barrier: Any = None) -> None:  # pragma: no cover - runs in worker processes
     """Worker start: exit with the parent (:func:`_exit_with_parent`), close inherited out-dir locks, drop
     evaluators/cranes inherited from a forked parent (each worker builds its own model), one BLAS thread for
-    the worker's lifetime (the environment only acts on a fresh BLAS load)."""
+    the worker's lifetime (the environment only acts on a fresh BLAS load); with ``warm_task``, :func:`warm_up`
+    and a wait at ``barrier`` for the other workers."""
     if parent_pid is not None:
         _exit_with_parent(parent_pid)
     close_inherited_locks()
@@ -286,6 +313,13 @@ def _worker_init(parent_pid: int | None = None) -> None:  # pragma: no cover - r
     for k, v in WORKER_ENV.items():
         os.environ.setdefault(k, v)
     single_thread_blas().__enter__()  # never left: the worker's lifetime
+    if warm_task is not None:
+        warm_up(warm_task)
+        if barrier is not None:  # every worker warm before any takes a chunk (no worker takes two warm-ups)
+            try:
+                barrier.wait(timeout=WARM_UP_TIMEOUT_S)
+            except threading.BrokenBarrierError:
+                pass
 
 
 # ------------------------------------------------------------------------------------------ executors
@@ -310,20 +344,31 @@ class LocalExecutor:
     ----------
     workers : int
         Worker processes; 1 runs every chunk in this process.
+    warm_task : ChunkTask, optional
+        Warm every worker (this process for 1) on this chunk's first workspace point before any chunk runs
+        (:func:`warm_up`); the constructor returns when all are warm.
     """
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, warm_task: ChunkTask | None = None) -> None:
         self.workers = workers
         self.pool: ProcessPoolExecutor | None = None
         self.env: _WorkerEnv | None = None
         self.start_method: str | None = None
-        if workers > 1:
-            self.start_method = _start_method()
-            self.env = _WorkerEnv()  # spawned workers start on the first submits, inside map_unordered
-            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(self.start_method),
-                                            initializer=_worker_init, initargs=(os.getpid(),))
-            if self.start_method == "fork":  # fork all workers now, before a progress bar starts its thread
-                self.pool.submit(os.getpid).result()
+        if workers <= 1:
+            if warm_task is not None:
+                warm_up(warm_task)
+            return
+        self.start_method = _start_method()
+        ctx = mp.get_context(self.start_method)
+        barrier = ctx.Barrier(workers) if warm_task is not None else None
+        self.env = _WorkerEnv()  # spawned workers start on the first submits, inside map_unordered
+        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                        initargs=(os.getpid(), warm_task, barrier))
+        if warm_task is not None:  # start and warm every worker now (one submit each starts a spawned one)
+            for f in [self.pool.submit(os.getpid) for _ in range(workers)]:
+                f.result()
+        elif self.start_method == "fork":  # fork all workers now, before a progress bar starts its thread
+            self.pool.submit(os.getpid).result()
 
     def __enter__(self) -> LocalExecutor:
         return self

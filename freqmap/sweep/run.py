@@ -142,8 +142,10 @@ def run_sweep(spec: PipelineSpec, *, out_dir: str | Path | None = None, workers:
     Returns
     -------
     SweepResult
-        ``summary["elapsed_s"]`` [s] wall time, ``summary["points_per_s"]`` evaluated points per second of
-        evaluation wall time (None when nothing was evaluated).
+        ``summary["elapsed_s"]`` [s] wall time; ``summary["warmup_s"]`` [s] the start of the workers (or of
+        this process's evaluator), each warmed on one point (:func:`freqmap.sweep.executors.warm_up`);
+        ``summary["points_per_s"]`` evaluated points per second of evaluation wall time after that, the
+        steady-state rate (None when nothing was evaluated).
 
     Raises
     ------
@@ -179,8 +181,11 @@ def _run_locked(spec: PipelineSpec, out: Path, *, workers: int | None, resume: b
 
     n_workers = workers or os.cpu_count() or 1
     use_dask = dask or bool(scheduler)
-    ex: Executor = DaskExecutor(n_workers, scheduler, dask_processes) if use_dask else LocalExecutor(n_workers)
+    t_warm = time.perf_counter()
+    ex: Executor = (DaskExecutor(n_workers, scheduler, dask_processes) if use_dask
+                    else LocalExecutor(n_workers, warm_task=next(_chunk_tasks(spec, todo[:1]), None)))
     t_eval = time.perf_counter()
+    warm_s = t_eval - t_warm
     counts = _compute(ex, spec, out, todo, progress, progress_interval_s)
     eval_s = time.perf_counter() - t_eval
     n_eval = counts["ok"] + counts["failed"]
@@ -198,6 +203,6 @@ def _run_locked(spec: PipelineSpec, out: Path, *, workers: int | None, resume: b
                "n_chunks": n_chunks, "resumed_chunks": len(state.done_chunks), "computed_chunks": len(todo),
                **_resume_notes(state), "workers": ex.workers,
                "executor": "dask" if use_dask else ("in-process" if n_workers == 1 else "process-pool"),
-               "elapsed_s": time.perf_counter() - t_start, "evaluated_points": n_eval,
+               "elapsed_s": time.perf_counter() - t_start, "warmup_s": warm_s, "evaluated_points": n_eval,
                "points_per_s": _rate(n_eval, eval_s), "grid_hash": ghash}
     return SweepResult(Path(cons["path"]), summary)

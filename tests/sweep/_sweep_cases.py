@@ -44,3 +44,22 @@ def factory_without_lateral(crane_ref, fidelity, n_modes):
 
     return make_analytic_evaluator(crane_ref, {k: v for k, v in fidelity.items()
                                                if k not in ("dimension", "slew_angle_deg")}, n_modes)
+
+
+def factory_logging_calls(crane_ref, fidelity, n_modes):
+    """The analytic evaluator, appending "build <pid>" and "<pid> <point_id>" lines to ``fidelity["log_path"]``."""
+    import os
+
+    from freqmap.sweep import make_analytic_evaluator
+
+    log = fidelity["log_path"]
+    inner = make_analytic_evaluator(crane_ref, {k: v for k, v in fidelity.items() if k != "log_path"}, n_modes)
+    with open(log, "a") as f:
+        f.write(f"build {os.getpid()}\n")
+
+    def evaluate(point, reset=False):
+        with open(log, "a") as f:
+            f.write(f"{os.getpid()} {point['point_id']}\n")
+        return inner(point, reset)
+
+    return evaluate

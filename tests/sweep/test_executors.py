@@ -147,3 +147,34 @@ def test_pool_workers_exit_when_their_parent_is_killed(start_method, sig):
                 os.kill(p, signal.SIGKILL)
         with contextlib.suppress(ProcessLookupError):
             os.killpg(parent.pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_every_worker_is_warmed_on_one_point_before_the_chunks(tmp_path, workers):
+    """Each process builds its evaluator and evaluates the first workspace point once before any chunk
+    (LocalExecutor(warm_task=...)); the table is the same as without the warm-up (run_chunk in this process)."""
+    from _sweep_cases import small_doc, table
+
+    from freqmap.sweep import parse_spec, run_sweep
+    from freqmap.sweep.executors import ChunkTask, run_chunk
+
+    log = tmp_path / "calls.log"
+    spec = parse_spec(small_doc(model={"evaluator": "_sweep_cases:factory_logging_calls",
+                                       "fidelity": {"log_path": str(log)}}))
+    r = run_sweep(spec, out_dir=tmp_path / "out", workers=workers)
+    assert r.summary["warmup_s"] > 0
+    lines = log.read_text().split("\n")[:-1]
+    builds = [ln.split()[1] for ln in lines if ln.startswith("build")]
+    calls = [ln.split() for ln in lines if not ln.startswith("build")]
+    pids = {p for p, _ in calls}
+    assert sorted(builds) == sorted(pids) and len(pids) == workers  # one build per process that evaluated
+    for pid in pids:  # its first call is the warm-up point (point 0: inside the workspace), then chunks
+        first = next(int(i) for p, i in calls if p == pid)
+        assert first == 0
+    assert len(calls) == r.summary["evaluated_points"] + workers  # each process evaluated one extra point
+    direct = [run_chunk(ChunkTask(k, k * spec.chunk_points, min((k + 1) * spec.chunk_points, spec.grid.n_points),
+                                  spec.crane_ref, spec.grid, spec.evaluator, spec.evaluator_options, spec.n_modes))
+              for k in range(-(-spec.grid.n_points // spec.chunk_points))]
+    f1 = [v for c in direct for v in c["f1_hz"]]
+    t = table(r.eigendata_path)
+    assert t["f1_hz"].fillna(-1).tolist() == [-1 if v != v else v for v in f1]
