@@ -109,7 +109,7 @@ def execute(name: str, tmp_path: Path, monkeypatch, extra_env: dict | None = Non
     return nb, dt
 
 
-def test_the_three_notebooks_are_there():
+def test_every_listed_notebook_is_there():
     present = sorted(p.name for p in NOTEBOOK_DIR.glob("*.ipynb"))
     assert set(NOTEBOOKS) <= set(present), present
 
