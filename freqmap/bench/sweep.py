@@ -103,17 +103,23 @@ def _reference_child(n_iter: int, barrier, queue) -> None:
     queue.put((t0, time.monotonic()))
 
 
-def _reference_run(n_proc: int, n_iter: int) -> float:
-    """Wall time [s] of ``n_proc`` copies of :func:`reference_work` started together in fresh processes."""
-    ctx = mp.get_context("spawn")
+def _side_by_side(target, args: tuple, n_proc: int, method: str) -> float:
+    """Wall time [s] of ``n_proc`` processes of ``target(*args, barrier, queue)`` timed from the first start to
+    the last stop each puts on ``queue`` (they start together at ``barrier``, after their own warm-up)."""
+    ctx = mp.get_context(method)
     barrier, queue = ctx.Barrier(n_proc), ctx.Queue()
-    procs = [ctx.Process(target=_reference_child, args=(n_iter, barrier, queue)) for _ in range(n_proc)]
+    procs = [ctx.Process(target=target, args=(*args, barrier, queue)) for _ in range(n_proc)]
     for p in procs:
         p.start()
     spans = [queue.get() for _ in procs]
     for p in procs:
         p.join()
     return max(s[1] for s in spans) - min(s[0] for s in spans)
+
+
+def _reference_run(n_proc: int, n_iter: int) -> float:
+    """Wall time [s] of ``n_proc`` copies of :func:`reference_work` started together in fresh processes."""
+    return _side_by_side(_reference_child, (n_iter,), n_proc, "spawn")
 
 
 def cpu_reference(n_iter: int = REFERENCE_ITERATIONS, n_proc: int = 2) -> dict:
@@ -146,15 +152,7 @@ def _workload_child(spec: PipelineSpec, points: Sequence[dict], barrier, queue) 
 def _workload_run(spec: PipelineSpec, points: Sequence[dict], n_proc: int) -> float:
     """Wall time [s] of ``n_proc`` copies of :func:`_workload_child` started together."""
     method = "fork" if sys.platform.startswith("linux") and threading.active_count() == 1 else "spawn"
-    ctx = mp.get_context(method)
-    barrier, queue = ctx.Barrier(n_proc), ctx.Queue()
-    procs = [ctx.Process(target=_workload_child, args=(spec, points, barrier, queue)) for _ in range(n_proc)]
-    for p in procs:
-        p.start()
-    spans = [queue.get() for _ in procs]
-    for p in procs:
-        p.join()
-    return max(s[1] for s in spans) - min(s[0] for s in spans)
+    return _side_by_side(_workload_child, (spec, points), n_proc, method)
 
 
 def workload_reference(spec: PipelineSpec, points: Sequence[dict], n_proc: int = 2) -> dict:

@@ -160,28 +160,9 @@ def tangent_stiffness(model: SpatialCraneModel, solver: exu.MainSolverStatic, n:
     structure is symmetric about the luffing plane, so at a planar state no entry couples in-plane and
     out-of-plane coordinates; those entries (round-off only) are set to zero.
     """
-    mbs = model.mbs
-    sd = mbs.systemData
-    cur = exu.ConfigurationType.Current
-    q0 = np.asarray(sd.GetODE2Coordinates(configuration=cur))
-    q = q0.copy()
     if model.fd_groups is None:  # per build
         model.fd_groups = _fd_groups(model)
-    groups = model.fd_groups
-    K = np.zeros((n, n))
-    for g in groups:
-        cols = [c for c, _r in g]
-        r = []
-        for sgn in (1.0, -1.0):
-            q[cols] = q0[cols] + sgn * FD_STEP
-            sd.SetODE2Coordinates(q, configuration=cur)
-            solver.ComputeODE2RHS(mbs)
-            r.append(np.array(solver.GetSystemResidual())[:n])
-        q[cols] = q0[cols]
-        d = (r[1] - r[0]) / (2 * FD_STEP)
-        for c, rows in g:
-            K[rows, c] = d[rows]
-    sd.SetODE2Coordinates(q0, configuration=cur)
+    K = _fd_columns(model, solver, n, model.fd_groups)
     mask = model.inplane_mask
     K[np.ix_(mask, ~mask)] = 0.0
     K[np.ix_(~mask, mask)] = 0.0
