@@ -19,6 +19,7 @@ from freqmap.errors import FreqmapError, UnknownNameError
 from freqmap.fit import (
     coeffs_from_fits,
     export_c_header,
+    family_table,
     fit_surface,
     get_basis,
     read_eigendata,
@@ -105,7 +106,7 @@ def _fit_family(spec: PipelineSpec, table: pd.DataFrame, crane, family: str):
         n_flag_excl = int((use & flagged).sum())
         use &= ~flagged
     col = family_column(family)
-    fit_in = table.loc[use, ["crane", *AXES, col, "status"]].rename(columns={col: "f1_hz"})
+    fit_in = family_table(table, family).loc[use, ["crane", *AXES, "f1_hz", "status"]]
     rule = validity_rule(fit_in, crane)  # the same rule as `freqmap fit` with the variant
     if fit_in.empty:
         raise FreqmapError(f"no point of the sweep has status ok ({int((status == 'failed').sum())} failed, "

@@ -20,10 +20,12 @@ from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit import (
     DEFAULT_POINTS_PER_AXIS,
     FAMILIES,
+    FAMILY_COLUMNS,
     coeffs_from_fits,
     eigendata_manifest,
     export_c_header,
     families,
+    family_table,
     load_coeffs,
     lookup_table,
     map_section,
@@ -148,9 +150,10 @@ def fit_cmd(
     if extension_slope is not None:
         kw["extension_slope_hz_per_m"] = extension_slope
     fits = {}
-    for fam, rows in _family_tables(table).items():
+    # the vertical family always (the fit names missing columns); the lateral one when the table has it
+    for fam in [f for f, col in FAMILY_COLUMNS.items() if f == "vertical" or col in table.columns]:
         fits[fam] = F.fit_surface(
-            rows,
+            family_table(table, fam) if fam != "vertical" else table,
             crane=crane,
             stage1_basis=stage1_basis,
             stage2_basis=stage2_basis,
@@ -171,19 +174,6 @@ def fit_cmd(
             typer.echo(f"wrote {output}")
 
     emit({"output_path": None if output is None else str(output), "coeffs": d}, as_json, human)
-
-
-#: The eigendata column of each family's lowest frequency [Hz] (a 3D sweep writes both; freqmap.sweep.store).
-_FAMILY_COLUMNS = {"vertical": "f1_hz", "lateral": "f_lateral_1_hz"}
-
-
-def _family_tables(table):
-    """The table once per family it holds, with that family's lowest frequency in ``f1_hz`` (what the fit reads);
-    the lateral family when ``f_lateral_1_hz`` is there (the eigendata of a 3D sweep)."""
-    out = {"vertical": table}
-    if "f_lateral_1_hz" in table.columns:
-        out["lateral"] = table.drop(columns=["f1_hz"]).rename(columns={"f_lateral_1_hz": "f1_hz"})
-    return out
 
 
 def _eigendata_model(path: Path, slew_angle_deg: float | None) -> dict:

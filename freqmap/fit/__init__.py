@@ -35,7 +35,9 @@ from freqmap.fit.diagnostics import (
     MassDiagnostics,
 )
 from freqmap.fit.eigendata import (
+    FAMILY_COLUMNS,
     eigendata_manifest,
+    family_table,
     read_eigendata,
     select_crane,
 )
@@ -107,6 +109,8 @@ __all__ = [
     "loo_residuals",
     "map_section",
     "eigendata_manifest",
+    "FAMILY_COLUMNS",
+    "family_table",
     "read_eigendata",
     "save_coeffs",
     "select_crane",

@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 from freqmap.errors import UnknownNameError, ValidationError
 
 __all__ = ["PLAUSIBLE_RANGES", "REQUIRED_COLUMNS", "NUMERIC_COLUMNS", "read_eigendata", "select_crane",
-           "eigendata_columns", "eigendata_manifest"]
+           "eigendata_columns", "eigendata_manifest", "FAMILY_COLUMNS", "family_table"]
 
 #: Columns every eigendata table must have.
 REQUIRED_COLUMNS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "f1_hz", "status")
@@ -33,6 +33,30 @@ PLAUSIBLE_RANGES: dict[str, tuple[float, float, str, str]] = {
     "extension_m": (0.0, 20.0, "m", "an extension stroke"),
     "tip_mass_kg": (0.0, 100_000.0, "kg", "a total tip mass (gripper + rotator + payload)"),
 }
+
+
+#: The eigendata column of each mode family's lowest frequency [Hz] (a 3D sweep writes both; planar: vertical).
+FAMILY_COLUMNS = {"vertical": "f1_hz", "lateral": "f_lateral_1_hz"}
+
+
+def family_table(table: pd.DataFrame, family: str) -> pd.DataFrame:
+    """The table with ``family``'s lowest frequency [Hz] in ``f1_hz`` and its mode flag in ``mode_flag`` (what
+    the fit, the report and the plots read); the vertical family's table is the table itself.
+
+    Raises
+    ------
+    ValidationError
+        For an unknown family or a table without the family's column.
+    """
+    if family not in FAMILY_COLUMNS:
+        raise ValidationError(f"mode family {family!r}: allowed values are {sorted(FAMILY_COLUMNS)}")
+    col = FAMILY_COLUMNS[family]
+    if col not in table.columns:
+        raise ValidationError(f"eigendata table has no column {col} for the {family} family")
+    if family == "vertical":
+        return table
+    t = table.drop(columns=["f1_hz", "mode_flag"], errors="ignore").rename(columns={col: "f1_hz"})
+    return t.rename(columns={f"{family}_mode_flag": "mode_flag"})
 
 
 def read_eigendata(path: str | Path) -> pd.DataFrame:

@@ -109,6 +109,21 @@ def selection_nullspace(C: np.ndarray) -> np.ndarray | None:
 FD_STEP = 1e-7
 
 
+def _colour(nodes, links: dict[int, set[int]]) -> list[tuple[list[int], set[int]]]:
+    """Greedy distance-2 colouring of ``nodes`` in the given order: no two nodes of a colour act on a common
+    node (``links[n]``: the nodes whose forces node n's coordinates reach). Returns (members, covered) per colour."""
+    colours: list[tuple[list[int], set[int]]] = []
+    for nd in nodes:
+        for members, covered in colours:
+            if not (links[nd] & covered):
+                members.append(nd)
+                covered.update(links[nd])
+                break
+        else:
+            colours.append(([nd], set(links[nd])))
+    return colours
+
+
 def _fd_groups(model: SpatialCraneModel) -> list[list[tuple[int, list[int]]]]:
     """Column groups of the tangent's differences: per group, (perturbed column, rows it can change).
 
@@ -122,15 +137,7 @@ def _fd_groups(model: SpatialCraneModel) -> list[list[tuple[int, list[int]]]]:
     for nd in links:
         i0 = mbs.GetNodeODE2Index(nd)
         info[nd] = (i0, len(mbs.GetNodeParameter(nd, "referenceCoordinates")))
-    colours: list[tuple[list[int], set[int]]] = []
-    for nd in sorted(links, key=lambda x: -len(links[x])):
-        for members, covered in colours:
-            if not (links[nd] & covered):
-                members.append(nd)
-                covered.update(links[nd])
-                break
-        else:
-            colours.append(([nd], set(links[nd])))
+    colours = _colour(sorted(links, key=lambda x: -len(links[x])), links)
     groups = []
     for members, _cov in colours:
         for k in range(6):
@@ -182,15 +189,7 @@ def _hybrid_groups(model: SpatialCraneModel) -> list[list[tuple[int, list[int]]]
     """
     mbs, links, mask = model.mbs, model.builder.node_links, model.inplane_mask
     info = {nd: (mbs.GetNodeODE2Index(nd), len(mbs.GetNodeParameter(nd, "referenceCoordinates"))) for nd in links}
-    colours: list[tuple[list[int], set[int]]] = []
-    for nd in sorted(model.builder.lug_nodes, key=lambda x: (-len(links[x]), x)):
-        for members, covered in colours:
-            if not (links[nd] & covered):
-                members.append(nd)
-                covered.update(links[nd])
-                break
-        else:
-            colours.append(([nd], set(links[nd])))
+    colours = _colour(sorted(model.builder.lug_nodes, key=lambda x: (-len(links[x]), x)), links)
     planes: dict[bool, list] = {True: [], False: []}
     for members, _cov in colours:
         for k in (5, 3, 4):  # angles z (in-plane), x, y (out of plane)

@@ -10,7 +10,7 @@ Plots (axis labels with units):
 
 A 3D run (two mode families) adds the same four plots of the lateral map, ``lateral_*.png``, and a
 "Lateral map" section. Every plot function takes ``quantity`` (the axis name, default ``"f1"``) and reads
-the family's frequency from the table's ``f1_hz`` column (:func:`family_rows` puts it there).
+the family's frequency from the table's ``f1_hz`` column (:func:`freqmap.fit.family_table` puts it there).
 """
 
 from __future__ import annotations
@@ -23,13 +23,14 @@ from typing import Any
 import numpy as np
 
 from freqmap._io import atomic_write_text
+from freqmap.fit import FAMILY_COLUMNS, family_table
 from freqmap.report.markdown import provenance_lines, residual_lines, validity_lines
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import FrequencyMap
 from freqmap.runtime.coeffs_format import families as map_families
 from freqmap.runtime.coeffs_format import map_section
 
-__all__ = ["error_table_md", "family_column_name", "family_rows", "plot_extension", "plot_parity", "plot_residuals",
+__all__ = ["error_table_md", "plot_extension", "plot_parity", "plot_residuals",
            "plot_surfaces", "write_report"]
 
 
@@ -210,15 +211,6 @@ def error_table_md(coeffs: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def family_rows(table, family: str):
-    """The eigendata rows with the family's lowest frequency [Hz] in ``f1_hz`` (the vertical family's column
-    already; the lateral one's ``f_lateral_1_hz``), so the plots and tables read every family alike."""
-    if family == "vertical":
-        return table
-    t = table.drop(columns=["f1_hz"]).rename(columns={"f_lateral_1_hz": "f1_hz"})
-    return t.drop(columns=["mode_flag"], errors="ignore").rename(columns={"lateral_mode_flag": "mode_flag"})
-
-
 #: Per family: plot-file prefix, axis name and section title of the report.
 _FAMILY_REPORT = {"vertical": ("", "f1", None), "lateral": ("lateral_", "f_lateral", "Lateral map")}
 
@@ -230,22 +222,16 @@ def _family_section(out: Path, table, coeffs: Mapping[str, Any], fit_summary: Ma
     sec = map_section(coeffs, family)
     fs = (fit_summary.get("families") or {}).get(family, fit_summary)
     fmap = FrequencyMap.from_dict(coeffs, family=family)
-    rows = family_rows(table, family)
+    rows = family_table(table, family)
     fit_rows = rows[rows["point_id"].isin(fs.get("fitted_point_ids", rows["point_id"]))]
     plot_surfaces(fit_rows, fmap, out / f"{pre or 'f1_'}surfaces.png", crane, qty)
     plot_parity(fit_rows, fmap, out / f"{pre}parity.png", crane, qty)
     plot_residuals(fit_rows, fmap, out / f"{pre}residuals.png", crane, qty)
     ext = plot_extension(fit_rows, fmap, out / f"{pre}extension.png", crane, qty)
     lines = [] if title is None else [f"# {title}", "", f"The {family} family's lowest frequency "
-                                      f"`{family_column_name(family)}` [Hz], fitted as the vertical one is.", ""]
+                                      f"`{FAMILY_COLUMNS[family]}` [Hz], fitted as the vertical one is.", ""]
     lines += validity_lines(sec, fs, qty) + _fit_lines(sec, fs) + residual_lines(fit_rows, fmap, qty)
     return lines + _plot_lines(ext is not None, pre, qty)
-
-
-def family_column_name(family: str) -> str:
-    """The eigendata column of a family's lowest frequency [Hz] (as ``freqmap.sweep.family_column``, which the
-    report does not import)."""
-    return {"vertical": "f1_hz", "lateral": "f_lateral_1_hz"}[family]
 
 
 def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_summary: Mapping[str, Any],
