@@ -11,8 +11,8 @@ Three solvers of the damped problem:
   K^-1 D its damping correction to second order; of V only the modes up to ``RITZ_EXTRA_MODES`` above the
   highest light one enter (the higher ones act through the K^-1 D blocks). On that basis (M-orthonormal,
   ~8 + 2 x 5 columns) each light root is found by the two-sided (complex-symmetric) nonlinear Rayleigh
-  quotient iteration: y = Q(s)^-1 Q'(s) x, then s solves x^T Q(s) x = 0 (cubic convergence: 3-4 iterations
-  from the modal estimate), all light modes at once in one batched solve. A root belongs to its mode when the
+  quotient iteration: y = Q(s)^-1 Q'(s) x, then s solves x^T Q(s) x = 0 (cubic convergence: 2-3 iterations
+  from the modal estimate on the TJ variants, 3-8 on PATU 655), all light modes at once in one batched solve. A root belongs to its mode when the
   iteration converged, the root is underdamped, and its MAC with that mode is at least ``MAC_MIN`` (then
   no other mode's MAC is larger). A light mode whose iteration ended on another mode's root keeps its modal
   estimate if
@@ -23,7 +23,11 @@ Three solvers of the damped problem:
   exact ratios differ from it by a median 4-7 % (90th percentile ~20 %); no accuracy is claimed for them.
   Against the full solve over 200 random points per variant |delta zeta| <= 2.6e-5 for the modes with
   zeta < 0.3 and MAC >= 0.9 (1.03e-4 on TJ71F72 (calibrated): the full solve's error, below), equal to
-  ``"projected"`` (``tests/model/test_damping_ratios.py``; docs/exudyn-notes.md, "Damping ratios").
+  ``"projected"`` (``tests/model/test_damping_ratios.py``; docs/exudyn-notes.md, "Damping ratios"). Against
+  the exact roots (Rayleigh quotient iteration on the whole 2N problem from each result) the TJ ratios are
+  within 6e-7: the full solve's own error is the larger one. ``n_wanted`` limits the light modes to the
+  first ones (a sweep keeps six); ``fallback_modes`` supplies more undamped modes where the basis or the
+  projected fallback needs them, so the caller can solve only the modes it returns.
 * ``method="projected"``: Rayleigh-Ritz of the quadratic problem on the basis [V, K^-1 D V] (V the
   returned undamped modes): every root of the projected first-order matrix (4n x 4n instead of 2N x 2N,
   N ~ 93 DOF), paired by the assignment below. The ``"ritz"`` method before issue 15's second round.
@@ -45,10 +49,12 @@ omega_i.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 from scipy.optimize import linear_sum_assignment
 
 __all__ = ["DAMPING_METHODS", "LIGHT_MODAL_ZETA", "MAC_MIN", "RITZ_EXTRA_MODES", "RQI_MAX_ITERATIONS", "RQI_TOL",
@@ -66,10 +72,11 @@ STRICT_MODAL_ZETA = 0.6
 RITZ_EXTRA_MODES = 3
 #: Iterations of the Rayleigh quotient iteration before the point falls back to ``"projected"``.
 RQI_MAX_ITERATIONS = 8
-#: Converged when every light root moved by less than this share of |s| [-] in the last iteration (the
-#: convergence is cubic: the root is then exact to far below the 1e-4 needed in zeta; 1e-11 took one iteration
-#: more and changed zeta by < 1e-12).
-RQI_TOL = 1e-7
+#: Converged when every light root moved by less than this share of |s| [-] in the last iteration. The step of
+#: an iteration bounds the error of the root before it, and the convergence is cubic, so the root after it is
+#: exact to ~(1e-4)^3: over 1200 random points of the six variants zeta moved by <= 8e-11 against a 1e-12
+#: tolerance, which took one iteration more (1e-3 let a PATU 655 mode accept another mode's root).
+RQI_TOL = 1e-4
 #: A pairing with a lower MAC [-] is not trusted: the mode gets the modal estimate (:func:`_pair`).
 MAC_MIN = 0.5
 #: Roots with |Im s| below this share of |s| count as real (overdamped).
@@ -158,36 +165,51 @@ def _mac(Xr: np.ndarray, MV: np.ndarray, Mx_diag: np.ndarray) -> np.ndarray:
     return np.abs(MV.T @ Xr) ** 2 / np.maximum(Mx_diag, 1e-300)
 
 
+def _cho_solve(c: tuple, B: np.ndarray) -> np.ndarray:
+    """K^-1 B from the Cholesky factor ``c`` = (factor, lower) (LAPACK potrs: the scipy wrapper's checks cost
+    ~10 us per call at this size)."""
+    X, info = lapack.dpotrs(c[0], B, lower=int(c[1]))
+    if info:  # pragma: no cover - a malformed factor
+        raise np.linalg.LinAlgError(f"potrs info {info}")
+    return X
+
+
 def _light_basis(M: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray, MV: np.ndarray,
                  DV: np.ndarray, Dv: np.ndarray, light: np.ndarray, c: tuple) -> tuple[np.ndarray, np.ndarray]:
     """Projected stiffness Kb and damping Db on the M-orthonormal basis [V, W], W spanning K^-1 D V_L and
     (K^-1 D)^2 V_L (M-orthogonal to V; the projected mass is the identity).
 
     The K-products follow from K Z1 = D V_L, K Z2 = D Z1 and K V = M V diag(omega^2), so the stiff K
-    (1e9-1e10 N/m springs) is never multiplied out.
+    (1e9-1e10 N/m springs) is never multiplied out. ``Dv`` = V^T D V (symmetric).
     """
-    Z1 = sla.cho_solve(c, DV[:, light], check_finite=False)
+    n = M.shape[0]
+    Z1 = _cho_solve(c, DV[:, light])
     DZ1 = D @ Z1
-    Z = np.hstack([Z1, sla.cho_solve(c, DZ1, check_finite=False)])
-    KZ = np.hstack([DV[:, light], DZ1])
+    k2 = 2 * light.size
+    # [Z; K Z] stacked, so that each M-orthogonalisation pass against V is one product: K V C = M V Omega^2 C
+    ZK = np.empty((2 * n, k2))
+    ZK[:n, :light.size], ZK[:n, light.size:] = Z1, _cho_solve(c, DZ1)
+    ZK[n:, :light.size], ZK[n:, light.size:] = DV[:, light], DZ1
+    P = np.vstack([V, MV * (omega * omega)])
     for _ in range(2):  # M-orthogonal to V (twice: Z1 is mostly beta v_L, the stiffness-proportional part)
-        C = MV.T @ Z
-        Z -= V @ C
-        KZ -= MV @ (omega[:, None] ** 2 * C)
+        ZK -= P @ (MV.T @ ZK[:n])
+    Z = ZK[:n]
     e, U = np.linalg.eigh(Z.T @ (M @ Z))
     ok = e > 1e-12 * max(float(e[-1]), 1e-300)
-    T = U[:, ok] / np.sqrt(e[ok])
-    W, KW = Z @ T, KZ @ T
+    WK = ZK @ (U[:, ok] / np.sqrt(e[ok]))
+    W, KW = WK[:n], WK[n:]
     nv, k = V.shape[1], W.shape[1]
     Kb = np.zeros((nv + k, nv + k))
-    Kb[np.arange(nv), np.arange(nv)] = omega ** 2
-    Kb[nv:, nv:] = W.T @ KW
+    Kb.flat[:nv * (nv + k + 1):nv + k + 1] = omega * omega
+    Kw = W.T @ KW
+    Kb[nv:, nv:] = 0.5 * (Kw + Kw.T)
     Db = np.empty((nv + k, nv + k))
     Db[:nv, :nv] = Dv
     Db[nv:, :nv] = W.T @ DV
     Db[:nv, nv:] = Db[nv:, :nv].T
-    Db[nv:, nv:] = W.T @ (D @ W)
-    return 0.5 * (Kb + Kb.T), 0.5 * (Db + Db.T)
+    Dw = W.T @ (D @ W)
+    Db[nv:, nv:] = 0.5 * (Dw + Dw.T)
+    return Kb, Db
 
 
 def _rqi(Kb: np.ndarray, Db: np.ndarray, light: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray,
@@ -200,24 +222,25 @@ def _rqi(Kb: np.ndarray, Db: np.ndarray, light: np.ndarray, s: np.ndarray) -> tu
     """
     m, r = len(light), Kb.shape[0]
     X = np.zeros((m, r), complex)
-    X[np.arange(m), light] = 1.0
+    own = (np.arange(m), light)
+    X[own] = 1.0
     DK = np.hstack([Db, Kb])  # [Db x, Kb x] in one product
     XD = Db[light].astype(complex)
-    ii = np.arange(r)
     done = False
     for _ in range(RQI_MAX_ITERATIONS):
-        Q = Kb + s[:, None, None] * Db
-        Q[:, ii, ii] += (s * s)[:, None]
+        Q = s[:, None, None] * Db + Kb
+        Q.reshape(m, r * r)[:, ::r + 1] += (s * s)[:, None]
         XD += (2.0 * s)[:, None] * X  # Q'(s) x = (2 s I + Db) x
         try:
             Y = np.linalg.solve(Q, XD[:, :, None])[:, :, 0]  # y = Q(s)^-1 Q'(s) x
         except np.linalg.LinAlgError:  # Q(s) exactly singular: s is a root, but x is unknown (fall back)
             break
-        X = Y / np.linalg.norm(Y, axis=1)[:, None]
+        # scaled to a unit own component (the Rayleigh functional is scale-free; unit norm after the loop)
+        X = Y / Y[own][:, None]
         XDK = X @ DK
         XD = XDK[:, :r]
-        b, cc = (XDK.reshape(m, 2, r) * X[:, None, :]).sum(axis=2).T
-        a = (X * X).sum(axis=1)
+        b, cc = np.einsum("mkr,mr->km", XDK.reshape(m, 2, r), X)
+        a = np.einsum("mr,mr->m", X, X)
         disc = np.sqrt(b * b - 4.0 * a * cc)
         r1, r2 = (-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)
         sn = np.where(np.abs(r1 - s) <= np.abs(r2 - s), r1, r2)  # x^T Q(s) x = 0, the root nearest s
@@ -226,28 +249,48 @@ def _rqi(Kb: np.ndarray, Db: np.ndarray, light: np.ndarray, s: np.ndarray) -> tu
         if bool(np.all(step <= RQI_TOL * np.abs(s))):
             done = True
             break
+    X /= np.linalg.norm(X, axis=1)[:, None]
     return s, X, done
 
 
+def _modal_estimates(omega: np.ndarray, d: np.ndarray) -> tuple[list, list]:
+    """Modal (first-order) estimates zeta_i = d_i / (2 omega_i) [-] and their roots [rad/s] (plain floats: a
+    dozen modes); rigid/zero modes (omega <= 0): zeta 0, root NaN."""
+    zeta, roots = [], []
+    for w, di in zip(omega.tolist(), d.tolist(), strict=True):
+        if w <= 0.0:
+            zeta.append(0.0)
+            roots.append(complex(math.nan, math.nan))
+            continue
+        z = di / (2.0 * w)
+        zeta.append(z)
+        roots.append(complex(-z * w, w * math.sqrt(1.0 - z * z)) if z < 1.0
+                     else complex(w * (-z + math.sqrt(z * z - 1.0)), 0.0))
+    return zeta, roots
+
+
 def _ritz(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
-          K_factor: tuple | None) -> DampedModes | None:
-    """The ``"ritz"`` method (module docstring); None where a light root is not accepted (fall back)."""
-    MV, DV = M @ V, D @ V
-    Dv = V.T @ DV
-    Dv = 0.5 * (Dv + Dv.T)
-    d = Dv.diagonal().copy()
-    live = omega > 0
-    w = np.where(live, omega, 1.0)
-    zeta = np.where(live, d / (2.0 * w), 0.0)  # modal (first-order) estimate
-    root = np.where(zeta < 1.0, w * (-zeta + 1j * np.sqrt(np.abs(1.0 - zeta * zeta))),
-                    w * (-zeta + np.sqrt(np.abs(zeta * zeta - 1.0))) + 0j)
-    roots = np.where(live, root, np.nan + 0j)
-    mac = np.where(live, np.nan, 0.0)
-    light = np.flatnonzero(live & (zeta < LIGHT_MODAL_ZETA))
+          K_factor: tuple | None, n_wanted: int, more_modes=None) -> DampedModes | None:
+    """The ``"ritz"`` method (module docstring) for the first ``n_wanted`` modes; None where a light root is
+    not accepted (fall back). ``more_modes()`` supplies more undamped modes where the basis needs more than
+    ``V`` has (RITZ_EXTRA_MODES above the highest light one)."""
+    n = V.shape[1]
+    DV = D @ V
+    zl, rl = _modal_estimates(omega, np.einsum("ij,ij->j", V, DV))
+    zeta, roots = np.array(zl), np.array(rl)
+    mac = np.where(omega > 0, np.nan, 0.0)
+    light = np.array([i for i in range(min(n_wanted, len(zl))) if omega[i] > 0 and zl[i] < LIGHT_MODAL_ZETA],
+                     dtype=int)
     if light.size:
         c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
-        nv = min(V.shape[1], int(light[-1]) + 1 + RITZ_EXTRA_MODES)
-        Kb, Db = _light_basis(M, D, V[:, :nv], omega[:nv], MV[:, :nv], DV[:, :nv], Dv[:nv, :nv], light, c)
+        nv = min(M.shape[0], int(light[-1]) + 1 + RITZ_EXTRA_MODES)
+        if nv > V.shape[1] and more_modes is not None:
+            V, omega = more_modes()
+            DV = D @ V
+        nv = min(V.shape[1], nv)
+        Vn, DVn = V[:, :nv], DV[:, :nv]
+        Dv = Vn.T @ DVn
+        Kb, Db = _light_basis(M, D, Vn, omega[:nv], M @ Vn, DVn, 0.5 * (Dv + Dv.T), light, c)
         s, X, done = _rqi(Kb, Db, light, roots[light])
         mx = np.abs(X[:, :nv]) ** 2  # MAC with the undamped modes (rows of X have unit norm, Mb = I)
         own = mx[np.arange(light.size), light]
@@ -262,7 +305,7 @@ def _ritz(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.
             return None
         li = light[mine]
         zeta[li], roots[li], mac[li] = -sm.real / np.abs(sm), sm, own[mine]
-    return DampedModes(zeta, roots, mac, zeta >= 1.0)
+    return DampedModes(zeta[:n], roots[:n], mac[:n], zeta[:n] >= 1.0)
 
 
 def _projected(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
@@ -290,8 +333,17 @@ def _projected(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega
     return _pair(s, _mac(Q, B.T @ MV, np.einsum("ij,ij->j", Q.conj(), MbQ).real), omega, modal_d)
 
 
+def _first(out: DampedModes, n_wanted: int | None) -> DampedModes:
+    """``out`` with the modes from ``n_wanted`` on marked not computed (NaN ratio, root and MAC)."""
+    if n_wanted is not None and n_wanted < out.zeta.size:
+        out.zeta[n_wanted:], out.roots[n_wanted:], out.mac[n_wanted:] = np.nan, np.nan, np.nan
+        out.overdamped[n_wanted:] = False
+    return out
+
+
 def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
-                 method: str = "ritz", K_factor: tuple | None = None) -> DampedModes:
+                 method: str = "ritz", K_factor: tuple | None = None, n_wanted: int | None = None,
+                 fallback_modes=None) -> DampedModes:
     """Damping ratios of the undamped modes ``V`` (M-normalised columns, angular frequencies ``omega``).
 
     Parameters
@@ -306,7 +358,15 @@ def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, ome
         Iterative solve of the light modes (default), projected solve, or the full 2N x 2N reference
         (module docstring).
     K_factor : tuple, optional
-        ``scipy.linalg.cho_factor(K)`` if already computed (``"ritz"``, ``"projected"``).
+        ``scipy.linalg.cho_factor(K)`` (or LAPACK potrf's lower factor as ``(L, True)``) if already computed
+        (``"ritz"``, ``"projected"``).
+    n_wanted : int, optional
+        Ratios of the first ``n_wanted`` modes only; the others are NaN (not computed). The remaining modes
+        of ``V`` still enter the bases. Default: all.
+    fallback_modes : callable, optional
+        ``fallback_modes()`` -> (V, omega) with more modes (the first ones those of ``V``), called where
+        ``"ritz"`` needs them: a Ritz basis with more modes than ``V`` has, or the projected fallback, whose
+        pairing of strongly coupled modes needs the higher ones; default: ``V`` and ``omega`` only.
 
     Returns
     -------
@@ -323,14 +383,20 @@ def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, ome
     if method == "full":
         MV = M @ V
         s, X = _first_order_modes(M, K, D)
-        return _pair(s, _mac(X, MV, np.einsum("ij,ij->j", X.conj(), M @ X).real), omega,
-                     np.einsum("ij,ij->j", V, D @ V))
+        return _first(_pair(s, _mac(X, MV, np.einsum("ij,ij->j", X.conj(), M @ X).real), omega,
+                            np.einsum("ij,ij->j", V, D @ V)), n_wanted)
     if method not in DAMPING_METHODS:
         raise ValueError(f"damping method {method!r}: allowed {DAMPING_METHODS}")
     if method == "ritz":
         c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
-        out = _ritz(M, K, D, V, omega, c)
+        out = _ritz(M, K, D, V, omega, c, V.shape[1] if n_wanted is None else min(n_wanted, V.shape[1]),
+                    fallback_modes)
         if out is not None:
-            return out
+            return _first(out, n_wanted)
         K_factor = c
-    return _projected(M, K, D, V, omega, K_factor)
+        if fallback_modes is not None:
+            n = V.shape[1]
+            V, omega = fallback_modes()
+            out = _projected(M, K, D, V, omega, K_factor)
+            return _first(DampedModes(out.zeta[:n], out.roots[:n], out.mac[:n], out.overdamped[:n]), n_wanted)
+    return _first(_projected(M, K, D, V, omega, K_factor), n_wanted)

@@ -25,6 +25,7 @@ __all__ = ["SINGULAR_VALUE_TOL", "linear_system", "project"]
 SINGULAR_VALUE_TOL = 1e-12
 
 _SIM_LINEAR = None
+_SIM_DAMPING = None
 
 
 def _sim_linear() -> exu.SimulationSettings:
@@ -33,6 +34,16 @@ def _sim_linear() -> exu.SimulationSettings:
     if _SIM_LINEAR is None:
         _SIM_LINEAR = static_solver_settings()
     return _SIM_LINEAR
+
+
+def _sim_damping() -> exu.SimulationSettings:
+    """Settings of the velocity Jacobian D: without the derivative of the marker Jacobians, a term of the
+    position Jacobian only (D bit-identical, ~15 us less per point; one object per process)."""
+    global _SIM_DAMPING
+    if _SIM_DAMPING is None:
+        _SIM_DAMPING = static_solver_settings()
+        _SIM_DAMPING.staticSolver.newton.numericalDifferentiation.jacobianConnectorDerivative = False
+    return _SIM_DAMPING
 
 
 def linear_system(model: StructuralModel, damped: bool = True) -> tuple[np.ndarray, np.ndarray,
@@ -59,11 +70,13 @@ def linear_system(model: StructuralModel, damped: bool = True) -> tuple[np.ndarr
         jac = np.asarray(solver.GetSystemJacobian())
         K = np.array(jac[0:n, 0:n])
         C = np.array(jac[0:n, n + solver.GetODE1size():]) if n_ae else None
-        if damped:
+        D = None
+        if damped:  # the solver reads its settings when initialised: re-initialised with those of D
+            solver.FinalizeSolver(mbs, sim)
+            sim = _sim_damping()
+            solver.InitializeSolver(mbs, sim)
             solver.ComputeJacobianODE2RHS(mbs, scalarFactor_ODE2=0, scalarFactor_ODE2_t=-1, scalarFactor_ODE1=0)
             D = np.array(np.asarray(solver.GetSystemJacobian())[0:n, 0:n])
-        else:
-            D = None
         solver.FinalizeSolver(mbs, sim)
     if C is None or not C.size:
         return M, K, D, np.eye(n)

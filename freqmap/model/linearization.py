@@ -91,7 +91,7 @@ class LinearizationResult:
 
 
 def linearize_model(model: CraneModel, n_modes: int = 6, damped: bool = True,
-                    paths: tuple[str, ...] = STATIC_PATHS) -> LinearizationResult:
+                    paths: tuple[str, ...] = STATIC_PATHS, n_damped: int | None = None) -> LinearizationResult:
     """Statics + linearisation + modes of a :class:`~freqmap.model.CraneModel` at its current operating point.
 
     Parameters
@@ -104,6 +104,9 @@ def linearize_model(model: CraneModel, n_modes: int = 6, damped: bool = True,
         Also compute damping ratios from the complex eigenproblem.
     paths : tuple of str
         Static strategies tried in order (:func:`freqmap.model.solve_static`).
+    n_damped : int, optional
+        Damping ratios only up to the ``n_damped``-th structural mode, NaN after it (a sweep keeps only its
+        ``n_modes`` structural ones; :func:`freqmap.model.modal_analysis`); default: all ``n_modes``.
 
     Returns
     -------
@@ -118,7 +121,7 @@ def linearize_model(model: CraneModel, n_modes: int = 6, damped: bool = True,
         t0 = time.perf_counter()
         st = solve_static(model, paths=paths)
         t1 = time.perf_counter()
-        ma = modal_analysis(model, n_modes=n_modes, damped=damped)
+        ma = modal_analysis(model, n_modes=n_modes, damped=damped, n_damped=n_damped)
         t2 = time.perf_counter()
     c = model.crane
     forces, press, stiff = {}, {}, {}

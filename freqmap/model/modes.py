@@ -1,7 +1,9 @@
 """Modal analysis at the static state: eigen solve, damping ratios, mode classification and labels.
 
 * **Eigen**: the generalised symmetric problem K v = lambda M v of the constraint-projected matrices
-  (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes; :func:`lowest_eigenpairs`).
+  (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes; :func:`lowest_eigenpairs`),
+  for the returned modes only; more where f1 lies behind rigid/spurious modes or the damping needs them
+  (each mode solved costs ~15 us: 6 modes take ~0.36 ms, 16 ~0.53 ms).
 * **Damping**: when the variant has damping, the complex roots of M s^2 + D s + K (eq. 3.10) of the lightly
   damped modes by a Rayleigh quotient iteration on a small Ritz basis, the heavily damped ones by their modal
   estimate, with the projected solve paired by an assignment on the MAC as the fallback
@@ -42,7 +44,9 @@ SPURIOUS_SHARE = 0.5
 #: relative against the full-accuracy driver, f1 agreed with the refined reference as before (4.6e-9) and
 #: V^T M V = I to 3e-15.
 EIGEN_BISECTION_TOL = 1e-9
-#: Modes solved beyond the requested ones, so that f1 is found even behind spurious/rigid modes.
+#: Modes solved beyond the requested ones where f1 lies behind spurious/rigid ones (added until it is found),
+#: and for the projected damping fallback (at least 6 + EXTRA_MODES modes: its pairing of the PATU 655 modes
+#: needs them).
 EXTRA_MODES = 6
 
 
@@ -114,8 +118,79 @@ def _classify(model: StructuralModel, M: np.ndarray, K: np.ndarray, N: np.ndarra
     return kinds, shares, idx, phis
 
 
+def _solve_classified(model: StructuralModel, M: np.ndarray, K: np.ndarray, N: np.ndarray, Mr: np.ndarray,
+                      Kr: np.ndarray, q_static: np.ndarray, n_modes: int, all_shares: bool) -> tuple:
+    """Eigen solve and classification: the returned modes first, then EXTRA_MODES more at a time while f1
+    lies behind rigid/spurious ones. Returns (eigenvalues as floats, V, K's Cholesky factor, kinds, shares,
+    f1 index or None, full-coordinate shapes, time of the first solve [s])."""
+    n_dof = Mr.shape[0]
+    n_solve = min(n_dof, max(n_modes, 1))
+    t_eig = None
+    while True:
+        t0 = time.perf_counter()
+        lam, V, L = _solve(model, Kr, Mr, n_solve)
+        t_eig = time.perf_counter() - t0 if t_eig is None else t_eig
+        lam_l = lam.tolist()  # a dozen values: plain floats are cheaper than numpy calls here
+        n = min(n_modes, len(lam_l))
+        neg_tol = -1e-6 * max(1.0, max(abs(x) for x in lam_l))
+        rigid = [(math.sqrt(x) if x > 0.0 else 0.0) / (2 * math.pi) < F_MIN_HZ or x < neg_tol for x in lam_l]
+        # full-coordinate shapes of the returned modes; more columns only if f1 lies beyond them
+        kinds, shares, idx, phis = _classify(model, M, K, N, V, lam, q_static, rigid, n, all_shares,
+                                             N.T @ V[:, :n])
+        if idx is not None or n_solve >= n_dof:
+            return lam_l, V, L, kinds, shares, idx, phis, t_eig
+        n_solve = min(n_dof, n_solve + EXTRA_MODES)
+
+
+def _solve(model: StructuralModel, Kr: np.ndarray, Mr: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray,
+                                                                                   np.ndarray | None]:
+    """The lowest ``n`` eigenpairs (:func:`lowest_eigenpairs`) and K's Cholesky factor; SolverError on failure."""
+    try:
+        lam, V, L = _lowest_eigenpairs(Kr, Mr, n, "inverse")
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f"eigen solve failed at {model.point}: {exc}") from None
+    if not np.all(np.isfinite(lam)):
+        raise SolverError(f"non-finite eigenvalues at {model.point}")
+    return lam, V, L
+
+
+def _n_wanted(kinds: list, n: int, n_damped: int | None) -> int | None:
+    """Modes [0, k) that need damping ratios: up to the ``n_damped``-th one that may be structural
+    ('structural' or, on the fast path, 'unclassified'); None (all) without ``n_damped``."""
+    if n_damped is None:
+        return None
+    seen = 0
+    for i, kind in enumerate(kinds[:n]):
+        if kind in ("structural", "unclassified"):
+            seen += 1
+            if seen >= n_damped:
+                return i + 1
+    return n
+
+
+def _damping_ratios(model: StructuralModel, N: np.ndarray, D: np.ndarray, Mr: np.ndarray, Kr: np.ndarray,
+                    V: np.ndarray, omega: np.ndarray, L: np.ndarray | None, method: str,
+                    n_wanted: int | None, more_modes) -> np.ndarray:
+    """Damping ratios [-] of the solved modes (:func:`freqmap.model.damping.damped_modes`; NaN from
+    ``n_wanted`` on). All solved modes enter the Ritz basis (better pairing of the heavily damped higher
+    ones). The eigen solve's Cholesky factor of K (lower triangle) is reused; M and K enter only through
+    products and that factor, so their round-off asymmetry (~1e-16) needs no symmetrised copies, D's does
+    (it enters the projected quadratic forms). ``more_modes()`` gives the (V, omega) of the projected
+    fallback."""
+    Dr = project(model, N, D)
+    Dr = 0.5 * (Dr + Dr.T)
+    factor = None if L is None else (L, True)
+    try:
+        return damped_modes(Mr, Kr, Dr, V, omega, method=method, K_factor=factor, n_wanted=n_wanted,
+                            fallback_modes=more_modes).zeta
+    except np.linalg.LinAlgError:  # K not positive definite (ritz): the full solve needs only M
+        V_m, omega_m = more_modes()
+        return damped_modes(0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T), Dr, V_m, omega_m, method="full",
+                            n_wanted=n_wanted).zeta[:len(omega)]
+
+
 def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True, all_shares: bool = True,
-                   damping_method: str = "ritz") -> dict:
+                   damping_method: str = "ritz", n_damped: int | None = None) -> dict:
     """Eigen analysis at the current (static) state of ``model``.
 
     Parameters
@@ -130,6 +205,9 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
         False: modes after f1 are left 'unclassified' (no energy shares; the fast path of the sweeps).
     damping_method : {"ritz", "projected", "full"}
         Solver of the damped problem (:func:`freqmap.model.damping.damped_modes`).
+    n_damped : int, optional
+        Damping ratios only up to the ``n_damped``-th structural (or unclassified) mode, NaN after it (a
+        sweep keeps only its ``n_modes`` structural modes); default: all ``n_modes``.
 
     Returns
     -------
@@ -154,36 +232,25 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
     asym = float("nan")
     if all_shares:
         asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
-    t0 = time.perf_counter()
-    n_want = min(Mr.shape[0], max(n_modes, 6) + EXTRA_MODES)
-    try:
-        lam, V = lowest_eigenpairs(Kr, Mr, n_want)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise SolverError(f"eigen solve failed at {model.point}: {exc}") from None
-    t_eig = time.perf_counter() - t0
-    lam_l = lam.tolist()  # a dozen values: plain floats are cheaper than numpy calls here
-    if not all(math.isfinite(x) for x in lam_l):
-        raise SolverError(f"non-finite eigenvalues at {model.point}")
+    n_dof = Mr.shape[0]
+    lam_l, V, L, kinds, shares, idx, phis, t_eig = _solve_classified(model, M, K, N, Mr, Kr, q_static, n_modes,
+                                                                     all_shares)
     n = min(n_modes, len(lam_l))
-    neg_tol = -1e-6 * max(1.0, max(abs(x) for x in lam_l))
     omega_l = [math.sqrt(x) if x > 0.0 else 0.0 for x in lam_l]
-    rigid = [w / (2 * math.pi) < F_MIN_HZ or x < neg_tol for w, x in zip(omega_l, lam_l, strict=True)]
     omega = np.array(omega_l)
     freqs = omega / (2 * np.pi)
-    # full-coordinate shapes of the returned modes; more columns only if f1 lies beyond them
-    kinds, shares, idx, phis = _classify(model, M, K, N, V, lam, q_static, rigid, n, all_shares, N.T @ V[:, :n])
-    if idx is None:
-        raise SolverError(f"no structural mode among the lowest {len(lam_l)} at {model.point}")
     label = _label(shares[idx], _tip_direction(model, phis[:, idx]))
     zeta = np.zeros(n)
     if damped and D is not None and np.any(D):
-        Dr = project(model, N, D)
-        # all solved modes enter the Ritz basis (better pairing of the heavily damped higher ones)
-        mats = (0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T), 0.5 * (Dr + Dr.T), V, omega)
-        try:
-            zeta = damped_modes(*mats, method=damping_method).zeta[:n]
-        except np.linalg.LinAlgError:  # K not positive definite (ritz): the full solve needs only M
-            zeta = damped_modes(*mats, method="full").zeta[:n]
+        def more_modes() -> tuple[np.ndarray, np.ndarray]:
+            n_more = min(n_dof, max(n_modes, 6) + EXTRA_MODES)
+            if n_more <= len(lam_l):
+                return V, omega
+            lam_m, V_m, _ = _solve(model, Kr, Mr, n_more)
+            return V_m, np.sqrt(np.maximum(lam_m, 0.0))
+
+        zeta = _damping_ratios(model, N, D, Mr, Kr, V, omega, L, damping_method,
+                               _n_wanted(kinds, n, n_damped), more_modes)[:n]
     return {"frequencies_hz": freqs[:n], "damping_ratios": zeta, "mode_shapes": phis[:, :n],
             "kinds": kinds[:n], "shares": shares[:n], "f1_index": idx, "f1_hz": float(freqs[idx]),
             "label": label, "n_ode2": M.shape[0], "n_dof": Mr.shape[0], "t_eigh_s": t_eig,
@@ -221,29 +288,37 @@ def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int, method: str = "inver
     V : ndarray
         M-normalised eigenvectors (columns).
     """
+    w, V, _ = _lowest_eigenpairs(K, M, n, method)
+    return w, V
+
+
+def _lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int, method: str) -> tuple[np.ndarray, np.ndarray,
+                                                                                   np.ndarray | None]:
+    """:func:`lowest_eigenpairs` and the Cholesky factor L of K (lower; None if not computed)."""
     if method not in ("inverse", "dense"):
         raise ValueError(f"eigen method {method!r}: allowed 'inverse', 'dense'")
     N = K.shape[0]
     n = min(n, N)
     with single_thread_blas():
         if method == "inverse":
-            X = _inverse_pencil_vectors(K, M, n)
+            X, L = _inverse_pencil_vectors(K, M, n)
             if X is not None:
                 # Rayleigh-Ritz on the n vectors: accurate eigenvalues, M-orthonormal vectors
                 w, Y = sla.eigh(X.T @ (K @ X), X.T @ (M @ X), check_finite=False)
-                return w, X @ Y
+                return w, X @ Y, L
         w, v = sla.eigh(K, M, driver="gvd", check_finite=False)
-    return w[:n], v[:, :n]
+    return w[:n], v[:, :n], None
 
 
-def _inverse_pencil_vectors(K: np.ndarray, M: np.ndarray, n: int) -> np.ndarray | None:
+def _inverse_pencil_vectors(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Eigenvectors of the ``n`` largest mu of M v = mu K v (LAPACK potrf, sygst, syevx, trsm: what sygvx
     does, with the bisection tolerance ``EIGEN_BISECTION_TOL`` x max diag(L^-1 M L^-T) instead of full
-    relative accuracy per eigenvalue); None if K is not positive definite."""
+    relative accuracy per eigenvalue), with the Cholesky factor L of K; (None, None) if K is not positive
+    definite."""
     N = K.shape[0]
     L, info = lapack.dpotrf(K, lower=1, clean=1)
     if info:
-        return None
+        return None, None
     A, info = lapack.dsygst(M, L, itype=1, lower=1)
     # max diag(A) <= mu_1 <= N max diag(A) (A positive semi-definite): the tolerance is ~EIGEN_BISECTION_TOL
     # relative to mu_1 (= 1 / lambda_1)
@@ -252,5 +327,5 @@ def _inverse_pencil_vectors(K: np.ndarray, M: np.ndarray, n: int) -> np.ndarray 
         _, Y, m, _, info = lapack.dsyevx(A, compute_v=1, range="I", lower=1, il=N - n + 1, iu=N, abstol=abstol)
     if info or m != n:  # pragma: no cover - LAPACK failures: the full-accuracy driver
         _, Y = sla.eigh(M, K, subset_by_index=[N - n, N - 1], driver="gvx", check_finite=False)
-        return Y
-    return blas.dtrsm(1.0, L, Y, side=0, lower=1, trans_a=1)  # x = L^-T y
+        return Y, L
+    return blas.dtrsm(1.0, L, Y, side=0, lower=1, trans_a=1), L  # x = L^-T y

@@ -232,7 +232,9 @@ class ExudynEvaluator:
         self.fresh = False
         self.model.set_point(OperatingPoint(point["lift_stroke_m"], point["jib_stroke_m"], point["extension_m"],
                                             point["tip_mass_kg"]))
-        r = linearize_model(self.model, n_modes=self.n_modes + EXUDYN_EXTRA_MODES, damped=self.damped)
+        # damping ratios of the structural modes kept (the extra ones only make sure n_modes remain)
+        r = linearize_model(self.model, n_modes=self.n_modes + EXUDYN_EXTRA_MODES, damped=self.damped,
+                            n_damped=self.n_modes)
         out = linearization_to_dict(r)
         out["mode_shape"] = boom_end_shape(self.model, r)
         out["frequencies_hz"] = out["frequencies_hz"][:self.n_modes]
