@@ -82,8 +82,10 @@ def _bench_model_3d(cranes: list[str], n_points: int, repeats: int, model_dim: s
 @bench_app.command("sweep")
 def sweep_cmd(
     crane: Annotated[str, typer.Option("--crane", help="Variant to sweep.")] = "tj71f72",
+    # 1600: the 2-worker sweep lasts ~2 s; at 400 points it lasted 0.5 s, where one host hiccup or the last
+    # chunk running alone moved the efficiency by 5 % (0.86-0.94 over runs of the same code)
     n_points: Annotated[int, typer.Option("--n-points", min=8, help="About this many grid points (a square "
-                                          "X x Y grid at 4 tip masses and --extensions extensions).")] = 400,
+                                          "X x Y grid at 4 tip masses and --extensions extensions).")] = 1600,
     evaluator: Annotated[str, typer.Option("--evaluator", help="Evaluator: exudyn, analytic or "
                                            "package.module:factory.")] = "exudyn",
     chunk_points: Annotated[int, typer.Option("--chunk-points", min=1, help="Grid points per chunk.")] = 16,

@@ -18,7 +18,7 @@ from pathlib import Path
 from freqmap.errors import FreqmapError, ValidationError
 from freqmap.sweep.evaluators import check_evaluator
 from freqmap.sweep.executors import DEAD_WORKER_ERRORS, ChunkTask, DaskExecutor, Executor, LocalExecutor
-from freqmap.sweep.grid import AXES
+from freqmap.sweep.grid import AXES, grid_points
 from freqmap.sweep.outdir import out_dir_lock, prepare_out_dir, remove_stale_temporaries
 from freqmap.sweep.progress import DEFAULT_PROGRESS_INTERVAL_S, make_progress
 from freqmap.sweep.spec import PipelineSpec, check_grid_size
@@ -33,6 +33,7 @@ from freqmap.sweep.store import (
     read_status_counts,
     write_chunk,
 )
+from freqmap.variants import load_crane, workspace_check
 
 __all__ = ["SweepResult", "run_sweep"]
 
@@ -46,6 +47,25 @@ class SweepResult:
     summary: dict
 
 
+def longest_first(spec: PipelineSpec, todo: list[int]) -> list[int]:
+    """The chunks ``todo`` in descending order of their workspace points (ties in chunk order).
+
+    A chunk costs about its number of evaluated points (the others are skipped); running the cheapest last
+    shortens the tail where fewer chunks than workers are left (longest-processing-time-first). Each chunk
+    starts from a reset model, so the order changes no result. One workspace check per chunk, streamed
+    (memory stays flat).
+    """
+    crane = load_crane(spec.crane_ref)
+    n_points, cp = spec.grid.n_points, spec.chunk_points
+    work = {}
+    for k in todo:
+        pts = grid_points(spec.grid, k * cp, min((k + 1) * cp, n_points))
+        ok, _ = workspace_check(crane, pts["lift_stroke_m"], pts["jib_stroke_m"], pts["extension_m"],
+                                pts["tip_mass_kg"])
+        work[k] = int(ok.sum())
+    return sorted(todo, key=lambda k: -work[k])
+
+
 def _chunk_tasks(spec: PipelineSpec, todo: list[int]) -> Iterator[ChunkTask]:
     n_points, cp = spec.grid.n_points, spec.chunk_points
     for k in todo:
@@ -54,8 +74,9 @@ def _chunk_tasks(spec: PipelineSpec, todo: list[int]) -> Iterator[ChunkTask]:
 
 
 def _compute(ex: Executor, spec: PipelineSpec, out: Path, todo: list[int], progress: bool,
-             progress_interval_s: float) -> dict[str, int]:
-    """Run the chunks ``todo`` on ``ex`` and write each as it completes; returns counts per status.
+             progress_interval_s: float) -> tuple[dict[str, int], float]:
+    """Run the chunks ``todo`` on ``ex`` and write each as it completes; returns counts per status and the
+    ``time.perf_counter()`` of the last chunk written (the executor's shutdown follows it).
 
     Raises
     ------
@@ -66,9 +87,11 @@ def _compute(ex: Executor, spec: PipelineSpec, out: Path, todo: list[int], progr
     n_todo_points = sum(min(cp, n_points - k * cp) for k in todo)
     counts = dict.fromkeys(STATUSES, 0)
     bar = make_progress(progress, f"sweep {spec.crane_name}", n_todo_points, interval_s=progress_interval_s)
+    t_last = time.perf_counter()
     try:
         for task, cols in ex.map_unordered(_chunk_tasks(spec, todo)):
             write_chunk(out, task.chunk_id, cols, spec.n_modes, spec.families)
+            t_last = time.perf_counter()
             for st in cols["status"]:
                 counts[st] += 1
             bar.advance(len(cols["status"]), counts)
@@ -77,7 +100,7 @@ def _compute(ex: Executor, spec: PipelineSpec, out: Path, todo: list[int], progr
     finally:
         bar.close()
         ex.close()
-    return counts
+    return counts, t_last
 
 
 def _already_complete(spec: PipelineSpec, final: Path, n_chunks: int) -> SweepResult:
@@ -144,7 +167,8 @@ def run_sweep(spec: PipelineSpec, *, out_dir: str | Path | None = None, workers:
     SweepResult
         ``summary["elapsed_s"]`` [s] wall time; ``summary["warmup_s"]`` [s] the start of the workers (or of
         this process's evaluator), each warmed on one point (:func:`freqmap.sweep.executors.warm_up`);
-        ``summary["points_per_s"]`` evaluated points per second of evaluation wall time after that, the
+        ``summary["teardown_s"]`` [s] the executor's shutdown after the last chunk was written;
+        ``summary["points_per_s"]`` evaluated points per second of evaluation wall time between them, the
         steady-state rate (None when nothing was evaluated).
 
     Raises
@@ -178,6 +202,7 @@ def _run_locked(spec: PipelineSpec, out: Path, *, workers: int | None, resume: b
     todo = [k for k in range(n_chunks) if k not in state.done_chunks]
     if max_chunks is not None:
         todo = todo[:max_chunks]
+    todo = longest_first(spec, todo)
 
     n_workers = workers or os.cpu_count() or 1
     use_dask = dask or bool(scheduler)
@@ -186,8 +211,11 @@ def _run_locked(spec: PipelineSpec, out: Path, *, workers: int | None, resume: b
                     else LocalExecutor(n_workers, warm_task=next(_chunk_tasks(spec, todo[:1]), None)))
     t_eval = time.perf_counter()
     warm_s = t_eval - t_warm
-    counts = _compute(ex, spec, out, todo, progress, progress_interval_s)
-    eval_s = time.perf_counter() - t_eval
+    counts, t_last = _compute(ex, spec, out, todo, progress, progress_interval_s)
+    # the steady state ends with the last chunk written; the pool's shutdown (~10-15 ms for 2 processes) is a
+    # fixed cost like the warm-up, in elapsed_s and teardown_s
+    teardown_s = time.perf_counter() - t_last
+    eval_s = t_last - t_eval
     n_eval = counts["ok"] + counts["failed"]
     if max_chunks is not None and len(state.done_chunks) + len(todo) < n_chunks:
         return SweepResult(parts_dir(out), {
@@ -203,6 +231,7 @@ def _run_locked(spec: PipelineSpec, out: Path, *, workers: int | None, resume: b
                "n_chunks": n_chunks, "resumed_chunks": len(state.done_chunks), "computed_chunks": len(todo),
                **_resume_notes(state), "workers": ex.workers,
                "executor": "dask" if use_dask else ("in-process" if n_workers == 1 else "process-pool"),
-               "elapsed_s": time.perf_counter() - t_start, "warmup_s": warm_s, "evaluated_points": n_eval,
+               "elapsed_s": time.perf_counter() - t_start, "warmup_s": warm_s, "teardown_s": teardown_s,
+               "evaluated_points": n_eval,
                "points_per_s": _rate(n_eval, eval_s), "grid_hash": ghash}
     return SweepResult(Path(cons["path"]), summary)

@@ -162,7 +162,7 @@ def test_every_worker_is_warmed_on_one_point_before_the_chunks(tmp_path, workers
     spec = parse_spec(small_doc(model={"evaluator": "_sweep_cases:factory_logging_calls",
                                        "fidelity": {"log_path": str(log)}}))
     r = run_sweep(spec, out_dir=tmp_path / "out", workers=workers)
-    assert r.summary["warmup_s"] > 0
+    assert r.summary["warmup_s"] > 0 and r.summary["teardown_s"] >= 0
     lines = log.read_text().split("\n")[:-1]
     builds = [ln.split()[1] for ln in lines if ln.startswith("build")]
     calls = [ln.split() for ln in lines if not ln.startswith("build")]
