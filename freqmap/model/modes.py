@@ -26,7 +26,7 @@ from scipy.linalg import blas, lapack
 
 from freqmap.errors import SolverError
 from freqmap.model.blas import single_thread_blas
-from freqmap.model.damping import damped_modes
+from freqmap.model.damping import RITZ_EXTRA_MODES, damped_modes
 from freqmap.model.energy import energy_shares
 from freqmap.model.interface import StructuralModel
 from freqmap.model.linear_system import linear_system, project
@@ -119,12 +119,12 @@ def _classify(model: StructuralModel, M: np.ndarray, K: np.ndarray, N: np.ndarra
 
 
 def _solve_classified(model: StructuralModel, M: np.ndarray, K: np.ndarray, N: np.ndarray, Mr: np.ndarray,
-                      Kr: np.ndarray, q_static: np.ndarray, n_modes: int, all_shares: bool) -> tuple:
-    """Eigen solve and classification: the returned modes first, then EXTRA_MODES more at a time while f1
-    lies behind rigid/spurious ones. Returns (eigenvalues as floats, V, K's Cholesky factor, kinds, shares,
+                      Kr: np.ndarray, q_static: np.ndarray, n_modes: int, all_shares: bool, n_first: int) -> tuple:
+    """Eigen solve and classification: ``n_first`` (>= the ``n_modes`` returned) modes first, then
+    EXTRA_MODES more at a time while f1 lies behind rigid/spurious ones. Returns (eigenvalues as floats, V, K's Cholesky factor, kinds, shares,
     f1 index or None, full-coordinate shapes, time of the first solve [s])."""
     n_dof = Mr.shape[0]
-    n_solve = min(n_dof, max(n_modes, 1))
+    n_solve = min(n_dof, max(n_first, 1))
     t_eig = None
     while True:
         t0 = time.perf_counter()
@@ -233,8 +233,12 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
     if all_shares:
         asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
     n_dof = Mr.shape[0]
+    # with damping, the Ritz basis of the light modes among the first n_damped takes RITZ_EXTRA_MODES more
+    n_first = n_modes
+    if damped and D is not None:
+        n_first = max(n_modes, min(n_modes, n_damped or n_modes) + RITZ_EXTRA_MODES)
     lam_l, V, L, kinds, shares, idx, phis, t_eig = _solve_classified(model, M, K, N, Mr, Kr, q_static, n_modes,
-                                                                     all_shares)
+                                                                     all_shares, n_first)
     n = min(n_modes, len(lam_l))
     omega_l = [math.sqrt(x) if x > 0.0 else 0.0 for x in lam_l]
     omega = np.array(omega_l)

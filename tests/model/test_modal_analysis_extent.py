@@ -62,7 +62,8 @@ def test_n_damped_computes_the_first_structural_modes_only(workspace_points):
             np.testing.assert_allclose(part["damping_ratios"][:last + 1], full["damping_ratios"][:last + 1],
                                        rtol=0, atol=1e-4)
             assert np.isnan(part["damping_ratios"][last + 1:]).all(), part["damping_ratios"]
-            np.testing.assert_array_equal(part["frequencies_hz"], full["frequencies_hz"])
+            # a different number of modes solved (4 + 3 against 10 + 3): the subset solve's tolerance
+            np.testing.assert_allclose(part["frequencies_hz"], full["frequencies_hz"], rtol=1e-8)
 
 
 def test_f1_behind_the_returned_modes_is_found_by_solving_more(monkeypatch, workspace_points):
