@@ -70,11 +70,15 @@ def _bench_spec(crane: str, n_points: int, evaluator: str, fidelity: Mapping[str
 
 
 def _workspace_points(spec: PipelineSpec, max_points: int | None) -> list[dict]:
-    """The grid's workspace points in snake order (at most ``max_points``), as evaluator point dicts."""
+    """The grid's workspace points in snake order, as evaluator point dicts; at most ``max_points``, then
+    evenly spaced over all of them (the same mix of extensions and masses as the whole sweep, whose cost the
+    bare loop stands for: the first 200 of a 1600-point grid lie at its smallest masses and extensions)."""
     pts = grid_points(spec.grid, 0, spec.grid.n_points)
     ok, _ = workspace_check(load_crane(spec.crane_ref), pts["lift_stroke_m"], pts["jib_stroke_m"],
                             pts["extension_m"], pts["tip_mass_kg"])
-    ids = np.flatnonzero(ok)[:max_points]
+    ids = np.flatnonzero(ok)
+    if max_points is not None and ids.size > max_points:
+        ids = ids[np.unique(np.linspace(0, ids.size - 1, max_points).round().astype(int))]
     return [{k: (int(v[i]) if k == "point_id" else float(v[i])) for k, v in pts.items()} for i in ids]
 
 
