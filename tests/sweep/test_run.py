@@ -63,7 +63,7 @@ def test_chunks_run_longest_first_and_the_order_changes_no_result(tmp_path, monk
     order = run_mod.longest_first(spec, list(range(n_chunks)))
     assert sorted(order) == list(range(n_chunks))
     assert [counts[k] for k in order] == sorted(counts, reverse=True)
-    for a, b in zip(order, order[1:]):
+    for a, b in zip(order[:-1], order[1:], strict=True):
         assert counts[a] > counts[b] or a < b  # ties keep chunk order
     sorted_run = table(run_sweep(spec, out_dir=tmp_path / "a", workers=1).eigendata_path)
     monkeypatch.setattr(run_mod, "longest_first", lambda spec, todo: list(todo))
