@@ -12,12 +12,11 @@ Three solvers of the damped problem:
   highest light one enter (the higher ones act through the K^-1 D blocks). On that basis (M-orthonormal,
   ~8 + 2 x 5 columns) each light root is found by the two-sided (complex-symmetric) nonlinear Rayleigh
   quotient iteration: y = Q(s)^-1 Q'(s) x, then s solves x^T Q(s) x = 0 (cubic convergence: 2-3 iterations
-  from the modal estimate on the TJ variants, 3-8 on PATU 655), all light modes at once in one batched solve. A root belongs to its mode when the
-  iteration converged, the root is underdamped, and its MAC with that mode is at least ``MAC_MIN`` (then
-  no other mode's MAC is larger). A light mode whose iteration ended on another mode's root keeps its modal
-  estimate if
-  that is at least ``STRICT_MODAL_ZETA``; below it, or when the iteration did not converge or two modes
-  found the same root, the whole point falls back to ``"projected"`` (over 200 random points: 23-31 % of
+  from the modal estimate on the TJ variants, 3-8 on PATU 655), all light modes at once in one batched
+  solve. A root belongs to its mode when the iteration converged, the root is underdamped, and its MAC with
+  that mode is at least ``MAC_MIN`` (then no other mode's MAC is larger). A light mode whose iteration ended
+  on another mode's root keeps its modal estimate if that is at least ``STRICT_MODAL_ZETA``; below it, or
+  when the iteration did not converge or two modes found the same root, the whole point falls back to ``"projected"`` (over 200 random points: 23-31 % of
   the PATU 655 points, whose modes 3-5 couple strongly through the cylinder dampers, and 0-0.5 % of the
   TJ points). Heavily damped modes (modal estimate >= 1) keep the modal estimate (``mac`` NaN): their
   exact ratios differ from it by a median 4-7 % (90th percentile ~20 %); no accuracy is claimed for them.

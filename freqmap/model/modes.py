@@ -1,8 +1,8 @@
 """Modal analysis at the static state: eigen solve, damping ratios, mode classification and labels.
 
 * **Eigen**: the generalised symmetric problem K v = lambda M v of the constraint-projected matrices
-  (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes; :func:`lowest_eigenpairs`),
-  for the returned modes only; more where f1 lies behind rigid/spurious modes or the damping needs them
+  (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes;
+  :func:`lowest_eigenpairs`), for the returned modes only; more where f1 lies behind rigid/spurious modes or the damping needs them
   (each mode solved costs ~15 us: 6 modes take ~0.36 ms, 16 ~0.53 ms).
 * **Damping**: when the variant has damping, the complex roots of M s^2 + D s + K (eq. 3.10) of the lightly
   damped modes by a Rayleigh quotient iteration on a small Ritz basis, the heavily damped ones by their modal
@@ -121,8 +121,11 @@ def _classify(model: StructuralModel, M: np.ndarray, K: np.ndarray, N: np.ndarra
 def _solve_classified(model: StructuralModel, M: np.ndarray, K: np.ndarray, N: np.ndarray, Mr: np.ndarray,
                       Kr: np.ndarray, q_static: np.ndarray, n_modes: int, all_shares: bool, n_first: int) -> tuple:
     """Eigen solve and classification: ``n_first`` (>= the ``n_modes`` returned) modes first, then
-    EXTRA_MODES more at a time while f1 lies behind rigid/spurious ones. Returns (eigenvalues as floats, V, K's Cholesky factor, kinds, shares,
-    f1 index or None, full-coordinate shapes, time of the first solve [s])."""
+    EXTRA_MODES more at a time while f1 lies behind rigid/spurious ones (up to all of them).
+
+    Returns (eigenvalues as floats, V, K's Cholesky factor, kinds, shares, f1 index or None, full-coordinate
+    shapes, time of the first solve [s]).
+    """
     n_dof = Mr.shape[0]
     n_solve = min(n_dof, max(n_first, 1))
     t_eig = None
@@ -172,8 +175,7 @@ def _damping_ratios(model: StructuralModel, N: np.ndarray, D: np.ndarray, Mr: np
                     V: np.ndarray, omega: np.ndarray, L: np.ndarray | None, method: str,
                     n_wanted: int | None, more_modes) -> np.ndarray:
     """Damping ratios [-] of the solved modes (:func:`freqmap.model.damping.damped_modes`; NaN from
-    ``n_wanted`` on). All solved modes enter the Ritz basis (better pairing of the heavily damped higher
-    ones). The eigen solve's Cholesky factor of K (lower triangle) is reused; M and K enter only through
+    ``n_wanted`` on). The eigen solve's Cholesky factor of K (lower triangle) is reused; M and K enter only through
     products and that factor, so their round-off asymmetry (~1e-16) needs no symmetrised copies, D's does
     (it enters the projected quadratic forms). ``more_modes()`` gives the (V, omega) of the projected
     fallback."""
@@ -239,6 +241,8 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
         n_first = max(n_modes, min(n_modes, n_damped or n_modes) + RITZ_EXTRA_MODES)
     lam_l, V, L, kinds, shares, idx, phis, t_eig = _solve_classified(model, M, K, N, Mr, Kr, q_static, n_modes,
                                                                      all_shares, n_first)
+    if idx is None:
+        raise SolverError(f"no structural mode among the lowest {len(lam_l)} at {model.point}")
     n = min(n_modes, len(lam_l))
     omega_l = [math.sqrt(x) if x > 0.0 else 0.0 for x in lam_l]
     omega = np.array(omega_l)

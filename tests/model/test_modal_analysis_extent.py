@@ -81,3 +81,17 @@ def test_f1_behind_the_returned_modes_is_found_by_solving_more(monkeypatch, work
     assert r["f1_index"] == 6
     assert r["f1_hz"] == pytest.approx(f_ref[6], rel=1e-8)
     assert r["kinds"] == ["rigid"] * 6
+
+
+def test_no_structural_mode_among_all_of_them_is_a_solver_error(monkeypatch, workspace_points):
+    # every mode "rigid": the analysis solves more until none is left, then refuses (never a frequency)
+    from freqmap.errors import SolverError
+
+    crane = load_crane("tj71f100")
+    model = CraneModel(crane)
+    model.set_point(workspace_points(crane, 1, seed=44)[0])
+    with single_thread_blas():
+        solve_static(model)
+        monkeypatch.setattr(modes, "F_MIN_HZ", 1e12)
+        with pytest.raises(SolverError, match="no structural mode"):
+            modal_analysis(model, n_modes=6, damped=False)
