@@ -2,8 +2,8 @@
 
 * **Eigen**: the generalised symmetric problem K v = lambda M v of the constraint-projected matrices
   (:mod:`freqmap.model.linear_system`), dense LAPACK (undamped; frequencies in Hz, mass-normalised modes;
-  :func:`lowest_eigenpairs`), for the returned modes only; more where f1 lies behind rigid/spurious modes or the damping needs them
-  (each mode solved costs ~15 us: 6 modes take ~0.36 ms, 16 ~0.53 ms).
+  :func:`lowest_eigenpairs`), for the returned modes only; more where f1 lies behind rigid/spurious modes or
+  the damping needs them (each mode solved costs ~15 us: 6 modes take ~0.36 ms, 16 ~0.53 ms).
 * **Damping**: when the variant has damping, the complex roots of M s^2 + D s + K (eq. 3.10) of the lightly
   damped modes by a Rayleigh quotient iteration on a small Ritz basis, the heavily damped ones by their modal
   estimate, with the projected solve paired by an assignment on the MAC as the fallback
