@@ -18,8 +18,9 @@ Three solvers of the damped problem:
   on another mode's root keeps its modal estimate if that is at least ``STRICT_MODAL_ZETA``; below it, or
   when the iteration did not converge or two modes found the same root, the whole point falls back to
   ``"projected"`` (over 200 random points: 23-31 % of the PATU 655 points, whose modes 3-5 couple strongly
-  through the cylinder dampers, and 0-0.5 % of the TJ points). Heavily damped modes (modal estimate >= 1) keep the modal estimate (``mac`` NaN): their
-  exact ratios differ from it by a median 4-7 % (90th percentile ~20 %); no accuracy is claimed for them.
+  through the cylinder dampers, and 0-0.5 % of the TJ points). Heavily damped modes (modal estimate >= 1)
+  keep the modal estimate (``mac`` NaN): their exact ratios differ from it by a median 4-7 % (90th
+  percentile ~20 %); no accuracy is claimed for them.
   Against the full solve over 200 random points per variant |delta zeta| <= 2.6e-5 for the modes with
   zeta < 0.3 and MAC >= 0.9 (1.03e-4 on TJ71F72 (calibrated): the full solve's error, below), equal to
   ``"projected"`` (``tests/model/test_damping_ratios.py``; docs/exudyn-notes.md, "Damping ratios"). Against
