@@ -236,8 +236,9 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
         asym = float(np.max(np.abs(Kr - Kr.T)) / max(np.max(np.abs(Kr)), 1e-300))
     n_dof = Mr.shape[0]
     # with damping, the Ritz basis of the light modes among the first n_damped takes RITZ_EXTRA_MODES more
+    has_damping = damped and D is not None and bool(np.any(D))
     n_first = n_modes
-    if damped and D is not None:
+    if has_damping:
         n_first = max(n_modes, min(n_modes, n_damped or n_modes) + RITZ_EXTRA_MODES)
     lam_l, V, L, kinds, shares, idx, phis, t_eig = _solve_classified(model, M, K, N, Mr, Kr, q_static, n_modes,
                                                                      all_shares, n_first)
@@ -249,7 +250,7 @@ def modal_analysis(model: StructuralModel, n_modes: int = 6, damped: bool = True
     freqs = omega / (2 * np.pi)
     label = _label(shares[idx], _tip_direction(model, phis[:, idx]))
     zeta = np.zeros(n)
-    if damped and D is not None and np.any(D):
+    if has_damping:
         def more_modes() -> tuple[np.ndarray, np.ndarray]:
             n_more = min(n_dof, max(n_modes, 6) + EXTRA_MODES)
             if n_more <= len(lam_l):
