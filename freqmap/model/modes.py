@@ -271,7 +271,7 @@ def lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int, method: str = "inver
     """Lowest ``n`` eigenpairs of K v = lambda M v (symmetric, M positive definite; reads the lower triangles).
 
     ``method="inverse"`` (default) solves the inverted pencil M v = mu K v for its ``n`` largest mu = 1/lambda
-    (LAPACK potrf, sygst, syevx subset by index with the bisection tolerance ``EIGEN_BISECTION_TOL``, trsm:
+    (LAPACK potrf, two trsm (sygst), syevx subset by index with the bisection tolerance ``EIGEN_BISECTION_TOL``, trsm:
     the steps of sygvx) and refines them by Rayleigh-Ritz on (K, M). The stiff attachment springs
     (1e9-1e10 N/m against omega^2 ~ 400, lambda_max ~ 1e14) put the largest eigenvalues of (K, M) 12 orders
     above f1: a dense solve of (K, M) is accurate to eps x lambda_max absolute, i.e. at best ~1e-6
@@ -320,15 +320,18 @@ def _lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int, method: str) -> tup
 
 
 def _inverse_pencil_vectors(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Eigenvectors of the ``n`` largest mu of M v = mu K v (LAPACK potrf, sygst, syevx, trsm: what sygvx
-    does, with the bisection tolerance ``EIGEN_BISECTION_TOL`` x max diag(L^-1 M L^-T) instead of full
+    """Eigenvectors of the ``n`` largest mu of M v = mu K v (LAPACK potrf, two trsm for sygst, syevx, trsm:
+    what sygvx does, with the bisection tolerance ``EIGEN_BISECTION_TOL`` x max diag(L^-1 M L^-T) instead of full
     relative accuracy per eigenvalue), with the Cholesky factor L of K; (None, None) if K is not positive
     definite."""
     N = K.shape[0]
     L, info = lapack.dpotrf(K, lower=1, clean=1)
     if info:
         return None, None
-    A, info = lapack.dsygst(M, L, itype=1, lower=1)
+    # A = L^-1 M L^-T by two triangular solves (BLAS 3: ~20 us less than LAPACK sygst at N ~ 97; M symmetric, and
+    # syevx reads A's lower triangle; eigenvalues move by <= 7e-9 relative against sygst over 600 points)
+    A = blas.dtrsm(1.0, L, blas.dtrsm(1.0, L, M, side=0, lower=1).T, side=0, lower=1)
+    info = 0
     # max diag(A) <= mu_1 <= N max diag(A) (A positive semi-definite): the tolerance is ~EIGEN_BISECTION_TOL
     # relative to mu_1 (= 1 / lambda_1)
     abstol = EIGEN_BISECTION_TOL * float(np.max(np.diagonal(A)))
