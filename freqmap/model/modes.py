@@ -329,7 +329,7 @@ def _inverse_pencil_vectors(K: np.ndarray, M: np.ndarray, n: int) -> tuple[np.nd
     if info:
         return None, None
     # A = L^-1 M L^-T by two triangular solves (BLAS 3: ~20 us less than LAPACK sygst at N ~ 97; M symmetric, and
-    # syevx reads A's lower triangle; eigenvalues move by <= 7e-9 relative against sygst over 600 points)
+    # syevx reads A's lower triangle; eigenvalues move by <= 7.4e-9 relative against sygst over 600 points)
     A = blas.dtrsm(1.0, L, blas.dtrsm(1.0, L, M, side=0, lower=1).T, side=0, lower=1)
     info = 0
     # max diag(A) <= mu_1 <= N max diag(A) (A positive semi-definite): the tolerance is ~EIGEN_BISECTION_TOL
