@@ -269,10 +269,10 @@ def _modal_estimates(omega: np.ndarray, d: np.ndarray) -> tuple[list, list]:
     return zeta, roots
 
 
-def _ritz(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
-          K_factor: tuple | None, n_wanted: int, more_modes=None) -> DampedModes | None:
-    """The ``"ritz"`` method (module docstring) for the first ``n_wanted`` modes; None where a light root is
-    not accepted (fall back). ``more_modes()`` supplies more undamped modes where the basis needs more than
+def _ritz(M: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray, c: tuple, n_wanted: int,
+          more_modes=None) -> DampedModes | None:
+    """The ``"ritz"`` method (module docstring) for the first ``n_wanted`` modes, ``c`` the Cholesky factor of
+    K; None where a light root is not accepted (fall back). ``more_modes()`` supplies more undamped modes where the basis needs more than
     ``V`` has (RITZ_EXTRA_MODES above the highest light one)."""
     n = V.shape[1]
     DV = D @ V
@@ -282,7 +282,6 @@ def _ritz(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.
     light = np.array([i for i in range(min(n_wanted, len(zl))) if omega[i] > 0 and zl[i] < LIGHT_MODAL_ZETA],
                      dtype=int)
     if light.size:
-        c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
         nv = min(M.shape[0], int(light[-1]) + 1 + RITZ_EXTRA_MODES)
         if nv > V.shape[1] and more_modes is not None:
             V, omega = more_modes()
@@ -308,16 +307,15 @@ def _ritz(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.
     return DampedModes(zeta[:n], roots[:n], mac[:n], zeta[:n] >= 1.0)
 
 
-def _projected(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
-               K_factor: tuple | None) -> DampedModes:
-    """The ``"projected"`` method: every root of the projection onto [V, K^-1 D V], paired (module docstring)."""
+def _projected(M: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray, c: tuple) -> DampedModes:
+    """The ``"projected"`` method: every root of the projection onto [V, K^-1 D V], paired (module docstring);
+    ``c`` the Cholesky factor of K."""
     MV = M @ V
     DV = D @ V
     modal_d = np.einsum("ij,ij->j", V, DV)
-    c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
     # the correction directions K^-1 D V, M-orthogonal to V; their K-products follow from K Z = D V and
     # K V = M V diag(omega^2), so the stiff K (1e9-1e10 N/m springs) is never multiplied out
-    Z = sla.cho_solve(c, DV, check_finite=False)
+    Z = _cho_solve(c, DV)
     C = MV.T @ Z
     Z -= V @ C
     KZ = DV - MV @ (omega[:, None] ** 2 * C)
@@ -387,16 +385,15 @@ def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray, V: np.ndarray, ome
                             np.einsum("ij,ij->j", V, D @ V)), n_wanted)
     if method not in DAMPING_METHODS:
         raise ValueError(f"damping method {method!r}: allowed {DAMPING_METHODS}")
+    c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
     if method == "ritz":
-        c = K_factor if K_factor is not None else sla.cho_factor(K, check_finite=False)
-        out = _ritz(M, K, D, V, omega, c, V.shape[1] if n_wanted is None else min(n_wanted, V.shape[1]),
+        out = _ritz(M, D, V, omega, c, V.shape[1] if n_wanted is None else min(n_wanted, V.shape[1]),
                     fallback_modes)
         if out is not None:
             return _first(out, n_wanted)
-        K_factor = c
         if fallback_modes is not None:
             n = V.shape[1]
             V, omega = fallback_modes()
-            out = _projected(M, K, D, V, omega, K_factor)
+            out = _projected(M, D, V, omega, c)
             return _first(DampedModes(out.zeta[:n], out.roots[:n], out.mac[:n], out.overdamped[:n]), n_wanted)
-    return _first(_projected(M, K, D, V, omega, K_factor), n_wanted)
+    return _first(_projected(M, D, V, omega, c), n_wanted)
