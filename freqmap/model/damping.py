@@ -49,6 +49,7 @@ omega_i.
 
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass
 
@@ -190,7 +191,9 @@ def _light_basis(M: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray,
     ZK = np.empty((2 * n, k2))
     ZK[:n, :light.size], ZK[:n, light.size:] = Z1, _cho_solve(c, DZ1)
     ZK[n:, :light.size], ZK[n:, light.size:] = DV[:, light], DZ1
-    P = np.vstack([V, MV * (omega * omega)])
+    P = np.empty((2 * n, V.shape[1]))
+    P[:n] = V
+    np.multiply(MV, omega * omega, out=P[n:])
     for _ in range(2):  # M-orthogonal to V (twice: Z1 is mostly beta v_L, the stiffness-proportional part)
         ZK -= P @ (MV.T @ ZK[:n])
     Z = ZK[:n]
@@ -217,40 +220,52 @@ def _rqi(Kb: np.ndarray, Db: np.ndarray, light: np.ndarray, s: np.ndarray) -> tu
     """Two-sided nonlinear Rayleigh quotient iteration for the roots of (s^2 I + s Db + Kb) x = 0 (all light
     modes at once), started from the unit vectors of the ``light`` modes and the roots ``s``.
 
-    Returns the roots, the vectors (rows, normalised) and whether every root converged (``RQI_TOL``; False
-    also when Q(s) came out exactly singular).
+    Returns the roots (a list), the vectors (rows, scaled to a unit own component) and whether every root
+    converged (``RQI_TOL``; False also when Q(s) came out exactly singular).
     """
     m, r = len(light), Kb.shape[0]
     X = np.zeros((m, r), complex)
     own = (np.arange(m), light)
     X[own] = 1.0
-    DK = np.hstack([Db, Kb])  # [Db x, Kb x] in one product
+    # [I, Db, Kb] as one operand: Q(s) = [s^2, s, 1] . [I; Db; Kb] for every mode in one product, and
+    # x [I, Db, Kb] gives x, Db x and Kb x (the quadratic's coefficients) in another; a handful of modes
+    # per point make numpy's per-call cost, not the arithmetic, the price, so the loop has ~10 calls
+    IDK = np.empty((3, r, r), complex)
+    IDK[0], IDK[1], IDK[2] = np.eye(r), Db, Kb
+    IDK2 = IDK.reshape(3, r * r)
+    IDKh = np.concatenate(IDK, axis=1)  # (r, 3r)
     XD = Db[light].astype(complex)
+    sl = s.tolist()
     done = False
+    S = np.empty((m, 3), complex)
+    S[:, 2] = 1.0
     for _ in range(RQI_MAX_ITERATIONS):
-        Q = s[:, None, None] * Db + Kb
-        Q.reshape(m, r * r)[:, ::r + 1] += (s * s)[:, None]
-        XD += (2.0 * s)[:, None] * X  # Q'(s) x = (2 s I + Db) x
+        sv = np.array(sl)
+        S[:, 0], S[:, 1] = sv * sv, sv
+        Q = (S @ IDK2).reshape(m, r, r)
+        XD += (2.0 * sv)[:, None] * X  # Q'(s) x = (2 s I + Db) x
         try:
             Y = np.linalg.solve(Q, XD[:, :, None])[:, :, 0]  # y = Q(s)^-1 Q'(s) x
         except np.linalg.LinAlgError:  # Q(s) exactly singular: s is a root, but x is unknown (fall back)
             break
         # scaled to a unit own component (the Rayleigh functional is scale-free; unit norm after the loop)
         X = Y / Y[own][:, None]
-        XDK = X @ DK
-        XD = XDK[:, :r]
-        b, cc = np.einsum("mkr,mr->km", XDK.reshape(m, 2, r), X)
-        a = np.einsum("mr,mr->m", X, X)
-        disc = np.sqrt(b * b - 4.0 * a * cc)
-        r1, r2 = (-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)
-        sn = np.where(np.abs(r1 - s) <= np.abs(r2 - s), r1, r2)  # x^T Q(s) x = 0, the root nearest s
-        step = np.abs(sn - s)
-        s = sn
-        if bool(np.all(step <= RQI_TOL * np.abs(s))):
+        XIDK = X @ IDKh
+        XD = XIDK[:, r:2 * r]
+        abc = np.einsum("mkr,mr->mk", XIDK.reshape(m, 3, r), X).tolist()
+        # x^T Q(s) x = a s^2 + b s + c = 0: the root nearest the previous s (scalar maths: m values)
+        converged = True
+        for i, (a, b, c) in enumerate(abc):
+            disc = cmath.sqrt(b * b - 4.0 * a * c)
+            r1, r2 = (-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)
+            si = sl[i]
+            sn = r1 if abs(r1 - si) <= abs(r2 - si) else r2
+            converged = converged and abs(sn - si) <= RQI_TOL * abs(sn)
+            sl[i] = sn
+        if converged:
             done = True
             break
-    X /= np.linalg.norm(X, axis=1)[:, None]
-    return s, X, done
+    return sl, X, done
 
 
 def _modal_estimates(omega: np.ndarray, d: np.ndarray) -> tuple[list, list]:
@@ -272,39 +287,52 @@ def _modal_estimates(omega: np.ndarray, d: np.ndarray) -> tuple[list, list]:
 def _ritz(M: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray, c: tuple, n_wanted: int,
           more_modes=None) -> DampedModes | None:
     """The ``"ritz"`` method (module docstring) for the first ``n_wanted`` modes, ``c`` the Cholesky factor of
-    K; None where a light root is not accepted (fall back). ``more_modes()`` supplies more undamped modes where the basis needs more than
-    ``V`` has (RITZ_EXTRA_MODES above the highest light one)."""
+    K; None where a light root is not accepted (fall back). ``more_modes()`` supplies more undamped modes where
+    the basis needs more than ``V`` has (RITZ_EXTRA_MODES above the highest light one).
+
+    The bookkeeping of the handful of light modes is scalar Python: numpy's per-call cost on arrays of ~5
+    values is larger than the arithmetic.
+    """
     n = V.shape[1]
     DV = D @ V
-    zl, rl = _modal_estimates(omega, np.einsum("ij,ij->j", V, DV))
-    zeta, roots = np.array(zl), np.array(rl)
-    mac = np.where(omega > 0, np.nan, 0.0)
-    light = np.array([i for i in range(min(n_wanted, len(zl))) if omega[i] > 0 and zl[i] < LIGHT_MODAL_ZETA],
-                     dtype=int)
-    if light.size:
-        nv = min(M.shape[0], int(light[-1]) + 1 + RITZ_EXTRA_MODES)
+    zeta, roots = _modal_estimates(omega, np.einsum("ij,ij->j", V, DV))
+    mac = [math.nan if w > 0.0 else 0.0 for w in omega.tolist()]
+    light = [i for i in range(min(n_wanted, n)) if omega[i] > 0 and zeta[i] < LIGHT_MODAL_ZETA]
+    if light:
+        nv = min(M.shape[0], light[-1] + 1 + RITZ_EXTRA_MODES)
         if nv > V.shape[1] and more_modes is not None:
             V, omega = more_modes()
             DV = D @ V
         nv = min(V.shape[1], nv)
         Vn, DVn = V[:, :nv], DV[:, :nv]
         Dv = Vn.T @ DVn
-        Kb, Db = _light_basis(M, D, Vn, omega[:nv], M @ Vn, DVn, 0.5 * (Dv + Dv.T), light, c)
-        s, X, done = _rqi(Kb, Db, light, roots[light])
-        mx = np.abs(X[:, :nv]) ** 2  # MAC with the undamped modes (rows of X have unit norm, Mb = I)
-        own = mx[np.arange(light.size), light]
-        s = np.where(s.imag < 0, s.conj(), s)
-        # a root is this mode's when its MAC with this mode is at least MAC_MIN (0.5: then no other mode's is
-        # larger, the MACs with M-orthonormal modes sum to <= 1); a mode whose iteration ended on another mode's
-        # root keeps its modal estimate (as the assignment does below MAC_MIN)
-        mine = (np.argmax(mx, axis=1) == light) & (own >= MAC_MIN) & (s.imag > _REAL_TOL * np.abs(s))
-        sm = s[mine]
-        if (not done or len(set(np.round(sm / np.max(np.abs(s)), 9).tolist())) < sm.size
-                or bool(np.any(~mine & (zeta[light] < STRICT_MODAL_ZETA)))):
+        li = np.array(light)
+        Kb, Db = _light_basis(M, D, Vn, omega[:nv], M @ Vn, DVn, 0.5 * (Dv + Dv.T), li, c)
+        s, X, done = _rqi(Kb, Db, li, np.array([roots[i] for i in light]))
+        if not done:
             return None
-        li = light[mine]
-        zeta[li], roots[li], mac[li] = -sm.real / np.abs(sm), sm, own[mine]
-    return DampedModes(zeta[:n], roots[:n], mac[:n], zeta[:n] >= 1.0)
+        A = X.real ** 2 + X.imag ** 2
+        # MAC with the undamped modes: |x_j|^2 / |x|^2 (the basis is M-orthonormal, its first nv are the modes)
+        mx = A[:, :nv] / A.sum(axis=1)[:, None]
+        best, own = np.argmax(mx, axis=1).tolist(), mx[np.arange(len(light)), li].tolist()
+        scale = max(abs(v) for v in s)
+        taken = set()
+        for i, si, bi, oi in zip(light, s, best, own, strict=True):
+            si = si.conjugate() if si.imag < 0 else si
+            # a root is this mode's when its MAC with this mode is at least MAC_MIN (0.5: then no other mode's
+            # is larger, the MACs with M-orthonormal modes sum to <= 1); a mode whose iteration ended on another
+            # mode's root keeps its modal estimate (as the assignment does below MAC_MIN) unless it is lighter
+            # than STRICT_MODAL_ZETA (then the point falls back)
+            if bi == i and oi >= MAC_MIN and si.imag > _REAL_TOL * abs(si):
+                key = (round(si.real / scale, 9), round(si.imag / scale, 9))
+                if key in taken:  # two modes found the same root
+                    return None
+                taken.add(key)
+                zeta[i], roots[i], mac[i] = -si.real / abs(si), si, oi
+            elif zeta[i] < STRICT_MODAL_ZETA:
+                return None
+    z = np.array(zeta[:n])
+    return DampedModes(z, np.array(roots[:n]), np.array(mac[:n]), z >= 1.0)
 
 
 def _projected(M: np.ndarray, D: np.ndarray, V: np.ndarray, omega: np.ndarray, c: tuple) -> DampedModes:

@@ -312,8 +312,11 @@ def _lowest_eigenpairs(K: np.ndarray, M: np.ndarray, n: int, method: str) -> tup
         if method == "inverse":
             X, L = _inverse_pencil_vectors(K, M, n)
             if X is not None:
-                # Rayleigh-Ritz on the n vectors: accurate eigenvalues, M-orthonormal vectors
-                w, Y = sla.eigh(X.T @ (K @ X), X.T @ (M @ X), check_finite=False)
+                # Rayleigh-Ritz on the n vectors: accurate eigenvalues, M-orthonormal vectors (LAPACK sygvd, what
+                # scipy's eigh calls, without its ~20 us of argument handling at n ~ 10; bit-identical)
+                w, Y, info = lapack.dsygvd(X.T @ (K @ X), X.T @ (M @ X))
+                if info:
+                    raise np.linalg.LinAlgError(f"Rayleigh-Ritz (sygvd) info {info}")
                 return w, X @ Y, L
         w, v = sla.eigh(K, M, driver="gvd", check_finite=False)
     return w[:n], v[:, :n], None
