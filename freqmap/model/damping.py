@@ -248,7 +248,7 @@ def _rqi(Kb: np.ndarray, Db: np.ndarray, light: np.ndarray, s: np.ndarray) -> tu
             Y = np.linalg.solve(Q, XD[:, :, None])[:, :, 0]  # y = Q(s)^-1 Q'(s) x
         except np.linalg.LinAlgError:  # Q(s) exactly singular: s is a root, but x is unknown (fall back)
             break
-        # scaled to a unit own component (the Rayleigh functional is scale-free; unit norm after the loop)
+        # scaled to a unit own component (the Rayleigh functional is scale-free; _ritz normalises the MACs)
         X = Y / Y[own][:, None]
         XIDK = X @ IDKh
         XD = XIDK[:, r:2 * r]
