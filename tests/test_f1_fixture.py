@@ -3,7 +3,7 @@
 The fixture (``tests/fixtures/f1_fixture.json``, floats stored as ``float.hex``) was written by
 ``tests/fixtures/make_f1_fixture.py``. The architecture move was checked bit-identical against it. The eigen
 solver change of issue 15 (the inverted pencil M v = mu K v with Rayleigh-Ritz instead of the dense solve of
-(K, M), ``freqmap.model.modes.lowest_eigenpairs``) moves f1 at the old solve's round-off floor (~1e-6:
+(K, M), ``freqmap.model.analysis.modes.lowest_eigenpairs``) moves f1 at the old solve's round-off floor (~1e-6:
 eps x lambda_max with lambda_max ~ 1e14 from the stiff attachment springs), so the comparison allows 2e-6
 relative. A change that is meant to move the model's results regenerates the fixture and says why.
 """

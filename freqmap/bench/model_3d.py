@@ -14,7 +14,7 @@ import numpy as np
 
 from freqmap.bench.model import BENCH_REPEATS, _random_points, bare_dense_eigh
 from freqmap.model import Fidelity, SpatialCraneModel, linearize_spatial, single_thread_blas
-from freqmap.model.spatial_modes import spatial_matrices
+from freqmap.model.spatial.modes import spatial_matrices
 from freqmap.variants import load_crane
 
 __all__ = ["bench_model_3d"]

@@ -44,7 +44,7 @@ def spatial_drawing(model, result):
 
     Node positions [m] of the static state are the nodes' reference positions plus their displacement
     coordinates (the first three ODE2 coordinates of every ``NodeRigidBodyRxyz``, as
-    :mod:`freqmap.model.spatial_modes` reads them); a mode's node translations are the same three entries
+    :mod:`freqmap.model.spatial.modes` reads them); a mode's node translations are the same three entries
     of its full-coordinate shape (``result.mode_shapes``).
     """
     from freqmap.report.spatial_plot import ModeDrawing, SpatialDrawing
@@ -72,7 +72,7 @@ def linearize_3d_command(crane: str, lift_stroke_m: float, jib_stroke_m: float, 
     the family of f1, the labels and the modes; with ``plot`` (checked by the caller before this runs) also
     write the static pose and the two lowest modes."""
     from freqmap.model import Fidelity, SpatialCraneModel, linearize_spatial
-    from freqmap.model.parameters import resolve_point
+    from freqmap.model.core.parameters import resolve_point
     from freqmap.report.spatial_plot import plot_spatial_modes
     from freqmap.variants import load_crane
 

@@ -1,45 +1,39 @@
-"""Exudyn flexible multibody models of the cranes: build, re-pose, statics, linearisation, modes.
+"""Exudyn flexible multibody models of the cranes: three models on shared building blocks.
 
-The only package that imports Exudyn. Modules, in import order (each imports only those above it):
+The only package that imports Exudyn. Its folders, in import order (each imports only those above it):
 
-==================== ===================================================================================
-``parameters``       :class:`Fidelity`, :class:`OperatingPoint`
-``quiet``, ``blas``  Exudyn's console output off; one BLAS thread for the small dense solves
-``hydraulics``       closed-valve cylinder stiffness, static chamber pressures
-``beams``            beam axes through the pins, stations, mesh, mass split (pure geometry)
-``assembly``         :class:`~freqmap.model.assembly.SystemBuilder`: one Exudyn system from beams, masses,
-                     springs and joints
-``interface``        :class:`~freqmap.model.interface.StructuralModel` (what the analysis needs of a
-                     model) and its per-build :class:`~freqmap.model.interface.SystemCache`
-``repose``           a new operating point written into an assembled system
-``tension_estimate`` rigid-body cylinder tensions (the statics' first preload)
-``build``            :class:`CraneModel`
-``reference_models`` :class:`CantileverModel`, :class:`CylinderArmModel` (analytic references)
-``statics``          :func:`solve_static`
-``linear_system``    M, K, D and the constraint nullspace
-``energy``           modal energy shares per component
-``modes``            :func:`modal_analysis`: eigen solve, damping ratios, classification, labels
-``linearization``    :func:`linearize`, :func:`linearize_model`, :class:`LinearizationResult`
-``dynamics``         :class:`DynamicCrane`: the same build in time, cylinders with chamber pressures, valves
-==================== ===================================================================================
+============= ========================================================================================
+``core/``     building blocks: :class:`Fidelity`, :class:`OperatingPoint` (``parameters``), Exudyn quiet and
+              one BLAS thread, closed-valve cylinder stiffness (``hydraulics``), beams and their mesh,
+              :class:`~freqmap.model.core.assembly.SystemBuilder`, :class:`StructuralModel` (``interface``)
+``analysis/`` what the planar and the 3D model share: :func:`solve_static`, M, K, D and the constraint
+              nullspace, modal energy shares, damping ratios, :func:`modal_analysis`
+``planar/``   the planar model (the thesis's): :class:`CraneModel`, re-pose, first preload,
+              :func:`linearize`, :func:`linearize_model`, analytic reference models
+``spatial/``  the 3D model: :class:`SpatialCraneModel`, slew drive, :func:`linearize_3d`,
+              :func:`linearize_spatial`, an independent 3D reference frame
+``dynamic/``  the time-domain model: :class:`DynamicCrane` (the planar build in time, cylinders with
+              chamber pressures, valves)
+============= ========================================================================================
 
+Import from this package's top level where a name is exported here; the folders are the models' own layout.
 The Exudyn behaviour this relies on is written down in docs/exudyn-notes.md.
 """
 
-from freqmap.model.blas import single_thread_blas
-from freqmap.model.build import CraneModel
-from freqmap.model.dynamics import DynamicCrane, TimeIntegration
-from freqmap.model.hydraulics import chamber_pressures_pa, hydraulic_stiffness_n_m
-from freqmap.model.interface import StructuralModel
-from freqmap.model.linearization import LinearizationResult, linearize, linearize_model
-from freqmap.model.modes import lowest_eigenpairs, modal_analysis
-from freqmap.model.parameters import Fidelity, OperatingPoint
-from freqmap.model.quiet import quiet_exudyn
-from freqmap.model.reference_models import CantileverModel, CylinderArmModel
-from freqmap.model.slew import slew_stiffness_n_m_rad
-from freqmap.model.spatial import SpatialCraneModel, build_model
-from freqmap.model.spatial_modes import SpatialLinearizationResult, linearize_3d, linearize_spatial
-from freqmap.model.statics import StaticInfo, solve_static
+from freqmap.model.analysis.modes import lowest_eigenpairs, modal_analysis
+from freqmap.model.analysis.statics import StaticInfo, solve_static
+from freqmap.model.core.blas import single_thread_blas
+from freqmap.model.core.hydraulics import chamber_pressures_pa, hydraulic_stiffness_n_m
+from freqmap.model.core.interface import StructuralModel
+from freqmap.model.core.parameters import Fidelity, OperatingPoint
+from freqmap.model.core.quiet import quiet_exudyn
+from freqmap.model.dynamic.crane import DynamicCrane, TimeIntegration
+from freqmap.model.planar.build import CraneModel
+from freqmap.model.planar.linearization import LinearizationResult, linearize, linearize_model
+from freqmap.model.planar.reference_models import CantileverModel, CylinderArmModel
+from freqmap.model.spatial.model import SpatialCraneModel, build_model
+from freqmap.model.spatial.modes import SpatialLinearizationResult, linearize_3d, linearize_spatial
+from freqmap.model.spatial.slew import slew_stiffness_n_m_rad
 
 __all__ = [
     "CantileverModel",

@@ -51,7 +51,7 @@ _isfinite = math.isfinite
 #: The frequency map is fitted to a model whose cylinders are lossless, and eta < 1 can only lower the
 #: estimate (F_c = eta F_hyd at rest), i.e. raise f1: the unsafe direction (section 4.3). Measured against
 #: the Exudyn static equilibrium (lift-cylinder chamber pressures -> eq. 3.57 at rest -> eq. 3.30;
-#: ``tests/model/test_payload_vs_exudyn.py``, strokes over the lift range and jib 0.134-0.5 m):
+#: ``tests/model/planar/test_payload_vs_exudyn.py``, strokes over the lift range and jib 0.134-0.5 m):
 #:
 #: ==========  ==========================  ==========================  ==========================
 #: eta         TJ71F72, 0-600 kg (36)      TJ71F100, 300-900 kg (8)    PATU 655, 0-400 kg (12)

@@ -18,7 +18,7 @@ import pandas as pd
 from freqmap.errors import ValidationError
 from freqmap.fit import coeffs_from_fit, fit_surface, load_coeffs, read_eigendata, sha256_file, validity_rule
 from freqmap.model import CraneModel, DynamicCrane, OperatingPoint, linearize_model
-from freqmap.model.dynamics import SAMPLE_FIELDS
+from freqmap.model.dynamic.crane import SAMPLE_FIELDS
 from freqmap.runtime import FrequencyMap, same_crane
 from freqmap.simulate.controllers import ControllerSpec, make_stepper
 from freqmap.simulate.scenario import Scenario

@@ -263,7 +263,7 @@ class Slew:
     The closed-valve drive is a torsional oil spring about the pillar axis: the cylinders act on a lever
     (or a rack on a pinion) of radius r, so a slew rotation dpsi strokes each cylinder by r dpsi and
     k_slew = beta_eff r^2 sum_c (A1^2/V1c + A2^2/V2c) over the trapped chambers
-    (:func:`freqmap.model.slew.slew_stiffness_n_m_rad`). Slew angle 0 is the middle of the stroke; with two
+    (:func:`freqmap.model.spatial.slew.slew_stiffness_n_m_rad`). Slew angle 0 is the middle of the stroke; with two
     cylinders they work against each other (one extends by r psi while the other retracts).
     """
 

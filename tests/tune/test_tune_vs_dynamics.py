@@ -33,7 +33,7 @@ import pytest
 pytest.importorskip("exudyn")
 
 from freqmap.model import DynamicCrane  # noqa: E402
-from freqmap.model.parameters import OperatingPoint  # noqa: E402
+from freqmap.model.core.parameters import OperatingPoint  # noqa: E402
 from freqmap.tune import candidate, make_filter, residual  # noqa: E402
 from freqmap.tune.identify import fit_ringing  # noqa: E402
 from freqmap.variants import load_crane  # noqa: E402

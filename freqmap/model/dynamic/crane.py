@@ -1,0 +1,394 @@
+"""The crane in time: the :class:`~freqmap.model.CraneModel` build plus hydraulic cylinders with pressure states.
+
+:class:`DynamicCrane` takes the *same* build the linearisation uses (booms, four-bar, extension, masses, tip
+mass, the cylinders as axial spring elements between their pins), solves its statics at the pose
+(:func:`solve_static`) and integrates it in time with chamber pressures p_A (piston side) and p_B (rod side)
+as states of each cylinder:
+
+* continuity, eq. 3.3-3.4: dp_A/dt = beta / V_A (Q_A - A_A ds/dt), dp_B/dt = beta / V_B (Q_B + A_B ds/dt),
+  V_A = V_dead,A + A_A s, V_B = V_dead,B + A_B (s_max - s);
+* a 4/3 proportional valve: P->A and B->T for an opening u > 0, P->B and A->T for u < 0, each edge an
+  orifice (eq. 3.2) scaled from the catalogue point, Q = Q_N |u| sign(dp) sqrt(|dp| / dp_N)
+  (:func:`orifice_flow_m3_s`); supply ``hydraulics.supply_pressure_pa``, tank ``valves.tank_pressure_pa``;
+* the spool follows the command with a first-order lag of ``valves.spool_bandwidth_hz`` (exact
+  discretisation per step); command [V] -> opening u in [-1, 1] through ``valves.command_range_v``;
+* a chamber that ``hydraulics.trapped_chambers`` leaves open ('piston' or 'rod') is on a soft line
+  (:data:`SOFT_LINE_VOLUME_M3`), so that the closed-valve stiffness is the one the map assumes.
+
+How the pressures are integrated with the structure (one step h): the volume term of eq. 3.4 is what makes
+the oil a spring; it is integrated *implicitly with the structure*: the cylinder's spring element gets, at
+the start of every step, the force of the current pressures (``force``, tension p_B A_B - p_A A_A), the
+instantaneous oil stiffness k = beta (A_A^2/V_A + A_B^2/V_B) and the current length as reference length, so
+the solver's force at the end of the step is the force of the pressures after the step's volume change, to
+first order in the stroke change (exactly the linear term; the next step starts from the exact update).
+The flow term is integrated per chamber by an implicit Euler step solved in closed form (a quadratic in
+sqrt(dp)), stable for any h even at a vanishing pressure drop. With the valve closed the cylinder is thus
+exactly the closed-valve spring of the linearisation (:func:`freqmap.model.hydraulic_stiffness_n_m`), and
+a model at rest in its static equilibrium stays there.
+
+Exudyn's own ``HydraulicActuatorSimple`` (pressures as ODE1 coordinates) was tried first: with a fixed 2 ms
+step its Newton iteration failed within 0.1 s on TJ71F72 (the trapezoidal ODE1 part does not damp the stiff
+oil/joint-spring coupling), and with adaptive step reduction it ran about 4x slower than real time.
+
+Time integration: Exudyn's implicit generalised-alpha solver (``MainSolverImplicitSecondOrder``) with a fixed
+step (:class:`TimeIntegration`; default 2 ms, spectral radius 0.8). The structure is stiff (the joint
+springs of ``Fidelity.rigid_stiffness_n_m`` ring at kHz), so only an implicit method can take steps set by
+the physics of interest (f1 of 1-5 Hz, a 6 Hz spool); the numerical damping removes the kHz joint modes and
+leaves f1 alone (period error ~ (omega h)^2 / 12 < 0.1 %). The caller advances the model in intervals (a
+controller sample, :meth:`DynamicCrane.advance`): one ``SolveSteps`` call per interval, Python only in the
+per-step hydraulic update.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import exudyn as exu
+import numpy as np
+from exudyn.itemInterface import LoadForceVector, MarkerNodePosition
+
+from freqmap.errors import SolverError, ValidationError
+from freqmap.model.analysis.statics import solve_static
+from freqmap.model.core.hydraulics import chamber_pressures_pa
+from freqmap.model.core.parameters import Fidelity, OperatingPoint
+from freqmap.model.core.quiet import quiet_exudyn
+from freqmap.model.planar.build import CraneModel
+from freqmap.variants import CraneVariant, Cylinder, Valves
+
+__all__ = [
+    "CYLINDERS",
+    "DEFAULT_SPECTRAL_RADIUS",
+    "DEFAULT_STEP_S",
+    "NEWTON_ABSOLUTE_TOLERANCE",
+    "SAMPLE_FIELDS",
+    "SOFT_LINE_VOLUME_M3",
+    "DynamicCrane",
+    "TimeIntegration",
+    "orifice_flow_m3_s",
+    "spool_opening",
+]
+
+#: Default integration step [s]: 100+ steps per period of f1 <= 5 Hz, 25 per spool time constant (6 Hz).
+DEFAULT_STEP_S = 0.002
+#: Generalised-alpha spectral radius at infinity [-]: damps the kHz joint-spring modes, not f1.
+DEFAULT_SPECTRAL_RADIUS = 0.8
+#: Volume [m^3] that stands for a soft line on a chamber the valve does not trap (stiffness ~1e-4 of a trapped one).
+SOFT_LINE_VOLUME_M3 = 10.0
+#: Absolute Newton tolerance of the time integration (the statics' 1e-2 N floor, docs/exudyn-notes.md,
+#: "Static solver settings"; Exudyn's default 1e-10 lies below the residual's round-off).
+NEWTON_ABSOLUTE_TOLERANCE = 1e-2
+CYLINDERS = ("lift_cylinder", "jib_cylinder")
+#: Fields of :meth:`DynamicCrane.sample`, in order (SI units in the names).
+SAMPLE_FIELDS = ("time_s", "lift_stroke_m", "jib_stroke_m", "lift_pressure_a_pa", "lift_pressure_b_pa",
+                 "jib_pressure_a_pa", "jib_pressure_b_pa", "tip_x_m", "tip_y_m", "tip_acceleration_y_m_s2",
+                 "lift_spool", "jib_spool")
+
+
+@dataclass(frozen=True)
+class TimeIntegration:
+    """Fixed-step implicit time integration settings.
+
+    Parameters
+    ----------
+    step_s : float
+        Integration step [s], in [1e-4, 0.01].
+    spectral_radius : float
+        Generalised-alpha spectral radius at infinity [-], in [0.5, 1) (index-3 constraints need < 1).
+    """
+
+    step_s: float = DEFAULT_STEP_S
+    spectral_radius: float = DEFAULT_SPECTRAL_RADIUS
+
+    def __post_init__(self) -> None:
+        if not (1e-4 <= self.step_s <= 0.01):
+            raise ValidationError(f"step_s = {self.step_s!r} s is outside the allowed range [0.0001, 0.01] s")
+        if not (0.5 <= self.spectral_radius < 1.0):
+            raise ValidationError(f"spectral_radius = {self.spectral_radius!r} is outside the allowed range [0.5, 1)")
+
+
+def spool_opening(command_v: float, valves: Valves) -> float:
+    """Relative spool opening u [-] in [-1, 1] commanded by ``command_v`` [V] (``valves.command_range_v``)."""
+    lo, hi = valves.command_range_v
+    u = command_v / hi if command_v >= 0.0 else -command_v / lo
+    return min(1.0, max(-1.0, u))
+
+
+def orifice_flow_m3_s(opening: float, pressure_drop_pa: float, nominal_flow_m3_s: float,
+                      nominal_pressure_drop_pa: float) -> float:
+    """Flow [m^3/s] through one metering edge: Q = Q_N |u| sign(dp) sqrt(|dp| / dp_N) (eq. 3.2 scaled).
+
+    Parameters
+    ----------
+    opening : float
+        Relative opening |u| [-].
+    pressure_drop_pa : float
+        Pressure drop over the edge [Pa].
+    nominal_flow_m3_s, nominal_pressure_drop_pa : float
+        Catalogue point: flow [m^3/s] at full opening and pressure drop [Pa].
+    """
+    dp = pressure_drop_pa
+    return abs(opening) * nominal_flow_m3_s * math.copysign(math.sqrt(abs(dp) / nominal_pressure_drop_pa), dp)
+
+
+def _implicit_orifice_pressure_pa(p_pa: float, source_pa: float, c: float) -> float:
+    """One implicit Euler step of dp/dt = g sign(P0 - p) sqrt(|P0 - p|) from p [Pa]: p' = p + c sqrts(P0 - p').
+
+    ``c`` = h beta / V x Q_N |u| / sqrt(dp_N) [sqrt(Pa)], >= 0 (flow from the source at ``source_pa``
+    into the chamber is positive). With x = sqrt(|P0 - p'|) the step is a quadratic in x (closed form).
+    """
+    d = source_pa - p_pa
+    x = 0.5 * (-c + math.sqrt(c * c + 4.0 * abs(d)))
+    return source_pa - x * x if d >= 0.0 else source_pa + x * x
+
+
+def _initial_pressures_pa(cyl: Cylinder, tension_n: float, tank_pa: float) -> tuple[float, float]:
+    """Chamber pressures (p_A, p_B) [Pa] with p_B A_B - p_A A_A = tension (the unloaded chamber at tank)."""
+    return chamber_pressures_pa(cyl, -tension_n, tank_pa)
+
+
+def _hose_volumes_m3(cyl: Cylinder, trapped: str) -> tuple[float, float]:
+    """Dead volumes (A, B) [m^3]; a chamber the valve does not trap gets the soft line."""
+    va, vb = cyl.dead_volume_piston_m3, cyl.dead_volume_rod_m3
+    if trapped == "piston":
+        vb = SOFT_LINE_VOLUME_M3
+    elif trapped == "rod":
+        va = SOFT_LINE_VOLUME_M3
+    return va, vb
+
+
+@dataclass
+class _Actuator:
+    """One hydraulic cylinder on its spring element: pressures [Pa], areas, volumes, spool."""
+
+    name: str
+    obj: int  # the spring element
+    area_a_m2: float
+    area_b_m2: float
+    dead_a_m3: float
+    dead_b_m3: float
+    min_length_m: float
+    stroke_max_m: float
+    nominal_flow_m3_s: float
+    p_a: float
+    p_b: float
+    length_m: float = 0.0
+    spool: float = 0.0
+    target: float = 0.0
+
+    def volumes_m3(self, length_m: float) -> tuple[float, float]:
+        s = length_m - self.min_length_m
+        return self.dead_a_m3 + self.area_a_m2 * s, self.dead_b_m3 + self.area_b_m2 * (self.stroke_max_m - s)
+
+    def tension_n(self) -> float:
+        """Cylinder force [N], tension positive (Exudyn's spring convention)."""
+        return self.p_b * self.area_b_m2 - self.p_a * self.area_a_m2
+
+
+class DynamicCrane:
+    """A crane variant at an operating point, in time, with both cylinders hydraulic.
+
+    Parameters
+    ----------
+    crane : CraneVariant
+        Must have a ``[valves]`` section.
+    point : OperatingPoint
+        Pose and total tip mass; the simulation starts from its static equilibrium.
+    fidelity : Fidelity, optional
+    integration : TimeIntegration, optional
+
+    Raises
+    ------
+    ValidationError
+        The variant has no valve data.
+    SolverError
+        The statics or the solver initialisation fail.
+    """
+
+    def __init__(self, crane: CraneVariant, point: OperatingPoint, fidelity: Fidelity | None = None,
+                 integration: TimeIntegration | None = None) -> None:
+        if crane.valves is None:
+            raise ValidationError(f"{crane.name}: the variant has no [valves] section (tank pressure, command "
+                                  "range, nominal flows, spool bandwidth); the time simulation needs it")
+        self.crane = crane
+        self.valves = crane.valves
+        self.integration = integration or TimeIntegration()
+        self.model = CraneModel(crane, fidelity, point)
+        with quiet_exudyn():
+            self.static = solve_static(self.model)
+            self._swap_cylinders()
+        self._spool_factor = 1.0 - math.exp(-2.0 * math.pi * self.valves.spool_bandwidth_hz * self.integration.step_s)
+        self._interrupted = False
+        self._init_solver()
+
+    # ------------------------------------------------------------------ build
+    def _swap_cylinders(self) -> None:
+        """Cylinders get pressure states balancing the static force; a tip load; the static state kept."""
+        m, c, v = self.model, self.crane, self.valves
+        flows = {"lift_cylinder": v.lift_nominal_flow_m3_s, "jib_cylinder": v.jib_nominal_flow_m3_s}
+        self.actuators: dict[str, _Actuator] = {}
+        for name in CYLINDERS:
+            cyl: Cylinder = getattr(c, name)
+            pa, pb = _initial_pressures_pa(cyl, m.spring_tension_n(name), v.tank_pressure_pa)
+            va, vb = _hose_volumes_m3(cyl, c.hydraulics.trapped_chambers)
+            act = _Actuator(name, m.springs[name].obj, cyl.piston_area_m2, cyl.rod_side_area_m2, va, vb,
+                            cyl.min_length_m, cyl.stroke_max_m, flows[name], pa, pb, m.spring_length_m(name))
+            self.actuators[name] = act
+            self._write_spring(act)
+        self.static_lengths_m = {n: a.length_m for n, a in self.actuators.items()}
+        mbs = m.mbs
+        sd = mbs.systemData
+        q_static = np.array(sd.GetODE2Coordinates(exu.ConfigurationType.Initial))
+        self.tip_node = int(mbs.GetObjectParameter(m.tip_mass()[0], "nodeNumber"))
+        self._tip_load = mbs.AddLoad(LoadForceVector(markerNumber=mbs.AddMarker(
+            MarkerNodePosition(nodeNumber=self.tip_node)), loadVector=[0.0, 0.0, 0.0]))
+        mbs.Assemble()  # resets the initial state from the nodes: put the static state back
+        sd.SetODE2Coordinates(q_static, exu.ConfigurationType.Initial)
+        sd.SetODE2Coordinates_t(np.zeros_like(q_static), exu.ConfigurationType.Initial)
+
+    def _write_spring(self, act: _Actuator) -> None:
+        """The step's spring: force of the current pressures at the current length, oil stiffness (eq. 3.4)."""
+        va, vb = act.volumes_m3(act.length_m)
+        beta = self.crane.hydraulics.beta_eff_pa
+        k = beta * (act.area_a_m2**2 / va + act.area_b_m2**2 / vb)
+        mbs = self.model.mbs
+        mbs.SetObjectParameter(act.obj, "referenceLength", act.length_m)
+        mbs.SetObjectParameter(act.obj, "stiffness", k)
+        mbs.SetObjectParameter(act.obj, "force", act.tension_n())
+
+    def _settings(self) -> exu.SimulationSettings:
+        sim = exu.SimulationSettings()
+        ti = sim.timeIntegration
+        ti.numberOfSteps = 1
+        ti.endTime = self.integration.step_s
+        ti.verboseMode = 0
+        ti.generalizedAlpha.spectralRadius = self.integration.spectral_radius
+        ti.generalizedAlpha.computeInitialAccelerations = True
+        ti.newton.useModifiedNewton = True
+        # Measured on TJ71F72 at 2 ms: with adaptiveStep = False the modified Newton iteration needs 30-50
+        # iterations per step and fails within 0.3 s even for the model at rest; with it on, 1.2 iterations
+        # per step and the step stays at h (a reduced step only after a failed Newton, then it grows back).
+        ti.adaptiveStep = True
+        ti.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE
+        sim.solution.file.write = False
+        sim.linearSolver.solverType = exu.LinearSolverType.EigenDense
+        sim.show.statistics = False
+        sim.show.computationTime = False
+        return sim
+
+    def _init_solver(self) -> None:
+        self._sim = self._settings()
+        self._solver = exu.MainSolverImplicitSecondOrder()
+        self.model.mbs.SetPreStepUserFunction(self._pre_step)
+        with quiet_exudyn():
+            ok = self._solver.InitializeSolver(self.model.mbs, self._sim)
+        if not ok:
+            raise SolverError(f"{self.crane.name}: the time integrator did not initialise")  # pragma: no cover
+        self.steps = 0
+
+    # ------------------------------------------------------------------ stepping
+    def _pre_step(self, mbs: exu.MainSystem, t: float) -> bool:
+        """Hydraulic update at the start of a step (never raises into Exudyn: a Ctrl-C is noted and re-raised
+        by :meth:`advance` after the interval)."""
+        try:
+            for act in self.actuators.values():
+                self._hydraulic_step(act, mbs)
+        except KeyboardInterrupt:
+            self._interrupted = True
+        return True
+
+    def _hydraulic_step(self, act: _Actuator, mbs: exu.MainSystem) -> None:
+        """Volume term of the last step (exact update), spool lag, implicit flow step, the next spring."""
+        beta = self.crane.hydraulics.beta_eff_pa
+        length = float(mbs.GetObjectOutput(act.obj, exu.OutputVariableType.Distance))
+        va, vb = act.volumes_m3(act.length_m)
+        dl = length - act.length_m
+        act.p_a -= beta / va * act.area_a_m2 * dl  # eq. 3.4, dV/dt term over the last step
+        act.p_b += beta / vb * act.area_b_m2 * dl
+        act.length_m = length
+        act.spool += self._spool_factor * (act.target - act.spool)
+        u = act.spool
+        if u != 0.0:
+            v = self.valves
+            va, vb = act.volumes_m3(length)
+            g = self.integration.step_s * beta * act.nominal_flow_m3_s * abs(u) / math.sqrt(v.nominal_pressure_drop_pa)
+            ps, pt = self.crane.hydraulics.supply_pressure_pa, v.tank_pressure_pa
+            # eq. 3.4 flow terms with eq. 3.2 edges: u > 0 P->A, B->T; u < 0 P->B, A->T
+            act.p_a = _implicit_orifice_pressure_pa(act.p_a, ps if u > 0 else pt, g / va)
+            act.p_b = _implicit_orifice_pressure_pa(act.p_b, pt if u > 0 else ps, g / vb)
+        self._write_spring(act)
+
+    @property
+    def time_s(self) -> float:
+        """Current simulation time [s]."""
+        return float(self._solver.it.currentTime)
+
+    def set_valve_commands_v(self, lift_v: float, jib_v: float) -> None:
+        """Valve commands [V] held until the next call (the spools follow with their lag)."""
+        self.actuators["lift_cylinder"].target = spool_opening(float(lift_v), self.valves)
+        self.actuators["jib_cylinder"].target = spool_opening(float(jib_v), self.valves)
+
+    def set_tip_force_n(self, fx_n: float, fy_n: float) -> None:
+        """External force [N] on the tip J5 (global x, y), held until changed (pluck tests)."""
+        self.model.mbs.SetLoadParameter(self._tip_load, "loadVector", [float(fx_n), float(fy_n), 0.0])
+
+    def advance(self, duration_s: float) -> None:
+        """Integrate ``duration_s`` [s] (a whole number of steps) with the current commands.
+
+        Raises
+        ------
+        SolverError
+            The Newton iteration failed.
+        KeyboardInterrupt
+            Ctrl-C arrived during the interval.
+        """
+        h = self.integration.step_s
+        n = int(round(duration_s / h))
+        if n < 1 or abs(n * h - duration_s) > 1e-9 * max(1.0, duration_s):
+            raise ValidationError(f"duration_s = {duration_s!r} s is not a positive multiple of the step {h} s")
+        self.steps += n
+        self._solver.it.endTime = self.steps * h
+        with quiet_exudyn():
+            ok = self._solver.SolveSteps(self.model.mbs, self._sim)
+        if self._interrupted:
+            self._interrupted = False
+            raise KeyboardInterrupt
+        if not ok:
+            raise SolverError(f"{self.crane.name}: time integration failed at t = {self.time_s:.4f} s "
+                              f"(step {h} s)")
+
+    # ------------------------------------------------------------------ outputs
+    def pressures_pa(self) -> np.ndarray:
+        """Chamber pressures [Pa] at the current state: lift p_A, p_B, jib p_A, p_B (the last step's volume
+        change included)."""
+        beta = self.crane.hydraulics.beta_eff_pa
+        out = []
+        for name in CYLINDERS:
+            act = self.actuators[name]
+            va, vb = act.volumes_m3(act.length_m)
+            dl = float(self.model.mbs.GetObjectOutput(act.obj, exu.OutputVariableType.Distance)) - act.length_m
+            out += [act.p_a - beta / va * act.area_a_m2 * dl, act.p_b + beta / vb * act.area_b_m2 * dl]
+        return np.array(out)
+
+    def stroke_m(self, name: str) -> float:
+        """Current stroke [m] of cylinder ``name`` (pin-to-pin length minus the zero-stroke length)."""
+        act = self.actuators[name]
+        return float(self.model.mbs.GetObjectOutput(act.obj, exu.OutputVariableType.Distance)) - act.min_length_m
+
+    def stroke_rate_m_s(self, name: str) -> float:
+        """Current stroke rate [m/s] of cylinder ``name`` (positive extending)."""
+        return float(self.model.mbs.GetObjectOutput(self.actuators[name].obj, exu.OutputVariableType.VelocityLocal))
+
+    def tip_position_m(self) -> np.ndarray:
+        """Tip J5 position [m] (x, y)."""
+        return np.asarray(self.model.mbs.GetNodeOutput(self.tip_node, exu.OutputVariableType.Position))[:2]
+
+    def sample(self) -> tuple[float, ...]:
+        """The current state as plain floats, in the order of :data:`SAMPLE_FIELDS`."""
+        mbs = self.model.mbs
+        p = self.pressures_pa()
+        tip = mbs.GetNodeOutput(self.tip_node, exu.OutputVariableType.Position)
+        acc = mbs.GetNodeOutput(self.tip_node, exu.OutputVariableType.Acceleration)
+        return (self.time_s, self.stroke_m("lift_cylinder"), self.stroke_m("jib_cylinder"), float(p[0]),
+                float(p[1]), float(p[2]), float(p[3]), float(tip[0]), float(tip[1]), float(acc[1]),
+                self.actuators["lift_cylinder"].spool, self.actuators["jib_cylinder"].spool)
