@@ -82,7 +82,7 @@ CYLINDERS = ("lift_cylinder", "jib_cylinder")
 #: Fields of :meth:`DynamicCrane.sample`, in order (SI units in the names).
 SAMPLE_FIELDS = ("time_s", "lift_stroke_m", "jib_stroke_m", "lift_pressure_a_pa", "lift_pressure_b_pa",
                  "jib_pressure_a_pa", "jib_pressure_b_pa", "tip_x_m", "tip_y_m", "tip_acceleration_y_m_s2",
-                 "lift_spool", "jib_spool")
+                 "lift_spool", "jib_spool", "tip_mass_kg")
 
 
 @dataclass(frozen=True)
@@ -217,6 +217,8 @@ class DynamicCrane:
         with quiet_exudyn():
             self.static = solve_static(self.model)
             self._swap_cylinders()
+        self._tip_obj = self.model.tip_mass()[0]
+        self._tip_mass_kg = float(point.tip_mass_kg)
         self._spool_factor = 1.0 - math.exp(-2.0 * math.pi * self.valves.spool_bandwidth_hz * self.integration.step_s)
         self._interrupted = False
         self._init_solver()
@@ -332,6 +334,33 @@ class DynamicCrane:
         """External force [N] on the tip J5 (global x, y), held until changed (pluck tests)."""
         self.model.mbs.SetLoadParameter(self._tip_load, "loadVector", [float(fx_n), float(fy_n), 0.0])
 
+    @property
+    def tip_mass_kg(self) -> float:
+        """Total tip mass [kg] now (gripper, rotator and payload; :meth:`set_tip_mass_kg`)."""
+        return self._tip_mass_kg
+
+    def set_tip_mass_kg(self, mass_kg: float) -> None:
+        """Change the total tip mass [kg] from the next step on (a grab adds the log's mass, a release removes it).
+
+        The tip node keeps its position and velocity (the log is picked up at rest relative to the grapple,
+        a perfectly plastic grab at the grapple's speed); its weight changes with the mass (the gravity load
+        is mass-proportional), so the cylinders take the new load through the oil: a sudden change rings the
+        crane like a load step, a change spread over a few samples (call this once per sample) lifts the log
+        off the ground. Exudyn recomputes the mass matrix each step (a mass point's is not cached:
+        checked against a fresh static solve at the new mass, ``tests/model/dynamic``).
+
+        Raises
+        ------
+        ValidationError
+            ``mass_kg`` not finite or outside [0, 1e4] kg.
+        """
+        m = float(mass_kg)
+        if not (math.isfinite(m) and 0.0 <= m <= 1e4):
+            raise ValidationError(f"tip mass = {mass_kg!r} kg is outside the allowed range [0, 10000] kg "
+                                  "(total tip mass: gripper, rotator and payload, in kg)")
+        self.model.mbs.SetObjectParameter(self._tip_obj, "mass", m + self.model.layout.tip_node_kg)
+        self._tip_mass_kg = m
+
     def advance(self, duration_s: float) -> None:
         """Integrate ``duration_s`` [s] (a whole number of steps) with the current commands.
 
@@ -391,4 +420,4 @@ class DynamicCrane:
         acc = mbs.GetNodeOutput(self.tip_node, exu.OutputVariableType.Acceleration)
         return (self.time_s, self.stroke_m("lift_cylinder"), self.stroke_m("jib_cylinder"), float(p[0]),
                 float(p[1]), float(p[2]), float(p[3]), float(tip[0]), float(tip[1]), float(acc[1]),
-                self.actuators["lift_cylinder"].spool, self.actuators["jib_cylinder"].spool)
+                self.actuators["lift_cylinder"].spool, self.actuators["jib_cylinder"].spool, self._tip_mass_kg)

@@ -133,3 +133,33 @@ def test_spool_opening_and_settings_are_checked():
     dyn = DynamicCrane(crane, _pose(crane, 0.5, 0.5, 0.0))
     with pytest.raises(ValidationError, match="multiple of the step"):
         dyn.advance(0.003)
+
+
+def test_tip_mass_change_settles_on_the_static_force_of_the_new_mass():
+    """A grab during a run (valve closed): the lift cylinder's mean force after the change equals the static
+    force of a fresh model built at the new mass (independent static solve) within 1 %, and a release back to
+    the first mass returns to the first static force."""
+    crane = load_crane("tj71f72")
+    p0 = OperatingPoint(0.35, 0.45, 0.0, 400.0)
+    dyn = DynamicCrane(crane, p0)
+    force0 = -dyn.actuators["lift_cylinder"].tension_n()
+    fresh = DynamicCrane(crane, OperatingPoint(0.35, 0.45, 0.0, 600.0))
+    force_fresh = -fresh.actuators["lift_cylinder"].tension_n()
+    assert force_fresh > force0 * 1.2  # the change is large enough to see
+
+    def mean_lift_force(seconds: float) -> float:
+        f = []
+        for _ in range(int(round(seconds / SAMPLE_S))):
+            dyn.advance(SAMPLE_S)
+            p = dyn.pressures_pa()
+            f.append(p[0] * crane.lift_cylinder.piston_area_m2 - p[1] * crane.lift_cylinder.rod_side_area_m2)
+        n = len(f) // 2
+        return float(np.mean(f[n:]))  # mean over the last half: whole periods of the 1.5 Hz ringing average out
+
+    dyn.set_tip_mass_kg(600.0)
+    assert dyn.tip_mass_kg == 600.0 and dyn.sample()[-1] == 600.0
+    assert mean_lift_force(3.0) == pytest.approx(force_fresh, rel=0.01)
+    dyn.set_tip_mass_kg(400.0)
+    assert mean_lift_force(3.0) == pytest.approx(force0, rel=0.01)
+    with pytest.raises(ValidationError, match="tip mass"):
+        dyn.set_tip_mass_kg(-1.0)
