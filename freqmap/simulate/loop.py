@@ -84,8 +84,10 @@ def resolve_map(scn: Scenario, crane: CraneVariant) -> tuple[dict | None, dict]:
 
 def f1_at_stop_hz(crane: CraneVariant, scn: Scenario, cols: dict[str, np.ndarray]) -> float:
     """f1 [Hz] of the linearised model (the same build) at the strokes of the run's last sample."""
-    p = OperatingPoint(float(cols["lift_stroke_m"][-1]), float(cols["jib_stroke_m"][-1]), scn.point.extension_m,
-                       scn.point.tip_mass_kg)
+    clip = lambda x, cyl: min(max(float(x), 0.0), cyl.stroke_max_m)  # noqa: E731 - an end stop's mm of contact
+    mass = float(cols["tip_mass_kg"][-1]) if "tip_mass_kg" in cols else scn.point.tip_mass_kg
+    p = OperatingPoint(clip(cols["lift_stroke_m"][-1], crane.lift_cylinder),
+                       clip(cols["jib_stroke_m"][-1], crane.jib_cylinder), scn.point.extension_m, mass)
     return float(linearize_model(CraneModel(crane, point=p), n_modes=1).f1_hz)
 
 

@@ -214,6 +214,16 @@ class Cylinder:
     dead_volume_piston_m3: float = q("m^3", 0.0, 0.1, doc="piston side: cylinder dead + hose + valve volume")
     dead_volume_rod_m3: float = q("m^3", 0.0, 0.1, doc="rod side: cylinder dead + hose + valve volume")
     mass_kg: float = q("kg", 0.0, 1e3, optional=True, doc="cylinder mass (informative; lumped in booms)")
+    # End stops and cushions (the time simulation, :mod:`freqmap.model.dynamic.hydraulics`); optional: a
+    # variant without them gets the defaults stated there.
+    end_stop_stiffness_n_m: float = q("N/m", 1e6, 1e11, lo_open=True, optional=True,
+                                      doc="axial contact stiffness at either stroke end (piston on the head)")
+    end_stop_damping_n_s_m: float = q("N s/m", 0.0, 1e8, optional=True,
+                                      doc="viscous damping of that contact (acts while in contact)")
+    cushion_length_m: float = q("m", 0.0, 0.2, optional=True,
+                                doc="end-of-stroke cushion length at each end (0: no cushion)")
+    cushion_damping_n_s_m: float = q("N s/m", 0.0, 1e8, optional=True,
+                                     doc="viscous damping of the cushion, towards the end only, inside its length")
 
     @property
     def piston_area_m2(self) -> float:
@@ -233,6 +243,12 @@ class Hydraulics:
     beta_eff_pa: float = q("Pa", 1e8, 2.5e9, doc="effective bulk modulus (oil, hoses, walls)")
     trapped_chambers: str = q("-", shape="str", doc="'both', 'piston' or 'rod': chambers closed by the valve")
     supply_pressure_pa: float = q("Pa", 1e6, 5e7)
+    # Limits of the chamber pressures in the time simulation (gauge, as every pressure here); optional.
+    vapour_pressure_pa: float = q("Pa", -1.0e5, 0.0, optional=True,
+                                  doc="gauge pressure below which a chamber cavitates (vapour / gas release)")
+    relief_pressure_pa: float = q("Pa", 1e6, 6e7, optional=True, doc="port (shock) relief valve setting")
+    relief_override_pa: float = q("Pa", 1e4, 1e7, lo_open=True, optional=True,
+                                  doc="pressure rise above the setting at the valve's nominal flow")
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,13 @@ as states of each cylinder:
 * the spool follows the command with a first-order lag of ``valves.spool_bandwidth_hz`` (exact
   discretisation per step); command [V] -> opening u in [-1, 1] through ``valves.command_range_v``;
 * a chamber that ``hydraulics.trapped_chambers`` leaves open ('piston' or 'rod') is on a soft line
-  (:data:`SOFT_LINE_VOLUME_M3`), so that the closed-valve stiffness is the one the map assumes.
+  (:data:`SOFT_LINE_VOLUME_M3`), so that the closed-valve stiffness is the one the map assumes, unless that
+  chamber carries the cylinder's static load (a jib cylinder in tension with 'piston' trapped): a soft line
+  cannot hold a load once the other chamber (at tank pressure) cavitates, the cylinder would run away, so
+  there both chambers are trapped, as a closed-centre valve does (TJ71F72-calibrated: f1 0.1-1.8 % above
+  the linearisation's at three poses);
+* the limits of :mod:`freqmap.model.dynamic.hydraulics`: a cavitation floor at the vapour pressure (oil mass
+  conserved), port relief valves, end stops at both stroke ends and cushions where the variant has them.
 
 How the pressures are integrated with the structure (one step h): the volume term of eq. 3.4 is what makes
 the oil a spring; it is integrated *implicitly with the structure*: the cylinder's spring element gets, at
@@ -53,6 +59,7 @@ from freqmap.model.analysis.statics import solve_static
 from freqmap.model.core.hydraulics import chamber_pressures_pa
 from freqmap.model.core.parameters import Fidelity, OperatingPoint
 from freqmap.model.core.quiet import quiet_exudyn
+from freqmap.model.dynamic.hydraulics import CylinderLimits, cylinder_limits, end_stop, relief_step, volume_step
 from freqmap.model.planar.build import CraneModel
 from freqmap.variants import CraneVariant, Cylinder, Valves
 
@@ -82,7 +89,7 @@ CYLINDERS = ("lift_cylinder", "jib_cylinder")
 #: Fields of :meth:`DynamicCrane.sample`, in order (SI units in the names).
 SAMPLE_FIELDS = ("time_s", "lift_stroke_m", "jib_stroke_m", "lift_pressure_a_pa", "lift_pressure_b_pa",
                  "jib_pressure_a_pa", "jib_pressure_b_pa", "tip_x_m", "tip_y_m", "tip_acceleration_y_m_s2",
-                 "lift_spool", "jib_spool", "tip_mass_kg")
+                 "lift_spool", "jib_spool", "tip_mass_kg", "hydraulic_energy_j")
 
 
 @dataclass(frozen=True)
@@ -147,12 +154,13 @@ def _initial_pressures_pa(cyl: Cylinder, tension_n: float, tank_pa: float) -> tu
     return chamber_pressures_pa(cyl, -tension_n, tank_pa)
 
 
-def _hose_volumes_m3(cyl: Cylinder, trapped: str) -> tuple[float, float]:
-    """Dead volumes (A, B) [m^3]; a chamber the valve does not trap gets the soft line."""
+def _hose_volumes_m3(cyl: Cylinder, trapped: str, tension_n: float = 0.0) -> tuple[float, float]:
+    """Dead volumes (A, B) [m^3]; a chamber the valve does not trap gets the soft line, unless it carries the
+    static load (module docstring: a soft line cannot hold the load once the other chamber cavitates)."""
     va, vb = cyl.dead_volume_piston_m3, cyl.dead_volume_rod_m3
-    if trapped == "piston":
+    if trapped == "piston" and tension_n <= 0.0:
         vb = SOFT_LINE_VOLUME_M3
-    elif trapped == "rod":
+    elif trapped == "rod" and tension_n >= 0.0:
         va = SOFT_LINE_VOLUME_M3
     return va, vb
 
@@ -172,13 +180,25 @@ class _Actuator:
     nominal_flow_m3_s: float
     p_a: float
     p_b: float
+    limits: CylinderLimits
+    base_damping_n_s_m: float
     length_m: float = 0.0
     spool: float = 0.0
     target: float = 0.0
+    void_a: float = 0.0  # cavitated volume [m^3] of each chamber (oil mass conserved)
+    void_b: float = 0.0
+    energy_j: float = 0.0  # supply energy into the cylinder's valve, p_s Q_P integrated [J]
+    damping_set: float = -1.0  # damping [N s/m] last written to the spring element
+    rate_m_s: float = 0.0  # stroke rate over the last step [m/s]
+    contact: int = 0  # end stop: -1 at zero stroke, +1 at full stroke, 0 free
 
     def volumes_m3(self, length_m: float) -> tuple[float, float]:
+        """Chamber volumes [m^3]; never below 1 % of the dead volume (an end-stop penetration of a few mm
+        at a tiny dead volume would otherwise empty a chamber)."""
         s = length_m - self.min_length_m
-        return self.dead_a_m3 + self.area_a_m2 * s, self.dead_b_m3 + self.area_b_m2 * (self.stroke_max_m - s)
+        va = self.dead_a_m3 + self.area_a_m2 * s
+        vb = self.dead_b_m3 + self.area_b_m2 * (self.stroke_max_m - s)
+        return max(va, 0.01 * self.dead_a_m3, 1e-7), max(vb, 0.01 * self.dead_b_m3, 1e-7)
 
     def tension_n(self) -> float:
         """Cylinder force [N], tension positive (Exudyn's spring convention)."""
@@ -232,9 +252,11 @@ class DynamicCrane:
         for name in CYLINDERS:
             cyl: Cylinder = getattr(c, name)
             pa, pb = _initial_pressures_pa(cyl, m.spring_tension_n(name), v.tank_pressure_pa)
-            va, vb = _hose_volumes_m3(cyl, c.hydraulics.trapped_chambers)
+            va, vb = _hose_volumes_m3(cyl, c.hydraulics.trapped_chambers, m.spring_tension_n(name))
             act = _Actuator(name, m.springs[name].obj, cyl.piston_area_m2, cyl.rod_side_area_m2, va, vb,
-                            cyl.min_length_m, cyl.stroke_max_m, flows[name], pa, pb, m.spring_length_m(name))
+                            cyl.min_length_m, cyl.stroke_max_m, flows[name], pa, pb,
+                            cylinder_limits(cyl, c.hydraulics), c.damping.cylinder_damping_n_s_m,
+                            m.spring_length_m(name))
             self.actuators[name] = act
             self._write_spring(act)
         self.static_lengths_m = {n: a.length_m for n, a in self.actuators.items()}
@@ -248,15 +270,23 @@ class DynamicCrane:
         sd.SetODE2Coordinates(q_static, exu.ConfigurationType.Initial)
         sd.SetODE2Coordinates_t(np.zeros_like(q_static), exu.ConfigurationType.Initial)
 
-    def _write_spring(self, act: _Actuator) -> None:
-        """The step's spring: force of the current pressures at the current length, oil stiffness (eq. 3.4)."""
+    def _write_spring(self, act: _Actuator, rate_m_s: float = 0.0) -> None:
+        """The step's spring: force of the current pressures at the current length, oil stiffness (eq. 3.4;
+        none from a cavitated chamber), plus the end stop or cushion (:mod:`freqmap.model.dynamic.hydraulics`)."""
         va, vb = act.volumes_m3(act.length_m)
         beta = self.crane.hydraulics.beta_eff_pa
-        k = beta * (act.area_a_m2**2 / va + act.area_b_m2**2 / vb)
+        k = beta * ((0.0 if act.void_a > 0.0 else act.area_a_m2**2 / va)
+                    + (0.0 if act.void_b > 0.0 else act.area_b_m2**2 / vb))
+        stop = end_stop(act.length_m - act.min_length_m, rate_m_s, act.stroke_max_m, act.limits)
+        act.contact = stop.contact
         mbs = self.model.mbs
         mbs.SetObjectParameter(act.obj, "referenceLength", act.length_m)
-        mbs.SetObjectParameter(act.obj, "stiffness", k)
-        mbs.SetObjectParameter(act.obj, "force", act.tension_n())
+        mbs.SetObjectParameter(act.obj, "stiffness", k + stop.stiffness_n_m)
+        mbs.SetObjectParameter(act.obj, "force", act.tension_n() + stop.tension_n)
+        damping = act.base_damping_n_s_m + stop.damping_n_s_m
+        if damping != act.damping_set:  # rarely changes: skip the parameter write
+            mbs.SetObjectParameter(act.obj, "damping", damping)
+            act.damping_set = damping
 
     def _settings(self) -> exu.SimulationSettings:
         sim = exu.SimulationSettings()
@@ -300,25 +330,50 @@ class DynamicCrane:
         return True
 
     def _hydraulic_step(self, act: _Actuator, mbs: exu.MainSystem) -> None:
-        """Volume term of the last step (exact update), spool lag, implicit flow step, the next spring."""
-        beta = self.crane.hydraulics.beta_eff_pa
+        """Volume term of the last step (exact update, cavitation floor), spool lag, implicit flow step,
+        relief valves, the next spring."""
+        beta, h = self.crane.hydraulics.beta_eff_pa, self.integration.step_s
+        pv = act.limits.vapour_pressure_pa
         length = float(mbs.GetObjectOutput(act.obj, exu.OutputVariableType.Distance))
         va, vb = act.volumes_m3(act.length_m)
         dl = length - act.length_m
-        act.p_a -= beta / va * act.area_a_m2 * dl  # eq. 3.4, dV/dt term over the last step
-        act.p_b += beta / vb * act.area_b_m2 * dl
+        # eq. 3.4, dV/dt term over the last step; below the vapour pressure the chamber cavitates
+        act.p_a, act.void_a = volume_step(act.p_a, act.void_a, act.area_a_m2 * dl, va, beta, pv)
+        act.p_b, act.void_b = volume_step(act.p_b, act.void_b, -act.area_b_m2 * dl, vb, beta, pv)
         act.length_m = length
         act.spool += self._spool_factor * (act.target - act.spool)
         u = act.spool
+        va, vb = act.volumes_m3(length)
         if u != 0.0:
             v = self.valves
-            va, vb = act.volumes_m3(length)
-            g = self.integration.step_s * beta * act.nominal_flow_m3_s * abs(u) / math.sqrt(v.nominal_pressure_drop_pa)
+            g = h * act.nominal_flow_m3_s * abs(u) / math.sqrt(v.nominal_pressure_drop_pa)
             ps, pt = self.crane.hydraulics.supply_pressure_pa, v.tank_pressure_pa
             # eq. 3.4 flow terms with eq. 3.2 edges: u > 0 P->A, B->T; u < 0 P->B, A->T
-            act.p_a = _implicit_orifice_pressure_pa(act.p_a, ps if u > 0 else pt, g / va)
-            act.p_b = _implicit_orifice_pressure_pa(act.p_b, pt if u > 0 else ps, g / vb)
-        self._write_spring(act)
+            act.p_a, act.void_a, qa = self._edge_step(act.p_a, act.void_a, ps if u > 0 else pt, g, va)
+            act.p_b, act.void_b, qb = self._edge_step(act.p_b, act.void_b, pt if u > 0 else ps, g, vb)
+            act.energy_j += ps * max(qa if u > 0 else qb, 0.0)  # supply energy p_s Q_P h [J]
+        lim = act.limits
+        act.p_a = relief_step(act.p_a, va, beta, h, lim.relief_pressure_pa, lim.relief_override_pa,
+                              act.nominal_flow_m3_s)[0]
+        act.p_b = relief_step(act.p_b, vb, beta, h, lim.relief_pressure_pa, lim.relief_override_pa,
+                              act.nominal_flow_m3_s)[0]
+        act.rate_m_s = dl / h  # the last step's mean stroke rate
+        self._write_spring(act, act.rate_m_s)
+
+    def _edge_step(self, p_pa: float, void_m3: float, source_pa: float, g: float,
+                   v_m3: float) -> tuple[float, float, float]:
+        """One step of the flow through a metering edge from ``source_pa`` into a chamber: pressure [Pa],
+        void [m^3] and the step's inflow volume [m^3]. A full chamber: the implicit orifice step; a cavitated
+        one sits at the vapour pressure, so its inflow is explicit and fills the void first."""
+        beta = self.crane.hydraulics.beta_eff_pa
+        if void_m3 > 0.0:
+            pv = p_pa
+            d = source_pa - pv
+            q = g * math.copysign(math.sqrt(abs(d)), d)
+            p_new, void_new = volume_step(pv, void_m3, -q, v_m3, beta, pv)
+            return p_new, void_new, q
+        p_new = _implicit_orifice_pressure_pa(p_pa, source_pa, g * beta / v_m3)
+        return p_new, 0.0, (p_new - p_pa) * v_m3 / beta
 
     @property
     def time_s(self) -> float:
@@ -395,9 +450,16 @@ class DynamicCrane:
         for name in CYLINDERS:
             act = self.actuators[name]
             va, vb = act.volumes_m3(act.length_m)
+            pv = act.limits.vapour_pressure_pa
             dl = float(self.model.mbs.GetObjectOutput(act.obj, exu.OutputVariableType.Distance)) - act.length_m
-            out += [act.p_a - beta / va * act.area_a_m2 * dl, act.p_b + beta / vb * act.area_b_m2 * dl]
+            out += [volume_step(act.p_a, act.void_a, act.area_a_m2 * dl, va, beta, pv)[0],
+                    volume_step(act.p_b, act.void_b, -act.area_b_m2 * dl, vb, beta, pv)[0]]
         return np.array(out)
+
+    def hydraulic_energy_j(self) -> float:
+        """Energy [J] the supply has delivered to both valves since the start: p_s Q_P integrated (a constant-
+        pressure supply at ``hydraulics.supply_pressure_pa``)."""
+        return sum(a.energy_j for a in self.actuators.values())
 
     def stroke_m(self, name: str) -> float:
         """Current stroke [m] of cylinder ``name`` (pin-to-pin length minus the zero-stroke length)."""
@@ -405,8 +467,8 @@ class DynamicCrane:
         return float(self.model.mbs.GetObjectOutput(act.obj, exu.OutputVariableType.Distance)) - act.min_length_m
 
     def stroke_rate_m_s(self, name: str) -> float:
-        """Current stroke rate [m/s] of cylinder ``name`` (positive extending)."""
-        return float(self.model.mbs.GetObjectOutput(self.actuators[name].obj, exu.OutputVariableType.VelocityLocal))
+        """Stroke rate [m/s] of cylinder ``name`` over the last integration step (positive extending)."""
+        return self.actuators[name].rate_m_s
 
     def tip_position_m(self) -> np.ndarray:
         """Tip J5 position [m] (x, y)."""
@@ -420,4 +482,5 @@ class DynamicCrane:
         acc = mbs.GetNodeOutput(self.tip_node, exu.OutputVariableType.Acceleration)
         return (self.time_s, self.stroke_m("lift_cylinder"), self.stroke_m("jib_cylinder"), float(p[0]),
                 float(p[1]), float(p[2]), float(p[3]), float(tip[0]), float(tip[1]), float(acc[1]),
-                self.actuators["lift_cylinder"].spool, self.actuators["jib_cylinder"].spool, self._tip_mass_kg)
+                self.actuators["lift_cylinder"].spool, self.actuators["jib_cylinder"].spool, self._tip_mass_kg,
+                self.hydraulic_energy_j())

@@ -157,7 +157,7 @@ def test_tip_mass_change_settles_on_the_static_force_of_the_new_mass():
         return float(np.mean(f[n:]))  # mean over the last half: whole periods of the 1.5 Hz ringing average out
 
     dyn.set_tip_mass_kg(600.0)
-    assert dyn.tip_mass_kg == 600.0 and dyn.sample()[-1] == 600.0
+    assert dyn.tip_mass_kg == 600.0 and dyn.sample()[SAMPLE_FIELDS.index("tip_mass_kg")] == 600.0
     assert mean_lift_force(3.0) == pytest.approx(force_fresh, rel=0.01)
     dyn.set_tip_mass_kg(400.0)
     assert mean_lift_force(3.0) == pytest.approx(force0, rel=0.01)
