@@ -1,6 +1,7 @@
 """Analytic residuals against the time-domain crane (freqmap.model.DynamicCrane, hydraulics in the loop).
 
-Three TJ71F72 poses: the lift joystick at 3 V for 1.5 s, then released, through each runtime filter at a
+Three TJ71F72 poses: the lift joystick at 3 V for 1.5 s (-3 V at the top of the stroke, where a lift
+would end at the end stop), then released, through each runtime filter at a
 10 ms controller sample time. The lift-cylinder piston pressure rings after the stop; a damped-sinusoid
 fit (freqmap.tune.identify) gives its amplitude, referred to one common instant (3.5 s) by the fitted
 decay, and the ratio to the unfiltered stop is the simulated residual. The filters are scheduled on the
@@ -12,12 +13,12 @@ Tolerance: 4.5 percentage points. Measured (simulated vs analytic, %):
 =======================  ============  ============  ============  ============
 pose (X, Y, m)           ZVD           ZVD +10 %     EI            low-pass 25 %
 =======================  ============  ============  ============  ============
-0.33, 0.417, 400 kg      1.44 / 0.00   3.03 / 2.12   4.14 / 5.25   4.38 / 5.99
-0.185, 0.134, 0 kg       1.16 / 0.01   4.26 / 2.16   4.16 / 5.35   4.60 / 6.01
-0.61, 0.73, 800 kg       3.95 / 0.00   6.32 / 2.13   1.56 / 5.27   3.71 / 5.99
+0.33, 0.417, 400 kg      1.44 / 0.00   2.58 / 2.12   4.21 / 5.25   4.31 / 5.99
+0.185, 0.134, 0 kg       1.13 / 0.01   4.12 / 2.16   4.32 / 5.35   4.62 / 6.01
+0.61, 0.73, 800 kg (-3 V) 1.66 / 0.00  4.05 / 2.14   4.04 / 5.31   4.22 / 6.00
 =======================  ============  ============  ============  ============
 
-Within 1.6 points at the first two poses, 4.2 at the third. The nonlinear valve (orifice flow
+Within 2.0 points at every pose (with the cavitation floor and end stops of issue 26). The nonlinear valve (orifice flow
 ~ u sqrt(dp) with dp carrying the ringing load pressure, a 6 Hz spool) turns a shaped *command* into a
 slightly unshaped *flow*: a perfectly cancelled command still leaves 1-4 % ringing, and the filters that
 leave 5-6 % analytically (EI, low-pass) come out 1-4 points lower. freqmap simulate (issue 16) will run the same through its scenarios; this test uses the model directly.
@@ -46,11 +47,13 @@ DESIGN_ZETA = 0.017
 
 def _run(crane, pose, cand, f_design):
     dc = DynamicCrane(crane, OperatingPoint(*pose))
+    # near the top of the stroke the lift lowers: lifting would run into the end stop (issue 26)
+    level = -3.0 if pose[0] + 0.1 > crane.lift_cylinder.stroke_max_m else 3.0
     step = None if cand is None else make_filter(cand, H_S, DESIGN_ZETA, 0.3)[1]
     n = int(round(T_END_S / H_S))
     p = np.empty(n)
     for k in range(n):
-        j = 3.0 if k * H_S < T_ON_S else 0.0
+        j = level if k * H_S < T_ON_S else 0.0
         if step is None:
             v = j
         elif cand.family == "ramp":
