@@ -29,6 +29,16 @@ def _print(doc: dict) -> None:
     print_table(f"{s['crane']}: {s['name']} ({s['command']}); metrics after the stop, % of {doc['baseline']}",
                 [h for _k, h, _s in _TABLE], [[_scaled(r.get(k), sc) for k, _h, sc in _TABLE]
                                               for r in doc["controllers"]], vertical=False)
+    if doc.get("cycle"):
+        from freqmap.simulate.summary import CYCLE_COLUMNS
+
+        print_table(f"loading cycle: {doc['cycle']['end_criterion']}", ["controller"] + [h for _k, h, _s in CYCLE_COLUMNS],
+                    [[r["controller"]] + [_scaled(r.get(k), sc) for k, _h, sc in CYCLE_COLUMNS]
+                     for r in doc["controllers"]], vertical=False)
+        best = doc["cycle"].get("fastest_without_more_sway")
+        if best:
+            typer.echo(f"fastest with no more sway than {doc['baseline']}: {best['controller']} "
+                       f"({best['cycle_time_s']:.2f} s, {best['cycle_time_ratio']:.2f} x; sway {best['sway_rms_ratio']:.2f} x)")
     for c in doc["thesis"]["directions"]:
         if c["match"] is not None:
             typer.echo(f"{'match' if c['match'] else 'DIFFERS'}: {c['claim']}")
@@ -41,7 +51,8 @@ def _progress(name: str, done: int, total: int) -> None:
 
 
 def simulate_cmd(
-    scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML, e.g. pipelines/scenarios/step_stop.toml).")],
+    scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML, e.g. pipelines/scenarios/step_stop.toml) "
+                                                  "or a shipped scenario's name (step_stop, loading_cycle, ...).")],
     controllers: Annotated[str | None, typer.Option("--controllers", help="Comma list instead of the scenario's: "
                                                     "raw, ramp<seconds>, af<percent>, af<percent>+sa<gain>, "
                                                     "an input shaper zv, mzv, zvd, ei, 2hump_ei (+sa<gain>) "

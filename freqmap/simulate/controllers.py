@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 from freqmap.errors import ValidationError
 from freqmap.runtime import SHAPERS, Controller, FrequencyMap, RampLimiter
+from freqmap.runtime.shapers import DEFAULT_SHAPER_ZETA, shaper_impulses
 from freqmap.variants import CraneVariant
 
 __all__ = ["ControllerSpec", "Stepper", "make_stepper", "parse_controller"]
@@ -57,6 +58,21 @@ class ControllerSpec:
     def needs_map(self) -> bool:
         """True for the controllers scheduled on the map's f1 (adaptive low-pass, input shaper)."""
         return self.kind in ("adaptive", "shaper")
+
+    def delay_s(self, f1_hz: float, level_v: float, full_scale_v: float, lowpass_zeta: float = 0.95) -> float:
+        """Mean delay [s] this controller adds to a command of ``level_v`` [V] at f1 ``f1_hz`` [Hz] (NaN f1:
+        the filter's is not known yet, 0 for the map-driven ones): what an operator used to the machine
+        anticipates (:mod:`freqmap.simulate.cycle`). Ramp: half its time to ``level_v``; low-pass (eq. 3.12):
+        2 zeta / (tuning 2 pi f1); shaper: sum A_i t_i."""
+        if self.kind == "ramp":
+            return 0.5 * self.value * min(abs(level_v) / full_scale_v, 1.0)
+        if self.kind == "raw" or not math.isfinite(f1_hz) or f1_hz <= 0.0:
+            return 0.0
+        if self.kind == "adaptive":
+            return 2.0 * lowpass_zeta / (self.value / 100.0 * 2.0 * math.pi * f1_hz)
+        z = DEFAULT_SHAPER_ZETA
+        amps, periods = shaper_impulses(self.shaper, z)
+        return sum(a * t for a, t in zip(amps, periods, strict=True)) / (f1_hz * math.sqrt(1.0 - z * z))
 
     @property
     def label(self) -> str:

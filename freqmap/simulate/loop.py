@@ -21,6 +21,7 @@ from freqmap.model import CraneModel, DynamicCrane, OperatingPoint, linearize_mo
 from freqmap.model.dynamic.crane import SAMPLE_FIELDS
 from freqmap.runtime import FrequencyMap, same_crane
 from freqmap.simulate.controllers import ControllerSpec, make_stepper
+from freqmap.simulate.cycle import Operator
 from freqmap.simulate.scenario import Scenario
 from freqmap.sweep import load_spec
 from freqmap.variants import CraneVariant
@@ -28,8 +29,11 @@ from freqmap.variants import CraneVariant
 __all__ = ["RECORD_FIELDS", "f1_at_stop_hz", "resolve_map", "simulate_controller"]
 
 #: Columns of one controller's time series (SI units in the names).
+#: ``cycle_phase``: the operator's waypoint index (0, 1, ...; :data:`freqmap.simulate.cycle.DONE` once the end
+#: criterion held; NaN without a cycle).
 RECORD_FIELDS = ("time_s", "joystick_lift_v", "joystick_jib_v", "lift_valve_v", "jib_valve_v", "damping_v",
-                 "tip_mass_estimate_kg", "f1_map_hz", *SAMPLE_FIELDS[1:])
+                 "tip_mass_estimate_kg", "f1_map_hz", "cycle_phase", *SAMPLE_FIELDS[1:])
+_N_CTRL = 9  # RECORD_FIELDS before the model's sample
 
 
 def _crane_rows(table: pd.DataFrame, crane: CraneVariant) -> tuple[pd.DataFrame, str]:
@@ -112,16 +116,34 @@ def simulate_controller(scn: Scenario, spec: ControllerSpec, coeffs: dict | None
     lift_cmd, jib_cmd = scn.command.sample(t)
     rec = np.empty((n + 1, len(RECORD_FIELDS)))
     ext = scn.point.extension_m
-    m_true = None if scn.settings.estimate_mass else scn.point.tip_mass_kg
+    op = None if scn.cycle is None else Operator(scn.cycle, crane, h, scn.point.tip_mass_kg, ext)
+    i_mass = SAMPLE_FIELDS.index("tip_mass_kg")
+    end = n
+    f1_seen = math.nan
+    full_scale = float(crane.valves.command_range_v[1])
+    level = scn.cycle.max_joystick_v if scn.cycle is not None else 0.0
     for k in range(n + 1):
         s = dyn.sample()
-        out = stepper.step(float(lift_cmd[k]), float(jib_cmd[k]), s[1], s[2], ext, s[3], s[4], m_true)
-        rec[k, :8] = (t[k], lift_cmd[k], jib_cmd[k], *out)
-        rec[k, 8:] = s[1:]
+        if op is None:
+            lj, jj, phase = float(lift_cmd[k]), float(jib_cmd[k]), math.nan
+        else:
+            delay = spec.delay_s(f1_seen, level, full_scale, scn.settings.zeta)
+            lj, jj = op.step(float(t[k]), s[1], s[2], s[7], s[8], delay)
+            phase = float(op.index)
+            if op.mass_kg != s[i_mass]:
+                dyn.set_tip_mass_kg(op.mass_kg)  # a payload event: grab or release
+        m_true = None if scn.settings.estimate_mass else s[i_mass]
+        out = stepper.step(lj, jj, s[1], s[2], ext, s[3], s[4], m_true)
+        f1_seen = out[4]
+        rec[k, :_N_CTRL] = (t[k], lj, jj, *out, phase)
+        rec[k, _N_CTRL:] = s[1:]
+        if op is not None and op.done_s is not None and t[k] >= op.done_s + scn.cycle.tail_s - 1e-9:
+            end = k  # the cycle is done and its tail recorded
+            break
         if k < n:
             dyn.set_valve_commands_v(out[0], out[1])
             dyn.advance(h)
-    cols = {name: rec[:, i].copy() for i, name in enumerate(RECORD_FIELDS)}
+    cols = {name: rec[: end + 1, i].copy() for i, name in enumerate(RECORD_FIELDS)}
     if not math.isfinite(float(cols["tip_y_m"][-1])):
         raise ValidationError(f"controller {spec.name}: the simulation produced non-finite values")  # pragma: no cover
     cols["f1_model_hz"] = np.array([f1_at_stop_hz(crane, scn, cols)])

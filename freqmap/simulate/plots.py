@@ -7,8 +7,10 @@ from pathlib import Path
 import numpy as np
 
 from freqmap.report.plotting import pyplot
+from freqmap.simulate.cycle import DONE, SWAY_CORNER_FRACTION
+from freqmap.simulate.metrics import highpass
 
-__all__ = ["PLOTS", "write_plots"]
+__all__ = ["PLOTS", "write_cycle_plot", "write_plots"]
 
 #: file name -> (column, y label, scale)
 PLOTS = {
@@ -55,3 +57,43 @@ def write_plots(series: dict[str, dict[str, np.ndarray]], labels: dict[str, str]
         tmp.replace(out_dir / fname)
         names.append(fname)
     return names
+
+
+def write_cycle_plot(series: dict[str, dict[str, np.ndarray]], labels: dict[str, str], out_dir: Path, title: str,
+                     f1_min_hz: float) -> str:
+    """``cycle.png``: the grapple's path, the sway (high-passed tip, :func:`freqmap.simulate.cycle.cycle_metrics`)
+    and the strokes in time, one colour per controller, the end of each cycle marked; returns the file name."""
+    plt = pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(9.0, 10.0))
+    bases: list[str] = []
+    for name, s in series.items():
+        color, ls = _style(name, bases)
+        t = s["time_s"]
+        h = float(t[1] - t[0])
+        corner = SWAY_CORNER_FRACTION * f1_min_hz
+        sway = np.hypot(highpass(s["tip_x_m"], h, corner), highpass(s["tip_y_m"], h, corner))
+        done = np.flatnonzero(s["cycle_phase"] == DONE)
+        lab = labels.get(name, name) + (f" ({t[done[0]]:.1f} s)" if done.size else " (not done)")
+        axes[0].plot(s["tip_x_m"], s["tip_y_m"], lw=0.9, color=color, ls=ls, label=lab)
+        axes[1].plot(t, sway * 1e3, lw=0.8, color=color, ls=ls)
+        axes[2].plot(t, s["lift_stroke_m"], lw=0.9, color=color, ls=ls)
+        axes[2].plot(t, s["jib_stroke_m"], lw=0.6, color=color, ls=":")
+        if done.size:
+            for ax in axes[1:]:
+                ax.axvline(t[done[0]], color=color, lw=0.6, ls="--")
+    axes[0].set_xlabel("tip x [m]")
+    axes[0].set_ylabel("tip y [m]")
+    axes[0].set_aspect("equal", adjustable="datalim")
+    axes[0].legend(fontsize=7, ncol=2)
+    axes[1].set_ylabel(f"sway (tip high-passed at {SWAY_CORNER_FRACTION * f1_min_hz:.2g} Hz) [mm]")
+    axes[2].set_ylabel("lift (solid), jib (dotted) stroke [m]")
+    axes[2].set_xlabel("time [s] (dashed: end criterion met)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].set_title(title, fontsize=9)
+    fig.tight_layout()
+    tmp = out_dir / ".cycle.png.tmp.png"
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    tmp.replace(out_dir / "cycle.png")
+    return "cycle.png"

@@ -38,15 +38,17 @@ from freqmap._io import (
     to_jsonable,
 )
 from freqmap.model import CraneModel, linearize_model, single_thread_blas
+from freqmap.model import OperatingPoint
 from freqmap.simulate.controllers import ControllerSpec
+from freqmap.simulate.cycle import cycle_metrics
 from freqmap.simulate.loop import RECORD_FIELDS, resolve_map, simulate_controller
 from freqmap.simulate.metrics import command_stop_s, run_metrics
-from freqmap.simulate.plots import write_plots
+from freqmap.simulate.plots import write_cycle_plot, write_plots
 from freqmap.simulate.scenario import Scenario
 from freqmap.simulate.summary import controller_rows, render_markdown, thesis_comparison
 from freqmap.sweep import WORKER_ENV, out_dir_lock, prepare_out_dir, safe_path_name
 
-__all__ = ["default_out_dir", "run_key", "run_scenario", "simulate_all"]
+__all__ = ["cycle_f1_hz", "cycle_verdict", "default_out_dir", "run_key", "run_scenario", "simulate_all"]
 
 Progress = Callable[[str, int, int], None]
 
@@ -172,6 +174,42 @@ def _scenario_doc(scn: Scenario, h_int: float) -> dict:
             "controller_settings": dict(vars(scn.settings)), "controllers": [s.name for s in scn.controllers]}
 
 
+def cycle_f1_hz(scn: Scenario) -> dict:
+    """f1 [Hz] of the linearised model at the start and at every waypoint of a cycle (the tip mass there)."""
+    crane, c, p = scn.crane(), scn.cycle, scn.point
+    masses = c.masses_kg(p.tip_mass_kg)
+    pts = [("start", p.lift_stroke_m, p.jib_stroke_m, p.tip_mass_kg)]
+    pts += [(w.name, w.lift_stroke_m, w.jib_stroke_m, m) for w, m in zip(c.waypoints, masses, strict=True)]
+    f1 = []
+    for name, x, y, m in pts:
+        pt = OperatingPoint(x, y, p.extension_m, m)
+        f1.append({"waypoint": name, "lift_stroke_m": x, "jib_stroke_m": y, "tip_mass_kg": m,
+                   "f1_hz": float(linearize_model(CraneModel(crane, point=pt), n_modes=1).f1_hz)})
+    return {"waypoints": [vars(w) for w in c.waypoints], "f1_along_cycle": f1,
+            "f1_min_hz": min(r["f1_hz"] for r in f1),
+            "end_criterion": f"grapple within {c.position_tolerance_m:g} m of the last waypoint and its sway (half "
+                             f"peak-to-peak over {c.sway_window_s:g} s) below {c.sway_threshold_m:g} m"}
+
+
+def cycle_verdict(rows: list[dict], baseline: str) -> dict:
+    """Cycle time and sway of each controller against the baseline's, and the fastest one with no more sway."""
+    by = {r["controller"]: r for r in rows}
+    base = by.get(baseline)
+    out: dict = {"baseline": baseline}
+    if base is None or not base["cycle_done"]:
+        out["fastest_without_more_sway"] = None
+        return out
+    for r in rows:
+        r["cycle_time_ratio"] = r["cycle_time_s"] / base["cycle_time_s"] if r["cycle_done"] else float("nan")
+        r["sway_rms_ratio"] = r["sway_rms_m"] / base["sway_rms_m"] if base["sway_rms_m"] > 0 else float("nan")
+    ok = [r for r in rows if r["cycle_done"] and r["sway_rms_m"] <= base["sway_rms_m"]]
+    best = min(ok, key=lambda r: r["cycle_time_s"]) if ok else None
+    out["fastest_without_more_sway"] = None if best is None else {
+        "controller": best["controller"], "cycle_time_s": best["cycle_time_s"],
+        "cycle_time_ratio": best["cycle_time_ratio"], "sway_rms_ratio": best["sway_rms_ratio"]}
+    return out
+
+
 def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int = 1,
                  progress: Progress | None = None, plots: bool = True) -> dict:
     """Simulate every controller of ``scn``, write the outputs, return the summary document.
@@ -185,9 +223,16 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
         series = simulate_all(scn, coeffs, workers, out / ".runs", progress)
         full_scale = float(crane.valves.command_range_v[1])
         metrics = {n: run_metrics(s, full_scale, float(s["f1_model_hz"][0])) for n, s in series.items()}
+        cycle_doc = None
+        if scn.cycle is not None:
+            cycle_doc = cycle_f1_hz(scn)
+            for n, s in series.items():
+                metrics[n].update(cycle_metrics(s, cycle_doc["f1_min_hz"]))
         rows = controller_rows(scn.controllers, metrics, scn.baseline)
         for r in rows:
             r["f1_model_at_stop_hz"] = float(series[r["controller"]]["f1_model_hz"][0])
+        if cycle_doc is not None:
+            cycle_doc.update(cycle_verdict(rows, scn.baseline))
         first = next(iter(series.values()))
         _start, stop = command_stop_s(first["time_s"], first["joystick_lift_v"], first["joystick_jib_v"])
         doc = {"freqmap_version": freqmap.__version__, "scenario": _scenario_doc(scn, scn.integration.step_s),
@@ -195,8 +240,13 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
                "f1_model_start_hz": float(linearize_model(CraneModel(crane, point=scn.point), n_modes=1).f1_hz),
                "window_after_stop_s": float(first["time_s"][-1] - stop),
                "controllers": rows, "thesis": thesis_comparison(rows)}
+        if cycle_doc is not None:
+            doc["cycle"] = cycle_doc
         labels = {s.name: s.label for s in scn.controllers}
         doc["plots"] = (write_plots(series, labels, out, f"{scn.crane_name}: {scn.name}", stop) if plots else [])
+        if plots and cycle_doc is not None:
+            doc["plots"].append(write_cycle_plot(series, labels, out, f"{scn.crane_name}: {scn.name}",
+                                                 cycle_doc["f1_min_hz"]))
         doc = to_jsonable(doc)
         atomic_write_table(_timeseries_table(series), out / "timeseries.parquet",
                            {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name})

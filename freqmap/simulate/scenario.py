@@ -42,7 +42,9 @@ import pandas as pd
 from freqmap._checks import check_known_keys, check_range
 from freqmap.errors import ValidationError, where
 from freqmap.model import OperatingPoint, TimeIntegration
+from freqmap.paths import PIPELINES_DIR
 from freqmap.simulate.controllers import ControllerSpec, parse_controller
+from freqmap.simulate.cycle import CycleSpec, parse_cycle
 from freqmap.sweep import load_spec, resolve_crane_ref
 from freqmap.variants import CraneVariant, load_crane
 
@@ -59,6 +61,7 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "parse_scenario",
+    "shipped_scenarios",
 ]
 
 SCENARIO_VERSION = "1.0"
@@ -152,6 +155,8 @@ class Scenario:
     settings: ControllerSettings = field(default_factory=ControllerSettings)
     integration: TimeIntegration = field(default_factory=TimeIntegration)
     path: str = "<scenario>"
+    #: The operator of a loading cycle (``[command] profile = "cycle"``, :mod:`freqmap.simulate.cycle`), else None.
+    cycle: CycleSpec | None = None
 
     def crane(self) -> CraneVariant:
         """The variant (loaded again: a scenario is plain data that crosses process boundaries)."""
@@ -166,7 +171,8 @@ class Scenario:
     def with_duration(self, duration_s: float) -> Scenario:
         """Copy with another duration [s] (checked against the command's stop)."""
         d = _range(duration_s, "duration_s", *DURATION_RANGE_S, "s", "the duration")
-        _check_stop(self.command, d, self.sample_time_s, "duration_s")
+        if self.cycle is None:
+            _check_stop(self.command, d, self.sample_time_s, "duration_s")
         return replace(self, duration_s=d)
 
 
@@ -222,7 +228,8 @@ def _series(raw: Any, at: str, lo: float, hi: float, unit: str) -> tuple[float, 
 def _parse_command(sec: Mapping[str, Any], origin: str, base: Path) -> CommandProfile:
     kind = sec.get("profile")
     if kind not in _COMMAND:
-        raise ValidationError(f"{where(origin, 'command.profile')} = {kind!r}: expected one of {list(_COMMAND)}")
+        raise ValidationError(f"{where(origin, 'command.profile')} = {kind!r}: expected one of "
+                              f"{[*_COMMAND, 'cycle']}")
     for k in sec:
         if k not in _COMMAND[kind]:
             raise ValidationError(f"{where(origin, 'command.' + k)}: unknown key for profile {kind!r}; allowed keys "
@@ -385,7 +392,13 @@ def parse_scenario(doc: Mapping[str, Any], origin: str = "<scenario>", base_dir:
     cmd_sec = doc.get("command")
     if not isinstance(cmd_sec, Mapping):
         raise ValidationError(f"{where(origin, 'command')}: missing table [command] (profile = step, piecewise or log)")
-    command = _parse_command(cmd_sec, origin, base)
+    cycle = None
+    if cmd_sec.get("profile") == "cycle":
+        cycle = parse_cycle(cmd_sec, crane, point.tip_mass_kg, origin)
+        names = " -> ".join(w.name for w in cycle.waypoints)
+        command = CommandProfile("cycle", (0.0,), (0.0,), (0.0,), f"loading cycle by the operator model: {names}")
+    else:
+        command = _parse_command(cmd_sec, origin, base)
     integ = _parse_integration(_table(doc, "integration", _INTEGRATION, origin), origin)
     h = _range(doc.get("sample_time_s", DEFAULT_SAMPLE_TIME_S), where(origin, "sample_time_s"), *SAMPLE_TIME_RANGE_S,
                "s", "1 ms .. 50 ms: 4+ samples per period of a 5 Hz mode")
@@ -395,7 +408,8 @@ def parse_scenario(doc: Mapping[str, Any], origin: str = "<scenario>", base_dir:
                               f"steps (integration.step_s = {integ.step_s:g} s)")
     default_duration = (command.time_s[-1] + 4.0) if command.kind == "log" else None
     dur = _range(doc.get("duration_s", default_duration), where(origin, "duration_s"), *DURATION_RANGE_S, "s")
-    _check_stop(command, dur, h, where(origin, "duration_s"))
+    if cycle is None:
+        _check_stop(command, dur, h, where(origin, "duration_s"))
     settings = _parse_settings(_table(doc, "controller", _CONTROLLER, origin), origin)
     map_source = _parse_map(_table(doc, "map", _MAP, origin), origin, base, pipeline)
     specs = _parse_controllers(doc.get("controllers", list(DEFAULT_CONTROLLERS)), where(origin, "controllers"),
@@ -410,14 +424,26 @@ def parse_scenario(doc: Mapping[str, Any], origin: str = "<scenario>", base_dir:
     parse_controller(baseline, where(origin, "baseline"))
     return Scenario(name=name, crane_ref=crane_ref, crane_name=crane.name, point=point, command=command,
                     duration_s=dur, sample_time_s=h, controllers=specs, map_source=map_source, baseline=baseline,
-                    settings=settings, integration=integ, path=origin)
+                    settings=settings, integration=integ, path=origin, cycle=cycle)
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """The scenarios that ship with freqmap (``freqmap/pipelines/scenarios``): name -> file."""
+    d = PIPELINES_DIR / "scenarios"
+    return {p.stem: p for p in sorted(d.glob("*.toml"))} if d.is_dir() else {}
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file (relative paths against its folder; name defaults to its stem)."""
+    """Read and validate a scenario TOML file (relative paths against its folder; name defaults to its stem).
+
+    ``path`` may also name a shipped scenario (:func:`shipped_scenarios`, e.g. ``loading_cycle``).
+    """
     path = Path(path)
+    if not path.is_file() and path.suffix == "" and len(path.parts) == 1 and str(path) in shipped_scenarios():
+        path = shipped_scenarios()[str(path)]
     if not path.is_file():
-        raise ValidationError(f"scenario file {path} does not exist")
+        names = ", ".join(shipped_scenarios())
+        raise ValidationError(f"scenario file {path} does not exist (shipped scenarios by name: {names})")
     try:
         doc = tomllib.loads(path.read_bytes().decode("utf-8"))
     except UnicodeDecodeError as exc:

@@ -16,7 +16,7 @@ from pathlib import Path
 from freqmap.paths import REFERENCE_DIR
 from freqmap.simulate.controllers import ControllerSpec
 
-__all__ = ["CHAPTER4_CSV", "METRIC_COLUMNS", "PERCENT_OF_BASELINE", "controller_rows", "render_markdown",
+__all__ = ["CHAPTER4_CSV", "CYCLE_COLUMNS", "METRIC_COLUMNS", "PERCENT_OF_BASELINE", "controller_rows", "render_markdown",
            "thesis_comparison"]
 
 CHAPTER4_CSV = REFERENCE_DIR / "thesis_chapter4_results.csv"
@@ -141,6 +141,30 @@ def _table(head: list[str], body: list[list[str]]) -> list[str]:
     return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in body]
 
 
+#: (key, heading, scale) of the loading-cycle table.
+CYCLE_COLUMNS = (("cycle_time_s", "cycle time [s]", 1.0), ("cycle_time_ratio", "x baseline", 1.0),
+                 ("sway_rms_m", "sway RMS [mm]", 1e3), ("sway_rms_ratio", "x baseline", 1.0),
+                 ("sway_peak_m", "sway peak [mm]", 1e3), ("residual_sway_pp_m", "residual sway p-p [mm]", 1e3),
+                 ("peak_chamber_pressure_pa", "peak chamber p [MPa]", 1e-6),
+                 ("min_chamber_pressure_pa", "min chamber p [MPa]", 1e-6),
+                 ("hydraulic_energy_j", "hydraulic energy [kJ]", 1e-3))
+
+
+def _cycle_lines(doc: dict) -> list[str]:
+    c = doc["cycle"]
+    f1 = ", ".join(f"{r['waypoint']} {r['f1_hz']:.3g} Hz" for r in c["f1_along_cycle"])
+    best = c.get("fastest_without_more_sway")
+    verdict = ("no controller finished the cycle with no more sway than the baseline" if best is None else
+               f"fastest with no more sway than {c['baseline']}: **{best['controller']}**, {best['cycle_time_s']:.2f} s "
+               f"({best['cycle_time_ratio']:.2f} x), sway RMS {best['sway_rms_ratio']:.2f} x")
+    lines = ["", "## Loading cycle", "", f"Waypoints: {' -> '.join(w['name'] for w in c['waypoints'])}; end: "
+             f"{c['end_criterion']}. f1 along the cycle (model): {f1}. Sway: the tip high-passed at 0.5 x the lowest "
+             "f1 (freqmap.simulate.cycle).", "", verdict + ".", ""]
+    head = ["controller"] + [h for _k, h, _s in CYCLE_COLUMNS]
+    return lines + _table(head, [[r["controller"]] + [_cell(r.get(k), sc) for k, _h, sc in CYCLE_COLUMNS]
+                                 for r in doc["controllers"]])
+
+
 def render_markdown(doc: dict) -> str:
     """summary.md of a summary.json document."""
     s, m = doc["scenario"], doc["map"]
@@ -157,6 +181,8 @@ def render_markdown(doc: dict) -> str:
     head = ["controller"] + [h for _k, h, _s in METRIC_COLUMNS]
     lines += _table(head, [[r["controller"]] + [_cell(r.get(k), sc) for k, _h, sc in METRIC_COLUMNS]
                            for r in doc["controllers"]])
+    if doc.get("cycle"):
+        lines += _cycle_lines(doc)
     th = doc["thesis"]
     lines += ["", "## Against the thesis (Tables 4.1 and 4.2)", "", th["cranes"] + ".", "",
               "Table 4.1, tip acceleration RMS (ramp 0.4 s = 100):", ""]
