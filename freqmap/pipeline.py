@@ -215,7 +215,7 @@ def _run_locked(spec: PipelineSpec, out: Path, report: bool, sweep_kw: Mapping[s
     coeffs, fit_summary, table = fit_eigendata(spec, sw.eigendata_path)
     files = {"eigendata": str(sw.eigendata_path), "coeffs": str(out / "coeffs.json"), "c_header": str(out / "coeffs.h")}
     save_coeffs(coeffs, out / "coeffs.json")
-    atomic_write_text(out / "coeffs.h", export_c_header(coeffs))
+    atomic_write_text(out / "coeffs.h", export_c_header(coeffs, coeffs_sha256=sha256_file(out / "coeffs.json")))
     if report:
         files["report"] = str(write_report(out, table, coeffs, sw.summary, fit_summary))
     fit_summary = {k: v for k, v in fit_summary.items() if k != "fitted_point_ids"}

@@ -29,9 +29,11 @@ SHARED = {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap._io", "freqma
 LAYERS: dict[str, set[str]] = {
     "freqmap.runtime": {"freqmap.errors", "freqmap._checks"},
     "freqmap.variants": {"freqmap.errors", "freqmap._checks", "freqmap.paths", "freqmap._io"},
+    # the code generators run in a runtime-only install: numpy, the standard library and the runtime
+    "freqmap.codegen": {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap.runtime"},
     "freqmap.model": {"freqmap.variants", "freqmap.runtime"} | SHARED,
     "freqmap.sweep": {"freqmap.model", "freqmap.variants", "freqmap.runtime"} | SHARED,
-    "freqmap.fit": {"freqmap.variants", "freqmap.runtime"} | SHARED,
+    "freqmap.fit": {"freqmap.variants", "freqmap.runtime", "freqmap.codegen"} | SHARED,
     "freqmap.report": {"freqmap.fit", "freqmap.variants", "freqmap.runtime"} | SHARED,
     "freqmap.calibration": {"freqmap.sweep", "freqmap.model", "freqmap.variants", "freqmap.fit", "freqmap.report",
                             "freqmap.runtime"} | SHARED,
@@ -44,7 +46,7 @@ LAYERS: dict[str, set[str]] = {
                          "freqmap.report"} | SHARED,
     "freqmap.cli": {"freqmap.pipeline", "freqmap.sweep", "freqmap.fit", "freqmap.report", "freqmap.model",
                     "freqmap.variants", "freqmap.runtime", "freqmap.calibration", "freqmap.bench",
-                    "freqmap.tune", "freqmap.simulate"} | SHARED,
+                    "freqmap.tune", "freqmap.simulate", "freqmap.codegen"} | SHARED,
 }
 for _shared in SHARED - {"freqmap"}:
     LAYERS[_shared] = {"freqmap", "freqmap.errors"}
@@ -152,12 +154,16 @@ def test_imports_flow_one_way():
     assert not bad, "\n".join(bad)
 
 
-def test_runtime_imports_numpy_stdlib_errors_checks_only():
-    """Static check: every import in freqmap/runtime/ is numpy, the standard library or an allowed freqmap module."""
-    allowed_freqmap = {"freqmap", "freqmap.errors", "freqmap._checks"}
+@pytest.mark.parametrize("package, allowed_freqmap", [
+    ("freqmap.runtime", {"freqmap", "freqmap.errors", "freqmap._checks"}),
+    ("freqmap.codegen", {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap.runtime"}),
+])
+def test_runtime_imports_numpy_stdlib_errors_checks_only(package, allowed_freqmap):
+    """Static check: every import in freqmap/runtime/ (and the code generators, which run in a runtime-only
+    install) is numpy, the standard library or an allowed freqmap module."""
     bad = []
     for m, p in MODULES.items():
-        if not m.startswith("freqmap.runtime"):
+        if not m.startswith(package):
             continue
         for node in ast.walk(ast.parse(p.read_text())):
             names = []
@@ -168,7 +174,7 @@ def test_runtime_imports_numpy_stdlib_errors_checks_only():
             for n in names:
                 top = n.split(".")[0]
                 if top == "freqmap":
-                    if not (n in allowed_freqmap or n.startswith("freqmap.runtime")):
+                    if not (n in allowed_freqmap or n.startswith(("freqmap.runtime", package))):
                         bad.append(f"{m}: {n}")
                 elif top != "numpy" and top not in sys.stdlib_module_names:
                     bad.append(f"{m}: {n}")
@@ -202,6 +208,12 @@ def test_runtime_runs_without_the_offline_stack(tmp_path):
         for k in range(1000):
             out = ctl.step(2.0 if k < 500 else 0.0, 0.0, 0.2 + 1e-4 * k, 0.39, 0.0, 4.0e4 / a1, 1.0e5)
             assert out.lift_valve_v == out.lift_valve_v and out.f1_hz == out.f1_hz
+        import freqmap.codegen as cg  # freqmap export's generators: runtime-only too
+        for name in [m.name for m in pkgutil.walk_packages(cg.__path__, "freqmap.codegen.")]:
+            importlib.import_module(name)
+        import json
+        d = json.load(open({str(COEFFS)!r}))
+        assert "patu655_f1_hz(" in cg.export_c_header(d, precision_name="float32")
         loaded = sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)
         assert not loaded, loaded
         print(len(mods), "modules", out.f1_hz)

@@ -2,7 +2,8 @@
 
 Coefficient files of schema 2 hold one map per mode family (vertical: the thesis's f1; lateral: the slew sway of
 the 3D model). ``eval`` and ``export --format csv|mat`` take ``--family`` (default vertical) and name the
-file's families when it lacks the one asked for; ``export --format c-header`` writes every map of the file.
+file's families when it lacks the one asked for; ``export --format c-header|st|vectors`` writes every map of the
+file (the generators are :mod:`freqmap.codegen`, imported when ``export`` runs).
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from freqmap.fit import (
     FAMILY_COLUMNS,
     coeffs_from_fits,
     eigendata_manifest,
-    export_c_header,
     families,
     family_table,
     load_coeffs,
@@ -41,9 +41,13 @@ from freqmap.variants import available_cranes, load_crane
 
 __all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
 
-#: c-header: C99 header (freqmap.fit.c_header); csv / mat: the map on a regular grid over the validity box
-#: (freqmap.fit.lookup_table), mat for MATLAB/Simulink.
-EXPORT_FORMATS = ("c-header", "csv", "mat")
+#: c-header: C99 header (freqmap.codegen.c_header); st: IEC 61131-3 Structured Text (freqmap.codegen.structured_text);
+#: vectors: reference vectors and a C harness (freqmap.codegen.vectors); csv / mat: the map on a regular grid over
+#: the validity box (freqmap.fit.lookup_table), mat for MATLAB/Simulink.
+EXPORT_FORMATS = ("c-header", "st", "vectors", "csv", "mat")
+#: --precision: the generated code's floating-point type (c-header, st, vectors).
+PRECISIONS = ("float64", "float32")
+_CODE_FORMATS = ("c-header", "st")
 
 
 def _range(v) -> tuple[float, float] | None:
@@ -239,43 +243,47 @@ def eval_cmd(
 
 def export_cmd(
     coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-2 JSON; version-1 files load too).")],
-    fmt: Annotated[str, typer.Option("--format", help="Export format: c-header (C99), csv or mat (the map on a "
-                                     "regular grid over the validity box, for MATLAB/Simulink).")] = "c-header",
+    fmt: Annotated[str, typer.Option("--format", help="Export format: c-header (C99), st (IEC 61131-3 Structured "
+                                     "Text), vectors (reference vectors in CSV and a C harness, into the folder "
+                                     "-o), csv or mat (the map on a regular grid over the validity box, for "
+                                     "MATLAB/Simulink).")] = "c-header",
     output: Annotated[Path | None, typer.Option("-o", "--output", help="File to write (default: stdout; "
-                                                "required for mat).")] = None,
-    prefix: Annotated[str | None, typer.Option("--prefix", help="c-header: prefix of every C identifier "
-                                               "(default: the crane name as a C identifier).")] = None,
+                                                "required for mat; a new or empty folder for vectors).")] = None,
+    prefix: Annotated[str | None, typer.Option("--prefix", help="c-header/st/vectors: prefix of every generated "
+                                               "identifier (default: the crane name as an identifier).")] = None,
+    precision_name: Annotated[str, typer.Option("--precision", help="c-header/st/vectors: float64 (C double, ST "
+                                                "LREAL) or float32 (C float, ST REAL; the header states its "
+                                                "error against the double map).")] = "float64",
     points: Annotated[int, typer.Option("--points", help="csv/mat: grid values per input [-] (an input whose "
                                         "box is one value gets one).")] = DEFAULT_POINTS_PER_AXIS,
-    shaper: Annotated[str | None, typer.Option("--shaper", help=f"c-header: also write this input shaper's "
-                                               f"constants and its ring-buffer rule ({', '.join(SHAPERS)}; "
-                                               "freqmap tune recommends one).")] = None,
-    shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="c-header: design damping ratio of the "
+    shaper: Annotated[str | None, typer.Option("--shaper", help=f"c-header/st: also write this input shaper "
+                                               f"({', '.join(SHAPERS)}; freqmap tune recommends one): its "
+                                               "constants and ring-buffer rule in C, the filter of every channel "
+                                               "in ST.")] = None,
+    shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="c-header/st: design damping ratio of the "
                                                "shaper [-], 0 .. 0.3.")] = DEFAULT_SHAPER_ZETA,
     family: Annotated[str | None, typer.Option("--family", help=f"csv/mat: which map ({' or '.join(FAMILIES)}; "
                                                "default vertical). A c-header carries every map of the file "
                                                "(<prefix>_f1_hz, <prefix>_f_lateral_hz).")] = None,
 ) -> None:
-    """Export a coefficient file: C99 header (every map) or one map's lookup table (csv, mat); stdout without -o."""
-    if fmt not in EXPORT_FORMATS:
-        raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")
-    if shaper is not None and fmt != "c-header":
-        raise ValidationError(f"--shaper goes into a C header only (--format c-header), not --format {fmt}")
-    if shaper is not None and shaper not in SHAPERS:
-        raise UnknownNameError(f"unknown --shaper {shaper!r}; valid: {', '.join(SHAPERS)}")
-    if shaper is None and shaper_zeta != DEFAULT_SHAPER_ZETA:
-        raise ValidationError("--shaper-zeta is the design damping of a shaper: give --shaper too")
-    check_range("--shaper-zeta", shaper_zeta, *SHAPER_ZETA_RANGE, why="design damping ratio of the shaped mode")
-    if family is not None and fmt == "c-header":
-        raise ValidationError("--family chooses the map of a csv/mat table; a c-header carries every map of the file "
-                              "(<prefix>_f1_hz and, with a lateral map, <prefix>_f_lateral_hz)")
-    if fmt == "mat" and output is None:
-        raise ValidationError("--format mat: give -o/--output (a MAT-file is binary)")
-    if output is not None and not output.parent.is_dir():
-        raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
+    """Export a coefficient file: C99 header, Structured Text, reference vectors, or one map's lookup table."""
+    _check_export_options(fmt, output, precision_name, shaper, shaper_zeta, family)
     d = load_coeffs(coeffs)
-    if fmt == "c-header":
-        text = export_c_header(d, prefix=prefix, shaper=shaper, shaper_zeta=shaper_zeta)
+    sha = sha256_file(coeffs)
+    if fmt == "vectors":
+        from freqmap.codegen.vectors import write_vectors
+
+        written = write_vectors(d, output, prefix=prefix, precision_name=precision_name, coeffs_sha256=sha,
+                                crane=_payload_crane(d))
+        typer.echo(f"wrote {len(written)} files to {output}", err=True)
+        return
+    if fmt in _CODE_FORMATS:
+        from freqmap.codegen import export_c_header
+        from freqmap.codegen.structured_text import export_structured_text
+
+        gen = export_c_header if fmt == "c-header" else export_structured_text
+        text = gen(d, prefix, shaper=shaper, shaper_zeta=shaper_zeta, precision_name=precision_name,
+                   coeffs_sha256=sha)
     else:
         table = lookup_table(d, points, _family(d, family or "vertical", coeffs))
         if fmt == "mat":
@@ -288,6 +296,47 @@ def export_cmd(
     else:
         atomic_write_text(output, text)
         typer.echo(f"wrote {output}", err=True)
+
+
+def _check_export_options(fmt, output, precision_name, shaper, shaper_zeta, family) -> None:
+    """Refuse a bad combination of export options before anything is read (one ``error:`` line each)."""
+    if fmt not in EXPORT_FORMATS:
+        raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")
+    if precision_name not in PRECISIONS:
+        raise UnknownNameError(f"unknown --precision {precision_name!r}; valid: {', '.join(PRECISIONS)}")
+    if precision_name != "float64" and fmt in ("csv", "mat"):
+        raise ValidationError(f"--precision is the type of generated code (c-header, st, vectors), not of --format {fmt}")
+    if shaper is not None and fmt not in _CODE_FORMATS:
+        raise ValidationError(f"--shaper goes into a C header only (--format c-header) or Structured Text "
+                              f"(--format st), not --format {fmt}")
+    if shaper is not None and shaper not in SHAPERS:
+        raise UnknownNameError(f"unknown --shaper {shaper!r}; valid: {', '.join(SHAPERS)}")
+    if shaper is None and shaper_zeta != DEFAULT_SHAPER_ZETA:
+        raise ValidationError("--shaper-zeta is the design damping of a shaper: give --shaper too")
+    check_range("--shaper-zeta", shaper_zeta, *SHAPER_ZETA_RANGE, why="design damping ratio of the shaped mode")
+    if family is not None and fmt not in ("csv", "mat"):
+        raise ValidationError("--family chooses the map of a csv/mat table; a c-header carries every map of the file "
+                              "(<prefix>_f1_hz and, with a lateral map, <prefix>_f_lateral_hz)")
+    if fmt in ("mat", "vectors") and output is None:
+        raise ValidationError(f"--format {fmt}: give -o/--output (" + ("a MAT-file is binary)" if fmt == "mat" else
+                              "the folder the vectors and the harness go into)"))
+    if fmt == "vectors":
+        if output.exists() and (not output.is_dir() or any(output.iterdir())):
+            raise ValidationError(f"-o/--output {output}: exists and is not an empty folder (vectors are never "
+                                  "written over a user's files)")
+        if not output.parent.is_dir():
+            raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
+    elif output is not None and not output.parent.is_dir():
+        raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
+
+
+def _payload_crane(d: dict):
+    """The crane variant of the file's crane for the payload vectors, or None (not a registered variant)."""
+    try:
+        return load_crane(d["crane"].removesuffix("-calibrated")) if d["crane"] not in available_cranes() \
+            else load_crane(d["crane"])
+    except (UnknownNameError, ValidationError, OSError):
+        return None
 
 
 #: Name of the evaluated frequency in ``freqmap eval``'s output, per family [Hz].

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from freqmap.errors import ValidationError
-from freqmap.fit import coeffs_from_fit, export_c_header, fit_surface, read_eigendata, save_coeffs
+from freqmap.fit import coeffs_from_fit, export_c_header, fit_surface, read_eigendata, save_coeffs, sha256_file
 from freqmap.paths import REFERENCE_DIR
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPERS, FrequencyMap, InputShaper, shaper_impulses
 
@@ -178,11 +178,12 @@ def test_cli_export_shaper_and_its_refusals(doc, tmp_path):
     r = subprocess.run([str(FREQMAP), "export", str(p), "--format", "c-header", "--shaper", "zvd", "--shaper-zeta",
                         "0.02"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert r.stdout == export_c_header(doc, shaper="zvd", shaper_zeta=0.02)
+    sha = sha256_file(p)
+    assert r.stdout == export_c_header(doc, shaper="zvd", shaper_zeta=0.02, coeffs_sha256=sha)
     assert "#define TJ71F72_SHAPER_N 3" in r.stdout and "tj71f72_shaper_amplitudes[TJ71F72_SHAPER_N]" in r.stdout
     assert "ring buffer" in r.stdout and "input shaper 'zvd'" in r.stdout
     plain = subprocess.run([str(FREQMAP), "export", str(p)], capture_output=True, text=True).stdout
-    assert plain == export_c_header(doc) and "shaper" not in plain
+    assert plain == export_c_header(doc, coeffs_sha256=sha) and "shaper" not in plain
     for args, part in ((["--shaper", "ei2"], "unknown --shaper 'ei2'; valid: zv, mzv, zvd, ei, 2hump_ei"),
                        (["--shaper", "zvd", "--format", "csv"], "--shaper goes into a C header only"),
                        (["--shaper-zeta", "0.02"], "--shaper-zeta is the design damping of a shaper"),

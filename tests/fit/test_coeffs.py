@@ -176,9 +176,11 @@ def test_c_header_matches_python_runtime(doc, tmp_path):
 def test_cli_export(doc, tmp_path):
     p = C.save_coeffs(doc, tmp_path / "c.json")
     r = subprocess.run([str(FREQMAP), "export", str(p), "--format", "c-header"], capture_output=True, text=True)
-    assert r.returncode == 0 and r.stdout == C.export_c_header(doc)
+    # the CLI names the coefficient file's sha256 in the header's comment
+    assert r.returncode == 0 and r.stdout == C.export_c_header(doc, coeffs_sha256=C.sha256_file(p))
+    assert f"coefficient file with sha256 {C.sha256_file(p)}" in r.stdout
     r = subprocess.run([str(FREQMAP), "export", str(p), "-o", str(tmp_path / "c.h")], capture_output=True, text=True)
-    assert r.returncode == 0 and (tmp_path / "c.h").read_text() == C.export_c_header(doc)
+    assert r.returncode == 0 and (tmp_path / "c.h").read_text() == C.export_c_header(doc, coeffs_sha256=C.sha256_file(p))
     r = subprocess.run([str(FREQMAP), "export", str(p), "--format", "rust"], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "c-header" in r.stderr
     bad = tmp_path / "bad.json"
