@@ -51,7 +51,7 @@ from freqmap.errors import ValidationError
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, shaper_impulses
 from freqmap.runtime.coeffs_format import families, map_section
 
-__all__ = ["C_PREFIX_PATTERN", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header"]
+__all__ = ["C_PREFIX_PATTERN", "LOWPASS_FLOAT32_ATOL", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header"]
 
 #: A prefix for the generated identifiers: a C identifier of at most 40 characters that does not start with
 #: an underscore (identifiers starting with ``__`` or ``_`` + capital are reserved to the implementation).
@@ -180,6 +180,10 @@ static inline @T@ @p@_lowpass_step(@p@_lowpass_t *s, @T@ command, @T@ f1_hz)
 """
 
 
+#: Stated tolerance of the float32 low-pass against the double one, for commands of size 1 [command unit]
+#: (``tests/codegen/test_c_float32.py`` checks it at 1 ms and 10 ms).
+LOWPASS_FLOAT32_ATOL = 2e-5
+
 #: omega h above which InputShaper (and the C rule) designs at the ceiling 0.5 / h (its default max_omega_h).
 SHAPER_MAX_OMEGA_H = 0.5
 
@@ -279,7 +283,10 @@ def _accuracy_lines(d: dict[str, Any], prec: Precision) -> str:
                    f"{bound:.2e} (a-priori bound, freqmap.codegen.accuracy); measured max {meas:.2e} at 20000 "
                    "random points.\n")
         tags.append(f"{fam}={bound:.2e}")
-    return "".join(out) + " * ACCURACY_BOUNDS " + " ".join(tags) + "\n"
+    lowpass = (f" * {prec.name} low-pass: within {LOWPASS_FLOAT32_ATOL:g} of the double filter for unit steps and ramps at "
+               "h = 1 ms and 10 ms,\n * f1 from f_min_hz to f_max_hz; settled "
+               "within 4e-8 of a constant command; stable (spectral radius < 1 with the rounded coefficients).\n")
+    return "".join(out) + " * ACCURACY_BOUNDS " + " ".join(tags) + "\n" + lowpass
 
 
 def _comment(d: dict[str, Any], prefix: str, prec: Precision, shaper: str | None, coeffs_sha256: str | None) -> str:
