@@ -9,6 +9,8 @@ file (the generators are :mod:`freqmap.codegen`, imported when ``export`` runs).
 from __future__ import annotations
 
 import math
+import os
+import shutil
 from pathlib import Path
 from typing import Annotated
 
@@ -271,11 +273,13 @@ def export_cmd(
     d = load_coeffs(coeffs)
     sha = sha256_file(coeffs)
     if fmt == "vectors":
-        from freqmap.codegen.vectors import write_vectors
+        from freqmap.codegen.vectors import reference_vectors
 
-        written = write_vectors(d, output, prefix=prefix, precision_name=precision_name, coeffs_sha256=sha,
-                                crane=_payload_crane(d))
-        typer.echo(f"wrote {len(written)} files to {output}", err=True)
+        crane = _payload_crane(d)
+        files = reference_vectors(d, prefix=prefix, precision_name=precision_name, coeffs_sha256=sha, crane=crane)
+        _write_folder(output, files)
+        typer.echo(f"wrote {len(files)} files to {output}" + ("" if crane is not None else
+                   f" (no payload.csv: crane {d['crane']!r} is not a registered variant)"), err=True)
         return
     if fmt in _CODE_FORMATS:
         from freqmap.codegen import export_c_header
@@ -328,6 +332,21 @@ def _check_export_options(fmt, output, precision_name, shaper, shaper_zeta, fami
             raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
     elif output is not None and not output.parent.is_dir():
         raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
+
+
+def _write_folder(out: Path, files: dict[str, str]) -> None:
+    """Write ``files`` into a sibling temporary folder and rename it to ``out``: all of them or none."""
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    tmp.mkdir()
+    try:
+        for name, text in files.items():
+            atomic_write_text(tmp / name, text)
+        if out.exists():
+            out.rmdir()  # empty (checked before the work)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 def _payload_crane(d: dict):

@@ -417,7 +417,7 @@ def _top_block(p: str, prec: Precision, kind: str, lateral: bool) -> str:
     slew_out = (f"    slew_valve_v : {T};  (* [V] *)\n    f_lateral_hz : {T};  (* lateral frequency [Hz] *)\n"
                 "    lateral_clamped : BOOL;\n") if lateral else ""
     slew_var = f"    lat : FB_{p}_F_LATERAL;\n    slew : FB_{p}_{kind};\n" if lateral else ""
-    slew_body = (f"""lat(lift_stroke_m := lift_stroke_m, jib_stroke_m := jib_stroke_m, tip_mass_kg := tip_mass_kg,
+    slew_body = ("""lat(lift_stroke_m := lift_stroke_m, jib_stroke_m := jib_stroke_m, tip_mass_kg := tip_mass_kg,
     extension_m := extension_m);
 f_lateral_hz := lat.f_hz;
 lateral_clamped := lat.clamped;

@@ -150,6 +150,7 @@ def test_names_reaching_the_code_are_sanitised(patu):
     assert "evil" not in text[len(head):] and "FB_evil" not in st_exec.load(text)
 
 
+@pytest.mark.slow  # two CLI starts
 def test_cli_writes_the_same_text_with_version_and_sha(tmp_path):
     from freqmap.paths import DATA_DIR
 

@@ -16,7 +16,14 @@ import numpy as np
 import pytest
 
 from freqmap.errors import ValidationError
-from freqmap.fit import coeffs_from_fit, export_c_header, fit_surface, read_eigendata, save_coeffs, sha256_file
+from freqmap.fit import (
+    coeffs_from_fit,
+    export_c_header,
+    fit_surface,
+    read_eigendata,
+    save_coeffs,
+    sha256_file,
+)
 from freqmap.paths import REFERENCE_DIR
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPERS, FrequencyMap, InputShaper, shaper_impulses
 
