@@ -12,8 +12,10 @@ from importlib.metadata import PackageNotFoundError, version
 from freqmap import _compat
 
 try:
-    __version__ = version("freqmap")  # one source of truth: pyproject.toml, through the installed metadata
+    # one source of truth: the git tag vX.Y.Z (setuptools-scm at build time), through the installed metadata;
+    # every file freqmap writes that records a version takes this one
+    __version__ = version("freqmap")
 except PackageNotFoundError:  # pragma: no cover - running from a source tree that was never installed
-    __version__ = "0+unknown"
+    __version__ = "0+unknown"  # setuptools-scm's fallback_version (pyproject.toml) for a tree without git metadata
 
 _compat.install()

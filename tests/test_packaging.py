@@ -7,10 +7,13 @@ this environment's dependencies through a .pth line) and runs ``freqmap cranes``
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 import freqmap
 from freqmap.paths import CRANES_DIR, crane_dirs
@@ -110,8 +113,10 @@ def test_wheel_installs_and_runs_outside_the_clone(tmp_path):
     site-packages (no network); that folder's own .pth files (the editable install of the clone) are not run."""
     src, dist, venv, work = (tmp_path / n for n in ("src", "dist", "venv", "work"))
     _copy_sources(src)
+    # the copy has no git metadata: build it as the version this test compares with
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
-                    str(src)], check=True, capture_output=True, timeout=600)
+                    str(src)], check=True, capture_output=True, timeout=600,
+                   env={**os.environ, "SETUPTOOLS_SCM_PRETEND_VERSION": freqmap.__version__})
     wheel = next(dist.glob("freqmap-*.whl"))
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     vpy = venv / "bin" / "python"
@@ -144,3 +149,71 @@ def test_wheel_installs_and_runs_outside_the_clone(tmp_path):
     coeffs = json.loads((work / "out" / "small" / "coeffs.json").read_text())
     assert coeffs["crane"] == "tj71f72-calibrated"
     assert (work / "out" / "small" / "report.md").is_file()
+
+
+# ------------------------------------------------------------------ versions from git tags (setuptools-scm)
+def _git_repo_copy(dst: Path) -> Path:
+    """The clone's files (tracked and new) in a fresh git repository: what setuptools-scm's file finder lists."""
+    _copy_sources(dst)
+    git = ["git", "-c", "user.email=test@freqmap", "-c", "user.name=test"]
+    for args in (["init", "-q"], ["add", "-A"], ["commit", "-q", "-m", "copy"]):
+        subprocess.run([*git, *args], cwd=dst, check=True, capture_output=True, timeout=120)
+    return dst
+
+
+def _build(kind: str, src: Path, out: Path, env: dict | None = None) -> Path:
+    code = f"from setuptools import build_meta as b; print(b.build_{kind}({str(out)!r}))"
+    r = subprocess.run([sys.executable, "-c", code], cwd=src, capture_output=True, text=True, timeout=600,
+                       env={**os.environ, **(env or {})})
+    assert r.returncode == 0, r.stderr[-3000:]
+    return out / r.stdout.strip().splitlines()[-1]
+
+
+@pytest.mark.slow  # two builds of the package (~10 s)
+def test_sdist_holds_what_a_build_from_it_needs(tmp_path):
+    """An sdist built from the tracked files builds, unpacked and without git, the same wheel (same files, same
+    version from its PKG-INFO) as the source tree does."""
+    import tarfile
+    import zipfile
+
+    src = _git_repo_copy(tmp_path / "src")
+    pretend = {"SETUPTOOLS_SCM_PRETEND_VERSION": "0.1.1.dev7"}
+    sdist = _build("sdist", src, tmp_path / "sdist", pretend)
+    assert sdist.name == "freqmap-0.1.1.dev7.tar.gz"
+    with tarfile.open(sdist) as t:
+        t.extractall(tmp_path / "unpacked", filter="data")
+    unpacked = tmp_path / "unpacked" / "freqmap-0.1.1.dev7"
+    assert not (unpacked / ".git").exists() and (unpacked / "PKG-INFO").is_file()
+    from_sdist = _build("wheel", unpacked, tmp_path / "w1")  # no pretend version: PKG-INFO's
+    from_tree = _build("wheel", src, tmp_path / "w2", pretend)
+    assert from_sdist.name == from_tree.name == "freqmap-0.1.1.dev7-py3-none-any.whl"
+    files = [set(zipfile.ZipFile(w).namelist()) for w in (from_sdist, from_tree)]
+    assert files[0] == files[1]
+    assert {"freqmap/schemas/coeffs-2.schema.json", "freqmap/data/cranes/tj71f72.toml", "freqmap/codegen/vectors.py",
+            "freqmap/pipelines/tj71f72.toml", "freqmap/py.typed"} <= files[0]
+
+
+def test_version_comes_from_the_git_tag():
+    """setuptools-scm reads the version from the tags (v0.1.0 and later); without git metadata the fallback."""
+    import tomllib
+
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert cfg["project"]["dynamic"] == ["version"] and "version" not in cfg["project"]
+    assert any(r.startswith("setuptools-scm") for r in cfg["build-system"]["requires"])
+    assert cfg["tool"]["setuptools_scm"]["fallback_version"] == "0+unknown"
+    r = subprocess.run([sys.executable, "-m", "setuptools_scm"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    tags = subprocess.run(["git", "tag", "-l", "v*"], cwd=ROOT, capture_output=True, text=True).stdout.split()
+    if r.returncode == 0 and tags:  # a clone with its tags
+        newest = max(tags, key=lambda t: tuple(int(x) for x in t[1:].split(".")))
+        assert r.stdout.strip().startswith(newest[1:].rsplit(".", 1)[0]), (r.stdout, newest)
+
+
+def test_changelog_has_a_section_per_release():
+    text = (ROOT / "CHANGELOG.md").read_text()
+    heads = re.findall(r"^## (\S+)(?: - (\d{4}-\d{2}-\d{2}))?$", text, flags=re.M)
+    assert heads[0] == ("Unreleased", "")
+    released = {v for v, date in heads[1:] if date}
+    assert "0.1.0" in released and len(released) == len(heads) - 1  # every release section has its date
+    tags = subprocess.run(["git", "tag", "-l", "v*"], cwd=ROOT, capture_output=True, text=True).stdout.split()
+    missing = [t for t in tags if t[1:] not in released]
+    assert not missing, f"tags without a CHANGELOG section: {missing}"
