@@ -180,3 +180,25 @@ def test_float_literals_read_back_as_the_rounded_value():
     for v in (0.1, 1 / 3, 2.5e-7, -123456.789, 1e30):
         assert np.float32(float(p.c(v).rstrip("f"))) == np.float32(v) and p.c(v).endswith("f")
     assert PRECISIONS["float64"].c(0.1) == "0.10000000000000001"
+
+
+def test_float32_header_with_shaper_and_lateral_map_compiles_strictly(two_maps, tmp_path):
+    header = export_c_header(two_maps, prefix="m", shaper="2hump_ei", precision_name="float32")
+    assert re.search(r"ACCURACY_BOUNDS vertical=\S+ lateral=\S+", header)
+    (tmp_path / "m.h").write_text(header)
+    (tmp_path / "main.c").write_text(r"""
+#include <stdio.h>
+#include "m.h"
+int main(void) {
+    int c = 0;
+    float f = m_f_lateral_hz(0.1f, 0.3f, 200.0f, 0.0f, &c);
+    long n = m_shaper_buffer_samples(0.01f) + m_lat_shaper_buffer_samples(0.01f);
+    printf("%.9g %ld %d\n", (double)f, n, M_SHAPER_N);
+    return 0;
+}
+""")
+    r = subprocess.run([GCC, *FLAGS, "-o", "main", "main.c", "-lm"], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    f, n, k = subprocess.run(["./main"], cwd=tmp_path, capture_output=True, text=True, check=True).stdout.split()
+    ref = FrequencyMap.from_dict(two_maps, "lateral").lowest_frequency_hz(0.1, 0.3, 200.0)
+    assert abs(float(f) - ref) / ref < 1e-4 and int(k) == 4 and int(n) > 100
