@@ -132,20 +132,23 @@ def check_coeffs(d: Mapping[str, Any]) -> dict[str, Any]:
     return v2
 
 
-#: Bases the generators know, by the way a map stores them (see :func:`basis_of`).
-BASES = ("two-stage",)
+#: Bases (map forms) the generators know (see :func:`basis_of`).
+BASES = ("two-stage", "polynomial")
 
 
 def basis_of(sec: Mapping[str, Any]) -> str:
     """Which basis a map section (:func:`freqmap.runtime.coeffs_format.map_section`) is written in.
 
     ``"two-stage"``: the thesis's stage-1 polynomial in the strokes times a stage-2 function of the mass
-    (eq. 3.14-3.22) plus the extension term of eq. 3.23. UnknownNameError for a map of another basis.
+    (eq. 3.14-3.22) plus the extension term of eq. 3.23 (schemas 1 and 2, and ``form = "two-stage"`` in 3);
+    ``"polynomial"``: the polynomial over all four normalised inputs of schema 3
+    (:mod:`freqmap.runtime.polynomial_map`). UnknownNameError for a form this export does not know.
     """
-    if "stage1_basis" in sec and "stage2_basis" in sec and "coefficients" in sec:
-        return "two-stage"
-    raise UnknownNameError(f"map of family {sec.get('family')!r}: its basis is none this export knows "
-                           f"({', '.join(BASES)})")
+    form = sec.get("form", "two-stage")
+    if form not in BASES:
+        raise UnknownNameError(f"map of family {sec.get('family')!r}: form {form!r} is none this export knows "
+                               f"({', '.join(BASES)})")
+    return form
 
 
 def two_stage_terms(fmap: FrequencyMap) -> dict[str, Any]:

@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from freqmap.codegen._common import Precision
+from freqmap.codegen._common import Precision, two_stage_terms
 from freqmap.runtime import FrequencyMap
 from freqmap.runtime.frequency_map import INPUTS
 
-__all__ = ["GRID_POINTS_PER_AXIS", "emulate_f1", "measured_relative_error", "random_box_points", "relative_error_bound",
-           "roundings"]
+__all__ = ["GRID_POINTS_PER_AXIS", "emulate_f1", "emulate_polynomial", "measured_relative_error", "random_box_points",
+           "relative_error_bound", "roundings"]
 
 #: Grid values per input over which the a-priori relative bound is maximised.
 GRID_POINTS_PER_AXIS = 9
@@ -66,8 +66,11 @@ def _abs_terms(t: dict[str, Any], pts: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return f - ext, mag + np.abs(ext)
 
 
-def relative_error_bound(t: dict[str, Any], fmap: FrequencyMap, prec: Precision) -> float:
-    """The a-priori bound of the module docstring on |f_prec - f| / f over the validity box [-]."""
+def relative_error_bound(fmap: FrequencyMap, prec: Precision) -> float:
+    """The a-priori bound of the module docstring on |f_prec - f| / f over the validity box [-] (either form)."""
+    if getattr(fmap, "poly", None) is not None:
+        return _polynomial_bound(fmap, prec)
+    t = two_stage_terms(fmap)
     n = roundings(t)
     u = prec.unit_roundoff
     gamma = n * u / (1.0 - n * u)
@@ -111,9 +114,87 @@ def random_box_points(fmap: FrequencyMap, n: int, seed: int = 0) -> np.ndarray:
     return np.column_stack([rng.uniform(*fmap.box[k], n) for k in INPUTS])
 
 
-def measured_relative_error(t: dict[str, Any], fmap: FrequencyMap, prec: Precision, n: int = 20000,
-                            seed: int = 0) -> float:
+def measured_relative_error(fmap: FrequencyMap, prec: Precision, n: int = 20000, seed: int = 0) -> float:
     """max |f_prec - f| / f at ``n`` random points of the box (numpy emulation of the C code) [-]."""
     pts = random_box_points(fmap, n, seed)
     ref = fmap.lowest_frequency_hz(*pts.T)
-    return float(np.max(np.abs(emulate_f1(t, pts, prec) - ref) / ref))
+    if getattr(fmap, "poly", None) is not None:
+        got = emulate_polynomial(fmap, pts, prec)
+    else:
+        got = emulate_f1(two_stage_terms(fmap), pts, prec)
+    return float(np.max(np.abs(got - ref) / ref))
+
+
+# ------------------------------------------------------------------ the polynomial form (schema 3)
+def _poly_t(fmap: FrequencyMap, pts: np.ndarray) -> np.ndarray:
+    """t = (X, Y, T(m), s_E) at points inside the box, s_E = 0 outside the extension's jib interval."""
+    p = fmap.poly
+    x, y, m, s = pts.T
+    lo, hi = fmap.ext_y
+    tm = m if p.mass_transform == "identity" else (m + p.m_offset_kg) ** -0.5
+    return np.column_stack([x, y, tm, np.where((y >= lo) & (y <= hi), s, 0.0)])
+
+
+def _polynomial_bound(fmap: FrequencyMap, prec: Precision) -> float:
+    """The bound for the polynomial form. Each normalised input u_i = (t_i - c_i) / h_i carries an absolute error
+    eps_i <= u (2 |t_i| + |c_i|) / h_i + u |u_i| (rounding of t_i, the difference and the quotient; 3 u |t_2| more
+    for the inverse-square-root mass transform); a term c prod u_i^e_i then errs by at most
+    |c| (prod (|u_i| + eps_i)^e_i - prod |u_i|^e_i) plus gamma_(deg + 4) of its size (its products and the
+    rounding of c), and the sum by gamma_n sum|terms|. For the target z^-1/2 the relative error is half that of z,
+    plus 2 u (square root and division)."""
+    p = fmap.poly
+    u = prec.unit_roundoff
+    t = _poly_t(fmap, _grid(fmap, GRID_POINTS_PER_AXIS))
+    c, h = np.array(p.center), np.array(p.half_range)
+    uu = (t - c) / h
+    eps = u * (2.0 * np.abs(t) + np.abs(c)) / h + u * np.abs(uu)
+    if p.mass_transform == "inverse_sqrt":
+        eps[:, 2] += 3.0 * u * np.abs(t[:, 2]) / h[2]
+    a = np.abs(uu)
+    z = np.zeros(len(t))
+    err = np.zeros(len(t))
+    mag = np.zeros(len(t))
+    deg = max(sum(e) for e in p.exponents)
+    gamma = lambda n: n * u / (1.0 - n * u)  # noqa: E731
+    for coef, e in zip(p.coefficients, p.exponents, strict=True):
+        exact = np.prod([uu[:, i] ** e[i] for i in range(4)], axis=0)
+        size = abs(coef) * np.prod([a[:, i] ** e[i] for i in range(4)], axis=0)
+        pert = abs(coef) * np.prod([(a[:, i] + eps[:, i]) ** e[i] for i in range(4)], axis=0)
+        z += coef * exact
+        err += (pert - size) + gamma(deg + 4) * pert
+        mag += size
+    err += gamma(len(p.exponents)) * mag
+    if p.target == "f":
+        rel = err / np.abs(z)
+    else:
+        rel = 0.5 * err / np.abs(z) + 2.0 * u
+    return float(np.max(rel))
+
+
+def emulate_polynomial(fmap: FrequencyMap, pts: np.ndarray, prec: Precision) -> np.ndarray:
+    """The C header's polynomial ``<prefix>_f1_hz`` in numpy in ``prec``, operation by operation (points in the
+    box; rows X, Y, m, s_E)."""
+    p, dt = fmap.poly, prec.dtype
+    v = pts.astype(dt)
+    lo, hi = dt(fmap.ext_y[0]), dt(fmap.ext_y[1])
+    v[:, 3] = np.where((v[:, 1] >= lo) & (v[:, 1] <= hi), v[:, 3], dt(0))
+    if p.mass_transform == "inverse_sqrt":
+        v[:, 2] = dt(1) / np.sqrt(v[:, 2] + dt(p.m_offset_kg))
+    dmax = max(max(e) for e in p.exponents)
+    pw = []
+    for i in range(4):
+        ui = (v[:, i] - dt(p.center[i])) / dt(p.half_range[i])
+        row = [np.ones_like(ui)]
+        for _ in range(dmax):
+            row.append(row[-1] * ui)
+        pw.append(row)
+    z = np.zeros(len(v), dtype=dt)
+    for coef, e in zip(p.coefficients, p.exponents, strict=True):
+        z = z + dt(coef) * pw[0][e[0]] * pw[1][e[1]] * pw[2][e[2]] * pw[3][e[3]]
+    if p.target == "f":
+        f = z
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.where(z > 0, dt(1) / np.sqrt(np.abs(z)), np.nan).astype(dt)
+    f = np.where(f > dt(fmap.f_min_hz), f, dt(fmap.f_min_hz))
+    return np.minimum(f, dt(fmap.f_max_hz)).astype(float)

@@ -44,14 +44,14 @@ from freqmap.codegen._common import (
     map_sections,
     precision,
     provenance_fields,
-    two_stage_terms,
 )
 from freqmap.codegen.accuracy import measured_relative_error, relative_error_bound
 from freqmap.errors import ValidationError
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, shaper_impulses
 from freqmap.runtime.coeffs_format import families, map_section
 
-__all__ = ["C_PREFIX_PATTERN", "LOWPASS_FLOAT32_ATOL", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header"]
+__all__ = ["C_PREFIX_PATTERN", "LOWPASS_FLOAT32_ATOL", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header",
+           "operation_count"]
 
 #: A prefix for the generated identifiers: a C identifier of at most 40 characters that does not start with
 #: an underscore (identifiers starting with ``__`` or ``_`` + capital are reserved to the implementation).
@@ -277,8 +277,7 @@ def _accuracy_lines(d: dict[str, Any], prec: Precision) -> str:
         return ""
     out, tags = [], []
     for fam, _sec, fmap in map_sections(d):
-        t = two_stage_terms(fmap)
-        bound, meas = relative_error_bound(t, fmap, prec), measured_relative_error(t, fmap, prec)
+        bound, meas = relative_error_bound(fmap, prec), measured_relative_error(fmap, prec)
         out.append(f" * {prec.name} error against the double map ({fam}), relative over the validity box: <= "
                    f"{bound:.2e} (a-priori bound, freqmap.codegen.accuracy); measured max {meas:.2e} at 20000 "
                    "random points.\n")
@@ -301,13 +300,13 @@ def _comment(d: dict[str, Any], prefix: str, prec: Precision, shaper: str | None
         sl = map_section(d, "lateral")
         lat = (f" * Lateral (slew sway) frequency [Hz], the same formula with its own constants {prefix}_lat_*:\n"
                f" *   call {prefix}_f_lateral_hz(X, Y, m, s_E, &clamped); made at slew angle "
-               f"{safe(d['model']['slew_angle_deg'])} deg (no input), stage-1 basis '{safe(sl['stage1_basis']['name'])}', "
-               f"stage-2 basis '{safe(sl['stage2_basis']['name'])}'.\n")
+               f"{safe(d['model']['slew_angle_deg'])} deg (no input),\n *   {_basis_text(sl)}.\n")
+    form = v.get("form", "two-stage")
+    source = "Kovanen 2003, eq. 3.22-3.23" if form == "two-stage" else "polynomial map, freqmap.runtime.polynomial_map"
     return f"""/* freqmap coefficient header for crane '{safe(d["crane"])}' -- generated, do not edit.
- * Lowest natural frequency f1 [Hz] of the vertical (luffing-plane) mode (Kovanen 2003, eq. 3.22-3.23):
- *   F = sum_k M_k(m_e) * sum_j a[k][j] * X^ex[j] * Y^ey[j] - k_E * s_E,  m_e = m + m_offset_kg
- *   f1 = min(max(F, f_min_hz), f_max_hz);  call {prefix}_f1_hz(X, Y, m, s_E, &clamped)
- * stage-1 basis '{safe(v["stage1_basis"]["name"])}', stage-2 basis '{safe(v["stage2_basis"]["name"])}'.
+ * Lowest natural frequency f1 [Hz] of the vertical (luffing-plane) mode ({source}):
+{_FORMULA[form]};  call {prefix}_f1_hz(X, Y, m, s_E, &clamped)
+ * {_basis_text(v)}.
 {lat} * Precision: {prec.name} ({prec.c_type}).
 {_accuracy_lines(d, prec)} * Written by freqmap {made["freqmap_version"]} from the coefficient file with sha256 {made["coeffs_sha256"]}.
  * That file: eigendata sha256 {safe(prov["source_sha256"])}, created {safe(prov["created_utc"])}, freqmap {safe(prov["freqmap_version"])}.
@@ -359,8 +358,121 @@ def _two_stage_c(sec: dict[str, Any], f_max_hz: float, what: str, prec: Precisio
     return _constants(sec, f_max_hz, what, prec) + _F1_FUNCTION
 
 
+# The polynomial form (schema 3, freqmap.runtime.polynomial_map): u_i = (t_i - center_i) / half_range_i,
+# z = sum_k c_k prod_i u_i^e_ki, f = z or z^-1/2. @mass@: the mass transform of t_2, @out@: the output.
+_POLY_FUNCTION = """
+static inline @T@ @fn@(@T@ lift_stroke_m, @T@ jib_stroke_m, @T@ tip_mass_kg,
+                                   @T@ extension_m, int *clamped)
+{
+    @T@ v[4] = {lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m};
+    int c = 0;
+    for (int i = 0; i < 4; ++i) {
+        if (!isfinite(v[i])) {
+            if (clamped) *clamped = -1;
+            return NAN;
+        }
+        if (v[i] < @q@_box_min[i]) { v[i] = @q@_box_min[i]; c = 1; }
+        else if (v[i] > @q@_box_max[i]) { v[i] = @q@_box_max[i]; c = 1; }
+    }
+    if (!(v[1] >= @q@_ext_jib_stroke_min_m && v[1] <= @q@_ext_jib_stroke_max_m)) {
+        if (v[3] != 0.0@S@) c = 1;  /* extended where the workspace rule allows none: the s_E = 0 value, flagged */
+        v[3] = 0.0@S@;
+    }
+    @T@ t[4] = {v[0], v[1], @mass@, v[3]};
+    @T@ pw[4][@Q@_MAX_DEGREE + 1];
+    for (int i = 0; i < 4; ++i) {
+        @T@ u = (t[i] - @q@_center[i]) / @q@_half_range[i];
+        pw[i][0] = 1.0@S@;
+        for (int d = 1; d <= @Q@_MAX_DEGREE; ++d) pw[i][d] = pw[i][d - 1] * u;
+    }
+    @T@ z = 0.0@S@;
+    for (int k = 0; k < @Q@_N_TERMS; ++k)
+        z += @q@_coef[k] * pw[0][@q@_exp[k][0]] * pw[1][@q@_exp[k][1]] * pw[2][@q@_exp[k][2]] * pw[3][@q@_exp[k][3]];
+    @T@ f = @out@;
+    if (!(f > @q@_f_min_hz)) f = @q@_f_min_hz;  /* NaN included */
+    if (f > @q@_f_max_hz) f = @q@_f_max_hz;
+    if (clamped) *clamped = c;
+    return f;
+}
+"""
+
+
+def operation_count(sec: dict[str, Any]) -> dict[str, int]:
+    """Floating-point operations of one call of a map's C function (after the 8 box comparisons).
+
+    ``mul`` multiplications and divisions, ``add`` additions and subtractions, ``pow`` calls of pow() or
+    sqrt(). Two-stage: the stage-1 monomials by integer powers, one dot product per stage-2 term (eq. 3.22);
+    polynomial: 4 normalisations, the power tables and 5 multiplications and one addition per term.
+    """
+    if sec.get("form", "two-stage") == "polynomial":
+        p = sec["polynomial"]
+        n, dmax = len(p["exponents"]), max(max(e) for e in p["exponents"])
+        inv = p["mass_transform"] == "inverse_sqrt"
+        out = p["target"] == "inverse_square"
+        return {"mul": 4 + 4 * dmax + 4 * n + int(inv) + int(out), "add": 4 + n + int(inv),
+                "pow": int(inv) + int(out)}
+    e1 = [t["exponents"] for t in sec["stage1_basis"]["terms"]]
+    n1, n2 = len(e1), len(sec["stage2_basis"]["terms"])
+    return {"mul": sum(int(ex) + int(ey) for ex, ey in e1) + n1 + n2 * (n1 + 1) + 1,
+            "add": n2 * (n1 + 1) + 2, "pow": n2}
+
+
+def _basis_text(sec: dict[str, Any]) -> str:
+    """One map's form in words for the comment, with its operation count."""
+    ops = operation_count(sec)
+    count = f"per call {ops['mul']} mul/div, {ops['add']} add, {ops['pow']} pow/sqrt (+ 8 comparisons)"
+    if sec.get("form", "two-stage") == "polynomial":
+        p = sec["polynomial"]
+        return (f"polynomial basis '{comment_text(p['name'])}' ({len(p['exponents'])} terms, target {p['target']}, "
+                f"mass transform {p['mass_transform']}); {count}")
+    return (f"stage-1 basis '{comment_text(sec['stage1_basis']['name'])}', stage-2 basis "
+            f"'{comment_text(sec['stage2_basis']['name'])}'; {count}")
+
+
+_FORMULA = {"two-stage": """ *   F = sum_k M_k(m_e) * sum_j a[k][j] * X^ex[j] * Y^ey[j] - k_E * s_E,  m_e = m + m_offset_kg
+ *   f1 = min(max(F, f_min_hz), f_max_hz)""",
+            "polynomial": """ *   u_i = (t_i - center_i) / half_range_i, t = (X, Y, T(m), s_E), T(m) = m or (m + m_offset_kg)^-1/2
+ *   z = sum_k coef[k] * prod_i u_i^exp[k][i];  F = z or z^-1/2;  f1 = min(max(F, f_min_hz), f_max_hz)"""}
+
+
+def _polynomial_c(sec: dict[str, Any], f_max_hz: float, what: str, prec: Precision) -> str:
+    """The polynomial form (schema 3) in C: its constants and its evaluation function."""
+    p = sec["polynomial"]
+    box, ext = sec["validity_box"], sec["extension"]
+    c, ty = prec.c, prec.c_type
+    exps = ",\n".join("    {" + ", ".join(str(int(v)) for v in e) + "}" for e in p["exponents"])
+    coefs = ",\n".join("    " + ", ".join(c(v) for v in p["coefficients"][i:i + 4])
+                        for i in range(0, len(p["coefficients"]), 4))
+    text = f"""/* {what} */
+#define @Q@_N_TERMS {len(p["exponents"])}
+#define @Q@_MAX_DEGREE {max(max(e) for e in p["exponents"])}
+
+/* validity box, order: lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m */
+static const {ty} @q@_box_min[4] = {{{", ".join(c(box[k][0]) for k in _ORDER)}}};
+static const {ty} @q@_box_max[4] = {{{", ".join(c(box[k][1]) for k in _ORDER)}}};
+static const {ty} @q@_m_offset_kg = {c(p["m_offset_kg"])};
+static const {ty} @q@_ext_jib_stroke_min_m = {c(ext["jib_stroke_range_m"][0])};
+static const {ty} @q@_ext_jib_stroke_max_m = {c(ext["jib_stroke_range_m"][1])};
+static const {ty} @q@_f_min_hz = {c(sec["f_min_hz"])};
+static const {ty} @q@_f_max_hz = {c(f_max_hz)};
+/* normalisation of t = (X, Y, T(m), s_E) */
+static const {ty} @q@_center[4] = {{{", ".join(c(v) for v in p["center"])}}};
+static const {ty} @q@_half_range[4] = {{{", ".join(c(v) for v in p["half_range"])}}};
+/* exponents of u = (X, Y, T(m), s_E) per term, and the coefficients */
+static const unsigned char @q@_exp[@Q@_N_TERMS][4] = {{
+{exps}
+}};
+static const {ty} @q@_coef[@Q@_N_TERMS] = {{
+{coefs}
+}};
+"""
+    mass = "v[2]" if p["mass_transform"] == "identity" else "1.0@S@ / sqrt@F@(v[2] + @q@_m_offset_kg)"
+    out = "z" if p["target"] == "f" else "(z > 0.0@S@ ? 1.0@S@ / sqrt@F@(z) : (@T@)NAN)"  # NAN is a float
+    return text + _POLY_FUNCTION.replace("@mass@", mass).replace("@out@", out)
+
+
 #: One C writer per basis (:func:`freqmap.codegen._common.basis_of`).
-_BASIS_WRITERS = {"two-stage": _two_stage_c}
+_BASIS_WRITERS = {"two-stage": _two_stage_c, "polynomial": _polynomial_c}
 
 
 def _map_part(sec: dict[str, Any], f_max_hz: float, family: str, p: str, prec: Precision) -> str:

@@ -177,8 +177,129 @@ def _fill(text: str, fields: dict[str, str]) -> str:
     return text
 
 
+_POLY_ST = """
+(* @what@: the polynomial form (freqmap.runtime.polynomial_map): f [Hz] = min(max(F, F_MIN_HZ), F_MAX_HZ),
+   u_i = (t_i - CENTER[i]) / HALF_RANGE[i], t = (X, Y, @tm@, s_E), z = sum_k COEF[k] * prod_i u_i^EXP_i[k],
+   F = @fz@; s_E counts as 0 outside jib_stroke_m in [EXT_JIB_STROKE_MIN_M, EXT_JIB_STROKE_MAX_M]. *)
+FUNCTION_BLOCK @name@
+VAR_INPUT
+    lift_stroke_m : @T@;  (* X [m] *)
+    jib_stroke_m : @T@;  (* Y [m] *)
+    tip_mass_kg : @T@;  (* m [kg]: gripper + rotator + payload *)
+    extension_m : @T@;  (* s_E [m] *)
+END_VAR
+VAR_OUTPUT
+    f_hz : @T@;  (* frequency [Hz] *)
+    clamped : BOOL;  (* an input left the validity box *)
+    fault : BOOL;  (* a non-finite input: f_hz = F_MIN_HZ *)
+END_VAR
+VAR CONSTANT
+    BOX_MIN : ARRAY[0..3] OF @T@ := @box_min@;
+    BOX_MAX : ARRAY[0..3] OF @T@ := @box_max@;
+    M_OFFSET_KG : @T@ := @m_offset@;
+    EXT_JIB_STROKE_MIN_M : @T@ := @ext_lo@;
+    EXT_JIB_STROKE_MAX_M : @T@ := @ext_hi@;
+    F_MIN_HZ : @T@ := @f_min@;
+    F_MAX_HZ : @T@ := @f_max@;
+    CENTER : ARRAY[0..3] OF @T@ := @center@;
+    HALF_RANGE : ARRAY[0..3] OF @T@ := @half@;
+    EXP_X : ARRAY[0..@nm1@] OF DINT := @exp_x@;  (* per term: exponent of u_X *)
+    EXP_Y : ARRAY[0..@nm1@] OF DINT := @exp_y@;
+    EXP_M : ARRAY[0..@nm1@] OF DINT := @exp_m@;
+    EXP_S : ARRAY[0..@nm1@] OF DINT := @exp_s@;
+    COEF : ARRAY[0..@nm1@] OF @T@ := @coef@;
+    FINITE_LIMIT : @T@ := @finite@;
+END_VAR
+VAR
+    v : ARRAY[0..3] OF @T@;
+    pw : ARRAY[0..3, 0..@dmax@] OF @T@;
+    u : @T@;
+    z : @T@;
+    f : @T@;
+    term : @T@;
+    i : DINT;
+    j : DINT;
+    k : DINT;
+END_VAR
+v[0] := lift_stroke_m;
+v[1] := jib_stroke_m;
+v[2] := tip_mass_kg;
+v[3] := extension_m;
+clamped := FALSE;
+fault := FALSE;
+FOR i := 0 TO 3 DO
+    IF NOT (v[i] >= -FINITE_LIMIT AND v[i] <= FINITE_LIMIT) THEN
+        fault := TRUE;
+    ELSIF v[i] < BOX_MIN[i] THEN
+        v[i] := BOX_MIN[i];
+        clamped := TRUE;
+    ELSIF v[i] > BOX_MAX[i] THEN
+        v[i] := BOX_MAX[i];
+        clamped := TRUE;
+    END_IF;
+END_FOR;
+IF fault THEN
+    f_hz := F_MIN_HZ;
+    RETURN;
+END_IF;
+IF NOT (v[1] >= EXT_JIB_STROKE_MIN_M AND v[1] <= EXT_JIB_STROKE_MAX_M) THEN
+    IF v[3] <> 0.0 THEN
+        clamped := TRUE;  (* extended where the workspace rule allows none: the s_E = 0 value, flagged *)
+    END_IF;
+    v[3] := 0.0;
+END_IF;
+@mass_line@FOR i := 0 TO 3 DO
+    u := (v[i] - CENTER[i]) / HALF_RANGE[i];
+    pw[i, 0] := 1.0;
+    FOR j := 1 TO @dmax@ DO
+        pw[i, j] := pw[i, j - 1] * u;
+    END_FOR;
+END_FOR;
+z := 0.0;
+FOR k := 0 TO @nm1@ DO
+    term := COEF[k] * pw[0, EXP_X[k]];  (* one product per statement: the C header's order *)
+    term := term * pw[1, EXP_Y[k]];
+    term := term * pw[2, EXP_M[k]];
+    term := term * pw[3, EXP_S[k]];
+    z := z + term;
+END_FOR;
+@out_line@IF NOT (f > F_MIN_HZ) THEN
+    f := F_MIN_HZ;
+END_IF;
+IF f > F_MAX_HZ THEN
+    f := F_MAX_HZ;
+END_IF;
+f_hz := f;
+END_FUNCTION_BLOCK
+"""
+
+
+def _polynomial_st(name: str, fmap: FrequencyMap, what: str, prec: Precision) -> str:
+    """The polynomial form (schema 3) as a function block, from the runtime's loaded map."""
+    p, L = fmap.poly, prec.st
+    order = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m")
+    inv = p.mass_transform == "inverse_sqrt"
+    mass_line = "v[2] := 1.0 / SQRT(v[2] + M_OFFSET_KG);  (* T(m) = (m + m_offset)^-1/2 *)\n" if inv else ""
+    if p.target == "f":
+        out_line = "f := z;\n"
+    else:  # z <= 0 gives the floor, as the runtime's NaN does
+        out_line = "IF z > 0.0 THEN\n    f := 1.0 / SQRT(z);\nELSE\n    f := F_MIN_HZ;\nEND_IF;\n"
+    fields = {"what": what, "name": name, "T": prec.st_type,
+              "box_min": _arr((fmap.box[k][0] for k in order), L), "box_max": _arr((fmap.box[k][1] for k in order), L),
+              "m_offset": L(p.m_offset_kg), "ext_lo": L(fmap.ext_y[0]), "ext_hi": L(fmap.ext_y[1]),
+              "f_min": L(fmap.f_min_hz), "f_max": L(fmap.f_max_hz), "center": _arr(p.center, L),
+              "half": _arr(p.half_range, L), "nm1": str(p.n_terms - 1),
+              "exp_x": _arr([e[0] for e in p.exponents], str), "exp_y": _arr([e[1] for e in p.exponents], str),
+              "exp_m": _arr([e[2] for e in p.exponents], str), "exp_s": _arr([e[3] for e in p.exponents], str),
+              "coef": _arr(p.coefficients, L),
+              "finite": L(FINITE_LIMIT), "dmax": str(max(max(e) for e in p.exponents)),
+              "tm": "(m + M_OFFSET_KG)^-1/2" if inv else "m", "fz": "z" if p.target == "f" else "z^-1/2",
+              "mass_line": mass_line, "out_line": out_line}
+    return _fill(_POLY_ST, fields)
+
+
 #: One Structured Text writer per basis (:func:`freqmap.codegen._common.basis_of`).
-_BASIS_WRITERS = {"two-stage": _two_stage_st}
+_BASIS_WRITERS = {"two-stage": _two_stage_st, "polynomial": _polynomial_st}
 
 _LOWPASS = """
 (* Adaptive low-pass (eq. 3.12, Tustin eq. 3.24-3.28), omega = tuning * 2 pi f1_hz [rad/s] every call

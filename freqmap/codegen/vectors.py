@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from freqmap.codegen._common import check_coeffs, map_sections, precision, provenance_fields, two_stage_terms
+from freqmap.codegen._common import check_coeffs, map_sections, precision, provenance_fields
 from freqmap.codegen.accuracy import random_box_points, relative_error_bound
 from freqmap.codegen.c_header import LOWPASS_FLOAT32_ATOL, default_prefix, export_c_header
 from freqmap.errors import ValidationError
@@ -292,8 +292,7 @@ def reference_vectors(d: dict[str, Any], *, prefix: str | None = None, precision
                    "harness does not replay it")
     else:
         payload = "not written: the coefficient file's crane is not a registered variant (no kinematics)"
-    bounds = [1e-12 if prec.name == "float64" else relative_error_bound(two_stage_terms(fm), fm, prec)
-              for _f, _s, fm in maps]
+    bounds = [1e-12 if prec.name == "float64" else relative_error_bound(fm, prec) for _f, _s, fm in maps]
     note = "payload.csv: reference only (no C payload estimator in the header)" if crane is not None else \
         "payload.csv: not written (no crane variant)"
     files[f"{p}.h"] = export_c_header(v2, p, precision_name=precision_name, coeffs_sha256=coeffs_sha256)

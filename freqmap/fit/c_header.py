@@ -10,11 +10,11 @@ from __future__ import annotations
 from typing import Any
 
 from freqmap.codegen import c_header as _c
-from freqmap.codegen.c_header import C_PREFIX_PATTERN, SHAPER_MAX_OMEGA_H, default_prefix
+from freqmap.codegen.c_header import C_PREFIX_PATTERN, SHAPER_MAX_OMEGA_H, default_prefix, operation_count
 from freqmap.fit.validation import validate_coeffs
 from freqmap.runtime import DEFAULT_SHAPER_ZETA
 
-__all__ = ["C_PREFIX_PATTERN", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header"]
+__all__ = ["C_PREFIX_PATTERN", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header", "operation_count"]
 
 
 def export_c_header(d: dict[str, Any], prefix: str | None = None, *, shaper: str | None = None,

@@ -3,7 +3,7 @@
 It runs the generated function blocks so that the tests compare them with the Python runtime number by number,
 beyond blark's parse. Supported: FUNCTION_BLOCK with VAR_INPUT / VAR_OUTPUT / VAR / VAR CONSTANT (scalars,
 1-D and 2-D arrays, function-block instances), ``:=``, IF / ELSIF / ELSE, FOR, WHILE, RETURN, AND / OR / NOT / MOD,
-``<>``, EXPT, TRUNC, DINT_TO_REAL / DINT_TO_LREAL and calls of function-block instances with named inputs.
+``<>``, EXPT, SQRT, TRUNC, DINT_TO_REAL / DINT_TO_LREAL and calls of function-block instances with named inputs.
 REAL is float32 (numpy scalars, NEP 50 keeps float32 arithmetic float32), LREAL float64. Anything else raises.
 """
 
@@ -17,7 +17,7 @@ _TYPES = {"LREAL": np.float64, "REAL": np.float32, "DINT": int, "BOOL": bool}
 _COMMENT = re.compile(r"\(\*.*?\*\)", re.S)
 _DECL = re.compile(r"(\w+)\s*:\s*(ARRAY\s*\[([^\]]*)\]\s*OF\s*)?(\w+)\s*(?::=\s*(.*))?;$")
 _KEYWORDS = {"AND": "and", "OR": "or", "NOT": "not", "MOD": "%", "TRUE": "True", "FALSE": "False",
-             "EXPT": "_expt", "TRUNC": "_trunc", "DINT_TO_REAL": "_real32", "DINT_TO_LREAL": "_real64"}
+             "EXPT": "_expt", "TRUNC": "_trunc", "SQRT": "_sqrt", "DINT_TO_REAL": "_real32", "DINT_TO_LREAL": "_real64"}
 _TOKEN = re.compile(r"\d+\.\d*(?:E[+-]?\d+)?|\d+|\w+|:=|<>|<=|>=|.", re.S)
 
 
@@ -117,6 +117,10 @@ def _expt(x, e):
     return x ** e
 
 
+def _sqrt(x):
+    return np.sqrt(x)
+
+
 def _trunc(x):
     return int(x)
 
@@ -147,7 +151,7 @@ def load(source: str) -> dict[str, type]:
         names = {d[1] for d in decls}
         types = {d[1]: _TYPES.get(d[4]) for d in decls}
         inputs = [d[1] for d in decls if d[0] == "VAR_INPUT"]
-        env = {"_expt": _expt, "_trunc": _trunc, "_real32": _real32, "_real64": _real64, "np": np}
+        env = {"_expt": _expt, "_trunc": _trunc, "_sqrt": _sqrt, "_real32": _real32, "_real64": _real64, "np": np}
         exec(_compile_body(body, names, types), env)  # noqa: S102 - test helper, our own generated code
         classes[name] = _make_class(name, decls, inputs, env["body"], classes)
     return classes
