@@ -1,16 +1,16 @@
 """mkdocs hook: one page per command, generated from the command tree at build time (never out of date).
 
 ``docs/commands/<name>.md`` for every top-level command of ``freqmap`` (a group such as ``bench`` gets its
-subcommands on its page) and ``docs/commands/index.md`` listing them, built from the click commands that
-``freqmap --help`` prints (:func:`freqmap.cli.app.build_cli`). With ``validation.nav.omitted_files: warn`` in
-mkdocs.yml, a new command without a line in the nav fails ``mkdocs build --strict``.
+subcommands on its page) and ``docs/commands/index.md`` linking them all, built from the click commands that
+``freqmap --help`` prints (:func:`freqmap.cli.app.build_cli`). The nav names the index only; the command pages
+are reached from it (``NOT_IN_NAV``), so a new command gets its page without an edit of mkdocs.yml.
 """
 
 from __future__ import annotations
 
 import inspect
 
-from mkdocs.structure.files import File
+from mkdocs.structure.files import File, InclusionLevel
 
 
 def _options(cmd) -> str:
@@ -49,7 +49,8 @@ def on_files(files, config):
              "gives one `error:` line on stderr and exit code 2. The pages are generated from `freqmap --help` when "
              "the documentation is built.\n", "| command | what it does |", "|---|---|"]
     for name, cmd in cli.commands.items():
-        files.append(File.generated(config, f"commands/{name}.md", content=_page(f"freqmap {name}", cmd)))
+        files.append(File.generated(config, f"commands/{name}.md", content=_page(f"freqmap {name}", cmd),
+                                    inclusion=InclusionLevel.NOT_IN_NAV))
         index.append(f"| [`freqmap {name}`]({name}.md) | {cmd.short_help or ''} |")
     files.append(File.generated(config, "commands/index.md", content="\n".join(index) + "\n"))
     return files

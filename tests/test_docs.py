@@ -1,6 +1,6 @@
 """The documentation site builds with warnings as errors (``mkdocs build --strict``): getting started, the
 thesis's equations beside the code, the file formats with their schemas, one page per command (generated from the
-command tree at build time by docs/_hooks.py, so a new command without a nav entry fails the build)."""
+command tree at build time by docs/_hooks.py and linked from commands/index.md)."""
 
 from __future__ import annotations
 
@@ -30,11 +30,9 @@ def _nav_pages(nav) -> list[str]:
     return out
 
 
-def test_every_command_has_a_page_in_the_nav_and_the_build_is_strict():
+def test_nav_pages_exist_and_the_build_is_strict():
     pages = _nav_pages(CONFIG["nav"])
-    commands = sorted(build_cli().commands)
-    assert sorted(p.removeprefix("commands/").removesuffix(".md") for p in pages
-                  if p.startswith("commands/") and p != "commands/index.md") == commands
+    assert "commands/index.md" in pages  # the generated command pages are linked from it
     assert CONFIG["strict"] is True and CONFIG["validation"]["nav"]["omitted_files"] == "warn"
     for page in pages:
         assert page.startswith("commands/") or (ROOT / "docs" / page).is_file(), page
@@ -47,9 +45,10 @@ def test_mkdocs_build_strict(tmp_path):
                        capture_output=True, text=True, timeout=300,
                        env={**os.environ, "NO_MKDOCS_2_WARNING": "1", "PYTHONPATH": str(ROOT)})
     assert r.returncode == 0, r.stderr[-4000:]
-    for name in build_cli().commands:
+    index = (site / "commands" / "index.html").read_text()
+    for name in build_cli().commands:  # one page per command, linked from the index
         page = (site / "commands" / name / "index.html").read_text()
-        assert f"freqmap {name}" in page
+        assert f"freqmap {name}" in page and f'href="{name}/"' in index
     export = (site / "commands" / "export" / "index.html").read_text()
     assert "--precision" in export and "vectors" in export
     eqs = re.sub(r"<[^>]+>", "", (site / "equations" / "index.html").read_text())
