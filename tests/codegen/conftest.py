@@ -71,3 +71,20 @@ def _polynomial(patu: dict, target: str, mass_transform: str, n_terms: int = 24)
                 ids=["poly-f", "poly-inverse-square"])
 def poly(patu, request) -> dict:
     return _polynomial(patu, *request.param)
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run ``freqmap ARGS`` in this process (the command tree is imported once): ``(exit code, stdout, stderr)``."""
+    from freqmap.cli.app import app
+
+    def run(*args: str) -> tuple[int, str, str]:
+        try:
+            app(list(args))
+            code = 0
+        except SystemExit as exc:
+            code = exc.code or 0
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    return run

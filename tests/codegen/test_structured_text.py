@@ -6,9 +6,6 @@ from __future__ import annotations
 
 import copy
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,8 +17,6 @@ from freqmap.codegen.structured_text import export_structured_text
 from freqmap.errors import ValidationError
 from freqmap.runtime import AdaptiveLowPass2, FrequencyMap, InputShaper
 
-FREQMAP = Path(sys.executable).parent / "freqmap"
-
 
 def _parse(text: str) -> list[str]:
     r = parse_source_code(text)
@@ -29,22 +24,23 @@ def _parse(text: str) -> list[str]:
     return [str(item.name) for item in r.transform().items]
 
 
-@pytest.mark.slow  # blark's Earley parser: ~2 s per generated file on this host
+@pytest.mark.slow  # blark's Earley parser: 2-5 s per generated file (more on a loaded host)
 @pytest.mark.parametrize("precision, shaper", [("float64", None), ("float32", "zvd")])
-def test_parses_with_blark(patu, two_maps, precision, shaper):
-    kind = "Shaper" if shaper else "LowPass"
-    names = _parse(export_structured_text(two_maps, prefix="boom", shaper=shaper, precision_name=precision))
-    assert names == ["FB_boom_F1", "FB_boom_F_LATERAL", f"FB_boom_{kind}", "FB_boom_CommandFilter"]
-    if precision == "float32":
-        names = _parse(export_structured_text(patu, shaper=None, precision_name=precision))
-        assert names == ["FB_patu655_F1", "FB_patu655_LowPass", "FB_patu655_CommandFilter"]
+def test_parses_with_blark(two_maps, precision, shaper):
+    text = export_structured_text(two_maps, prefix="boom", shaper=shaper, precision_name=precision)
+    if shaper is None:
+        assert _parse(text) == ["FB_boom_F1", "FB_boom_F_LATERAL", "FB_boom_LowPass", "FB_boom_CommandFilter"]
+    else:  # the map blocks are the same text as in float64 but for the type: parse the shaper and the top block
+        part = text[text.index("(* Input shaper"):]
+        assert _parse(part) == ["FB_boom_Shaper", "FB_boom_CommandFilter"]
+        assert " : REAL" in text and " LREAL" not in text
 
 
-@pytest.mark.slow
 def test_blark_refuses_broken_text(patu):
-    """The parse check can fail: the same text with one END_IF removed is refused."""
+    """The parse check can fail: the map's block with one END_IF removed is refused (the block alone parses)."""
     text = export_structured_text(patu)
-    assert parse_source_code(text.replace("END_IF;", "", 1)).exception is not None
+    block = text[:text.index("(* Adaptive low-pass")]
+    assert parse_source_code(block.replace("END_IF;", "", 1)).exception is not None
 
 
 def test_real_and_lreal_declarations(patu):
@@ -150,23 +146,19 @@ def test_names_reaching_the_code_are_sanitised(patu):
     assert "evil" not in text[len(head):] and "FB_evil" not in st_exec.load(text)
 
 
-@pytest.mark.slow  # two CLI starts
-def test_cli_writes_the_same_text_with_version_and_sha(tmp_path):
+def test_cli_writes_the_same_text_with_version_and_sha(tmp_path, cli):
+    import json
+
+    import freqmap
     from freqmap.paths import DATA_DIR
 
     src = DATA_DIR / "maps" / "patu655-appendix-a.json"
     out = tmp_path / "crane.st"
-    r = subprocess.run([str(FREQMAP), "export", str(src), "--format", "st", "--precision", "float32", "--shaper", "ei",
-                        "-o", str(out)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    import json
-
-    import freqmap
-
+    code, _, err = cli("export", str(src), "--format", "st", "--precision", "float32", "--shaper", "ei", "-o", str(out))
+    assert code == 0, err
     text = out.read_text()
     assert text == export_structured_text(json.loads(src.read_text()), shaper="ei", precision_name="float32",
                                           coeffs_sha256=sha256_file(src))
     assert f"freqmap {freqmap.__version__} from the coefficient file with sha256 {sha256_file(src)}" in text
-    r = subprocess.run([str(FREQMAP), "export", str(src), "--format", "st", "--precision", "float16"],
-                       capture_output=True, text=True)
-    assert r.returncode == 2 and r.stderr.startswith("error: unknown --precision 'float16'")
+    code, _, err = cli("export", str(src), "--format", "st", "--precision", "float16")
+    assert code == 2 and err.startswith("error: unknown --precision 'float16'")

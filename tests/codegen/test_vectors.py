@@ -6,7 +6,6 @@ from __future__ import annotations
 import io
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,6 @@ from freqmap.variants import load_crane
 
 GCC = shutil.which("gcc")
 needs_gcc = pytest.mark.skipif(GCC is None, reason="no gcc")
-FREQMAP = Path(sys.executable).parent / "freqmap"
 PATU = DATA_DIR / "maps" / "patu655-appendix-a.json"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-Wconversion", "-O2"]
 
@@ -43,13 +41,11 @@ def _read(text: str) -> pd.DataFrame:
     return pd.read_csv(io.StringIO(text), comment="#")
 
 
-@pytest.mark.slow  # two CLI starts (~3 s of CPU)
 @needs_gcc
-def test_cli_vectors_replay_in_c_float32(tmp_path):
+def test_cli_vectors_replay_in_c_float32(tmp_path, cli):
     out = tmp_path / "vec"
-    r = subprocess.run([str(FREQMAP), "export", str(PATU), "--format", "vectors", "--precision", "float32", "-o",
-                        str(out)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    code, _, err = cli("export", str(PATU), "--format", "vectors", "--precision", "float32", "-o", str(out))
+    assert code == 0, err
     assert sorted(p.name for p in out.iterdir()) == ["README.txt", "lowpass_ramp.csv", "lowpass_step.csv", "map.csv",
                                                      "patu655.h", "payload.csv", "replay.c"]
     sha = sha256_file(PATU)
@@ -64,9 +60,8 @@ def test_cli_vectors_replay_in_c_float32(tmp_path):
     run = subprocess.run(["./replay"], cwd=out, capture_output=True, text=True)
     assert run.returncode == 1 and "map.csv (f1_hz)" in run.stdout and "FAIL" in run.stdout
     # never over a user's files
-    r = subprocess.run([str(FREQMAP), "export", str(PATU), "--format", "vectors", "-o", str(out)],
-                       capture_output=True, text=True)
-    assert r.returncode == 2 and "not an empty folder" in r.stderr
+    code, _, err = cli("export", str(PATU), "--format", "vectors", "-o", str(out))
+    assert code == 2 and "not an empty folder" in err
 
 
 @needs_gcc
