@@ -1,0 +1,281 @@
+"""``freqmap bench payload``: the payload estimate against the time-domain crane's true tip mass (issue 25).
+
+The table: poses (the middle of the workspace and its edges) x total tip masses (empty gripper to full scale)
+x motions (a lift step and a jib step of 3 V held 1.5 s, three 0.3 s lift pulses, sine sweeps 0.2 -> 1.5 Hz of
+the lift, the jib and both, and a loading cycle: grab, lift, jib, release). Each case is one run of
+:class:`freqmap.model.DynamicCrane` with the raw command on the valves (no filter: the hardest case for the
+estimator, the booms vibrate freely), its sensors read every ``sample_time_s`` with realistic errors (pressure
+transducers: white noise of 0.25 % of 40 MPa, 1 sigma; strokes quantised to 0.1 mm) and fed to the estimator
+offline, sample by sample, exactly as a machine controller would.
+
+Figures, per case and over the table (:func:`summarise`):
+
+* ``p95``, ``max``: |estimate - true| in % of full scale (the variant's tip-mass range) over the samples *in
+  motion*: from 1 s after the motion's onset to the end, without the first second after each load change;
+* ``reading``: |error| in % of the true mass, for true masses above 30 % of full scale (p95 and max);
+* ``standstill``: max |error| [% FS] over the 0.5 s before the onset (the estimator has had 0.5 s at rest);
+* ``settle``: time [s] from each load change until the estimate's ``settled`` flag rises and stays up, and
+  the error at that moment.
+
+Loading cycle: grab and release change the weight at the tip. Until :class:`DynamicCrane` can change its tip
+mass during a run (``set_tip_mass_kg``, the 'cycles' work), they are a vertical tip force of +/- the load's
+weight (ramped over 0.2 s) on a crane built with the *loaded* mass: exact while loaded (when the crane moves),
+while empty the load's inertia is still there (the crane is at rest then, and rings after the release with
+the loaded inertia).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from freqmap.errors import ValidationError
+from freqmap.model import DynamicCrane, OperatingPoint
+from freqmap.runtime.payload import PayloadEstimator
+from freqmap.runtime.payload_motion import DEFAULT_PRESSURE_NOISE_PA, DEFAULT_STROKE_RESOLUTION_M, MotionPayloadEstimator
+from freqmap.runtime.scalar_kinematics import G_M_S2
+from freqmap.variants import CraneVariant, load_crane
+
+__all__ = ["MOTIONS", "Case", "bench_payload", "cases", "evaluate", "run_case", "simulate_case", "summarise"]
+
+#: Onset of every motion [s]: 0.5 s at rest first (the standstill figure), 0.5 s before that to settle.
+ONSET_S = 1.0
+#: Loading cycle: the load's weight is taken off over the first 3/4 of this pre-roll before t = 0 [s] (the crane
+#: is built at its static equilibrium with the load; a sudden force would set it ringing).
+PREROLL_S = 2.0
+#: Figures are counted from this long after an onset or a load change [s] (issue 25).
+SKIP_AFTER_S = 1.0
+MOTIONS = ("lift_step", "jib_step", "lift_pulses", "lift_sweep", "jib_sweep", "both_sweep", "loading_cycle")
+_STEP_V, _SWEEP_V, _PULSE_V = 3.0, 4.0, 5.0
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bench case: pose [m], total tip mass [kg] (the loaded mass for the loading cycle), motion, signs
+    [+1/-1] that send the lift and jib towards the middle of their ranges, duration [s]."""
+
+    lift_stroke_m: float
+    jib_stroke_m: float
+    extension_m: float
+    tip_mass_kg: float
+    motion: str
+    lift_sign: float
+    jib_sign: float
+    duration_s: float
+    load_kg: float = 0.0  # loading cycle: the load grabbed and released [kg]
+
+    @property
+    def label(self) -> str:
+        return (f"X {self.lift_stroke_m:.3g} Y {self.jib_stroke_m:.3g} sE {self.extension_m:.3g} "
+                f"m {self.tip_mass_kg:.0f} {self.motion}")
+
+
+def _poses(crane: CraneVariant, quick: bool) -> list[tuple[float, float, float]]:
+    (x0, x1), (y0, y1) = crane.lift_cylinder.stroke_range_m, crane.jib_cylinder.stroke_range_m
+    xm, ym = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    if quick:
+        return [(xm, ym, 0.0)]
+    e1 = crane.extension.extension_range_m[1]
+    y_fold = y0 + 0.77 * (y1 - y0)  # tip close over J1 at the lowest lift: the smallest lever of the range
+    return [(xm, ym, 0.0), (x0, y0, 0.0), (x1, y1, 0.0), (x0, y_fold, 0.0), (x1, y0, 0.0), (xm, y0 + 0.3 * (y1 - y0), e1)]
+
+
+def cases(crane: CraneVariant, quick: bool = False) -> list[Case]:
+    """The bench's cases for ``crane`` (``quick``: one pose, two masses, three motions, for the tests)."""
+    lo, hi = crane.tip.tip_mass_range_kg
+    empty = float(crane.tip.gripper_rotator_mass_kg)
+    masses = [empty, hi] if quick else [empty, 0.5 * (empty + hi), hi]
+    motions = ("lift_step", "both_sweep", "loading_cycle") if quick else MOTIONS
+    (x0, x1), (y0, y1) = crane.lift_cylinder.stroke_range_m, crane.jib_cylinder.stroke_range_m
+    out = []
+    for x, y, s in _poses(crane, quick):
+        sx = 1.0 if x < 0.5 * (x0 + x1) + 1e-9 else -1.0
+        sy = 1.0 if y < 0.5 * (y0 + y1) - 1e-9 else -1.0
+        for motion in motions:
+            if motion == "loading_cycle":
+                out.append(Case(x, y, s, hi, motion, sx, sy, 7.0, load_kg=hi - empty))
+                continue
+            for m in masses:
+                out.append(Case(x, y, s, m, motion, sx, sy, 4.5 if motion.endswith("sweep") else 4.0))
+    return out
+
+
+def _sweep(t: np.ndarray, t0: float, t1: float, f0: float = 0.2, f1: float = 1.5) -> np.ndarray:
+    tau = np.clip(t - t0, 0.0, t1 - t0)
+    phase = 2.0 * np.pi * (f0 * tau + 0.5 * (f1 - f0) / (t1 - t0) * tau**2)
+    return np.where((t >= t0) & (t < t1), np.sin(phase), 0.0)
+
+
+def commands(case: Case, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lift and jib valve commands [V] and the load's tip force factor [-] (0 empty .. 1 loaded) at times ``t``."""
+    z = np.zeros_like(t)
+    on = ONSET_S
+    load = np.ones_like(t)
+    if case.motion == "lift_step":
+        return case.lift_sign * _STEP_V * ((t >= on) & (t < on + 1.5)), z, load
+    if case.motion == "jib_step":
+        return z, case.jib_sign * _STEP_V * ((t >= on) & (t < on + 1.5)), load
+    if case.motion == "lift_pulses":
+        p = sum(((t >= on + k * 0.8) & (t < on + k * 0.8 + 0.3)).astype(float) for k in range(3))
+        return case.lift_sign * _PULSE_V * p, z, load
+    sw = _sweep(t, on, on + 3.0)
+    if case.motion == "lift_sweep":
+        return case.lift_sign * _SWEEP_V * sw, z, load
+    if case.motion == "jib_sweep":
+        return z, case.jib_sign * _SWEEP_V * sw, load
+    if case.motion == "both_sweep":
+        return case.lift_sign * _SWEEP_V * sw, case.jib_sign * _SWEEP_V * _sweep(t, on, on + 3.0, 0.3, 1.2), load
+    if case.motion == "loading_cycle":
+        # empty at rest (the load's weight taken off over the pre-roll, t < 0), grab at 1 s, lift 1.5-3 s,
+        # jib 3.5-4.5 s, release at 5.5 s, at rest to the end
+        load = (1.0 - np.clip((t + PREROLL_S) / (0.75 * PREROLL_S), 0.0, 1.0) + np.clip((t - on) / 0.2, 0.0, 1.0)
+                - np.clip((t - 5.5) / 0.2, 0.0, 1.0))
+        lift = case.lift_sign * _STEP_V * ((t >= 1.5) & (t < 3.0))
+        jib = case.jib_sign * _STEP_V * ((t >= 3.5) & (t < 4.5))
+        return lift, jib, load
+    raise ValidationError(f"motion {case.motion!r}: allowed values are {list(MOTIONS)}")
+
+
+def events_s(case: Case) -> tuple[list[float], list[float]]:
+    """(motion onsets, load changes) [s] of a case."""
+    if case.motion == "loading_cycle":
+        return [1.5, 3.5], [ONSET_S, 5.5]
+    return [ONSET_S], []
+
+
+def simulate_case(crane: CraneVariant, case: Case, sample_time_s: float = 0.01) -> dict[str, np.ndarray]:
+    """Run ``case`` on :class:`DynamicCrane`; the true sensor signals and the true total tip mass per sample."""
+    dyn = DynamicCrane(crane, OperatingPoint(case.lift_stroke_m, case.jib_stroke_m, case.extension_m,
+                                             case.tip_mass_kg))
+    h = sample_time_s
+    n = int(round(case.duration_s / h))
+    n0 = int(round(PREROLL_S / h)) if case.load_kg else 0
+    t = np.arange(-n0, n + 1) * h
+    lift, jib, load = commands(case, t)
+    empty_force = case.load_kg * G_M_S2  # upward tip force that takes the load's weight off [N]
+    rec = np.empty((n + 1, 5))
+    for k in range(n0 + n + 1):
+        s = dyn.sample()
+        if k >= n0:
+            rec[k - n0] = (s[1], s[2], s[3], s[4], case.tip_mass_kg - case.load_kg * (1.0 - load[k]))
+        if k < n0 + n:
+            if case.load_kg:
+                dyn.set_tip_force_n(0.0, empty_force * (1.0 - load[k]))
+            dyn.set_valve_commands_v(float(lift[k]), float(jib[k]))
+            dyn.advance(h)
+    return {"time_s": t[n0:], "lift_stroke_m": rec[:, 0], "jib_stroke_m": rec[:, 1], "lift_pressure_a_pa": rec[:, 2],
+            "lift_pressure_b_pa": rec[:, 3], "true_mass_kg": rec[:, 4]}
+
+
+def add_sensor_errors(sig: dict[str, np.ndarray], seed: int, pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA,
+                      stroke_resolution_m: float = DEFAULT_STROKE_RESOLUTION_M) -> dict[str, np.ndarray]:
+    """The signals as the transducers give them: white pressure noise [Pa, 1 sigma], quantised strokes [m]."""
+    rng = np.random.default_rng(seed)
+    out = dict(sig)
+    for k in ("lift_pressure_a_pa", "lift_pressure_b_pa"):
+        out[k] = sig[k] + rng.normal(0.0, pressure_noise_pa, sig[k].shape)
+    for k in ("lift_stroke_m", "jib_stroke_m"):
+        out[k] = np.round(sig[k] / stroke_resolution_m) * stroke_resolution_m
+    return out
+
+
+def run_estimator(est, sig: dict[str, np.ndarray], extension_m: float) -> dict[str, np.ndarray]:
+    """Feed the signals to an estimator sample by sample: estimate [kg], std [kg] and settled flag per sample."""
+    n = len(sig["time_s"])
+    m, sd, ok = np.empty(n), np.full(n, np.nan), np.zeros(n, bool)
+    cols = zip(sig["lift_stroke_m"].tolist(), sig["jib_stroke_m"].tolist(), sig["lift_pressure_a_pa"].tolist(),
+               sig["lift_pressure_b_pa"].tolist(), strict=True)
+    for k, (x, y, pa, pb) in enumerate(cols):
+        m[k] = est.step(x, y, extension_m, pa, pb)
+        sd[k] = getattr(est, "std_kg", math.nan)
+        ok[k] = getattr(est, "settled", True)
+    return {"mass_kg": m, "std_kg": sd, "settled": ok}
+
+
+def evaluate(case: Case, sig: dict[str, np.ndarray], est: dict[str, np.ndarray], full_scale_kg: float) -> dict:
+    """The figures of one case (module docstring)."""
+    t, m_true = sig["time_s"], sig["true_mass_kg"]
+    err = est["mass_kg"] - m_true
+    onsets, changes = events_s(case)
+    counted = t >= onsets[0] + SKIP_AFTER_S
+    for c in changes:
+        counted &= ~((t >= c) & (t < c + SKIP_AFTER_S))
+    still = (t >= ONSET_S - 0.5) & (t < min(onsets + changes))
+    big = counted & (m_true > 0.3 * full_scale_kg)
+    a = np.abs(err[counted]) / full_scale_kg * 100.0
+    rd = np.abs(err[big]) / m_true[big] * 100.0
+    settle = []
+    for c in changes:
+        nxt = min([e for e in onsets + changes if e > c + 1e-9] + [t[-1]])
+        win = (t >= c) & (t < nxt)
+        ok = est["settled"][win]
+        idx = np.nonzero(~ok)[0]
+        k = 0 if idx.size == 0 else idx[-1] + 1
+        settle.append(float(t[win][k] - c) if k < ok.size else math.inf)
+    return {"case": case.label, "motion": case.motion, "tip_mass_kg": case.tip_mass_kg,
+            "p95_fs_pct": float(np.percentile(a, 95)) if a.size else math.nan,
+            "max_fs_pct": float(a.max()) if a.size else math.nan,
+            "p95_reading_pct": float(np.percentile(rd, 95)) if rd.size else math.nan,
+            "max_reading_pct": float(rd.max()) if rd.size else math.nan,
+            "standstill_fs_pct": float(np.abs(err[still]).max() / full_scale_kg * 100.0),
+            "settle_s": max(settle) if settle else math.nan, "n_counted": int(counted.sum()),
+            "_abs_fs": a, "_reading": rd}
+
+
+def make_estimator(crane: CraneVariant, name: str, sample_time_s: float):
+    """The estimator called ``name``: 'motion' (the default, :class:`MotionPayloadEstimator`) or 'thesis'."""
+    if name == "motion":
+        return MotionPayloadEstimator(crane, sample_time_s)
+    if name == "thesis":
+        return PayloadEstimator(crane, sample_time_s)
+    raise ValidationError(f"--estimator {name!r}: allowed values are ['motion', 'thesis']")
+
+
+def run_case(crane: CraneVariant, case: Case, estimator: str = "motion", sample_time_s: float = 0.01, seed: int = 0,
+             signals: dict | None = None) -> tuple[dict, dict, dict]:
+    """Simulate (or take ``signals``), add the sensor errors, estimate, evaluate: (figures, signals, estimate)."""
+    sig = signals if signals is not None else simulate_case(crane, case, sample_time_s)
+    meas = add_sensor_errors(sig, seed)
+    est = run_estimator(make_estimator(crane, estimator, sample_time_s), meas, case.extension_m)
+    lo, hi = crane.tip.tip_mass_range_kg
+    return evaluate(case, sig, est, float(hi - lo)), sig, est
+
+
+def summarise(rows: list[dict]) -> dict:
+    """Figures over the whole table (p95 and max over all counted samples, the worst settle time)."""
+    a = np.concatenate([r["_abs_fs"] for r in rows]) if rows else np.zeros(0)
+    rd = np.concatenate([r["_reading"] for r in rows]) if rows else np.zeros(0)
+    settle = [r["settle_s"] for r in rows if not math.isnan(r["settle_s"])]
+    return {"p95_fs_pct": float(np.percentile(a, 95)), "max_fs_pct": float(a.max()),
+            "p95_reading_pct": float(np.percentile(rd, 95)) if rd.size else math.nan,
+            "max_reading_pct": float(rd.max()) if rd.size else math.nan,
+            "standstill_fs_pct": max(r["standstill_fs_pct"] for r in rows),
+            "settle_s": max(settle) if settle else math.nan, "n_cases": len(rows), "n_samples": int(a.size),
+            "targets": {"p95_fs_pct": 1.5, "max_fs_pct": 5.0, "reading_pct": 2.0, "settle_s": 1.0,
+                        "standstill_fs_pct": 1.0}}
+
+
+def bench_payload(crane: str | CraneVariant = "tj71f72-calibrated", estimator: str = "motion", quick: bool = False,
+                  sample_time_s: float = 0.01, progress: Callable[[str, int, int], None] | None = None) -> dict:
+    """The whole bench: one row per case (private arrays dropped) and the summary."""
+    c = load_crane(crane) if isinstance(crane, str) else crane
+    if c.valves is None:
+        raise ValidationError(f"--crane {c.name}: the variant has no [valves] section; the bench runs the "
+                              "time-domain crane, which needs it (e.g. tj71f72-calibrated)")
+    make_estimator(c, estimator, sample_time_s)  # a bad name fails before any simulation
+    todo = cases(c, quick)
+    rows, t0 = [], time.perf_counter()
+    for i, case in enumerate(todo):
+        rows.append(run_case(c, case, estimator, sample_time_s, seed=i)[0])
+        if progress:
+            progress(case.label, i + 1, len(todo))
+    out = {"crane": c.name, "estimator": estimator, "quick": quick, "sample_time_s": sample_time_s,
+           "pressure_noise_pa": DEFAULT_PRESSURE_NOISE_PA, "stroke_resolution_m": DEFAULT_STROKE_RESOLUTION_M,
+           "full_scale_kg": float(c.tip.tip_mass_range_kg[1] - c.tip.tip_mass_range_kg[0]),
+           "summary": summarise(rows), "elapsed_s": time.perf_counter() - t0}
+    out["rows"] = [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]
+    return out
