@@ -14,14 +14,12 @@ Figures, per case and over the table (:func:`summarise`):
   motion*: from 1 s after the motion's onset to the end, without the first second after each load change;
 * ``reading``: |error| in % of the true mass, for true masses above 30 % of full scale (p95 and max);
 * ``standstill``: max |error| [% FS] over the 0.5 s before the onset (the estimator has had 0.5 s at rest);
-* ``settle``: time [s] from each load change until the estimate's ``settled`` flag rises and stays up, and
-  the error at that moment.
+* ``settle``: time [s] from each load change until the estimate's ``settled`` flag is up again (the worst of
+  the case's changes).
 
-Loading cycle: grab and release change the weight at the tip. Until :class:`DynamicCrane` can change its tip
-mass during a run (``set_tip_mass_kg``, the 'cycles' work), they are a vertical tip force of +/- the load's
-weight (ramped over 0.2 s) on a crane built with the *loaded* mass: exact while loaded (when the crane moves),
-while empty the load's inertia is still there (the crane is at rest then, and rings after the release with
-the loaded inertia).
+Loading cycle: the crane starts empty (the gripper and rotator) at rest; the grab adds the load's mass at the
+tip over ``GRAB_S`` (:meth:`DynamicCrane.set_tip_mass_kg` every sample: the log lifted off the pile), the lift and
+the jib move it, the release takes it off over ``RELEASE_S`` and the crane rings at rest.
 """
 
 from __future__ import annotations
@@ -37,20 +35,20 @@ from freqmap.errors import ValidationError
 from freqmap.model import DynamicCrane, OperatingPoint
 from freqmap.runtime.payload import PayloadEstimator
 from freqmap.runtime.payload_motion import DEFAULT_PRESSURE_NOISE_PA, DEFAULT_STROKE_RESOLUTION_M, MotionPayloadEstimator
-from freqmap.runtime.scalar_kinematics import G_M_S2
 from freqmap.variants import CraneVariant, load_crane
 
 __all__ = ["MOTIONS", "Case", "bench_payload", "cases", "evaluate", "run_case", "simulate_case", "summarise"]
 
 #: Onset of every motion [s]: 0.5 s at rest first (the standstill figure), 0.5 s before that to settle.
 ONSET_S = 1.0
-#: Loading cycle: the load's weight is taken off over the first 3/4 of this pre-roll before t = 0 [s] (the crane
-#: is built at its static equilibrium with the load; a sudden force would set it ringing).
-PREROLL_S = 2.0
 #: Figures are counted from this long after an onset or a load change [s] (issue 25).
 SKIP_AFTER_S = 1.0
 MOTIONS = ("lift_step", "jib_step", "lift_pulses", "lift_sweep", "jib_sweep", "both_sweep", "loading_cycle")
 _STEP_V, _SWEEP_V, _PULSE_V = 3.0, 4.0, 5.0
+#: Loading cycle: time over which the log's weight comes onto the grapple, and leaves it [s] (assumption: a
+#: 0.2 s grab, a log dropped into the grapple, rings TJ71F72 at 5 m/s^2 rms for seconds; lifting a log off a
+#: pile takes the lift cylinder's pressure build-up, about half a second; released logs slide out faster).
+GRAB_S, RELEASE_S = 0.6, 0.3
 
 
 @dataclass(frozen=True)
@@ -97,7 +95,7 @@ def cases(crane: CraneVariant, quick: bool = False) -> list[Case]:
         sy = 1.0 if y < 0.5 * (y0 + y1) - 1e-9 else -1.0
         for motion in motions:
             if motion == "loading_cycle":
-                out.append(Case(x, y, s, hi, motion, sx, sy, 7.0, load_kg=hi - empty))
+                out.append(Case(x, y, s, hi, motion, sx, sy, 8.0, load_kg=hi - empty))
                 continue
             for m in masses:
                 out.append(Case(x, y, s, m, motion, sx, sy, 4.5 if motion.endswith("sweep") else 4.0))
@@ -130,12 +128,11 @@ def commands(case: Case, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     if case.motion == "both_sweep":
         return case.lift_sign * _SWEEP_V * sw, case.jib_sign * _SWEEP_V * _sweep(t, on, on + 3.0, 0.3, 1.2), load
     if case.motion == "loading_cycle":
-        # empty at rest (the load's weight taken off over the pre-roll, t < 0), grab at 1 s, lift 1.5-3 s,
-        # jib 3.5-4.5 s, release at 5.5 s, at rest to the end
-        load = (1.0 - np.clip((t + PREROLL_S) / (0.75 * PREROLL_S), 0.0, 1.0) + np.clip((t - on) / 0.2, 0.0, 1.0)
-                - np.clip((t - 5.5) / 0.2, 0.0, 1.0))
-        lift = case.lift_sign * _STEP_V * ((t >= 1.5) & (t < 3.0))
-        jib = case.jib_sign * _STEP_V * ((t >= 3.5) & (t < 4.5))
+        # empty at rest, grab at 1 s (the log's weight comes onto the grapple over GRAB_S as the boom lifts it off
+        # the pile), lift 2-3.5 s, jib 4-5 s, release at 6 s (the logs slide out over RELEASE_S), at rest to the end
+        load = np.clip((t - on) / GRAB_S, 0.0, 1.0) - np.clip((t - 6.0) / RELEASE_S, 0.0, 1.0)
+        lift = case.lift_sign * _STEP_V * ((t >= 2.0) & (t < 3.5))
+        jib = case.jib_sign * _STEP_V * ((t >= 4.0) & (t < 5.0))
         return lift, jib, load
     raise ValidationError(f"motion {case.motion!r}: allowed values are {list(MOTIONS)}")
 
@@ -143,32 +140,30 @@ def commands(case: Case, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
 def events_s(case: Case) -> tuple[list[float], list[float]]:
     """(motion onsets, load changes) [s] of a case."""
     if case.motion == "loading_cycle":
-        return [1.5, 3.5], [ONSET_S, 5.5]
+        return [2.0, 4.0], [ONSET_S, 6.0]
     return [ONSET_S], []
 
 
 def simulate_case(crane: CraneVariant, case: Case, sample_time_s: float = 0.01) -> dict[str, np.ndarray]:
     """Run ``case`` on :class:`DynamicCrane`; the true sensor signals and the true total tip mass per sample."""
-    dyn = DynamicCrane(crane, OperatingPoint(case.lift_stroke_m, case.jib_stroke_m, case.extension_m,
-                                             case.tip_mass_kg))
     h = sample_time_s
     n = int(round(case.duration_s / h))
-    n0 = int(round(PREROLL_S / h)) if case.load_kg else 0
-    t = np.arange(-n0, n + 1) * h
+    t = np.arange(n + 1) * h
     lift, jib, load = commands(case, t)
-    empty_force = case.load_kg * G_M_S2  # upward tip force that takes the load's weight off [N]
-    rec = np.empty((n + 1, 5))
-    for k in range(n0 + n + 1):
+    mass = case.tip_mass_kg - case.load_kg * (1.0 - load)  # true total tip mass per sample [kg]
+    dyn = DynamicCrane(crane, OperatingPoint(case.lift_stroke_m, case.jib_stroke_m, case.extension_m,
+                                             float(mass[0])))
+    rec = np.empty((n + 1, 4))
+    for k in range(n + 1):
         s = dyn.sample()
-        if k >= n0:
-            rec[k - n0] = (s[1], s[2], s[3], s[4], case.tip_mass_kg - case.load_kg * (1.0 - load[k]))
-        if k < n0 + n:
+        rec[k] = s[1:5]
+        if k < n:
             if case.load_kg:
-                dyn.set_tip_force_n(0.0, empty_force * (1.0 - load[k]))
+                dyn.set_tip_mass_kg(float(mass[k + 1]))  # from the next step on: the mass of sample k + 1
             dyn.set_valve_commands_v(float(lift[k]), float(jib[k]))
             dyn.advance(h)
-    return {"time_s": t[n0:], "lift_stroke_m": rec[:, 0], "jib_stroke_m": rec[:, 1], "lift_pressure_a_pa": rec[:, 2],
-            "lift_pressure_b_pa": rec[:, 3], "true_mass_kg": rec[:, 4]}
+    return {"time_s": t, "lift_stroke_m": rec[:, 0], "jib_stroke_m": rec[:, 1], "lift_pressure_a_pa": rec[:, 2],
+            "lift_pressure_b_pa": rec[:, 3], "true_mass_kg": mass}
 
 
 def add_sensor_errors(sig: dict[str, np.ndarray], seed: int, pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA,
@@ -210,12 +205,10 @@ def evaluate(case: Case, sig: dict[str, np.ndarray], est: dict[str, np.ndarray],
     rd = np.abs(err[big]) / m_true[big] * 100.0
     settle = []
     for c in changes:
-        nxt = min([e for e in onsets + changes if e > c + 1e-9] + [t[-1]])
+        nxt = min([e for e in changes if e > c + 1e-9] + [t[-1] + 1.0])
         win = (t >= c) & (t < nxt)
-        ok = est["settled"][win]
-        idx = np.nonzero(~ok)[0]
-        k = 0 if idx.size == 0 else idx[-1] + 1
-        settle.append(float(t[win][k] - c) if k < ok.size else math.inf)
+        idx = np.nonzero(est["settled"][win] & (t[win] > c + 0.05))[0]  # the flag may be up at the change itself
+        settle.append(float(t[win][idx[0]] - c) if idx.size else math.inf)
     return {"case": case.label, "motion": case.motion, "tip_mass_kg": case.tip_mass_kg,
             "p95_fs_pct": float(np.percentile(a, 95)) if a.size else math.nan,
             "max_fs_pct": float(a.max()) if a.size else math.nan,

@@ -114,43 +114,81 @@ def lift_friction_of(crane) -> LiftFriction:
 
 
 class _WindowSums:
-    """Sliding sums of phi y and phi^2 over the last n samples (ring buffers; re-summed every n samples so the
-    running sums cannot drift)."""
+    """Sliding sums over the last n samples (``full``) and over the newest n/2 (``new``) of z y, z phi, z^2, y^2,
+    y phi and phi^2 (z: the instrument, see :class:`MotionPayloadEstimator`). One preallocated ring buffer per
+    product; the sums are re-summed exactly every n samples so that they cannot drift."""
 
-    __slots__ = ("_n", "_py", "_pp", "_pos", "_count", "spy", "spp")
+    __slots__ = ("_n", "_half", "_buf", "_pos", "_count", "full", "new", "old")
 
     def __init__(self, n: int) -> None:
-        self._n = n
-        self._py = [0.0] * n
-        self._pp = [0.0] * n
+        self._n = n + (n % 2)
+        self._half = self._n // 2
+        self._buf = [[0.0] * self._n for _ in range(6)]
+        self.full = [0.0] * 6
+        self.new = [0.0] * 6
+        self.old = [0.0] * 6
         self.reset()
 
+    @property
+    def n_half(self) -> int:
+        return self._half
+
     def reset(self) -> None:
-        for i in range(self._n):
-            self._py[i] = 0.0
-            self._pp[i] = 0.0
+        for b in self._buf:
+            for i in range(self._n):
+                b[i] = 0.0
+        for j in range(6):
+            self.full[j] = self.new[j] = self.old[j] = 0.0
         self._pos = 0
         self._count = 0
-        self.spy = self.spp = 0.0
 
-    def push(self, py: float, pp: float) -> None:
-        pos = self._pos
-        self.spy += py - self._py[pos]
-        self.spp += pp - self._pp[pos]
-        self._py[pos] = py
-        self._pp[pos] = pp
+    def push(self, z: float, y: float, phi: float) -> None:
+        pos, n = self._pos, self._n
+        mid = pos - self._half
+        if mid < 0:
+            mid += n
+        full, new, old, buf = self.full, self.new, self.old, self._buf
+        for j in range(6):
+            v = (z * y if j == 0 else z * phi if j == 1 else z * z if j == 2 else y * y if j == 3
+                 else y * phi if j == 4 else phi * phi)
+            b = buf[j]
+            full[j] += v - b[pos]
+            new[j] += v - b[mid]
+            b[pos] = v
         pos += 1
-        if pos == self._n:
+        if pos == n:
             pos = 0
-            self.spy = math.fsum(self._py)
-            self.spp = math.fsum(self._pp)
+            for j in range(6):  # re-sum (the running sums' round-off starts again): the newer half is buf[n/2:]
+                b = buf[j]
+                a = c = 0.0
+                for k in range(self._half):
+                    a += b[k]
+                for k in range(self._half, n):
+                    c += b[k]
+                full[j] = a + c
+                new[j] = c
+        for j in range(6):
+            old[j] = full[j] - new[j]
         self._pos = pos
-        if self._count < self._n:
+        if self._count < n:
             self._count += 1
 
     @property
-    def full(self) -> bool:
+    def ready(self) -> bool:
         return self._count == self._n
+
+    def mass_and_scatter(self, sums: list) -> tuple[float, float]:
+        """Instrumental-variable mass sum(z y) / sum(z phi) [kg] of ``sums`` (``full``, ``new`` or ``old``) and
+        the mean square of its residuals, sum((y - phi m)^2) / count [(N m)^2]."""
+        m = sums[0] / sums[1]
+        v = (sums[3] - 2.0 * m * sums[4] + m * m * sums[5]) / (self._n if sums is self.full else self._half)
+        return m, (v if v > 0.0 else 0.0)
+
+    @staticmethod
+    def mass_variance(sums: list, s2: float, corr: float) -> float:
+        """Variance of the mass of ``sums`` [kg^2] for residuals of mean square ``s2`` [(N m)^2] correlated over
+        ``corr`` samples: s2 corr sum(z^2) / sum(z phi)^2."""
+        return s2 * corr * sums[2] / (sums[1] * sums[1])
 
 
 class MotionPayloadEstimator:
@@ -168,16 +206,19 @@ class MotionPayloadEstimator:
         noise grows with its square: 0.1 mm stroke steps give ~0.01 m/s^2 at 3 Hz.
     pressure_noise_pa : float, default 1e5
         Pressure transducer noise, 1 sigma [Pa] (`DEFAULT_PRESSURE_NOISE_PA`).
-    drift_kg_per_sqrt_s : float, default 8.0
-        Random-walk intensity of the mass [kg/sqrt(s)]: how fast it may change without a detected load change.
+    forget_s : float, default 4.0
+        Time constant of the least squares' exponential forgetting [s]: a change too small for the load-change
+        test is followed within a few of these.
     lowest_mode_hz : float, default 1.0
         Lowest structural frequency expected [Hz] (the maps' 1-4.7 Hz): sets the correlation length n_c.
-    noise_time_s : float, default 0.5
-        Time constant of the running innovation variance [s].
+    window_s : float, default 1.0
+        Length of the short window [s] (load-change test, restart value, innovation scatter).
+    noise_hold_s : float, default 1.0
+        The window scatter's peak is held and decays with this time constant [s].
     min_lever_m : float, default 0.3
         A sample is skipped when the tip's lever is below this horizontal distance [m] times g.
-    detect_window_s, detect_sigma, min_change_kg, detect_persist_s : float
-        Load-change test (module docstring): 0.3 s, 2.5, 4 % of full scale, 0.1 s.
+    detect_sigma, min_change_kg, detect_persist_s : float
+        Load-change test (module docstring): 2.5, 4 % of full scale, 0.05 s.
     settle_std_kg : float, optional
         ``settled`` when ``std_kg`` is at most this [kg]; default 3 % of full scale.
     friction : LiftFriction, optional
@@ -186,18 +227,17 @@ class MotionPayloadEstimator:
         Start value [kg] (default the gripper and rotator) and its std [kg] (default the full scale: unsettled).
     """
 
-    __slots__ = ("geom", "_a1", "_a2", "_h", "_fric", "_dx", "_dy", "_ds", "_df", "_q", "_nc", "_alpha", "_s2_floor",
-                 "_phi_min", "_win", "_win_n", "_z", "_dmin", "_persist_n", "_persist", "_settle", "_p0", "_lo", "_hi",
-                 "_p", "_s2", "_e_mean", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
+    __slots__ = ("geom", "_a1", "_a2", "_h", "_fric", "_dx", "_dy", "_ds", "_df", "_q", "_nc", "_s2_floor",
+                 "_phi_min", "_decay", "_win", "_win_n", "_shrink", "_z", "_dmin", "_persist_n", "_persist", "_settle", "_p0",
+                 "_s2", "_holdoff", "_lam", "_szy", "_szp", "_szz", "_prior_kg", "_prior_w", "_prior_info", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
                  "lever_m2_s2", "n_changes")
 
     def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = 3.0,
-                 pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, drift_kg_per_sqrt_s: float = 8.0,
-                 lowest_mode_hz: float = 1.0, noise_time_s: float = 0.5, min_lever_m: float = 0.3,
-                 detect_window_s: float = 0.3, detect_sigma: float = 2.5, min_change_kg: float | None = None,
-                 detect_persist_s: float = 0.1, settle_std_kg: float | None = None,
-                 friction: LiftFriction | None = None, initial_kg: float | None = None,
-                 initial_std_kg: float | None = None) -> None:
+                 pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 4.0,
+                 lowest_mode_hz: float = 1.0, window_s: float = 1.0, noise_hold_s: float = 1.0, min_lever_m: float = 0.3,
+                 detect_sigma: float = 2.5, min_change_kg: float | None = None, detect_persist_s: float = 0.05,
+                 settle_std_kg: float | None = None, friction: LiftFriction | None = None,
+                 initial_kg: float | None = None, initial_std_kg: float | None = None) -> None:
         h = check_sample_time(sample_time_s)
         self._h = h
         self.geom = ScalarGeometry.from_crane(crane)
@@ -209,17 +249,18 @@ class MotionPayloadEstimator:
         self._ds = StrokeDifferentiator(h, derivative_cutoff_hz)
         self._df = StrokeDifferentiator(h, derivative_cutoff_hz)
         lo, hi = crane.tip.tip_mass_range_kg
-        self._lo, self._hi = float(lo), float(hi)
-        full = max(self._hi - self._lo, 1.0)
-        self._q = check_positive("drift_kg_per_sqrt_s", drift_kg_per_sqrt_s, "kg/sqrt(s)") ** 2 * h
+        full = max(float(hi) - float(lo), 1.0)
+        self._lam = math.exp(-h / check_positive("forget_s", forget_s, "s"))
         self._nc = max(1.0, 1.0 / (2.0 * check_positive("lowest_mode_hz", lowest_mode_hz, "Hz") * h))
-        self._alpha = 1.0 - math.exp(-h / check_positive("noise_time_s", noise_time_s, "s"))
-        # pressure noise -> force (two independent transducers) -> kg at a typical lever (arm 0.3 m, tip 5 m)
+        # pressure noise -> force (two independent transducers) -> moment at the smallest lift-cylinder arm
         sig_f = check_positive("pressure_noise_pa", pressure_noise_pa, "Pa") * math.hypot(self._a1, self._a2)
-        self._s2_floor = (sig_f * 0.3 / (G_M_S2 * 5.0)) ** 2
+        self._s2_floor = (sig_f * _arm_min_m(self.geom, cyl.stroke_range_m)) ** 2
         self._phi_min = check_positive("min_lever_m", min_lever_m, "m") * G_M_S2
-        self._win_n = max(2, round(check_positive("detect_window_s", detect_window_s, "s") / h))
+        self._decay = math.exp(-h / check_positive("noise_hold_s", noise_hold_s, "s"))
+        self._win_n = max(2, round(check_positive("window_s", window_s, "s") / h))
         self._win = _WindowSums(self._win_n)
+        # a window's residuals are correlated over n_c samples: its mass has variance s^2 min(N, n_c) / sum(phi^2)
+        self._shrink = min(float(self._win.n_half), self._nc)
         self._z = check_positive("detect_sigma", detect_sigma)
         self._dmin = 0.04 * full if min_change_kg is None else check_positive("min_change_kg", min_change_kg, "kg")
         self._persist_n = max(1, round(check_positive("detect_persist_s", detect_persist_s, "s") / h))
@@ -230,83 +271,113 @@ class MotionPayloadEstimator:
         self.reset(m0, std0)
 
     def reset(self, mass_kg: float, std_kg: float) -> None:
-        """Restart from ``mass_kg`` [kg] with standard deviation ``std_kg`` [kg] (filters keep their state)."""
+        """Restart from ``mass_kg`` [kg] with standard deviation ``std_kg`` [kg] (the filters keep their state)."""
         self.mass_kg = check_finite("mass_kg", mass_kg)
-        self._p = check_positive("std_kg", std_kg, "kg") ** 2
-        self.std_kg = math.sqrt(self._p)
+        std = check_positive("std_kg", std_kg, "kg")
         self._s2 = self._s2_floor
-        self._e_mean = 0.0
+        self._holdoff = 0
+        self._szy = self._szp = self._szz = 0.0
+        # the start value as a prior worth the information that gives it std_kg at the sensor floor
+        self._prior_kg = self.mass_kg
+        self._prior_info = self._prior_w = self._s2_floor * self._nc / (std * std)
         self._persist = 0
         self._win.reset()
-        self.settled = self.std_kg <= self._settle
         self.load_change = self.skipped = False
         self.force_n = self.window_kg = math.nan
         self.lever_m2_s2 = 0.0
         self.n_changes = 0
+        self._finish()
 
     @property
     def settle_std_kg(self) -> float:
         """The ``settled`` threshold on ``std_kg`` [kg]."""
         return self._settle
 
-    def regressor(self, x: float, y: float, s_e: float, p_a: float, p_b: float) -> tuple[float, float]:
-        """One sample through the filters and the rigid-body model: ``(y_k [N m], phi_k [m^2/s^2])``."""
+    @property
+    def residual_std_n_m(self) -> float:
+        """Rms residual of the moment balance over the short window [N m] (sensor noise and the vibration the
+        rigid-body model does not explain; peak held), at least the pressure sensors' floor."""
+        return math.sqrt(self._s2)
+
+    def regressor(self, x: float, y: float, s_e: float, p_a: float, p_b: float) -> tuple[float, float, float]:
+        """One sample through the filters and the rigid-body model: ``(y_k [N m], phi_k [m^2/s^2], z_k
+        [m^2/s^2])``, z_k the static lever (the instrument)."""
         xf, xd, xdd = self._dx.step(x)
         yf, yd, ydd = self._dy.step(y)
         sf, sd, sdd = self._ds.step(s_e)
         f = self._df.step(self._a1 * p_a - self._a2 * p_b)[0]  # eq. 3.58 through the same filter
         self.force_n = f
         booms, lever = self.geom.moment_terms_about_j1(xf, yf, sf, xd, yd, sd, xdd, ydd, sdd)  # eq. 3.44-3.54
-        return (f - self._fric.force_n(xd)) * self.geom.lift_moment_arm_m(xf) - booms, lever
+        z = self.geom.moment_terms_about_j1(xf, yf, sf)[1]  # g times the tip's horizontal distance from J1
+        return (f - self._fric.force_n(xd)) * self.geom.lift_moment_arm_m(xf) - booms, lever, z
 
     def step(self, lift_stroke_m: float, jib_stroke_m: float, extension_m: float, lift_pressure_a_pa: float,
              lift_pressure_b_pa: float) -> float:
         """Feed one sample; return the total tip mass estimate [kg] (also ``mass_kg``; ``std_kg``, ``settled``,
         ``load_change`` (this sample), ``skipped`` (lever too small) are updated)."""
-        for name, v in (("lift_stroke_m", lift_stroke_m), ("jib_stroke_m", jib_stroke_m),
-                        ("extension_m", extension_m), ("lift_pressure_a_pa", lift_pressure_a_pa),
-                        ("lift_pressure_b_pa", lift_pressure_b_pa)):
-            if not _isfinite(v):
-                raise bad_input(name, v)
-        yk, phi = self.regressor(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa, lift_pressure_b_pa)
+        if not (_isfinite(lift_stroke_m) and _isfinite(jib_stroke_m) and _isfinite(extension_m)
+                and _isfinite(lift_pressure_a_pa) and _isfinite(lift_pressure_b_pa)):
+            raise bad_input(*_first_bad(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa,
+                                        lift_pressure_b_pa))
+        yk, phi, z = self.regressor(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa, lift_pressure_b_pa)
         self.lever_m2_s2 = phi
-        self._p += self._q  # random walk
         self.load_change = False
-        if not (_isfinite(yk) and _isfinite(phi)) or abs(phi) < self._phi_min:
-            self.skipped = True  # ill-conditioned (or the kinematics did not close): predict only
+        lam = self._lam
+        if not (_isfinite(yk) and _isfinite(phi)) or abs(z) < self._phi_min:
+            self.skipped = True  # ill-conditioned (or the kinematics did not close): keep the estimate
             self._persist = 0
+            self._szp *= lam  # its information still fades (the std grows)
+            self._szz *= lam * lam
             self._finish()
             return self.mass_kg
         self.skipped = False
-        m = self.mass_kg
-        pp = phi * phi
-        self._win.push(phi * yk, pp)
-        e_kg = yk / phi - m  # innovation in kg (|phi| >= phi_min here)
-        if self._detect(m):
-            return self.mass_kg
-        # Kalman update, measurement y = phi m + v with var(v) = n_c max(s^2, floor) phi^2
-        r = self._nc * (self._s2 if self._s2 > self._s2_floor else self._s2_floor) * pp
-        p = self._p
-        k = p * phi / (pp * p + r)
-        self.mass_kg = m + k * (yk - phi * m)
-        self._p = p * (1.0 - k * phi)
-        # running innovation variance about the innovation's own running mean: the booms' vibration, which
-        # the rigid-body model does not explain, is in it; a load change (a persistent offset) is not
-        de = e_kg - self._e_mean
-        self._e_mean += self._alpha * de
-        self._s2 += self._alpha * (de * de - self._s2)
+        w = self._win
+        w.push(z, yk, phi)
+        if w.ready:
+            m_new, s_new = w.mass_and_scatter(w.new)
+            s_old = w.mass_and_scatter(w.old)[1]
+            # residual scale: the smaller of the two halves' (a load change inflates at most one of them); its
+            # peak is held and decays over noise_hold_s, as a half shorter than a vibration period swings with
+            # the phase; half a window after a load change the newer half (all after it) replaces the hold
+            scatter = s_new if s_new < s_old else s_old
+            s2 = self._s2 * self._decay
+            restart = self._holdoff == 1 or self._holdoff == self._win.n_half + 1
+            if restart or scatter > s2:
+                s2 = scatter
+            self._s2 = s2 if s2 > self._s2_floor else self._s2_floor
+            if restart:
+                # half a window and a window after a load change: the least squares restart from the newer
+                # half's sums (samples after the detection); those before, still in the transition, are dropped
+                nw = w.new
+                self._szy, self._szp, self._szz = nw[0], nw[1], nw[2]
+                self._prior_w = 0.0
+            self.window_kg = m_new
+            if self._holdoff > 0:
+                self._holdoff -= 1
+            elif self._detect(m_new):
+                self._finish()
+                return self.mass_kg
+        # recursive instrumental-variable least squares with exponential forgetting (time constant forget_s):
+        # m = sum(z y) / sum(z phi). The instrument z (the static lever) does not move with the vibration the
+        # rigid-body model leaves in y, while phi does (the tip's acceleration): weighting by phi itself, as
+        # plain least squares does, correlates the weights with that error and biases the mass (measured: +8 %
+        # FS in a lift sweep at 800 kg)
+        self._szy = lam * self._szy + z * yk
+        self._szp = lam * self._szp + z * phi
+        self._szz = lam * lam * self._szz + z * z
+        self.mass_kg = (self._szy + self._prior_w * self._prior_kg) / (self._szp + self._prior_w)
+        self._prior_w *= lam
         self._finish()
         return self.mass_kg
 
-    def _detect(self, m: float) -> bool:
-        """The load-change test on the short-window mass; on a change restart from it and return True."""
-        w = self._win
-        if not w.full:
-            return False
-        mw = w.spy / w.spp
-        self.window_kg = mw
-        thr = self._threshold()
-        d = mw - m
+    def _detect(self, mw: float) -> bool:
+        """The load-change test of the newer half window's mass against the estimate; on a change restart the
+        least squares (the half window's mass as a prior as uncertain as the jump) and return True."""
+        v_w = self._win.mass_variance(self._win.new, self._s2, self._shrink)
+        d = mw - self.mass_kg
+        thr = self._z * math.sqrt(v_w + self._variance())
+        if thr < self._dmin:
+            thr = self._dmin
         if d > thr or d < -thr:
             sign = 1 if d > 0.0 else -1
             self._persist = self._persist + sign if self._persist * sign > 0 else sign
@@ -314,25 +385,40 @@ class MotionPayloadEstimator:
             self._persist = 0
         if abs(self._persist) < self._persist_n:
             return False
-        # load change: restart from the short window's least-squares mass; its variance is s^2 for a window
-        # shorter than the correlation length n_c, s^2 n_c / N for a longer one
-        n = self._win_n
         self.mass_kg = mw
-        s2 = self._s2 if self._s2 > self._s2_floor else self._s2_floor
-        self._p = s2 * (1.0 if n <= self._nc else self._nc / n)
+        self._szy = self._szp = self._szz = 0.0
+        # the half window still holds samples from before the change: its mass is a prior worth a std of the jump
+        self._prior_kg = mw
+        self._prior_info = self._prior_w = self._s2 * self._nc / (d * d + v_w)
         self._persist = 0
-        self._e_mean = 0.0
+        self._holdoff = 2 * self._win.n_half  # no new test for a window: the restarts of step() come first
         self.load_change = True
         self.n_changes += 1
-        w.reset()
-        self._finish()
         return True
 
-    def _threshold(self) -> float:
-        """Load-change threshold [kg]: max(detect_sigma s, min_change_kg)."""
-        thr = self._z * math.sqrt(self._s2)
-        return thr if thr > self._dmin else self._dmin
+    def _variance(self) -> float:
+        """Variance of the estimate [kg^2]: s^2 n_c sum(z^2) / sum(z phi)^2 (forgetting-weighted sums), and the
+        start value's share."""
+        d = self._szp + self._prior_w
+        if d <= 0.0:
+            return self._p0
+        return self._s2 * self._nc * (self._szz + self._prior_w * self._prior_w / self._prior_info) / (d * d)
 
     def _finish(self) -> None:
-        self.std_kg = math.sqrt(self._p)
+        v = self._variance()
+        self.std_kg = math.sqrt(v if v < self._p0 else self._p0)
         self.settled = self.std_kg <= self._settle
+
+
+def _arm_min_m(geom: ScalarGeometry, stroke_range_m: tuple) -> float:
+    """Smallest lift-cylinder moment arm over the stroke range [m] (the sensor floor's worst case)."""
+    lo, hi = stroke_range_m
+    return min(abs(geom.lift_moment_arm_m(lo + (hi - lo) * i / 8.0)) for i in range(9))
+
+
+def _first_bad(*values: float) -> tuple[str, float]:
+    names = ("lift_stroke_m", "jib_stroke_m", "extension_m", "lift_pressure_a_pa", "lift_pressure_b_pa")
+    for n, v in zip(names, values, strict=True):
+        if not _isfinite(v):
+            return n, v
+    return names[0], values[0]  # pragma: no cover

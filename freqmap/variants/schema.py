@@ -70,6 +70,7 @@ __all__ = [
     "Lateral",
     "Tip",
     "Damping",
+    "Friction",
     "Workspace",
     "CraneVariant",
     "figure_value",
@@ -325,6 +326,20 @@ class Damping:
 
 
 @dataclass(frozen=True)
+class Friction:
+    """Lift-cylinder friction of the payload estimate (issue 25): F_mu = c v + F_C tanh(v / v_s), the force of the
+    oil pressure that does not reach the boom (:mod:`freqmap.runtime.payload_motion`). Only the lift cylinder's
+    counts: the jib cylinder's force is internal to the bodies beyond the lift pin. Identify it from a log with
+    :func:`freqmap.calibration.friction.identify_lift_friction`.
+    """
+
+    lift_viscous_n_s_m: float = q("N s/m", 0.0, 1e7, doc="viscous coefficient c of the lift cylinder")
+    lift_coulomb_n: float = q("N", 0.0, 1e5, doc="Coulomb (seal) friction F_C of the lift cylinder")
+    lift_velocity_scale_m_s: float = q("m/s", 1e-5, 0.1, lo_open=True,
+                                       doc="stroke rate v_s over which the Coulomb term changes sign")
+
+
+@dataclass(frozen=True)
 class Workspace:
     """Limits of the workspace check."""
 
@@ -355,6 +370,8 @@ class CraneVariant:
     #: Slew drive and out-of-plane figures of the 3D model (optional sections: None if absent).
     slew: Slew | None = None
     lateral: Lateral | None = None
+    #: Lift-cylinder friction of the payload estimate (optional section: None if absent).
+    friction: Friction | None = None
     figures: dict = field(default_factory=dict, repr=False, compare=False)
     path: str = ""
     #: The ``[calibration]`` table of a calibrated variant (plain dict; empty if not calibrated).
@@ -384,9 +401,10 @@ SECTIONS: dict[str, type] = {
     "valves": Valves,
     "slew": Slew,
     "lateral": Lateral,
+    "friction": Friction,
 }
 #: Sections a variant file may leave out (then the attribute is None).
-OPTIONAL_SECTIONS = frozenset({"valves", "slew", "lateral"})
+OPTIONAL_SECTIONS = frozenset({"valves", "slew", "lateral", "friction"})
 TRAPPED_CHOICES = ("both", "piston", "rod")
 
 
