@@ -8,8 +8,8 @@ place, so a step allocates nothing beyond float scalars). numpy and the standard
 Signal flow per sample (thesis sections 3.2.3, 3.2.4, 3.3):
 
 1. the sample is checked (see *Bad samples*); a bad one is rejected;
-2. tip mass m: from the lift-cylinder pressures and the strokes (eq. 3.54, Figure 4.9, eq. 4.1-4.2),
-   or given directly (``tip_mass_kg``) to bypass the estimator;
+2. tip mass m: from the lift-cylinder pressures and the strokes, or given directly (``tip_mass_kg``) to bypass
+   the estimator (*Payload estimate*);
 3. F = F(X, Y, m, s_E) [Hz] from the coefficient file (eq. 3.22-3.23), clamped to its validity box,
    inside the map's band [f_min_hz, f_max_hz];
 4. each joystick channel through its own command filter scheduled on F: by default the adaptive low-pass
@@ -48,12 +48,27 @@ tuning 2 pi f1 for the low-pass, 2 pi f1 for a shaper. The shaper's ring buffer 
 low-pass it follows f1 up to 0.5 / (2 pi h) Hz (40 Hz at h = 2 ms; 3.2 Hz at h = 25 ms, only allowed
 without the estimator): above that it is designed at that ceiling.
 
+Payload estimate
+----------------
+``estimator="motion"`` (default): :class:`freqmap.runtime.payload_motion.MotionPayloadEstimator`, the rigid-body
+estimate that holds while the crane moves (issue 25), with a standard deviation and a settled flag.
+``estimator="thesis"``: the thesis's :class:`freqmap.runtime.payload.PayloadEstimator` (eq. 3.54, Figure 4.9,
+eq. 4.1-4.2), kept for reproduction; ``efficiency`` is its eq. 3.55-3.57 (the motion estimator takes the lift
+cylinder's friction from the variant's ``[friction]`` section and refuses an efficiency other than 1).
+
+Safe side: while the motion estimate is not settled (its std above ``settle_std_kg``), the map is evaluated at
+the mass in the band estimate +/- ``safe_side_sigma`` std (inside the crane's tip-mass range) that gives the
+lowest f1 (:data:`SAFE_SIDE_POINTS` masses across the band; a lower f1 filters slower, the safe direction of
+section 4.3). ``ControllerOutput.tip_mass_kg`` is the mass the map was evaluated at, beside it
+``tip_mass_estimate_kg``, ``tip_mass_std_kg`` (NaN for the thesis estimator) and ``tip_mass_settled``; a given
+``tip_mass_kg`` is its own estimate (std 0, settled).
+
 Flags
 -----
 ``clamped``: any input was outside the map's validity box (strokes, extension and the tip mass *before*
 it is limited to the crane's range, estimated or given), including an extension at a jib stroke where the
 map's workspace rule allows none (:meth:`freqmap.runtime.FrequencyMap.lowest_frequency_hz`, *Validity*). ``holding``: the estimator holds its last good
-mass (Figure 4.9). ``valve_saturated``: a valve command was clipped. ``bad_sample``: the sample was
+mass (the thesis estimator: Figure 4.9; the motion estimator: the sample was skipped, the tip's lever too small). ``valve_saturated``: a valve command was clipped. ``bad_sample``: the sample was
 rejected (``bad_field`` names the first offending input).
 
 Bad samples
@@ -81,10 +96,11 @@ from freqmap.runtime.damping import DEFAULT_CUTOFF_HZ, FULL_SCALE_V, SemiActiveD
 from freqmap.runtime.frequency_map import FrequencyMap
 from freqmap.runtime.lowpass import AdaptiveLowPass2
 from freqmap.runtime.payload import DEFAULT_EFFICIENCY, PayloadEstimator
+from freqmap.runtime.payload_motion import ESTIMATORS, MotionPayloadEstimator
 from freqmap.runtime.shapers import DEFAULT_SHAPER_ZETA, SHAPERS, InputShaper
 
 __all__ = ["Controller", "ControllerOutput", "VALVE_LIMIT_V", "PRESSURE_RANGE_PA", "STROKE_MARGIN_FRACTION",
-           "filter_label", "same_crane"]
+           "SAFE_SIDE_POINTS", "SAFE_SIDE_SIGMA", "filter_label", "same_crane"]
 
 #: Valve command range +/- [V]: the proportional valves take +/-10 V ("50 % of valve's maximum input
 #: scale so that the signal always remained within the range of +/-5 volts", section 3.3).
@@ -96,6 +112,11 @@ PRESSURE_RANGE_PA = (-1e5, 1e8)
 #: a sensor glitch (bad sample); inside that margin but outside the map's box it is clamped.
 STROKE_MARGIN_FRACTION = 0.25
 _STROKE_MARGIN_MIN_M = 0.05
+#: Width of the safe-side band in standard deviations of the estimate, and the masses the map is evaluated at
+#: across it (the band's ends, its middle and the quarter points: the map's mass polynomial is at most cubic,
+#: eq. 3.22, so its lowest f1 over the band lies at an end or near one of these).
+SAFE_SIDE_SIGMA = 2.0
+SAFE_SIDE_POINTS = 5
 _SUFFIX = "-calibrated"  # freqmap.variants.writing names calibrated variants <prior>-calibrated
 _isfinite = math.isfinite
 
@@ -146,13 +167,16 @@ class ControllerOutput:
     ``f_lateral_hz`` [Hz] (NaN without a lateral map), ``omega_lateral_rad_s`` [rad/s] and ``lateral_clamped``.
     """
 
-    __slots__ = ("lift_valve_v", "jib_valve_v", "slew_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s",
+    __slots__ = ("lift_valve_v", "jib_valve_v", "slew_valve_v", "tip_mass_kg", "tip_mass_estimate_kg",
+                 "tip_mass_std_kg", "tip_mass_settled", "f1_hz", "omega_rad_s",
                  "f_lateral_hz", "omega_lateral_rad_s", "damping_v", "clamped", "lateral_clamped", "holding",
                  "valve_saturated", "bad_sample", "bad_field")
 
     def __init__(self) -> None:
         self.lift_valve_v = self.jib_valve_v = self.slew_valve_v = 0.0
-        self.tip_mass_kg = self.f1_hz = self.omega_rad_s = self.damping_v = 0.0
+        self.tip_mass_kg = self.tip_mass_estimate_kg = self.f1_hz = self.omega_rad_s = self.damping_v = 0.0
+        self.tip_mass_std_kg = math.nan
+        self.tip_mass_settled = False
         self.f_lateral_hz = self.omega_lateral_rad_s = math.nan
         self.clamped = self.lateral_clamped = self.holding = self.valve_saturated = self.bad_sample = False
         self.bad_field = ""
@@ -194,12 +218,16 @@ class Controller:
         Valve command range +/- [V] (`VALVE_LIMIT_V`).
     estimate_mass : bool, default True
         Build the payload estimator. False bypasses it for good: every `step` must then give
-        ``tip_mass_kg``, and sample times above 15.9 ms, which the estimator's 5 Hz stroke differentiators
-        cannot run at (2 pi f h <= 0.5), are allowed.
+        ``tip_mass_kg``, and sample times the estimator's filters cannot run at (2 pi f h <= 0.5: above
+        26.5 ms for the motion estimator's 3 Hz, 15.9 ms for the thesis estimator's 5 Hz), are allowed.
     allow_crane_mismatch : bool, default False
         Accept a map whose ``crane`` is not the variant's.
     estimator_kwargs : dict, optional
-        Passed to :class:`freqmap.runtime.payload.PayloadEstimator` (an ``efficiency`` there wins).
+        Passed to the estimator's class (for the thesis estimator an ``efficiency`` there wins).
+    estimator : {"motion", "thesis"}, default "motion"
+        Payload estimator (module docstring, *Payload estimate*).
+    safe_side_sigma : float, default 2.0
+        Half-width of the safe-side band in standard deviations of the motion estimate (`SAFE_SIDE_SIGMA`).
     shaper : {None, "zv", "mzv", "zvd", "ei", "2hump_ei"}, default None
         Command filter of the lift and jib channels: None for the adaptive low-pass, else an input
         shaper designed at f1 (*Command filter* in the module docstring).
@@ -216,7 +244,8 @@ class Controller:
                  damping_full_scale_v: float = FULL_SCALE_V, damping_cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                  efficiency: float = DEFAULT_EFFICIENCY, valve_limit_v: float = VALVE_LIMIT_V,
                  estimate_mass: bool = True, allow_crane_mismatch: bool = False, shaper: str | None = None,
-                 shaper_zeta: float = DEFAULT_SHAPER_ZETA, lateral_map: FrequencyMap | str | None = None) -> None:
+                 shaper_zeta: float = DEFAULT_SHAPER_ZETA, lateral_map: FrequencyMap | str | None = None,
+                 estimator: str = "motion", safe_side_sigma: float = SAFE_SIDE_SIGMA) -> None:
         self.map = frequency_map if isinstance(frequency_map, FrequencyMap) else FrequencyMap.load(frequency_map)
         _check_map(self.map, "vertical", crane, allow_crane_mismatch)
         self.lateral_map = (lateral_map if lateral_map is None or isinstance(lateral_map, FrequencyMap)
@@ -239,8 +268,11 @@ class Controller:
         self.filter_label = filter_label(shaper, self.tuning)
         # omega per Hz of f1: tuning 2 pi for the low-pass, 2 pi for a shaper (designed at f1, tuning 1.0)
         self._omega_per_hz = self.lift_filter.tuning * 2.0 * math.pi
-        self.estimator = (PayloadEstimator(crane, sample_time_s, **({"efficiency": efficiency} | (estimator_kwargs or {})))
+        self.estimator = (_make_estimator(estimator, crane, sample_time_s, efficiency, estimator_kwargs)
                           if estimate_mass else None)
+        self.estimator_name = estimator
+        self._motion = isinstance(self.estimator, MotionPayloadEstimator)
+        self.safe_side_sigma = check_positive("safe_side_sigma", safe_side_sigma)
         cyl = crane.lift_cylinder
         self.damper = (SemiActiveDamper(sample_time_s, piston_area_m2=cyl.piston_area_m2,
                                         rod_side_area_m2=cyl.rod_side_area_m2, gain=damping_gain,
@@ -257,6 +289,7 @@ class Controller:
         # held before the first valid sample: valves at rest, the slow end of the band
         out = self.out
         out.tip_mass_kg = min(max(float(crane.tip.gripper_rotator_mass_kg), self._m_lo), self._m_hi)
+        out.tip_mass_estimate_kg = out.tip_mass_kg
         out.f1_hz = self.map.f_min_hz
         out.omega_rad_s = self._omega_per_hz * self.map.f_min_hz
         if self.lateral_map is not None:
@@ -363,19 +396,17 @@ class Controller:
         if tip_mass_kg is None:
             if self.estimator is None:
                 raise ValidationError("tip_mass_kg: required by a Controller built with estimate_mass=False")
-            m_in = self.estimator.step(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa,
-                                       lift_pressure_b_pa)
-            if not _isfinite(m_in):  # the kinematics did not close at this pose: hold, as for a bad sample
-                # (the estimator's stroke differentiators have seen this sample; nothing else has)
-                lift_ok = self.estimator.geom.lift_angle_rad(lift_stroke_m) == self.estimator.geom.lift_angle_rad(
-                    lift_stroke_m)
-                out.bad_sample, out.bad_field = True, "jib_stroke_m" if lift_ok else "lift_stroke_m"
+            m_in = self._estimate(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa, lift_pressure_b_pa)
+            if m_in is None:  # the kinematics did not close at this pose: held, as a bad sample
                 return out
-            out.holding = self.estimator.holding
         else:
             m_in = float(tip_mass_kg)
             out.holding = False
+            out.tip_mass_std_kg, out.tip_mass_settled = 0.0, True
+        out.tip_mass_estimate_kg = m_in
         m = self._m_lo if m_in < self._m_lo else (self._m_hi if m_in > self._m_hi else m_in)
+        if not out.tip_mass_settled and self._motion:
+            m = self._safe_side_kg(lift_stroke_m, jib_stroke_m, extension_m, m_in, out.tip_mass_std_kg)
         f1 = self.map.lowest_frequency_hz_scalar(lift_stroke_m, jib_stroke_m, m, extension_m)
         omega = self._omega_per_hz * f1  # rad/s only inside the filter maths
         lift = self.lift_filter.step_omega(joystick_lift_v, omega)
@@ -397,9 +428,42 @@ class Controller:
         out.tip_mass_kg, out.f1_hz, out.omega_rad_s, out.damping_v = m, f1, omega, damp
         # the map has seen the strokes and the extension as given (its rule includes extension outside the
         # k_E interval); the mass it saw is limited to the crane's range, so the given/estimated one is checked
-        out.clamped = self.map.last_clamped or not self._m0 <= m_in <= self._m1
+        out.clamped = self.map.last_clamped or not self._m0 <= m_in <= self._m1 or not self._m0 <= m <= self._m1
         out.bad_sample, out.bad_field = False, ""
         return out
+
+    def _estimate(self, x: float, y: float, s_e: float, p_a: float, p_b: float) -> float | None:
+        """One estimator sample: the estimate [kg] with ``holding``, ``tip_mass_std_kg`` and ``tip_mass_settled``
+        set, or None (a bad sample: ``bad_sample`` set) where the kinematics do not close at this pose."""
+        out, est = self.out, self.estimator
+        m_in = est.step(x, y, s_e, p_a, p_b)
+        closed = _isfinite(est.lever_m2_s2) if self._motion else _isfinite(m_in)
+        if not closed:  # the estimator's filters have seen this sample; nothing else has
+            lift_ok = est.geom.lift_angle_rad(x) == est.geom.lift_angle_rad(x)
+            out.bad_sample, out.bad_field = True, "jib_stroke_m" if lift_ok else "lift_stroke_m"
+            return None
+        if self._motion:
+            out.holding, out.tip_mass_std_kg, out.tip_mass_settled = est.skipped, est.std_kg, est.settled
+        else:
+            out.holding, out.tip_mass_std_kg, out.tip_mass_settled = est.holding, math.nan, not est.holding
+        return m_in
+
+    def _safe_side_kg(self, x: float, y: float, s_e: float, m_kg: float, std_kg: float) -> float:
+        """The mass [kg] in the band m +/- safe_side_sigma std (inside the crane's range) with the lowest f1 of
+        the map (module docstring, *Safe side*); evaluates the map at `SAFE_SIDE_POINTS` masses."""
+        half = self.safe_side_sigma * std_kg
+        lo = m_kg - half if m_kg - half > self._m_lo else self._m_lo
+        hi = m_kg + half if m_kg + half < self._m_hi else self._m_hi
+        if not lo < hi:
+            return lo if m_kg < self._m_lo else hi
+        best_m, best_f = hi, math.inf
+        step = (hi - lo) / (SAFE_SIDE_POINTS - 1)
+        for i in range(SAFE_SIDE_POINTS):
+            mi = lo + i * step
+            f = self.map.lowest_frequency_hz_scalar(x, y, mi, s_e)
+            if f < best_f:
+                best_m, best_f = mi, f
+        return best_m
 
     def _slew(self, joystick_slew_v: float, x: float, y: float, m: float, s_e: float, m_in: float) -> float:
         """The slew channel of one (valid) sample: f_lat from the lateral map at the pose and the mass ``m``
@@ -412,3 +476,16 @@ class Controller:
         out.f_lateral_hz, out.omega_lateral_rad_s = f_lat, omega
         out.lateral_clamped = lat.last_clamped or not self._lm0 <= m_in <= self._lm1
         return self.slew_filter.step_omega(joystick_slew_v, omega)
+
+
+def _make_estimator(name: str, crane, sample_time_s: float, efficiency: float, kwargs: dict | None):
+    """The payload estimator called ``name`` (:data:`freqmap.runtime.payload_motion.ESTIMATORS`)."""
+    if name == "thesis":
+        return PayloadEstimator(crane, sample_time_s, **({"efficiency": efficiency} | (kwargs or {})))
+    if name != "motion":
+        raise ValidationError(f"estimator: {name!r} is not one of {', '.join(ESTIMATORS)}")
+    if efficiency != DEFAULT_EFFICIENCY:
+        raise ValidationError(f"efficiency = {efficiency!r}: the cylinder efficiency of eq. 3.55-3.57 belongs to "
+                              "the thesis's estimator (estimator='thesis'); the motion estimator takes the lift "
+                              "cylinder's friction from the variant's [friction] section")
+    return MotionPayloadEstimator(crane, sample_time_s, **(kwargs or {}))

@@ -62,12 +62,15 @@ def test_estimated_mass_from_static_pressures_drives_the_map(coeffs):
     cyl = crane.lift_cylinder
     p_b = 1e5
     p_a = (force + cyl.rod_side_area_m2 * p_b) / cyl.piston_area_m2
-    ctl = Controller(coeffs, crane, 0.001, damping=True, estimator_kwargs={"efficiency": 1.0})
+    ctl = Controller(coeffs, crane, 0.001, damping=True)
     for _ in range(1500):
         out = ctl.step(0.0, 0.0, x, y, 0.0, p_a, p_b)
-    assert out.tip_mass_kg == pytest.approx(m_true, rel=1e-6)
+    # the start value (225 kg at a std of the full scale) keeps a share of the information that fades with the
+    # forgetting: 0.011 kg after 1.5 s
+    assert out.tip_mass_settled and out.tip_mass_kg == out.tip_mass_estimate_kg
+    assert out.tip_mass_kg == pytest.approx(m_true, abs=0.05)
     ref = Controller(coeffs, crane, 0.001, damping=False).step(0.0, 0.0, x, y, 0.0, tip_mass_kg=m_true)
-    assert out.f1_hz == pytest.approx(ref.f1_hz, rel=1e-6)
+    assert out.f1_hz == pytest.approx(ref.f1_hz, rel=1e-5)
     assert abs(out.damping_v) < 1e-9  # a static force has no high-passed part
 
 

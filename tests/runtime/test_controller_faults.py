@@ -106,7 +106,8 @@ def test_default_efficiency_reads_the_model_mass(fmap, crane):
     assert DEFAULT_EFFICIENCY == 1.0
     for m in (0.0, 225.0, 600.0):
         pa, pb = _static_pressures(crane, 0.33, 0.323, m)
-        est = [Controller(fmap, crane, 0.002, damping=False, efficiency=eta) for eta in (DEFAULT_EFFICIENCY, 0.95)]
+        est = [Controller(fmap, crane, 0.002, damping=False, efficiency=eta, estimator="thesis")
+               for eta in (DEFAULT_EFFICIENCY, 0.95)]
         for _ in range(600):
             o1 = est[0].step(0.0, 0.0, 0.33, 0.323, 0.0, pa, pb)
             o2 = est[1].step(0.0, 0.0, 0.33, 0.323, 0.0, pa, pb)
@@ -124,8 +125,10 @@ def test_sample_time_outside_the_range_is_refused(fmap, crane, h):
 
 def test_slow_sample_time_allowed_without_the_estimator(fmap, crane):
     with pytest.raises(ValidationError, match="cutoff_hz"):
-        Controller(fmap, crane, 0.025)
-    ctl = Controller(fmap, crane, 0.025, estimate_mass=False)
+        Controller(fmap, crane, 0.025, estimator="thesis")  # its 5 Hz differentiators: h <= 15.9 ms
+    with pytest.raises(ValidationError, match="cutoff_hz"):
+        Controller(fmap, crane, 0.04)  # the motion estimator's 3 Hz filters: h <= 26.5 ms
+    ctl = Controller(fmap, crane, 0.04, estimate_mass=False)
     assert ctl.estimator is None and math.isfinite(ctl.step(1.0, 0.0, 0.33, 0.323, tip_mass_kg=400.0).f1_hz)
     with pytest.raises(ValidationError, match="tip_mass_kg: required"):
         ctl.step(1.0, 0.0, 0.33, 0.323, 0.0, 1e7, 1e6)
