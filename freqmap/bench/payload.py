@@ -37,7 +37,8 @@ from freqmap.runtime.payload import PayloadEstimator
 from freqmap.runtime.payload_motion import DEFAULT_PRESSURE_NOISE_PA, DEFAULT_STROKE_RESOLUTION_M, MotionPayloadEstimator
 from freqmap.variants import CraneVariant, load_crane
 
-__all__ = ["MOTIONS", "Case", "bench_payload", "cases", "evaluate", "run_case", "simulate_case", "summarise"]
+__all__ = ["MOTIONS", "Case", "bench_payload", "cases", "evaluate", "grouped", "run_case", "simulate_case",
+           "summarise", "target_rows"]
 
 #: Onset of every motion [s]: 0.5 s at rest first (the standstill figure), 0.5 s before that to settle.
 ONSET_S = 1.0
@@ -236,6 +237,36 @@ def run_case(crane: CraneVariant, case: Case, estimator: str = "motion", sample_
     est = run_estimator(make_estimator(crane, estimator, sample_time_s), meas, case.extension_m)
     lo, hi = crane.tip.tip_mass_range_kg
     return evaluate(case, sig, est, float(hi - lo)), sig, est
+
+
+def grouped(rows: list[dict], key: str) -> list[dict]:
+    """Rows merged by ``key`` ('motion' or 'tip_mass_kg'): the worst p95 and max of the group's cases."""
+    out: dict = {}
+    for r in rows:
+        g = out.setdefault(r[key], {key: r[key], "n_cases": 0, "p95_fs_pct": 0.0, "max_fs_pct": 0.0,
+                                    "max_reading_pct": math.nan, "standstill_fs_pct": 0.0, "settle_s": math.nan})
+        g["n_cases"] += 1
+        for k in ("p95_fs_pct", "max_fs_pct", "standstill_fs_pct", "max_reading_pct", "settle_s"):
+            v = r[k]
+            if not math.isnan(v) and (math.isnan(g[k]) or v > g[k]):
+                g[k] = v
+    return list(out.values())
+
+
+def target_rows(summary: dict) -> list[tuple[str, float, str, str]]:
+    """(figure, measured, target, met / missed by) for the issue's targets."""
+    t = summary["targets"]
+    out = []
+    for name, k, lim in (("in motion p95 [% FS]", "p95_fs_pct", t["p95_fs_pct"]),
+                         ("in motion max [% FS]", "max_fs_pct", t["max_fs_pct"]),
+                         ("loads > 30 % FS, p95 [% of reading]", "p95_reading_pct", t["reading_pct"]),
+                         ("loads > 30 % FS, max [% of reading]", "max_reading_pct", t["reading_pct"]),
+                         ("settled after a load change [s]", "settle_s", t["settle_s"]),
+                         ("standstill max [% FS]", "standstill_fs_pct", t["standstill_fs_pct"])):
+        v = summary[k]
+        verdict = "met" if v <= lim else f"missed by {v - lim:.3g}"
+        out.append((name, v, f"<= {lim:g}", verdict))
+    return out
 
 
 def summarise(rows: list[dict]) -> dict:

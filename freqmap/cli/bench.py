@@ -11,7 +11,7 @@ import typer
 from freqmap.bench.runtime import bench_runtime
 from freqmap.cli._common import JsonFlag, emit, print_table
 
-__all__ = ["bench_app", "model_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
+__all__ = ["bench_app", "model_cmd", "payload_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
 
 # plain help like the main app: rich markup would drop the units in brackets
 bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True,
@@ -201,6 +201,45 @@ def simulate_cmd(
          "us/step (CPU)", "elapsed [s]"],
         [(out["real_time_factor"], out["real_time_factor_cpu"], out["step_s"], out["sample_time_s"], out["steps"],
           out["us_per_step"], out["elapsed_s"])], vertical=True))
+
+
+@bench_app.command("payload")
+def payload_cmd(
+    crane: Annotated[str, typer.Option("--crane", help="Variant (needs a [valves] section).")] = "tj71f72-calibrated",
+    estimator: Annotated[str, typer.Option("--estimator", help="'motion' (the default estimator) or 'thesis' "
+                                           "(eq. 3.54, Figure 4.9, eq. 4.1-4.2).")] = "motion",
+    quick: Annotated[bool, typer.Option("--quick", help="One pose, two masses, three motions (seconds, for "
+                                        "tests).")] = False,
+    as_json: JsonFlag = False,
+) -> None:
+    """The payload estimate against the time-domain crane's true tip mass over poses, masses and motions.
+
+    Each case is a run of the time-domain crane with raw valve commands; its sensors get realistic errors
+    (pressure noise 0.25 % of 40 MPa, strokes quantised to 0.1 mm) and drive the estimator sample by sample.
+    Figures in % of full scale (the variant's tip-mass range) from 1 s after each onset or load change.
+    """
+    import sys
+
+    from freqmap.bench.payload import bench_payload, grouped, target_rows
+
+    def progress(label: str, i: int, n: int) -> None:
+        print(f"[{i}/{n}] {label}", file=sys.stderr, flush=True)
+
+    out = bench_payload(crane, estimator=estimator, quick=quick, progress=progress)
+    emit(out, as_json, lambda: _print_payload(out, grouped, target_rows))
+
+
+def _print_payload(out: dict, grouped, target_rows) -> None:
+    """The human tables of ``bench payload``."""
+    cols = ["p95 [% FS]", "max [% FS]", "max [% reading]", "standstill [% FS]", "settle [s]", "cases"]
+    for key, title in (("motion", "by motion"), ("tip_mass_kg", "by true tip mass [kg] (loading cycles: loaded)")):
+        print_table(f"payload benchmark {out['crane']}, estimator {out['estimator']}: {title}", [key, *cols],
+                    [(g[key], g["p95_fs_pct"], g["max_fs_pct"], g["max_reading_pct"], g["standstill_fs_pct"],
+                      g["settle_s"], g["n_cases"]) for g in grouped(out["rows"], key)])
+    s = out["summary"]
+    print_table(f"payload benchmark: whole table, {s['n_cases']} cases, {s['n_samples']} samples in motion, full "
+                f"scale {out['full_scale_kg']:g} kg, {out['elapsed_s']:.0f} s (issue 25 targets)",
+                ["figure", "measured", "target", "verdict"], target_rows(s))
 
 
 def register(app: typer.Typer) -> None:

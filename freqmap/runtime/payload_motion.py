@@ -230,7 +230,7 @@ class MotionPayloadEstimator:
     __slots__ = ("geom", "_a1", "_a2", "_h", "_fric", "_dx", "_dy", "_ds", "_df", "_q", "_nc", "_s2_floor",
                  "_phi_min", "_decay", "_win", "_win_n", "_shrink", "_z", "_dmin", "_persist_n", "_persist", "_settle", "_p0",
                  "_s2", "_holdoff", "_lam", "_szy", "_szp", "_szz", "_prior_kg", "_prior_w", "_prior_info", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
-                 "lever_m2_s2", "n_changes")
+                 "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m")
 
     def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = 3.0,
                  pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 4.0,
@@ -284,7 +284,7 @@ class MotionPayloadEstimator:
         self._win.reset()
         self.load_change = self.skipped = False
         self.force_n = self.window_kg = math.nan
-        self.lever_m2_s2 = 0.0
+        self.lever_m2_s2 = self.stroke_rate_m_s = self.arm_m = 0.0
         self.n_changes = 0
         self._finish()
 
@@ -301,7 +301,8 @@ class MotionPayloadEstimator:
 
     def regressor(self, x: float, y: float, s_e: float, p_a: float, p_b: float) -> tuple[float, float, float]:
         """One sample through the filters and the rigid-body model: ``(y_k [N m], phi_k [m^2/s^2], z_k
-        [m^2/s^2])``, z_k the static lever (the instrument)."""
+        [m^2/s^2])``, z_k the static lever (the instrument); the filtered lift stroke rate [m/s] and the lift
+        cylinder's moment arm [m] are left in ``stroke_rate_m_s`` and ``arm_m``."""
         xf, xd, xdd = self._dx.step(x)
         yf, yd, ydd = self._dy.step(y)
         sf, sd, sdd = self._ds.step(s_e)
@@ -309,7 +310,9 @@ class MotionPayloadEstimator:
         self.force_n = f
         booms, lever = self.geom.moment_terms_about_j1(xf, yf, sf, xd, yd, sd, xdd, ydd, sdd)  # eq. 3.44-3.54
         z = self.geom.moment_terms_about_j1(xf, yf, sf)[1]  # g times the tip's horizontal distance from J1
-        return (f - self._fric.force_n(xd)) * self.geom.lift_moment_arm_m(xf) - booms, lever, z
+        arm = self.geom.lift_moment_arm_m(xf)
+        self.stroke_rate_m_s, self.arm_m = xd, arm
+        return (f - self._fric.force_n(xd)) * arm - booms, lever, z
 
     def step(self, lift_stroke_m: float, jib_stroke_m: float, extension_m: float, lift_pressure_a_pa: float,
              lift_pressure_b_pa: float) -> float:
