@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -218,8 +219,6 @@ def payload_cmd(
     (pressure noise 0.25 % of 40 MPa, strokes quantised to 0.1 mm) and drive the estimator sample by sample.
     Figures in % of full scale (the variant's tip-mass range) from 1 s after each onset or load change.
     """
-    import sys
-
     from freqmap.bench.payload import bench_payload, grouped, target_rows
 
     def progress(label: str, i: int, n: int) -> None:

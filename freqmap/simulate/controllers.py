@@ -97,8 +97,9 @@ def parse_controller(name: object, at: str = "controller") -> ControllerSpec:
 class Stepper:
     """One controller per sample: joystick + sensors -> valve commands [V] and the internal signals.
 
-    :meth:`step` returns ``(lift_valve_v, jib_valve_v, damping_v, tip_mass_kg, f1_hz)``; the non-adaptive
-    controllers give NaN for the mass and f1.
+    :meth:`step` returns ``(lift_valve_v, jib_valve_v, damping_v, tip_mass_estimate_kg, f1_hz, tip_mass_std_kg,
+    tip_mass_used_kg)`` (the estimate, its std and the safe-side mass the map was evaluated at, issue 25); the
+    non-adaptive controllers give NaN for the masses and f1.
     """
 
     def __init__(self, spec: ControllerSpec, h: float, full_scale_v: float, controller: Controller | None) -> None:
@@ -108,14 +109,15 @@ class Stepper:
                       if spec.kind == "ramp" else None)
 
     def step(self, lift_v: float, jib_v: float, lift_stroke_m: float, jib_stroke_m: float, extension_m: float,
-             p_a_pa: float, p_b_pa: float, tip_mass_kg: float | None) -> tuple[float, float, float, float, float]:
+             p_a_pa: float, p_b_pa: float, tip_mass_kg: float | None) -> tuple[float, ...]:
         if self.controller is not None:
             o = self.controller.step(lift_v, jib_v, lift_stroke_m, jib_stroke_m, extension_m, p_a_pa, p_b_pa,
                                      tip_mass_kg)
-            return o.lift_valve_v, o.jib_valve_v, o.damping_v, o.tip_mass_kg, o.f1_hz
+            return (o.lift_valve_v, o.jib_valve_v, o.damping_v, o.tip_mass_estimate_kg, o.f1_hz, o.tip_mass_std_kg,
+                    o.tip_mass_kg)
         if self.ramps is not None:
-            return self.ramps[0].step(lift_v), self.ramps[1].step(jib_v), 0.0, math.nan, math.nan
-        return lift_v, jib_v, 0.0, math.nan, math.nan
+            return self.ramps[0].step(lift_v), self.ramps[1].step(jib_v), 0.0, math.nan, math.nan, math.nan, math.nan
+        return lift_v, jib_v, 0.0, math.nan, math.nan, math.nan, math.nan
 
 
 def make_stepper(spec: ControllerSpec, crane: CraneVariant, h: float, fmap: FrequencyMap | None,

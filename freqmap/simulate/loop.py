@@ -29,7 +29,7 @@ __all__ = ["RECORD_FIELDS", "f1_at_stop_hz", "resolve_map", "simulate_controller
 
 #: Columns of one controller's time series (SI units in the names).
 RECORD_FIELDS = ("time_s", "joystick_lift_v", "joystick_jib_v", "lift_valve_v", "jib_valve_v", "damping_v",
-                 "tip_mass_estimate_kg", "f1_map_hz", *SAMPLE_FIELDS[1:])
+                 "tip_mass_estimate_kg", "f1_map_hz", *SAMPLE_FIELDS[1:], "tip_mass_std_kg", "tip_mass_used_kg")
 
 
 def _crane_rows(table: pd.DataFrame, crane: CraneVariant) -> tuple[pd.DataFrame, str]:
@@ -114,8 +114,9 @@ def simulate_controller(scn: Scenario, spec: ControllerSpec, coeffs: dict | None
     for k in range(n + 1):
         s = dyn.sample()
         out = stepper.step(float(lift_cmd[k]), float(jib_cmd[k]), s[1], s[2], ext, s[3], s[4], m_true)
-        rec[k, :8] = (t[k], lift_cmd[k], jib_cmd[k], *out)
-        rec[k, 8:] = s[1:]
+        rec[k, :8] = (t[k], lift_cmd[k], jib_cmd[k], *out[:5])
+        rec[k, 8:-2] = s[1:]
+        rec[k, -2:] = out[5:]  # the estimate's std and the mass the map was evaluated at (issue 25)
         if k < n:
             dyn.set_valve_commands_v(out[0], out[1])
             dyn.advance(h)

@@ -41,6 +41,7 @@ from freqmap.model import CraneModel, linearize_model, single_thread_blas
 from freqmap.simulate.controllers import ControllerSpec
 from freqmap.simulate.loop import RECORD_FIELDS, resolve_map, simulate_controller
 from freqmap.simulate.metrics import command_stop_s, run_metrics
+from freqmap.simulate.payload_plot import write_payload_plot
 from freqmap.simulate.plots import write_plots
 from freqmap.simulate.scenario import Scenario
 from freqmap.simulate.summary import controller_rows, render_markdown, thesis_comparison
@@ -197,6 +198,8 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
                "controllers": rows, "thesis": thesis_comparison(rows)}
         labels = {s.name: s.label for s in scn.controllers}
         doc["plots"] = (write_plots(series, labels, out, f"{scn.crane_name}: {scn.name}", stop) if plots else [])
+        if plots:
+            doc["plots"] += write_payload_plot(series, labels, out, f"{scn.crane_name}: {scn.name}", stop)
         doc = to_jsonable(doc)
         atomic_write_table(_timeseries_table(series), out / "timeseries.parquet",
                            {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name})

@@ -34,7 +34,8 @@ def test_adaptive_stepper_is_the_runtime_controller():
     for jl, jj, x, y, pa, pb in zip(*_inputs(), strict=True):
         got = st.step(jl, jj, x, y, 0.0, pa, pb, None)
         o = ref.step(jl, jj, x, y, 0.0, pa, pb)
-        assert got == (o.lift_valve_v, o.jib_valve_v, o.damping_v, o.tip_mass_kg, o.f1_hz)
+        assert got == (o.lift_valve_v, o.jib_valve_v, o.damping_v, o.tip_mass_estimate_kg, o.f1_hz, o.tip_mass_std_kg,
+                       o.tip_mass_kg)
 
 
 @pytest.mark.parametrize("name, ramp_s", [("ramp0.4", 0.4), ("ramp0.8", 0.8)])
@@ -68,7 +69,8 @@ def test_shaper_stepper_is_the_runtime_controller_with_that_shaper(name, shaper,
     for jl, jj, x, y, pa, pb in zip(*_inputs(), strict=True):
         got = st.step(jl, jj, x, y, 0.0, pa, pb, None)
         o = ref.step(jl, jj, x, y, 0.0, pa, pb)
-        assert got == (o.lift_valve_v, o.jib_valve_v, o.damping_v, o.tip_mass_kg, o.f1_hz)
+        assert got == (o.lift_valve_v, o.jib_valve_v, o.damping_v, o.tip_mass_estimate_kg, o.f1_hz, o.tip_mass_std_kg,
+                       o.tip_mass_kg)
         outs.append(got[0])
     # it shapes: the output differs from the joystick while the shaper's impulses arrive, and is no low-pass
     assert max(abs(a - b) for a, b in zip(outs, _inputs()[0], strict=True)) > 1.0
