@@ -13,7 +13,7 @@ Figures, per case and over the table (:func:`summarise`):
 * ``p95``, ``max``: |estimate - true| in % of full scale (the variant's tip-mass range) over the samples *in
   motion*: from 1 s after the motion's onset to the end, without the first second after each load change;
 * ``reading``: |error| in % of the true mass, for true masses above 30 % of full scale (p95 and max);
-* ``standstill``: max |error| [% FS] over the 0.5 s before the onset (the estimator has had 0.5 s at rest);
+* ``standstill``: max |error| [% FS] over the 0.5 s before the onset (the estimator has had 1 s at rest);
 * ``settle``: time [s] from each load change until the estimate's ``settled`` flag is up again (the worst of
   the case's changes).
 
@@ -40,8 +40,8 @@ from freqmap.variants import CraneVariant, load_crane
 __all__ = ["MOTIONS", "Case", "bench_payload", "cases", "evaluate", "grouped", "run_case", "simulate_case",
            "summarise", "target_rows"]
 
-#: Onset of every motion [s]: 0.5 s at rest first (the standstill figure), 0.5 s before that to settle.
-ONSET_S = 1.0
+#: Onset of every motion [s]: 1 s at rest to settle, then 0.5 s for the standstill figure.
+ONSET_S = 1.5
 #: Figures are counted from this long after an onset or a load change [s] (issue 25).
 SKIP_AFTER_S = 1.0
 MOTIONS = ("lift_step", "jib_step", "lift_pulses", "lift_sweep", "jib_sweep", "both_sweep", "loading_cycle")
@@ -96,10 +96,10 @@ def cases(crane: CraneVariant, quick: bool = False) -> list[Case]:
         sy = 1.0 if y < 0.5 * (y0 + y1) - 1e-9 else -1.0
         for motion in motions:
             if motion == "loading_cycle":
-                out.append(Case(x, y, s, hi, motion, sx, sy, 8.0, load_kg=hi - empty))
+                out.append(Case(x, y, s, hi, motion, sx, sy, ONSET_S + 7.0, load_kg=hi - empty))
                 continue
             for m in masses:
-                out.append(Case(x, y, s, m, motion, sx, sy, 4.5 if motion.endswith("sweep") else 4.0))
+                out.append(Case(x, y, s, m, motion, sx, sy, ONSET_S + (3.5 if motion.endswith("sweep") else 3.0)))
     return out
 
 
@@ -129,11 +129,12 @@ def commands(case: Case, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     if case.motion == "both_sweep":
         return case.lift_sign * _SWEEP_V * sw, case.jib_sign * _SWEEP_V * _sweep(t, on, on + 3.0, 0.3, 1.2), load
     if case.motion == "loading_cycle":
-        # empty at rest, grab at 1 s (the log's weight comes onto the grapple over GRAB_S as the boom lifts it off
-        # the pile), lift 2-3.5 s, jib 4-5 s, release at 6 s (the logs slide out over RELEASE_S), at rest to the end
-        load = np.clip((t - on) / GRAB_S, 0.0, 1.0) - np.clip((t - 6.0) / RELEASE_S, 0.0, 1.0)
-        lift = case.lift_sign * _STEP_V * ((t >= 2.0) & (t < 3.5))
-        jib = case.jib_sign * _STEP_V * ((t >= 4.0) & (t < 5.0))
+        # empty at rest, the grab at the onset (the log's weight comes onto the grapple over GRAB_S as the boom
+        # lifts it off the pile), lift 1-2.5 s after it, jib 3-4 s, release at 5 s (the logs slide out over
+        # RELEASE_S), at rest to the end
+        load = np.clip((t - on) / GRAB_S, 0.0, 1.0) - np.clip((t - on - 5.0) / RELEASE_S, 0.0, 1.0)
+        lift = case.lift_sign * _STEP_V * ((t >= on + 1.0) & (t < on + 2.5))
+        jib = case.jib_sign * _STEP_V * ((t >= on + 3.0) & (t < on + 4.0))
         return lift, jib, load
     raise ValidationError(f"motion {case.motion!r}: allowed values are {list(MOTIONS)}")
 
@@ -141,7 +142,7 @@ def commands(case: Case, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
 def events_s(case: Case) -> tuple[list[float], list[float]]:
     """(motion onsets, load changes) [s] of a case."""
     if case.motion == "loading_cycle":
-        return [2.0, 4.0], [ONSET_S, 6.0]
+        return [ONSET_S + 1.0, ONSET_S + 3.0], [ONSET_S, ONSET_S + 5.0]
     return [ONSET_S], []
 
 

@@ -206,7 +206,7 @@ class MotionPayloadEstimator:
         noise grows with its square: 0.1 mm stroke steps give ~0.01 m/s^2 at 3 Hz.
     pressure_noise_pa : float, default 1e5
         Pressure transducer noise, 1 sigma [Pa] (`DEFAULT_PRESSURE_NOISE_PA`).
-    forget_s : float, default 4.0
+    forget_s : float, default 6.0
         Time constant of the least squares' exponential forgetting [s]: a change too small for the load-change
         test is followed within a few of these.
     lowest_mode_hz : float, default 1.0
@@ -219,6 +219,9 @@ class MotionPayloadEstimator:
         A sample is skipped when the tip's lever is below this horizontal distance [m] times g.
     detect_sigma, min_change_kg, detect_persist_s : float
         Load-change test (module docstring): 2.5, 4 % of full scale, 0.05 s.
+    change_settle_s : float, default 0.2
+        The samples this long after a detected load change are dropped from the restarted fit [s] (the grab or
+        release may still be under way).
     settle_std_kg : float, optional
         ``settled`` when ``std_kg`` is at most this [kg]; default 3 % of full scale.
     friction : LiftFriction, optional
@@ -228,14 +231,15 @@ class MotionPayloadEstimator:
     """
 
     __slots__ = ("geom", "_a1", "_a2", "_h", "_fric", "_dx", "_dy", "_ds", "_df", "_q", "_nc", "_s2_floor",
-                 "_phi_min", "_decay", "_win", "_win_n", "_shrink", "_z", "_dmin", "_persist_n", "_persist", "_settle", "_p0",
-                 "_s2", "_holdoff", "_lam", "_szy", "_szp", "_szz", "_prior_kg", "_prior_w", "_prior_info", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
+                 "_phi_min", "_decay", "_win", "_win_n", "_shrink", "_z", "_dmin", "_persist_n", "_n_settle", "_restart_at", "_persist", "_settle", "_p0",
+                 "_s2", "_holdoff", "_lam", "_szy", "_szp", "_szz", "_syy", "_syp", "_spp", "_sn", "_prior_kg", "_prior_w", "_prior_info", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
                  "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m")
 
     def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = 3.0,
-                 pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 4.0,
+                 pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 6.0,
                  lowest_mode_hz: float = 1.0, window_s: float = 1.0, noise_hold_s: float = 1.0, min_lever_m: float = 0.3,
                  detect_sigma: float = 2.5, min_change_kg: float | None = None, detect_persist_s: float = 0.05,
+                 change_settle_s: float = 0.2,
                  settle_std_kg: float | None = None, friction: LiftFriction | None = None,
                  initial_kg: float | None = None, initial_std_kg: float | None = None) -> None:
         h = check_sample_time(sample_time_s)
@@ -264,6 +268,9 @@ class MotionPayloadEstimator:
         self._z = check_positive("detect_sigma", detect_sigma)
         self._dmin = 0.04 * full if min_change_kg is None else check_positive("min_change_kg", min_change_kg, "kg")
         self._persist_n = max(1, round(check_positive("detect_persist_s", detect_persist_s, "s") / h))
+        # after a detection the holdoff counts down from n_settle + n_half; the restart comes at n_half
+        self._n_settle = max(1, round(check_positive("change_settle_s", change_settle_s, "s") / h))
+        self._restart_at = self._win.n_half
         self._settle = 0.03 * full if settle_std_kg is None else check_positive("settle_std_kg", settle_std_kg, "kg")
         self._p0 = full * full
         m0 = float(crane.tip.gripper_rotator_mass_kg) if initial_kg is None else check_finite("initial_kg", initial_kg)
@@ -276,7 +283,7 @@ class MotionPayloadEstimator:
         std = check_positive("std_kg", std_kg, "kg")
         self._s2 = self._s2_floor
         self._holdoff = 0
-        self._szy = self._szp = self._szz = 0.0
+        self._szy = self._szp = self._szz = self._syy = self._syp = self._spp = self._sn = 0.0
         # the start value as a prior worth the information that gives it std_kg at the sensor floor
         self._prior_kg = self.mass_kg
         self._prior_info = self._prior_w = self._s2_floor * self._nc / (std * std)
@@ -344,16 +351,17 @@ class MotionPayloadEstimator:
             # the phase; half a window after a load change the newer half (all after it) replaces the hold
             scatter = s_new if s_new < s_old else s_old
             s2 = self._s2 * self._decay
-            restart = self._holdoff == 1 or self._holdoff == self._win.n_half + 1
-            if restart or scatter > s2:
+            restart = self._holdoff == self._restart_at
+            if scatter > s2:
                 s2 = scatter
             self._s2 = s2 if s2 > self._s2_floor else self._s2_floor
             if restart:
-                # half a window and a window after a load change: the least squares restart from the newer
-                # half's sums (samples after the detection); those before, still in the transition, are dropped
-                nw = w.new
-                self._szy, self._szp, self._szz = nw[0], nw[1], nw[2]
-                self._prior_w = 0.0
+                # change_settle_s after a detected load change: the least squares restart without the samples
+                # since the detection (the change may still have been under way), from the estimate so far as
+                # a prior worth one sample's information
+                self._szy = self._szp = self._szz = self._syy = self._syp = self._spp = self._sn = 0.0
+                self._prior_kg = self.mass_kg
+                self._prior_info = self._prior_w = abs(z * phi)
             self.window_kg = m_new
             if self._holdoff > 0:
                 self._holdoff -= 1
@@ -368,6 +376,10 @@ class MotionPayloadEstimator:
         self._szy = lam * self._szy + z * yk
         self._szp = lam * self._szp + z * phi
         self._szz = lam * lam * self._szz + z * z
+        self._syy = lam * self._syy + yk * yk
+        self._syp = lam * self._syp + yk * phi
+        self._spp = lam * self._spp + phi * phi
+        self._sn = lam * self._sn + 1.0
         self.mass_kg = (self._szy + self._prior_w * self._prior_kg) / (self._szp + self._prior_w)
         self._prior_w *= lam
         self._finish()
@@ -378,7 +390,8 @@ class MotionPayloadEstimator:
         least squares (the half window's mass as a prior as uncertain as the jump) and return True."""
         v_w = self._win.mass_variance(self._win.new, self._s2, self._shrink)
         d = mw - self.mass_kg
-        thr = self._z * math.sqrt(v_w + self._variance())
+        # the short window's held scale, not the fit's own residuals: a change under way inflates those
+        thr = self._z * math.sqrt(v_w + self._variance(self._s2))
         if thr < self._dmin:
             thr = self._dmin
         if d > thr or d < -thr:
@@ -389,26 +402,36 @@ class MotionPayloadEstimator:
         if abs(self._persist) < self._persist_n:
             return False
         self.mass_kg = mw
-        self._szy = self._szp = self._szz = 0.0
+        self._szy = self._szp = self._szz = self._syy = self._syp = self._spp = self._sn = 0.0
         # the half window still holds samples from before the change: its mass is a prior worth a std of the jump
         self._prior_kg = mw
         self._prior_info = self._prior_w = self._s2 * self._nc / (d * d + v_w)
         self._persist = 0
-        self._holdoff = 2 * self._win.n_half  # no new test for a window: the restarts of step() come first
+        # no new test until half a window after the restart of step() (change_settle_s from now)
+        self._holdoff = self._n_settle + self._win.n_half
         self.load_change = True
         self.n_changes += 1
         return True
 
-    def _variance(self) -> float:
-        """Variance of the estimate [kg^2]: s^2 n_c sum(z^2) / sum(z phi)^2 (forgetting-weighted sums), and the
-        start value's share."""
+    def _variance(self, s2: float) -> float:
+        """Variance of the estimate [kg^2] for residuals of mean square ``s2`` [(N m)^2]: s^2 n_c sum(z^2) /
+        sum(z phi)^2 (forgetting-weighted sums), and the start value's share."""
         d = self._szp + self._prior_w
         if d <= 0.0:
             return self._p0
-        return self._s2 * self._nc * (self._szz + self._prior_w * self._prior_w / self._prior_info) / (d * d)
+        return s2 * self._nc * (self._szz + self._prior_w * self._prior_w / self._prior_info) / (d * d)
+
+    def _fit_s2(self) -> float:
+        """Mean square residual of the fit's own samples [(N m)^2] (forgetting-weighted, since the last restart),
+        at least the sensor floor; the short window's held scale until the fit has half a window of samples."""
+        if self._sn < self._win.n_half:
+            return self._s2
+        m = self.mass_kg
+        v = (self._syy - 2.0 * m * self._syp + m * m * self._spp) / self._sn
+        return v if v > self._s2_floor else self._s2_floor
 
     def _finish(self) -> None:
-        v = self._variance()
+        v = self._variance(self._fit_s2())
         self.std_kg = math.sqrt(v if v < self._p0 else self._p0)
         self.settled = self.std_kg <= self._settle
 

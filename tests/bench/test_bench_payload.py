@@ -21,7 +21,7 @@ from freqmap.runtime.payload_motion import MotionPayloadEstimator
 from freqmap.variants import load_crane
 
 CRANE = "tj71f72-calibrated"
-CASE = bp.Case(0.33, 0.30, 0.0, 500.0, "lift_step", 1.0, 1.0, 3.5)
+CASE = bp.Case(0.33, 0.30, 0.0, 500.0, "lift_step", 1.0, 1.0, bp.ONSET_S + 2.5)
 
 
 @pytest.fixture(scope="module")

@@ -47,7 +47,7 @@ def test_time_domain_crane_friction_is_its_cylinder_damping():
     """DynamicCrane puts damping.cylinder_damping_n_s_m (5e4 N s/m) between the lift pressure force and the boom
     and no Coulomb friction: a lift sweep of the empty grapple gives both back, within two standard errors."""
     crane = load_crane("tj71f72-calibrated")
-    case = bp.Case(0.61, 0.73, 0.0, 225.0, "lift_sweep", -1.0, -1.0, 4.5)
+    case = bp.Case(0.61, 0.73, 0.0, 225.0, "lift_sweep", -1.0, -1.0, bp.ONSET_S + 3.5)
     sig = bp.simulate_case(crane, case)
     log = bp.add_sensor_errors(sig, seed=1) | {"tip_mass_kg": sig["true_mass_kg"]}
     r = identify_lift_friction(crane, log, H)
