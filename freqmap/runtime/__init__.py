@@ -3,7 +3,7 @@
 Modules: ``frequency_map`` (evaluate one map of a coefficient file, eq. 3.22-3.23), ``coeffs_format`` (the file's
 layout: schema versions, one map per mode family, the v1 -> v2 upgrade), ``bounds`` (its plausibility bounds), ``lowpass`` (the adaptive
 second-order filter, eq. 3.12, 3.26-3.28), ``first_order`` (eq. 3.11), ``ramp`` (section 4.2),
-``signals`` (offline helpers), ``damping`` (section 3.3), ``payload`` (section 3.2.4, 4.3),
+``signals`` (offline helpers), ``damping`` (section 3.3), ``payload`` (section 3.2.4, 4.3), ``payload_motion`` (the estimate in motion, issue 25),
 ``scalar_kinematics`` (the per-sample geometry) and ``controller`` (all of it per sample).
 ``filters`` re-exports the four filter modules for older imports.
 """
@@ -60,6 +60,11 @@ from freqmap.runtime.payload import (
     dynamic_tip_mass_kg,
     static_tip_mass_kg,
 )
+from freqmap.runtime.payload_motion import (
+    ESTIMATORS,
+    LiftFriction,
+    MotionPayloadEstimator,
+)
 from freqmap.runtime.ramp import (
     RAMP_TIME_NORMAL_S,
     RAMP_TIME_SLOW_S,
@@ -106,6 +111,9 @@ __all__ = [
     "HighPass2",
     "InputShaper",
     "PayloadEstimator",
+    "MotionPayloadEstimator",
+    "LiftFriction",
+    "ESTIMATORS",
     "RAMP_TIME_NORMAL_S",
     "RAMP_TIME_SLOW_S",
     "REALISATIONS",

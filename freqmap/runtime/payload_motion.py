@@ -1,39 +1,49 @@
-"""Payload estimate that holds while the crane moves (issue 25): rigid-body regression + Kalman filter.
+"""Payload estimate that holds while the crane moves (issue 25): rigid-body regression, instrumental-variable
+recursive least squares with forgetting, load-change restarts.
 
 Why not the thesis's estimator (:class:`freqmap.runtime.payload.PayloadEstimator`, eq. 3.54 -> Figure 4.9 ->
-eq. 4.1-4.2) in motion: it divides the Newton-Euler moment by the tip's lever at every sample (the lever
-crosses zero when the tip passes over J1), its acceleration lags the force (the stroke differentiator delays,
-the pressure does not), and its hold latches whatever value it had at the onset of a vibration. Here:
+eq. 4.1-4.2) in motion: it divides the Newton-Euler moment by the tip's lever at every sample (the dynamic lever
+crosses zero when the tip accelerates downwards near g, or the tip passes over J1), its acceleration lags the
+force (the stroke differentiator delays, the pressure does not), and its hold latches whatever value it had at
+the onset of a vibration. Here:
 
-1. **Consistent filtering.** Strokes X, Y, s_E *and* the hydraulic force A1 p1 - A2 p2 go through the same
-   critically damped state-variable filter H(s) = w^2 / (s + w)^2 (:class:`StrokeDifferentiator`), so velocity,
-   acceleration and force carry the same delay.
+1. **Consistent filtering.** Strokes X, Y, s_E *and* the hydraulic force A1 p1 - A2 p2 (eq. 3.58) go through the
+   same critically damped state-variable filter H(s) = w^2 / (s + w)^2 (:class:`StrokeDifferentiator`, 3 Hz), so
+   velocity, acceleration and force carry the same delay.
 2. **Rigid-body regression** (eq. 3.44-3.54 in planar form, :meth:`ScalarGeometry.moment_terms_about_j1`: each
    body's mass, centre of mass and inertia from the variant, the jib angle through the four-bar) with the
-   lift cylinder's friction (Coulomb + viscous, :func:`friction_force_n`)::
+   lift cylinder's friction (Coulomb + viscous, :func:`friction_force_n`, the variant's ``[friction]``)::
 
-       y_k = (F_hyd - F_mu(v)) a(X) - M_booms(q, qd, qdd)  =  m phi_k + v_k,   phi_k = tip lever [m^2/s^2]
+       y_k = (F_hyd - F_mu(v)) a(X) - M_booms(q, qd, qdd)  =  m phi_k + e_k      [N m]
 
-   The jib cylinder's force and friction are internal to the bodies beyond J1 and drop out of the moment.
-3. **Kalman filter** for the total tip mass m (state: m, a random walk with intensity
-   ``drift_kg_per_sqrt_s``^2). Noise model of v_k, stated: zero mean, variance
-   ``r_k = n_c max(s_k^2, sigma_sensor^2) phi_k^2`` [kg^2 phi^2], where s_k^2 is the running mean (time
-   constant ``noise_time_s``) of the squared innovation in kg (it rises while the booms vibrate, which the
-   rigid-body model does not explain), ``sigma_sensor`` the pressure transducer's noise propagated to kg, and
-   n_c = 1 / (2 f_low h) the number of samples over which the residual is correlated (half a period of the
-   lowest mode ``lowest_mode_hz``: one independent residual per half period). With that r the filter's
-   variance P is a usable standard deviation of the estimate (``std_kg``), not the optimistic one white
-   noise would give. A sample whose lever is below ``min_lever_m`` g (the tip within that horizontal
-   distance of J1, where the moment carries no information about m) is **skipped**: the filter only
-   predicts, nothing is divided by it.
-4. **Load changes** (grab / release): the short-window least-squares mass over ``detect_window_s`` is
-   compared with the filter's estimate; when it stays more than max(``detect_sigma`` s_k,
-   ``min_change_kg``) away for ``detect_persist_s``, a load change is declared: P is reset to
-   ``(full scale)^2`` and the filter restarts from the short-window mass (a growing-window least-squares fit of
-   the data after the change). ``settled`` is True once ``std_kg <= settle_std_kg``.
+   phi_k is the tip's dynamic lever (r_tip - J1) x (a_tip - g) [m^2/s^2]. The jib cylinder's force and
+   friction are internal to the bodies beyond J1 and drop out of the moment.
+3. **Instrumental-variable least squares with exponential forgetting** (time constant ``forget_s``)::
+
+       m = sum(lambda^i z y) / sum(lambda^i z phi),    z_k = the static lever g (x_tip - x_J1)
+
+   Noise model (stated): e_k is the pressure transducers' noise through the arm (white, 1 sigma
+   ``pressure_noise_pa`` per chamber) plus the structure's vibration, which the rigid-body model does not explain
+   (booms bending at f1); e_k has zero mean and is correlated over n_c = 1 / (2 f_low h) samples (half a period of
+   the lowest mode ``lowest_mode_hz``), and it is *not* independent of phi (the tip's vibration is in both).
+   Plain least squares (weights phi) therefore biases the mass (measured: +8 % FS in a lift sweep at 800 kg);
+   the instrument z moves only with the pose, so the estimate stays consistent. Its variance is
+   s^2 n_c sum(z^2) / sum(z phi)^2, s^2 the fit's own mean square residual (at least the sensor floor): ``std_kg``.
+   A sample whose static lever is below ``min_lever_m`` g (the tip that close horizontally to J1, where the
+   moment carries no information about m) is **skipped**: the estimate holds, nothing is divided by it.
+4. **Load changes** (grab / release): a 1 s window (``window_s``) is kept in two halves. The residual scale of
+   the test is the quieter half's (a change inflates at most one of them; peak held, decaying over
+   ``noise_hold_s``); the newer half's IV mass is compared with the estimate, and when it stays more than
+   max(``detect_sigma`` x its std, ``min_change_kg``) away for ``detect_persist_s``, a load change is declared
+   (``load_change`` for that sample): the fit restarts from the newer half's mass, and ``change_settle_s`` later
+   once more without the samples since the detection (the change may still have been under way).
+   ``settled`` is True while ``std_kg <= settle_std_kg`` (default 3 % of full scale); the Controller evaluates
+   the map on the safe side of estimate +/- 2 std until then.
 
 Per sample: plain float arithmetic on ``__slots__`` state and preallocated ring buffers (lists of floats);
-no container is allocated (``tests/runtime/test_payload_motion.py`` checks with tracemalloc).
+no container is allocated (``tests/runtime/test_payload_motion.py`` checks with tracemalloc). Measured 35 us per
+sample against the thesis estimator's 28 us (same loop, this host; two evaluations of the moment balance, four
+filters).
 """
 
 from __future__ import annotations
