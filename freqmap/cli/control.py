@@ -66,7 +66,8 @@ BAD_SAMPLE_MODES = ("refuse", "hold")
 ESTIMATOR_MAX_SAMPLE_TIME_S = 0.5 / (2.0 * math.pi * 5.0)
 #: File types ``--plot`` writes (checked before the run).
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
-_OUT_COLUMNS = ("lift_valve_v", "jib_valve_v", "tip_mass_kg", "f1_hz", "omega_rad_s", "damping_v")
+_OUT_COLUMNS = ("lift_valve_v", "jib_valve_v", "tip_mass_estimate_kg", "tip_mass_std_kg", "tip_mass_kg", "f1_hz",
+                "omega_rad_s", "damping_v")
 _FLAGS = ("clamped", "holding", "valve_saturated", "bad_sample")
 # with a joystick_slew_v column (the slew channel on the lateral map)
 _SLEW_COLUMNS = ("slew_valve_v", "f_lateral_hz", "omega_lateral_rad_s")
@@ -139,7 +140,8 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
             damping_full_scale_v: float = FULL_SCALE_V, efficiency: float = DEFAULT_EFFICIENCY,
             valve_limit_v: float = VALVE_LIMIT_V, on_bad_sample: str = "refuse",
             allow_crane_mismatch: bool = False, shaper: str | None = None,
-            shaper_zeta: float = DEFAULT_SHAPER_ZETA, lateral_map: FrequencyMap | None = None):
+            shaper_zeta: float = DEFAULT_SHAPER_ZETA, lateral_map: FrequencyMap | None = None,
+            estimator: str = "motion"):
     """Run :class:`freqmap.runtime.controller.Controller` over a validated log; returns the output DataFrame.
 
     A log with ``tip_mass_kg`` bypasses the payload estimator (which then is not built). A bad sample
@@ -164,7 +166,7 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
     ctl = Controller(fmap, crane, h, tuning=tuning, zeta=zeta, damping=damping, damping_gain=damping_gain,
                      damping_full_scale_v=damping_full_scale_v, efficiency=efficiency, valve_limit_v=valve_limit_v,
                      estimate_mass=estimate, allow_crane_mismatch=allow_crane_mismatch, shaper=shaper,
-                     shaper_zeta=shaper_zeta, lateral_map=lateral_map if slew else None)
+                     shaper_zeta=shaper_zeta, lateral_map=lateral_map if slew else None, estimator=estimator)
     n = len(df)
     cols, flags = (*_OUT_COLUMNS, *(_SLEW_COLUMNS if slew else ())), (*_FLAGS, *(_SLEW_FLAGS if slew else ()))
     res = {c: np.empty(n) for c in cols} | {c: np.zeros(n, dtype=bool) for c in flags}
@@ -187,7 +189,7 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
             res[c][i] = getattr(o, c)
     out = pd.DataFrame({"time_s": df["time_s"].to_numpy()})
     for c in (*cols, *flags):
-        out["tip_mass_estimate_kg" if c == "tip_mass_kg" else c] = res[c]
+        out["tip_mass_used_kg" if c == "tip_mass_kg" else c] = res[c]  # the mass the map was evaluated at
     out["filter"] = ctl.filter_label
     return out
 
@@ -257,7 +259,8 @@ def plot_log(df, out, path: Path) -> None:
     ax[1].plot(t, out["omega_rad_s"] / (2 * np.pi), label=f"{name}: frequency it ran at")
     ax[1].set_ylabel("frequency [Hz]")
     ax[1].legend(loc="best", fontsize=8)
-    ax[2].plot(t, out["tip_mass_estimate_kg"], label="tip mass used")
+    ax[2].plot(t, out["tip_mass_estimate_kg"], label="tip mass estimate")
+    ax[2].plot(t, out["tip_mass_used_kg"], ":", label="tip mass used (safe side)")
     if "tip_mass_kg" in df.columns:
         ax[2].plot(t, df["tip_mass_kg"], "--", label="tip mass in log")
     ax[2].set_ylabel("tip mass [kg]")
@@ -348,7 +351,10 @@ def register(app: typer.Typer) -> None:
             "--damping-full-scale-v", help="Volts per unit of eq. 3.61's dimensionless damp signal [V] (the valve's "
                                            "full scale, 10 V; 1 reads it as volts).")] = FULL_SCALE_V,
         efficiency: Annotated[float, typer.Option("--efficiency", help="Lift-cylinder efficiency eta of the "
-                                                  "payload estimate, eq. 3.55-3.57 [-], in (0, 1].")] = DEFAULT_EFFICIENCY,
+                                                  "thesis's payload estimate, eq. 3.55-3.57 [-], in (0, 1] (with "
+                                                  "--estimator thesis).")] = DEFAULT_EFFICIENCY,
+        estimator: Annotated[str, typer.Option("--estimator", help="Payload estimator: motion (holds in motion, "
+                                               "issue 25) or thesis (eq. 3.54, Figure 4.9, eq. 4.1-4.2).")] = "motion",
         valve_limit_v: Annotated[float, typer.Option("--valve-limit-v", help="Valve command range +/- [V]; "
                                                      "commands are clipped to it.")] = VALVE_LIMIT_V,
         on_bad_sample: Annotated[str, typer.Option("--on-bad-sample", help="refuse: stop at the first bad sample "
@@ -373,7 +379,7 @@ def register(app: typer.Typer) -> None:
                       damping=not no_damping, damping_gain=damping_gain, damping_full_scale_v=damping_full_scale_v,
                       efficiency=efficiency, valve_limit_v=valve_limit_v, on_bad_sample=on_bad_sample,
                       allow_crane_mismatch=allow_crane_mismatch, shaper=shaper, shaper_zeta=shaper_zeta,
-                      lateral_map=lateral)
+                      lateral_map=lateral, estimator=estimator)
         atomic_write_text(output, out.to_csv(index=False))
         if plot is not None:
             plot_log(df, out, plot)

@@ -67,7 +67,7 @@ def test_slew_column_is_filtered_on_the_lateral_map(files):
     inside = ~res["lateral_clamped"].to_numpy()
     s_e = log["extension_m"] if "extension_m" in log.columns else 0.0
     f_fit = _lateral_fit().evaluate(log["lift_stroke_m"].to_numpy(), log["jib_stroke_m"].to_numpy(),
-                                    res["tip_mass_estimate_kg"].to_numpy(), s_e)
+                                    res["tip_mass_used_kg"].to_numpy(), s_e)
     assert inside.sum() > len(res) // 2
     np.testing.assert_allclose(res["f_lateral_hz"][inside], f_fit[inside], rtol=1e-12, atol=0)
     h = float(np.median(np.diff(log["time_s"])))

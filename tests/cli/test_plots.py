@@ -51,7 +51,8 @@ def test_filter_plot_with_clamped_held_and_bad_samples(tmp_path):
     df.loc[2000:2100, "extension_m"] = 0.05  # just outside the box [0, 0] m: clamped
     log, csv, png = tmp_path / "g.csv", tmp_path / "o.csv", tmp_path / "o.png"
     df.to_csv(log, index=False)
-    r = _run("filter", coeffs, log, "-o", csv, "--plot", png, "--on-bad-sample", "hold")
+    # the thesis's estimator holds during the swing (Figure 4.9); the default one holds only where the lever vanishes
+    r = _run("filter", coeffs, log, "-o", csv, "--plot", png, "--on-bad-sample", "hold", "--estimator", "thesis")
     assert r.returncode == 0, r.stderr
     assert png.stat().st_size > 10_000
     spans = flag_spans(pd.read_csv(csv))

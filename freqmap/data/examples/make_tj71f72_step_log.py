@@ -13,7 +13,9 @@ Drive (sample time 2 ms, 6 s, 3000 rows), TJ71F72 with the 225 kg gripper and ro
 - lift-cylinder force: the rigid-body Newton-Euler moment about J1 of the booms and the tip mass
   (freqmap.runtime.ScalarGeometry.moment_terms_about_j1, eq. 3.44-3.54 for the planar crane) over the
   lift-cylinder moment arm, plus the boom's vibration after each stop: a 2.0 Hz oscillation of 12 kN
-  initial amplitude decaying with 5 % damping ratio, started at 2.65 s (the deceleration after the release).
+  initial amplitude decaying with 5 % damping ratio, started at 2.65 s (the deceleration after the release),
+  plus the lift cylinder's friction of the variant's ``[friction]`` section, c v + F_C tanh(v / v_s) (the oil
+  pressure that does not reach the boom; 50 kN s/m and no Coulomb friction in tj71f72.toml).
 - pressures: rod side 1.0 MPa, piston side (F + A2 p_b) / A1 with the variant's areas.
 """
 
@@ -52,6 +54,8 @@ def make_log():
     for k in range(N):
         booms, lever = geom.moment_terms_about_j1(x[k], y, s, v[k], 0.0, 0.0, a[k], 0.0, 0.0)
         force[k] = (booms + m_tip * lever) / geom.lift_moment_arm_m(x[k])
+    fr = crane.friction
+    force += fr.lift_viscous_n_s_m * v + fr.lift_coulomb_n * np.tanh(v / fr.lift_velocity_scale_m_s)
     tau = np.clip(t - 2.65, 0.0, None)
     zeta, w = 0.05, 2.0 * math.pi * 2.0
     force += np.where(t >= 2.65, 12e3 * np.exp(-zeta * w * tau) * np.sin(w * math.sqrt(1 - zeta**2) * tau), 0.0)
