@@ -34,7 +34,11 @@ import numpy as np
 from freqmap.errors import ValidationError
 from freqmap.model import DynamicCrane, OperatingPoint
 from freqmap.runtime.payload import PayloadEstimator
-from freqmap.runtime.payload_motion import DEFAULT_PRESSURE_NOISE_PA, DEFAULT_STROKE_RESOLUTION_M, MotionPayloadEstimator
+from freqmap.runtime.payload_motion import (
+    DEFAULT_PRESSURE_NOISE_PA,
+    DEFAULT_STROKE_RESOLUTION_M,
+    MotionPayloadEstimator,
+)
 from freqmap.variants import CraneVariant, load_crane
 
 __all__ = ["MOTIONS", "Case", "bench_payload", "cases", "evaluate", "grouped", "run_case", "simulate_case",
