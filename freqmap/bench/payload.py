@@ -14,8 +14,9 @@ Figures, per case and over the table (:func:`summarise`):
   motion*: from 1 s after the motion's onset to the end, without the first second after each load change;
 * ``reading``: |error| in % of the true mass, for true masses above 30 % of full scale (p95 and max);
 * ``standstill``: max |error| [% FS] over the 0.5 s before the onset (the estimator has had 1 s at rest);
-* ``settle``: time [s] from each load change until the estimate's ``settled`` flag is up again (the worst of
-  the case's changes).
+* ``settle``: time [s] from each load change until the estimate's ``settled`` flag is up with the estimate within
+  5 % FS of the true mass (the worst of the case's changes; the flag alone is up before a change is seen), and
+  ``within_5pct_s``: until the error stays within 5 % FS (flag or not) up to the next change.
 
 Loading cycle: the crane starts empty (the gripper and rotator) at rest; the grab adds the load's mass at the
 tip over ``GRAB_S`` (:meth:`DynamicCrane.set_tip_mass_kg` every sample: the log lifted off the pile), the lift and
@@ -46,6 +47,8 @@ __all__ = ["MOTIONS", "Case", "bench_payload", "cases", "evaluate", "grouped", "
 
 #: Onset of every motion [s]: 1 s at rest to settle, then 0.5 s for the standstill figure.
 ONSET_S = 1.5
+#: A load change is settled when the flag is up and the error is within this fraction of full scale (the max target).
+SETTLED_FS = 0.05
 #: Figures are counted from this long after an onset or a load change [s] (issue 25).
 SKIP_AFTER_S = 1.0
 MOTIONS = ("lift_step", "jib_step", "lift_pulses", "lift_sweep", "jib_sweep", "both_sweep", "loading_cycle")
@@ -209,19 +212,24 @@ def evaluate(case: Case, sig: dict[str, np.ndarray], est: dict[str, np.ndarray],
     big = counted & (m_true > 0.3 * full_scale_kg)
     a = np.abs(err[counted]) / full_scale_kg * 100.0
     rd = np.abs(err[big]) / m_true[big] * 100.0
-    settle = []
+    settle, within = [], []
     for c in changes:
         nxt = min([e for e in changes if e > c + 1e-9] + [t[-1] + 1.0])
         win = (t >= c) & (t < nxt)
-        idx = np.nonzero(est["settled"][win] & (t[win] > c + 0.05))[0]  # the flag may be up at the change itself
+        # the flag up and the estimate within the max target (the flag alone is up before the change is seen)
+        ok = est["settled"][win] & (np.abs(err[win]) <= SETTLED_FS * full_scale_kg) & (t[win] > c + 0.05)
+        idx = np.nonzero(ok)[0]
         settle.append(float(t[win][idx[0]] - c) if idx.size else math.inf)
+        tw, bad = t[win], np.nonzero(np.abs(err[win]) > SETTLED_FS * full_scale_kg)[0]  # within 5 % FS from then on
+        within.append(0.0 if bad.size == 0 else (math.inf if bad[-1] == tw.size - 1 else float(tw[bad[-1] + 1] - c)))
     return {"case": case.label, "motion": case.motion, "tip_mass_kg": case.tip_mass_kg,
             "p95_fs_pct": float(np.percentile(a, 95)) if a.size else math.nan,
             "max_fs_pct": float(a.max()) if a.size else math.nan,
             "p95_reading_pct": float(np.percentile(rd, 95)) if rd.size else math.nan,
             "max_reading_pct": float(rd.max()) if rd.size else math.nan,
             "standstill_fs_pct": float(np.abs(err[still]).max() / full_scale_kg * 100.0),
-            "settle_s": max(settle) if settle else math.nan, "n_counted": int(counted.sum()),
+            "settle_s": max(settle) if settle else math.nan,
+            "within_5pct_s": max(within) if within else math.nan, "n_counted": int(counted.sum()),
             "_abs_fs": a, "_reading": rd}
 
 
@@ -267,6 +275,7 @@ def target_rows(summary: dict) -> list[tuple[str, float, str, str]]:
                          ("loads > 30 % FS, p95 [% of reading]", "p95_reading_pct", t["reading_pct"]),
                          ("loads > 30 % FS, max [% of reading]", "max_reading_pct", t["reading_pct"]),
                          ("settled after a load change [s]", "settle_s", t["settle_s"]),
+                         ("error within 5 % FS after a load change [s]", "within_5pct_s", t["settle_s"]),
                          ("standstill max [% FS]", "standstill_fs_pct", t["standstill_fs_pct"])):
         v = summary[k]
         verdict = "met" if v <= lim else f"missed by {v - lim:.3g}"
@@ -279,11 +288,13 @@ def summarise(rows: list[dict]) -> dict:
     a = np.concatenate([r["_abs_fs"] for r in rows]) if rows else np.zeros(0)
     rd = np.concatenate([r["_reading"] for r in rows]) if rows else np.zeros(0)
     settle = [r["settle_s"] for r in rows if not math.isnan(r["settle_s"])]
+    within = [r["within_5pct_s"] for r in rows if not math.isnan(r["within_5pct_s"])]
     return {"p95_fs_pct": float(np.percentile(a, 95)), "max_fs_pct": float(a.max()),
             "p95_reading_pct": float(np.percentile(rd, 95)) if rd.size else math.nan,
             "max_reading_pct": float(rd.max()) if rd.size else math.nan,
             "standstill_fs_pct": max(r["standstill_fs_pct"] for r in rows),
-            "settle_s": max(settle) if settle else math.nan, "n_cases": len(rows), "n_samples": int(a.size),
+            "settle_s": max(settle) if settle else math.nan,
+            "within_5pct_s": max(within) if within else math.nan, "n_cases": len(rows), "n_samples": int(a.size),
             "targets": {"p95_fs_pct": 1.5, "max_fs_pct": 5.0, "reading_pct": 2.0, "settle_s": 1.0,
                         "standstill_fs_pct": 1.0}}
 
