@@ -278,7 +278,8 @@ def target_rows(summary: dict) -> list[tuple[str, float, str, str]]:
                          ("error within 5 % FS after a load change [s]", "within_5pct_s", t["settle_s"]),
                          ("standstill max [% FS]", "standstill_fs_pct", t["standstill_fs_pct"])):
         v = summary[k]
-        verdict = "met" if v <= lim else f"missed by {v - lim:.3g}"
+        verdict = ("met" if v <= lim else f"missed by {v - lim:.3g}" if math.isfinite(v)
+                   else "missed: not reached before the next change or the end")
         out.append((name, v, f"<= {lim:g}", verdict))
     return out
 
