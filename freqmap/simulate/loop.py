@@ -32,7 +32,8 @@ __all__ = ["RECORD_FIELDS", "f1_at_stop_hz", "resolve_map", "simulate_controller
 #: ``cycle_phase``: the operator's waypoint index (0, 1, ...; :data:`freqmap.simulate.cycle.DONE` once the end
 #: criterion held; NaN without a cycle).
 RECORD_FIELDS = ("time_s", "joystick_lift_v", "joystick_jib_v", "lift_valve_v", "jib_valve_v", "damping_v",
-                 "tip_mass_estimate_kg", "f1_map_hz", "cycle_phase", *SAMPLE_FIELDS[1:])
+                 "tip_mass_estimate_kg", "f1_map_hz", "cycle_phase", *SAMPLE_FIELDS[1:], "tip_mass_std_kg",
+                 "tip_mass_used_kg")
 _N_CTRL = 9  # RECORD_FIELDS before the model's sample
 
 
@@ -135,8 +136,9 @@ def simulate_controller(scn: Scenario, spec: ControllerSpec, coeffs: dict | None
         m_true = None if scn.settings.estimate_mass else s[i_mass]
         out = stepper.step(lj, jj, s[1], s[2], ext, s[3], s[4], m_true)
         f1_seen = out[4]
-        rec[k, :_N_CTRL] = (t[k], lj, jj, *out, phase)
-        rec[k, _N_CTRL:] = s[1:]
+        rec[k, :_N_CTRL] = (t[k], lj, jj, *out[:5], phase)
+        rec[k, _N_CTRL:-2] = s[1:]
+        rec[k, -2:] = out[5:]  # the estimate's std and the mass the map was evaluated at (issue 25)
         if op is not None and op.done_s is not None and t[k] >= op.done_s + scn.cycle.tail_s - 1e-9:
             end = k  # the cycle is done and its tail recorded
             break

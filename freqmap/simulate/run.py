@@ -37,12 +37,12 @@ from freqmap._io import (
     atomic_write_text,
     to_jsonable,
 )
-from freqmap.model import CraneModel, linearize_model, single_thread_blas
-from freqmap.model import OperatingPoint
+from freqmap.model import CraneModel, OperatingPoint, linearize_model, single_thread_blas
 from freqmap.simulate.controllers import ControllerSpec
 from freqmap.simulate.cycle import cycle_metrics
 from freqmap.simulate.loop import RECORD_FIELDS, resolve_map, simulate_controller
 from freqmap.simulate.metrics import command_stop_s, run_metrics
+from freqmap.simulate.payload_plot import write_payload_plot
 from freqmap.simulate.plots import write_cycle_plot, write_plots
 from freqmap.simulate.scenario import Scenario
 from freqmap.simulate.summary import controller_rows, render_markdown, thesis_comparison
@@ -247,6 +247,8 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
         if plots and cycle_doc is not None:
             doc["plots"].append(write_cycle_plot(series, labels, out, f"{scn.crane_name}: {scn.name}",
                                                  cycle_doc["f1_min_hz"]))
+        if plots:
+            doc["plots"] += write_payload_plot(series, labels, out, f"{scn.crane_name}: {scn.name}", stop)
         doc = to_jsonable(doc)
         atomic_write_table(_timeseries_table(series), out / "timeseries.parquet",
                            {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name})
