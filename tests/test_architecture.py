@@ -39,7 +39,9 @@ LAYERS: dict[str, set[str]] = {
                          "freqmap.runtime"} | SHARED,
     "freqmap.bench": {"freqmap.pipeline", "freqmap.sweep", "freqmap.fit", "freqmap.report", "freqmap.model",
                       "freqmap.variants", "freqmap.runtime", "freqmap.calibration", "freqmap.simulate"} | SHARED,
-    "freqmap.tune": {"freqmap.fit", "freqmap.sweep", "freqmap.report", "freqmap.variants", "freqmap.runtime"} | SHARED,
+    # tune after simulate (the brief's order): `tune --score simulate` runs the candidates in the virtual test drive
+    "freqmap.tune": {"freqmap.fit", "freqmap.sweep", "freqmap.report", "freqmap.variants", "freqmap.runtime",
+                     "freqmap.simulate", "freqmap.model"} | SHARED,
     "freqmap.simulate": {"freqmap.model", "freqmap.variants", "freqmap.runtime", "freqmap.fit", "freqmap.sweep",
                          "freqmap.report"} | SHARED,
     "freqmap.cli": {"freqmap.pipeline", "freqmap.sweep", "freqmap.fit", "freqmap.report", "freqmap.model",

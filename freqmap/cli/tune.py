@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -20,6 +22,17 @@ def _print_tune(doc: dict) -> None:
     print_table(f"{doc['crane']}: residual vibration after a step over {doc['points']} operating points "
                 f"x {doc['error_samples_per_point']} map errors", [h for _k, h in _TABLE],
                 [[r[k] for k, _h in _TABLE] for r in doc["table"]], vertical=False)
+    if doc.get("simulate"):
+        print_table("scored in time (freqmap simulate)", ["candidate", "sim. residual p95 [%]", "at scenario [%]",
+                                                          "analytic p95 [%]", "cycles done", "cycle time [s]",
+                                                          "sway RMS [mm]"],
+                    [[r["label"], r["simulated_residual_p95_pct"], r["simulated_residual_at_scenario_pct"],
+                      r["analytic_residual_p95_pct"], f"{r['cycles_done']}/{r['cycles']}", r["cycle_time_mean_s"],
+                      1e3 * r["sway_rms_mean_m"]] for r in doc["simulate"]["summary"]], vertical=False)
+        typer.echo(f"analytic recommendation: {doc['analytic_recommendation']['candidate']}")
+        for d in doc["simulate"]["disagreements"]:
+            typer.echo(f"analytic disagrees: {d['candidate']} on {d['scenario']}/{d['case']}: simulated "
+                       f"{d['simulated_residual_pct']:.2f} %, analytic {d['analytic_residual_pct']:.2f} %")
     rec = doc["recommendation"]
     typer.echo(f"recommendation: {rec['candidate']}\nreason: {rec['reason']}\nrule: {rec['rule']}")
     typer.echo(f"wrote {doc['out_dir']}/report.md, tune.json, {', '.join(doc['plots'])}")
@@ -47,15 +60,34 @@ def tune_cmd(
                                               "the coefficient file's crane).")] = None,
     out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: <out_dir>/tune or "
                                              "out/<crane>/tune).")] = None,
+    score: Annotated[str, typer.Option("--score", help="analytic (|G(p)| over the workspace) or simulate (also "
+                                       "every candidate in time on --scenarios; resumable).")] = "analytic",
+    scenarios: Annotated[str, typer.Option("--scenarios", help="With --score simulate: comma list of scenario "
+                                           "names or files.")] = "step_stop,loading_cycle",
+    sim_poses: Annotated[int, typer.Option("--sim-poses", help="With --score simulate: poses per step scenario "
+                                           "(1-3).")] = 2,
+    sim_masses: Annotated[int, typer.Option("--sim-masses", help="With --score simulate: tip masses per "
+                                            "scenario (1-3).")] = 2,
+    workers: Annotated[int | None, typer.Option("--workers", min=1, help="With --score simulate: processes "
+                                                "(default: one per core).")] = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Score command filters (input shapers, the adaptive low-pass, ramps) over the workspace; recommend one."""
     from freqmap.tune.run import resolve_inputs, run_tune
+    from freqmap.tune.scored import SimulateScoring
 
     inputs = resolve_inputs(target, eigendata, out, crane)
     names = None if candidates is None else [c for c in candidates.split(",") if c.strip()]
+    scoring = SimulateScoring(tuple(s.strip() for s in scenarios.split(",") if s.strip()), sim_poses, sim_masses,
+                              workers or (os.cpu_count() or 1))
+
+    def progress(name: str, done: int, total: int) -> None:
+        sys.stderr.write(f"tune: {name} ({done}/{total})\n")
+        sys.stderr.flush()
+
     doc = run_tune(inputs, names, limit_pct=limit, payload_sigma_kg=payload_error, calibration_rms_hz=calibration_rms,
-                   design_zeta=design_zeta, mode_zeta=mode_zeta, log=log)
+                   design_zeta=design_zeta, mode_zeta=mode_zeta, log=log, score=score, scoring=scoring,
+                   progress=progress)
     emit(doc, as_json, lambda: _print_tune(doc))
 
 

@@ -12,6 +12,7 @@ from freqmap.simulate.metrics import (
     command_stop_s,
     highpass,
     peak_to_peak,
+    ringing_amplitude,
     rms,
     run_metrics,
     settled_value,

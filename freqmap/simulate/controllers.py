@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 from freqmap.errors import ValidationError
 from freqmap.runtime import SHAPERS, Controller, FrequencyMap, RampLimiter
-from freqmap.runtime.shapers import DEFAULT_SHAPER_ZETA, shaper_impulses
+from freqmap.runtime.shapers import DEFAULT_SHAPER_ZETA, EI_VIBRATION_TOLERANCE, InputShaper, shaper_impulses
 from freqmap.variants import CraneVariant
 
 __all__ = ["ControllerSpec", "Stepper", "make_stepper", "parse_controller"]
@@ -53,6 +53,8 @@ class ControllerSpec:
     value: float = 0.0
     damping_gain: float = 0.0
     shaper: str | None = None
+    #: Vibration tolerance V [-] of an EI shaper (None: the runtime's); set by ``freqmap tune``, not by a name.
+    shaper_tolerance: float | None = None
 
     @property
     def needs_map(self) -> bool:
@@ -71,7 +73,7 @@ class ControllerSpec:
         if self.kind == "adaptive":
             return 2.0 * lowpass_zeta / (self.value / 100.0 * 2.0 * math.pi * f1_hz)
         z = DEFAULT_SHAPER_ZETA
-        amps, periods = shaper_impulses(self.shaper, z)
+        amps, periods = shaper_impulses(self.shaper, z, self.shaper_tolerance or EI_VIBRATION_TOLERANCE)
         return sum(a * t for a, t in zip(amps, periods, strict=True)) / (f1_hz * math.sqrt(1.0 - z * z))
 
     @property
@@ -154,4 +156,10 @@ def make_stepper(spec: ControllerSpec, crane: CraneVariant, h: float, fmap: Freq
     ctrl = Controller(fmap, crane, h,
                       damping=spec.damping_gain > 0.0, damping_gain=spec.damping_gain or 1.0,
                       valve_limit_v=full_scale, estimate_mass=settings.estimate_mass, **kw)
+    if spec.kind == "shaper" and spec.shaper_tolerance is not None:
+        # an EI designed for another V than the runtime's default (freqmap tune): the same InputShaper the
+        # Controller builds for both channels, with that V
+        for attr in ("lift_filter", "jib_filter"):
+            setattr(ctrl, attr, InputShaper(h, spec.shaper, zeta=DEFAULT_SHAPER_ZETA, min_f1_hz=fmap.f_min_hz,
+                                            vibration_tolerance=spec.shaper_tolerance))
     return Stepper(spec, h, full_scale, ctrl)

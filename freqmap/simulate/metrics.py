@@ -19,7 +19,14 @@ to the end of the run):
   5 % of its largest magnitude in the window (NaN: not within the run);
 * *time to 95 % of the commanded stroke* (responsiveness): time from the first non-zero joystick until
   the lift stroke has first covered 95 % of its settled change;
-* *peak valve command*: the largest |lift valve command| of the run.
+* *peak valve command*: the largest |lift valve command| of the run;
+* *residual ringing* (``residual_ringing_pa``): the amplitude of the lift-pressure ringing at f1, referred
+  to the stop: the pressure (high-passed as the pressure vibration) is fitted after the controller's own
+  command is done by a damped sinusoid ``e^{-s (t - t_stop)} (a cos w t + b sin w t) + c`` (w from the
+  zero crossings, refined with the decay s on a small grid around it; a, b, c by least squares), and
+  ``hypot(a, b)`` is its amplitude at t_stop; ``ringing_hz`` the frequency it rings at (the nonlinear crane
+  in time may ring off the linearised f1). Two controllers' ratio is the residual vibration of the analytic score (|G(p)|, ringing
+  amplitude as a fraction of an unfiltered step's), wherever each one's own command ends.
 """
 
 from __future__ import annotations
@@ -30,8 +37,9 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
-__all__ = ["COMMAND_DONE_FRACTION", "SETTLED_FRACTION", "VIBRATION_CORNER_FRACTION", "highpass", "command_stop_s", "peak_to_peak", "rms",
-           "run_metrics", "settled_value", "settling_time_s", "time_to_fraction_s"]
+__all__ = ["COMMAND_DONE_FRACTION", "RINGING_ZETAS", "SETTLED_FRACTION", "VIBRATION_CORNER_FRACTION", "command_stop_s",
+           "highpass", "peak_to_peak", "ringing_amplitude", "rms", "run_metrics", "settled_value", "settling_time_s",
+           "time_to_fraction_s"]
 
 #: Last fraction of a window whose mean is the settled value.
 SETTLED_FRACTION = 0.25
@@ -95,6 +103,47 @@ def time_to_fraction_s(t: np.ndarray, x: np.ndarray, t_start: float, fraction: f
     return float(t[i0 + done[0]] - t[i0]) if done.size else math.nan
 
 
+#: Decay rates searched by :func:`ringing_amplitude`, as damping ratios of the mode [-], and the frequency
+#: grid around the zero-crossing estimate [-].
+RINGING_ZETAS = np.linspace(0.0, 0.12, 25)
+RINGING_FREQUENCY_FACTORS = np.linspace(0.97, 1.03, 7)
+
+
+def _crossing_hz(t: np.ndarray, x: np.ndarray) -> float:
+    xx = x - np.mean(x)
+    s = np.signbit(xx)
+    i = np.flatnonzero(s[1:] != s[:-1])
+    if i.size < 5:
+        return math.nan
+    tz = t[i] - xx[i] * (t[i + 1] - t[i]) / (xx[i + 1] - xx[i])
+    return 1.0 / (2.0 * float(np.mean(np.diff(tz))))
+
+
+def ringing_amplitude(t: np.ndarray, x: np.ndarray, t_fit_s: float, t_ref_s: float,
+                      f_hz: float) -> tuple[float, float]:
+    """(amplitude at ``t_ref_s``, frequency [Hz]) of the damped sinusoid fitted to ``x`` from ``t_fit_s`` on
+    (module docstring, *residual ringing*; ``f_hz`` the expected frequency); NaN with under two periods."""
+    sel = t >= t_fit_s - 1e-12
+    tt, xx = t[sel] - t_ref_s, np.asarray(x, dtype=float)[sel]
+    if f_hz <= 0.0 or tt.size < 4 or (tt[-1] - tt[0]) * f_hz < 2.0:
+        return math.nan, math.nan
+    f0 = _crossing_hz(tt, xx)
+    f0 = f0 if math.isfinite(f0) and 0.5 * f_hz < f0 < 2.0 * f_hz else f_hz
+    best = (math.inf, math.nan, math.nan)
+    ones = np.ones_like(tt)
+    for fac in RINGING_FREQUENCY_FACTORS:
+        w = 2.0 * math.pi * f0 * fac
+        cos, sin = np.cos(w * tt), np.sin(w * tt)
+        for z in RINGING_ZETAS:
+            env = np.exp(-z * w * tt)
+            basis = np.column_stack([env * cos, env * sin, ones])
+            coef, *_ = np.linalg.lstsq(basis, xx, rcond=None)
+            r = float(np.sum((basis @ coef - xx) ** 2))
+            if r < best[0]:
+                best = (r, float(math.hypot(coef[0], coef[1])), f0 * fac)
+    return best[1], best[2]
+
+
 def run_metrics(s: Mapping[str, np.ndarray], full_scale_v: float, f1_hz: float) -> dict[str, float]:
     """The metrics of one controller's time series (module docstring; ``f1_hz`` the mode at the stop [Hz])."""
     t = s["time_s"]
@@ -111,6 +160,7 @@ def run_metrics(s: Mapping[str, np.ndarray], full_scale_v: float, f1_hz: float) 
     busy = np.flatnonzero(np.abs(own) > COMMAND_DONE_FRACTION * full_scale_v)
     j = int(busy[-1]) + 1 if busy.size else 0
     stroke = s["lift_stroke_m"]
+    ring = ringing_amplitude(tw, pv, float(tw[min(j, len(tw) - 1)]), stop, f1_hz)
     return {
         "start_s": start,
         "stop_s": stop,
@@ -120,6 +170,8 @@ def run_metrics(s: Mapping[str, np.ndarray], full_scale_v: float, f1_hz: float) 
         "tip_acceleration_rms_m_s2": rms(acc),
         "residual_lift_pressure_pp_pa": peak_to_peak(pa[j:]),
         "residual_tip_pp_m": peak_to_peak(y[j:]),
+        "residual_ringing_pa": ring[0],
+        "ringing_hz": ring[1],
         "pressure_settling_s": settling_time_s(tw, pv),
         "tip_settling_s": settling_time_s(tw, y_dev),
         "time_to_95pct_stroke_s": time_to_fraction_s(t, stroke, start),

@@ -21,7 +21,8 @@ __all__ = ["CHAPTER4_CSV", "CYCLE_COLUMNS", "METRIC_COLUMNS", "PERCENT_OF_BASELI
 
 CHAPTER4_CSV = REFERENCE_DIR / "thesis_chapter4_results.csv"
 #: Metrics also given as % of the baseline controller (Table 4.2's "ramp = 100").
-PERCENT_OF_BASELINE = ("lift_pressure_vibration_rms_pa", "lift_pressure_rms_pa", "tip_acceleration_rms_m_s2")
+PERCENT_OF_BASELINE = ("lift_pressure_vibration_rms_pa", "lift_pressure_rms_pa", "tip_acceleration_rms_m_s2",
+                       "residual_ringing_pa")
 #: (key, heading) of the markdown table.
 METRIC_COLUMNS = (
     ("lift_pressure_vibration_rms_pa", "p_A vibration RMS [kPa]", 1e-3),
@@ -31,6 +32,7 @@ METRIC_COLUMNS = (
     ("tip_acceleration_rms_m_s2_pct", "% of base", 1.0),
     ("residual_lift_pressure_pp_pa", "residual p_A p-p [kPa]", 1e-3),
     ("residual_tip_pp_m", "residual tip p-p [mm]", 1e3),
+    ("residual_ringing_pa", "residual ringing [kPa]", 1e-3),
     ("pressure_settling_s", "p_A settling 5 % [s]", 1.0),
     ("tip_settling_s", "tip settling 5 % [s]", 1.0),
     ("time_to_95pct_stroke_s", "to 95 % stroke [s]", 1.0),

@@ -41,13 +41,15 @@ import numpy as np
 from freqmap.errors import ValidationError
 from freqmap.runtime import RampLimiter
 from freqmap.runtime.lowpass import AdaptiveLowPass2
-from freqmap.runtime.shapers import SHAPERS, InputShaper, shaper_impulses
+from freqmap.runtime.shapers import EI_VIBRATION_TOLERANCE, SHAPERS, InputShaper, shaper_impulses
 
-__all__ = ["Candidate", "DEFAULT_CANDIDATES", "LOWPASS_ZETA", "candidate", "delay_s", "make_filter",
+__all__ = ["Candidate", "DEFAULT_CANDIDATES", "EI_SHAPERS", "LOWPASS_ZETA", "candidate", "delay_s", "make_filter",
            "residual", "step_response", "transition_time_s"]
 
 #: Damping factor of the thesis's low-pass (section 3.2.1, "critical", 0.9-1.0) [-].
 LOWPASS_ZETA = 0.95
+#: The shapers designed for a vibration tolerance V (Singhose's EI family).
+EI_SHAPERS = ("ei", "2hump_ei")
 #: Candidates scored by default: the five shapers, the low-pass at 20/25/30 % (section 4.5.1) and the two
 #: ramps of section 4.2.
 DEFAULT_CANDIDATES = ("zv", "mzv", "zvd", "ei", "2hump_ei", "lp20", "lp25", "lp30", "ramp0.4", "ramp0.8")
@@ -70,12 +72,21 @@ class Candidate:
     name: str
     family: str
     value: float = 0.0
+    #: Vibration tolerance V [-] an EI shaper is designed for (None: the runtime's EI_VIBRATION_TOLERANCE).
+    vibration_tolerance: float | None = None
+
+    @property
+    def design_tolerance(self) -> float:
+        """V [-] of the EI designs (the runtime default unless set); unused by the other shapers."""
+        return EI_VIBRATION_TOLERANCE if self.vibration_tolerance is None else self.vibration_tolerance
 
     @property
     def label(self) -> str:
         """Human-readable name, e.g. ``EI``, ``low-pass 25 %``, ``ramp 0.4 s``."""
         if self.family == "shaper":
-            return {"2hump_ei": "2-hump EI"}.get(self.name, self.name.upper())
+            base = {"2hump_ei": "2-hump EI"}.get(self.name, self.name.upper())
+            return base + (f" (V {100 * self.vibration_tolerance:g} %)" if self.vibration_tolerance is not None
+                           and self.name in EI_SHAPERS else "")
         if self.family == "lowpass":
             return f"low-pass {100 * self.value:g} %"
         return f"ramp {self.value:g} s"
@@ -131,7 +142,7 @@ def residual(c: Candidate, f_design_hz, f_true_hz, zeta_true=0.0, zeta_design=0.
     fd = np.asarray(f_design_hz, dtype=float)
     p = _pole(f_true_hz, zeta_true)
     if c.family == "shaper":
-        amps, cycles = shaper_impulses(c.name, zeta_design)
+        amps, cycles = shaper_impulses(c.name, zeta_design, c.design_tolerance)
         scale = 1.0 / (fd * math.sqrt(1.0 - zeta_design ** 2))
         g = sum(a * np.exp(-p * (t * scale)) for a, t in zip(amps, cycles, strict=True))
     elif c.family == "lowpass":
@@ -149,7 +160,7 @@ def delay_s(c: Candidate, f_design_hz, zeta_design: float = 0.0):
     """Mean delay of the step response [s] (module docstring) at the map's f1 [Hz]."""
     fd = np.asarray(f_design_hz, dtype=float)
     if c.family == "shaper":
-        amps, cycles = shaper_impulses(c.name, zeta_design)
+        amps, cycles = shaper_impulses(c.name, zeta_design, c.design_tolerance)
         d = sum(a * t for a, t in zip(amps, cycles, strict=True)) / (fd * math.sqrt(1.0 - zeta_design ** 2))
     elif c.family == "lowpass":
         d = 2.0 * LOWPASS_ZETA / (c.value * 2.0 * np.pi * fd)
@@ -164,7 +175,8 @@ def make_filter(c: Candidate, sample_time_s: float, zeta_design: float = 0.0, mi
     Shapers and the low-pass are scheduled on f1; the ramp ignores it (10 V full scale).
     """
     if c.family == "shaper":
-        filt = InputShaper(sample_time_s, c.name, zeta=zeta_design, min_f1_hz=min_f1_hz)
+        filt = InputShaper(sample_time_s, c.name, zeta=zeta_design, min_f1_hz=min_f1_hz,
+                           vibration_tolerance=c.design_tolerance)
         return filt, filt.step
     if c.family == "lowpass":
         filt = AdaptiveLowPass2(sample_time_s, zeta=LOWPASS_ZETA, tuning=c.value)

@@ -13,8 +13,8 @@ from freqmap.report.plotting import pyplot
 from freqmap.tune.candidates import Candidate, residual
 from freqmap.tune.workspace import TuneResult
 
-__all__ = ["TABLE_COLUMNS", "per_point_p95_pct", "plot_heatmaps", "plot_residual_curves", "tune_json",
-           "write_tune_report"]
+__all__ = ["TABLE_COLUMNS", "per_point_p95_pct", "plot_heatmaps", "plot_residual_curves", "plot_tradeoff",
+           "tune_json", "write_simulated_report", "write_tune_report"]
 
 #: table columns: key, header
 TABLE_COLUMNS = (("label", "candidate"), ("worst_pct", "worst [%]"), ("p95_pct", "p95 [%]"),
@@ -181,5 +181,96 @@ A candidate fails at a point when the 95th percentile over that point's map erro
 - `heatmaps.png`: per-point p95 residual over (X, Y) per tip mass for {', '.join(names)}.
 """
     atomic_write_text(out_dir / "report.md", text)
+    atomic_write_text(out_dir / "tune.json", json.dumps(doc, indent=2) + "\n")
+    return doc
+
+
+def plot_tradeoff(sim: dict, path: Path, limit_pct: float) -> None:
+    """Cycle time against sway for every candidate and cycle case; simulated against analytic residual."""
+    plt = pyplot()
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(12, 5.2))
+    cyc = [r for r in sim["cases"] if "cycle_time_s" in r]
+    for k, case in enumerate(dict.fromkeys((r["scenario"], r["case"]) for r in cyc)):
+        rs = [r for r in cyc if (r["scenario"], r["case"]) == case]
+        a0.scatter([1e3 * r["sway_rms_m"] for r in rs], [r["cycle_time_s"] for r in rs], marker="os^"[k % 3],
+                   label=f"{case[0]} / {case[1]}")
+        for r in rs:
+            a0.annotate(r["label"], (1e3 * r["sway_rms_m"], r["cycle_time_s"]), fontsize=7, xytext=(3, 2),
+                        textcoords="offset points")
+    a0.set_xlabel("sway RMS at the grapple over the cycle [mm]")
+    a0.set_ylabel("cycle time [s] (not finished: not shown)")
+    a0.set_title("loading cycle: time against sway (lower left is better)", fontsize=9)
+    a0.grid(alpha=0.3)
+    if cyc:
+        a0.legend(fontsize=7)
+    summ = sim["summary"]
+    x = [r["analytic_residual_p95_pct"] for r in summ]
+    y = [r["simulated_residual_p95_pct"] for r in summ]
+    a1.scatter(x, y)
+    for r in summ:
+        a1.annotate(r["label"], (r["analytic_residual_p95_pct"], r["simulated_residual_p95_pct"]), fontsize=7,
+                    xytext=(3, 2), textcoords="offset points")
+    finite = [v for v in x + y if np.isfinite(v)]
+    top = max(finite + [2 * limit_pct]) if finite else 2 * limit_pct
+    a1.plot([0, top], [0, top], color="0.5", lw=0.8, ls="--")
+    a1.axhline(limit_pct, color="k", lw=0.8, ls=":")
+    a1.set_xscale("symlog", linthresh=10)
+    a1.set_yscale("symlog", linthresh=10)
+    a1.set_xlabel("analytic residual, p95 over the step cases [%]")
+    a1.set_ylabel("simulated residual, p95 over the step cases [%]")
+    a1.set_title("step: simulated against analytic (dashed: equal; dotted: limit)", fontsize=9)
+    a1.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _fmt(v, scale: float = 1.0, nd: int = 3) -> str:
+    return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v * scale:.{nd}g}"
+
+
+def write_simulated_report(doc: dict, sim: dict, rec: dict, out_dir: Path) -> dict:
+    """Add the scores in time (:mod:`freqmap.tune.scored`) to tune.json and report.md, and tradeoff.png."""
+    plot_tradeoff(sim, out_dir / "tradeoff.png", doc["limit_pct"])
+    doc = {**doc, "analytic_recommendation": doc["recommendation"], "recommendation": rec,
+           "simulate": sim, "plots": [*doc["plots"], "tradeoff.png"]}
+    head = ("| candidate | simulated residual p95 [%] | at the scenario's pose [%] | analytic p95 [%] | "
+            "cycles done | mean cycle time [s] | mean sway RMS [mm] |")
+    body = [f"| {r['label']} | {_fmt(r['simulated_residual_p95_pct'])} | {_fmt(r['simulated_residual_at_scenario_pct'])} "
+            f"| {_fmt(r['analytic_residual_p95_pct'])} | {r['cycles_done']}/{r['cycles']} | "
+            f"{_fmt(r['cycle_time_mean_s'], 1, 4)} | {_fmt(r['sway_rms_mean_m'], 1e3)} |" for r in sim["summary"]]
+    dis = sim["disagreements"]
+    dis_text = ("\n".join(f"- {d['candidate']} on {d['scenario']} / {d['case']} ({d['tip_mass_kg']:g} kg): simulated "
+                          f"{d['simulated_residual_pct']:.2f} %, analytic {d['analytic_residual_pct']:.2f} % "
+                          f"({d['difference_points']:+.1f} points)" for d in dis)
+                if dis else "- none beyond the threshold")
+    a = doc["analytic_recommendation"]
+    text = f"""
+
+## Scored in time (`--score simulate`)
+
+Every candidate ran as a controller of `freqmap simulate` (the time-domain crane, the runtime filter in the loop,
+the payload estimate) on {', '.join(sim['scenarios'])}: {len(dict.fromkeys((r['scenario'], r['case']) for r in sim['cases']))} cases
+(poses and tip masses; `freqmap.tune.scored`), the coefficient file above. Simulated residual: RMS of the lift-
+pressure vibration after the stop as % of the raw command's in the same case.
+
+**Recommendation by the simulated scores: {rec['label']}.** {rec['reason']}.
+
+Rule: {rec['rule']}. The analytic recommendation was {a['label']}.
+
+{head}
+|---|---:|---:|---:|---:|---:|---:|
+{chr(10).join(body)}
+
+Where the analytic score disagrees with the simulated one by more than 2 percentage points:
+
+{dis_text}
+
+Plot: `tradeoff.png` (cycle time against sway for every candidate; simulated against analytic residual).
+"""
+    with open(out_dir / "report.md", encoding="utf-8") as f:
+        old = f.read()
+    atomic_write_text(out_dir / "report.md", old + text)
+    doc = to_jsonable(doc)
     atomic_write_text(out_dir / "tune.json", json.dumps(doc, indent=2) + "\n")
     return doc

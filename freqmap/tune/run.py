@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -12,9 +12,11 @@ from freqmap.errors import ValidationError
 from freqmap.fit import load_coeffs, read_eigendata
 from freqmap.runtime import FrequencyMap
 from freqmap.sweep import load_spec
-from freqmap.tune.candidates import DEFAULT_CANDIDATES, candidate
+from freqmap.runtime.shapers import DEFAULT_SHAPER_ZETA
+from freqmap.tune.candidates import DEFAULT_CANDIDATES, EI_SHAPERS, candidate
 from freqmap.tune.identify import IdentifyOptions, identify_log, write_identify_report
-from freqmap.tune.report import write_tune_report
+from freqmap.tune.report import write_simulated_report, write_tune_report
+from freqmap.tune.scored import SimulateScoring, recommend_simulated, score_simulated
 from freqmap.tune.workspace import (
     DEFAULT_LIMIT_PCT,
     DEFAULT_PAYLOAD_SIGMA_KG,
@@ -24,7 +26,13 @@ from freqmap.tune.workspace import (
 )
 from freqmap.variants import load_crane
 
-__all__ = ["TuneInputs", "resolve_inputs", "run_identify", "run_tune"]
+__all__ = ["EI_DESIGN_FRACTION", "SCORES", "TuneInputs", "resolve_inputs", "run_identify", "run_tune"]
+
+#: The EI shapers are designed for a vibration tolerance of this fraction of the residual limit (at the
+#: limit itself an EI sits on it at its design frequency and fails any map error: rejected by construction).
+EI_DESIGN_FRACTION = 0.5
+#: How candidates are scored: ``analytic`` (|G(p)| over the workspace) or ``simulate`` (also in time).
+SCORES = ("analytic", "simulate")
 
 
 @dataclass
@@ -79,8 +87,14 @@ def _crane_rows(table: pd.DataFrame, crane) -> pd.DataFrame:
 def run_tune(inputs: TuneInputs, candidates: list[str] | None = None, limit_pct: float = DEFAULT_LIMIT_PCT,
              payload_sigma_kg: float = DEFAULT_PAYLOAD_SIGMA_KG, calibration_rms_hz: float | None = None,
              design_zeta: float | None = None, mode_zeta: float | None = None, log: Path | None = None,
-             sample_time_s: float = 1e-3) -> dict:
-    """Score every candidate over the eigendata's workspace and write ``inputs.out_dir``; returns tune.json."""
+             sample_time_s: float = 1e-3, score: str = "analytic", scoring: SimulateScoring | None = None,
+             progress=None) -> dict:
+    """Score every candidate over the eigendata's workspace and write ``inputs.out_dir``; returns tune.json.
+
+    ``score = "simulate"`` also runs every candidate in time (:mod:`freqmap.tune.scored`, ``scoring``) and
+    recommends by the simulated scores; the analytic recommendation is kept beside it."""
+    if score not in SCORES:
+        raise ValidationError(f"--score = {score!r}: expected one of {list(SCORES)}")
     if inputs.eigendata_path is None:
         raise ValidationError("a coefficient file needs --eigendata (the operating points and their true f1)")
     if not 0.0 < limit_pct <= 100.0:
@@ -88,6 +102,8 @@ def run_tune(inputs: TuneInputs, candidates: list[str] | None = None, limit_pct:
     if not 0.0 <= payload_sigma_kg <= 2000.0:
         raise ValidationError(f"--payload-error = {payload_sigma_kg!r} kg: expected 0 .. 2000 kg")
     cands = [candidate(n) for n in (candidates or DEFAULT_CANDIDATES)]
+    ei_v = EI_DESIGN_FRACTION * limit_pct / 100.0
+    cands = [replace(c, vibration_tolerance=ei_v) if c.name in EI_SHAPERS else c for c in cands]
     table = _crane_rows(read_eigendata(inputs.eigendata_path), inputs.crane)
     pts = prepare_points(table, inputs.fmap, mode_zeta)
     cal = inputs.crane.calibration.get("rms_hz", 0.0) if calibration_rms_hz is None else calibration_rms_hz
@@ -105,8 +121,16 @@ def run_tune(inputs: TuneInputs, candidates: list[str] | None = None, limit_pct:
     dz = float(np.median(pts["zeta"])) if design_zeta is None else float(design_zeta)
     res = score_workspace(pts, cands, em, dz, limit_pct, sample_time_s, fmap=inputs.fmap)
     meta = {"crane": inputs.crane.name, "coeffs": str(inputs.coeffs_path), "eigendata": str(inputs.eigendata_path),
-            "out_dir": str(inputs.out_dir), "log": None if log is None else str(log)}
-    return write_tune_report(res, inputs.out_dir, meta)
+            "out_dir": str(inputs.out_dir), "log": None if log is None else str(log), "score": score,
+            "ei_design_tolerance_pct": 100.0 * ei_v}
+    doc = write_tune_report(res, inputs.out_dir, meta)
+    if score == "simulate":
+        scoring = scoring or SimulateScoring()
+        sim = score_simulated(cands, inputs.fmap, load_coeffs(inputs.coeffs_path), inputs.coeffs_path,
+                              inputs.out_dir, scoring, float(np.median(pts["zeta"])), DEFAULT_SHAPER_ZETA, progress)
+        rec = recommend_simulated(sim, cands, limit_pct, float(pts["f_map_hz"].min()), DEFAULT_SHAPER_ZETA)
+        doc = write_simulated_report(doc, sim, rec, inputs.out_dir)
+    return doc
 
 
 def run_identify(coeffs: Path, log: Path, out: Path | None = None, crane: str | None = None,
