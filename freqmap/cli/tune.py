@@ -22,6 +22,8 @@ def _print_tune(doc: dict) -> None:
     print_table(f"{doc['crane']}: residual vibration after a step over {doc['points']} operating points "
                 f"x {doc['error_samples_per_point']} map errors", [h for _k, h in _TABLE],
                 [[r[k] for k, _h in _TABLE] for r in doc["table"]], vertical=False)
+    for d in doc.get("defaults", []):
+        typer.echo(f"default {d['candidate']}: {d['verdict']}")
     if doc.get("simulate"):
         print_table("scored in time (freqmap simulate)", ["candidate", "sim. residual p95 [%]", "at scenario [%]",
                                                           "analytic p95 [%]", "cycles done", "cycle time [s]",

@@ -148,6 +148,7 @@ def write_tune_report(r: TuneResult, out_dir: Path, meta: dict) -> dict:
     doc = tune_json(r, {**meta, "plots": ["residual_curves.png", "heatmaps.png"]})
     fails = "\n".join(f"- **{f['label']}**: fails at {f['failing_points']} of {len(r.points)} points"
                       + (f" ({f['where']})" if f["where"] else "") for f in doc["failures"])
+    defaults = "\n".join(f"- **{d['label']}** ({d['what']}): {d['verdict']}" for d in meta.get("defaults", [])) or "-"
     text = f"""# Command-filter tuning: {meta.get('crane', '')}
 
 Coefficients `{meta.get('coeffs', '')}`, eigendata `{meta.get('eigendata', '')}` ({len(r.points)} operating points,
@@ -174,6 +175,10 @@ A candidate fails at a point when the 95th percentile over that point's map erro
 ## Where each candidate fails
 
 {fails}
+
+## The shipped defaults against the limit
+
+{defaults}
 
 ## Plots
 

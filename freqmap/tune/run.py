@@ -21,6 +21,7 @@ from freqmap.tune.workspace import (
     DEFAULT_LIMIT_PCT,
     DEFAULT_PAYLOAD_SIGMA_KG,
     ErrorModel,
+    defaults_check,
     prepare_points,
     score_workspace,
 )
@@ -123,6 +124,7 @@ def run_tune(inputs: TuneInputs, candidates: list[str] | None = None, limit_pct:
     meta = {"crane": inputs.crane.name, "coeffs": str(inputs.coeffs_path), "eigendata": str(inputs.eigendata_path),
             "out_dir": str(inputs.out_dir), "log": None if log is None else str(log), "score": score,
             "ei_design_tolerance_pct": 100.0 * ei_v}
+    meta["defaults"] = defaults_check(pts, em, limit_pct, sample_time_s, inputs.fmap)
     doc = write_tune_report(res, inputs.out_dir, meta)
     if score == "simulate":
         scoring = scoring or SimulateScoring()

@@ -38,10 +38,11 @@ import pandas as pd
 
 from freqmap.errors import ValidationError
 from freqmap.runtime import FrequencyMap
-from freqmap.tune.candidates import Candidate, delay_s, residual, transition_time_s
+from freqmap.runtime.shapers import DEFAULT_SHAPER_ZETA, EI_VIBRATION_TOLERANCE, SHAPERS
+from freqmap.tune.candidates import Candidate, candidate, delay_s, residual, transition_time_s
 
-__all__ = ["DEFAULT_LIMIT_PCT", "DEFAULT_PAYLOAD_SIGMA_KG", "ErrorModel", "TuneResult", "design_frequencies",
-           "prepare_points", "recommend", "score_workspace"]
+__all__ = ["DEFAULT_LIMIT_PCT", "DEFAULT_PAYLOAD_SIGMA_KG", "SHIPPED_DEFAULTS", "ErrorModel", "TuneResult",
+           "defaults_check", "design_frequencies", "prepare_points", "recommend", "score_workspace"]
 
 #: Residual-vibration limit [%]: the EI designs' tolerance (Singhose et al.).
 DEFAULT_LIMIT_PCT = 5.0
@@ -202,3 +203,37 @@ def recommend(table: pd.DataFrame, limit_pct: float, f1_min_hz: float) -> dict:
                   f"95th-percentile residual, {best['p95_pct']:.2f} % (worst {best['worst_pct']:.1f} %)")
     return {"candidate": str(best["candidate"]), "label": str(best["label"]), "rule": rule, "reason": reason,
             "within_limit": bool(len(ok))}
+
+
+#: The command filters freqmap ships as defaults: the runtime Controller's low-pass (25 % of f1, section 4.5.1)
+#: and its input shapers as the runtime designs them (DEFAULT_SHAPER_ZETA, EI at EI_VIBRATION_TOLERANCE).
+SHIPPED_DEFAULTS = ("lp25", *SHAPERS)
+
+
+def defaults_check(points: pd.DataFrame, em: ErrorModel, limit_pct: float, sample_time_s: float = 1e-3,
+                   fmap: FrequencyMap | None = None) -> list[dict]:
+    """Each shipped default (:data:`SHIPPED_DEFAULTS`, as the runtime runs it) against tune's limit: whether its
+    95th-percentile residual over the workspace and map error is within ``limit_pct`` [%], and if not by how
+    many points it misses, with the per-point failures and the worst case."""
+    cands = [candidate(n) for n in SHIPPED_DEFAULTS]
+    r = score_workspace(points, cands, em, DEFAULT_SHAPER_ZETA, limit_pct, sample_time_s, fmap)
+    out = []
+    for i, row in enumerate(r.table.to_dict(orient="records")):
+        ok = row["p95_pct"] <= limit_pct
+        nominal_best = 100.0 * float(np.min(r.nominal[i]))
+        what = ("runtime default low-pass (Controller tuning 0.25)" if row["candidate"] == "lp25" else
+                f"runtime shaper (design zeta {DEFAULT_SHAPER_ZETA:g}"
+                + (f", V {100 * EI_VIBRATION_TOLERANCE:g} %)" if row["candidate"] in ("ei", "2hump_ei") else ")"))
+        verdict = (f"passes: p95 {row['p95_pct']:.2f} % <= limit {limit_pct:g} %" if ok else
+                   f"fails the residual limit: p95 {row['p95_pct']:.2f} % > {limit_pct:g} % by "
+                   f"{row['p95_pct'] - limit_pct:.2f} points")
+        verdict += (f"; per-point p95 above the limit at {row['failing_points']} of {row['points']} points; "
+                    f"worst {row['worst_pct']:.1f} %")
+        if not ok and nominal_best > limit_pct:
+            verdict += (f"; above the limit even with the map's own f1 at every point (no random map error): "
+                        f"{nominal_best:.2f} % at best, by design")
+        out.append({"candidate": row["candidate"], "label": row["label"], "what": what, "passes": bool(ok),
+                    "p95_pct": row["p95_pct"], "limit_pct": limit_pct, "miss_points": max(0.0, row["p95_pct"] - limit_pct),
+                    "failing_points": row["failing_points"], "points": row["points"], "worst_pct": row["worst_pct"],
+                    "verdict": verdict})
+    return out

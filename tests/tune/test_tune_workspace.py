@@ -13,7 +13,14 @@ import pytest
 
 from freqmap.paths import REFERENCE_DIR
 from freqmap.tune import DEFAULT_CANDIDATES, candidate, residual
-from freqmap.tune.workspace import ErrorModel, design_frequencies, recommend, score_workspace
+from freqmap.tune.workspace import (
+    SHIPPED_DEFAULTS,
+    ErrorModel,
+    defaults_check,
+    design_frequencies,
+    recommend,
+    score_workspace,
+)
 
 FREQMAP = Path(sys.executable).parent / "freqmap"
 THESIS = REFERENCE_DIR / "thesis_appendix_a.csv"
@@ -98,3 +105,22 @@ def test_cli_tune_bad_input_is_one_error_line(tj71f72_map, tmp_path, args, msg):
 def test_cli_tune_needs_eigendata_for_a_coefficient_file(tj71f72_map):
     r = subprocess.run([str(FREQMAP), "tune", str(tj71f72_map)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "--eigendata" in r.stderr
+
+
+def test_shipped_defaults_say_which_limit_fails_and_by_how_much():
+    """Issue 28 item 7. With an exact map at zero mode damping the 25 % low-pass leaves |G| = 1/|1 - 1/r^2 +
+    2j zeta/r| = 6.00 % (r = 0.25, zeta = 0.95) at every point: it fails a 5 % limit by 1.00 point, by design,
+    and passes a 7 % limit."""
+    p = _points()
+    p["zeta"] = 0.0
+    p["f_map_hz"] = p["f1_hz"]
+    em = ErrorModel(calibration_rms_hz=0.0, payload_sigma_kg=0.0, n_quantiles=1)
+    g = 1.0 / abs(1.0 - 1.0 / 0.25**2 + 2j * 0.95 / 0.25)
+    rows = {r["candidate"]: r for r in defaults_check(p, em, 5.0)}
+    assert list(rows) == list(SHIPPED_DEFAULTS)
+    lp = rows["lp25"]
+    assert not lp["passes"] and lp["p95_pct"] == pytest.approx(100 * g, abs=0.05)
+    assert lp["miss_points"] == pytest.approx(100 * g - 5.0, abs=0.05)
+    assert "by design" in lp["verdict"] and f"by {100 * g - 5.0:.2f} points" in lp["verdict"]
+    assert rows["zvd"]["passes"]  # exact map: ZVD cancels the undamped mode
+    assert {r["candidate"]: r["passes"] for r in defaults_check(p, em, 7.0)}["lp25"]
