@@ -55,6 +55,7 @@ __all__ = [
     "parse_scenario",
     "peak_to_peak",
     "render_markdown",
+    "ringing_amplitude",
     "resolve_map",
     "rms",
     "run_key",

@@ -37,8 +37,7 @@ from freqmap._io import (
     atomic_write_text,
     to_jsonable,
 )
-from freqmap.model import CraneModel, linearize_model, single_thread_blas
-from freqmap.model import OperatingPoint
+from freqmap.model import CraneModel, OperatingPoint, linearize_model, single_thread_blas
 from freqmap.simulate.controllers import ControllerSpec
 from freqmap.simulate.cycle import cycle_metrics
 from freqmap.simulate.loop import RECORD_FIELDS, resolve_map, simulate_controller

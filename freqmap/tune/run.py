@@ -11,8 +11,8 @@ import pandas as pd
 from freqmap.errors import ValidationError
 from freqmap.fit import load_coeffs, read_eigendata
 from freqmap.runtime import FrequencyMap
-from freqmap.sweep import load_spec
 from freqmap.runtime.shapers import DEFAULT_SHAPER_ZETA
+from freqmap.sweep import load_spec
 from freqmap.tune.candidates import DEFAULT_CANDIDATES, EI_SHAPERS, candidate
 from freqmap.tune.identify import IdentifyOptions, identify_log, write_identify_report
 from freqmap.tune.report import write_simulated_report, write_tune_report

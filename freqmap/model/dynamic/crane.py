@@ -59,7 +59,13 @@ from freqmap.model.analysis.statics import solve_static
 from freqmap.model.core.hydraulics import chamber_pressures_pa
 from freqmap.model.core.parameters import Fidelity, OperatingPoint
 from freqmap.model.core.quiet import quiet_exudyn
-from freqmap.model.dynamic.hydraulics import CylinderLimits, cylinder_limits, end_stop, relief_step, volume_step
+from freqmap.model.dynamic.hydraulics import (
+    CylinderLimits,
+    cylinder_limits,
+    end_stop,
+    relief_step,
+    volume_step,
+)
 from freqmap.model.planar.build import CraneModel
 from freqmap.variants import CraneVariant, Cylinder, Valves
 
