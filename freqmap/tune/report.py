@@ -209,18 +209,18 @@ def plot_tradeoff(sim: dict, path: Path, limit_pct: float) -> None:
     if cyc:
         a0.legend(fontsize=7)
     summ = sim["summary"]
-    x = [r["analytic_residual_p95_pct"] for r in summ]
-    y = [r["simulated_residual_p95_pct"] for r in summ]
+    floor = 0.05  # [%]: log axes; a residual below it is drawn at it
+    x = [max(r["analytic_residual_p95_pct"], floor) for r in summ]
+    y = [max(r["simulated_residual_p95_pct"], floor) for r in summ]
     a1.scatter(x, y)
-    for r in summ:
-        a1.annotate(r["label"], (r["analytic_residual_p95_pct"], r["simulated_residual_p95_pct"]), fontsize=7,
-                    xytext=(3, 2), textcoords="offset points")
+    for r, xi, yi in zip(summ, x, y, strict=True):
+        a1.annotate(r["label"], (xi, yi), fontsize=7, xytext=(3, 2), textcoords="offset points")
     finite = [v for v in x + y if np.isfinite(v)]
     top = max(finite + [2 * limit_pct]) if finite else 2 * limit_pct
-    a1.plot([0, top], [0, top], color="0.5", lw=0.8, ls="--")
+    a1.plot([floor, top], [floor, top], color="0.5", lw=0.8, ls="--")
     a1.axhline(limit_pct, color="k", lw=0.8, ls=":")
-    a1.set_xscale("symlog", linthresh=10)
-    a1.set_yscale("symlog", linthresh=10)
+    a1.set_xscale("log")
+    a1.set_yscale("log")
     a1.set_xlabel("analytic residual, p95 over the step cases [%]")
     a1.set_ylabel("simulated residual, p95 over the step cases [%]")
     a1.set_title("step: simulated against analytic (dashed: equal; dotted: limit)", fontsize=9)
