@@ -154,7 +154,7 @@ def test_shipped_cycle_payload_events_reach_the_estimate_and_the_pressures_hold(
 @pytest.mark.slow
 def test_shipped_cycle_a_shaper_beats_the_ramp_by_ten_percent_without_more_sway():
     """Issue 26's target: on the shipped cycle a controller's cycle time <= 0.9 x the 0.4 s ramp's with no more
-    residual sway (measured: zvd 13.3 s against 20.2 s, 0.66 x; sway RMS 0.61 x)."""
+    residual sway (measured: zvd 15.0 s against 23.4 s, 0.64 x; sway RMS 0.58 x)."""
     scn = load_scenario("loading_cycle")
     coeffs, _ = resolve_map(scn, scn.crane())
     m = {}

@@ -8,7 +8,8 @@ linearised model's f1 (freqmap.model.linearize_model) at the logged stop pose (i
 its window) and the true tip mass.
 
 Tolerance: 0.5 % of f1. Measured (identify / linearised f1): 1.5467 / 1.5462 Hz (+0.03 %), 2.3402 / 2.3399 Hz
-(+0.01 %), 1.3265 / 1.3254 Hz (+0.08 %); damping ratios 0.0157, 0.0215, 0.0169. Not the fit's standard error
+(+0.01 %), 1.5827 / 1.5843 Hz (-0.10 %, the third pose lowered from the top of the stroke: a lift would end at
+the end stop); damping ratios 0.0157, 0.0215, 0.0183. Not the fit's standard error
 (below 1e-4 Hz): the free ringing of the hydraulic crane is not exactly the linearised mode (the valve's flow
 gain and the oil stiffness change with the ringing pressure, the pose drifts a little after the stop), which
 0.5 % allows and a map error of the size identify is for (several %) would not pass.
@@ -28,6 +29,12 @@ from freqmap.simulate import parse_scenario, resolve_map, simulate_controller  #
 from freqmap.tune.identify import IdentifyOptions, identify_log  # noqa: E402
 
 POSES = [(0.33, 0.417, 400.0), (0.185, 0.134, 0.0), (0.61, 0.73, 800.0)]
+
+
+def _level(lift_stroke_m: float) -> float:
+    """Lift joystick [V]: 3 V up, but -3 V (down) within 0.1 m of the 0.65 m stroke, where a lift would end
+    at the end stop (issue 26) instead of ringing freely."""
+    return -3.0 if lift_stroke_m + 0.1 > 0.65 else 3.0
 START_S, HOLD_S, DURATION_S = 0.2, 1.5, 6.5
 LOG_COLUMNS = ("time_s", "joystick_lift_v", "joystick_jib_v", "lift_stroke_m", "jib_stroke_m",
                "lift_pressure_a_pa", "lift_pressure_b_pa")
@@ -41,7 +48,7 @@ def test_identify_finds_the_linearised_f1_in_a_simulated_log(pose, tmp_path):
     scn = parse_scenario({
         "crane": "tj71f72-calibrated", "duration_s": DURATION_S, "sample_time_s": 0.01, "controllers": ["raw"],
         "pose": {"lift_stroke_m": x, "jib_stroke_m": y, "tip_mass_kg": m},
-        "command": {"profile": "step", "channel": "lift", "level_v": 3.0, "start_s": START_S, "hold_s": HOLD_S},
+        "command": {"profile": "step", "channel": "lift", "level_v": _level(x), "start_s": START_S, "hold_s": HOLD_S},
         "map": {"eigendata": str(REFERENCE_DIR / "thesis_appendix_a.csv")}}, default_name="identify-on-simulate")
     crane = scn.crane()
     coeffs, _info = resolve_map(scn, crane)

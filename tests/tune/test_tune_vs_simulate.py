@@ -18,10 +18,11 @@ pose (X, Y, m)           ringing f, zeta         map f1, stop (zvd run)  zvd    
 =======================  ======================  ======================  ==============  ==============
 0.33, 0.417, 400 kg      1.5466 Hz, 0.0157       1.6054 Hz (+3.8 %)      1.43 / 0.35     4.73 / 6.42
 0.185, 0.134, 0 kg       2.3403 Hz, 0.0214       2.2709 Hz (-3.0 %)      1.23 / 0.26     3.99 / 5.47
-0.61, 0.73, 800 kg       1.3263 Hz, 0.0170       1.3829 Hz (+4.3 %)      4.58 / 0.44     4.06 / 6.49
+0.61, 0.73, 800 kg (-3 V) 1.5838 Hz, 0.0172      1.4266 Hz (-9.9 %)      4.28 / 3.15     3.32 / 4.80
 =======================  ======================  ======================  ==============  ==============
 
-Largest difference 4.14 points (zvd, third pose); the low-pass within 2.5. Why not closer: the analytic
+Largest difference 1.7 points (af25, first pose; the third pose lowers from the top of the stroke since the end stops of
+issue 26; lifting there ran into the end stop); the low-pass within 2.5. Why not closer: the analytic
 score treats the crane as the linear lowest mode driven by the command, but the valve is nonlinear (orifice
 flow ~ u sqrt(dp), dp carrying the ringing load pressure; a 6 Hz spool), so a shaped *command* becomes a
 slightly unshaped *flow*: a command the analysis cancels to 0.3-0.4 % still leaves 1-5 % ringing, and the
@@ -47,6 +48,12 @@ H_S = 0.01
 START_S, HOLD_S, DURATION_S, T_REF_S = 0.2, 1.5, 6.5, 3.5
 STOP_S = START_S + HOLD_S
 POSES = [(0.33, 0.417, 400.0), (0.185, 0.134, 0.0), (0.61, 0.73, 800.0)]
+
+
+def _level(lift_stroke_m: float) -> float:
+    """Lift joystick [V]: 3 V up, but -3 V (down) within 0.1 m of the 0.65 m stroke, where a lift would end
+    at the end stop (issue 26) instead of ringing freely."""
+    return -3.0 if lift_stroke_m + 0.1 > 0.65 else 3.0
 CANDIDATES = (("zvd", "zvd"), ("af25", "lp25"))  # simulate controller name, tune candidate name
 TOLERANCE = 0.045
 
@@ -55,7 +62,7 @@ def _scenario(x, y, m, controllers):
     return parse_scenario({
         "crane": "tj71f72-calibrated", "duration_s": DURATION_S, "sample_time_s": H_S, "controllers": controllers,
         "pose": {"lift_stroke_m": x, "jib_stroke_m": y, "tip_mass_kg": m},
-        "command": {"profile": "step", "channel": "lift", "level_v": 3.0, "start_s": START_S, "hold_s": HOLD_S},
+        "command": {"profile": "step", "channel": "lift", "level_v": _level(x), "start_s": START_S, "hold_s": HOLD_S},
         "map": {"eigendata": str(REFERENCE_DIR / "thesis_appendix_a.csv")},
         "controller": {"estimate_mass": False}}, default_name="tune-vs-simulate")
 

@@ -13,11 +13,13 @@ as states of each cylinder:
 * the spool follows the command with a first-order lag of ``valves.spool_bandwidth_hz`` (exact
   discretisation per step); command [V] -> opening u in [-1, 1] through ``valves.command_range_v``;
 * a chamber that ``hydraulics.trapped_chambers`` leaves open ('piston' or 'rod') is on a soft line
-  (:data:`SOFT_LINE_VOLUME_M3`), so that the closed-valve stiffness is the one the map assumes, unless that
-  chamber carries the cylinder's static load (a jib cylinder in tension with 'piston' trapped): a soft line
-  cannot hold a load once the other chamber (at tank pressure) cavitates, the cylinder would run away, so
-  there both chambers are trapped, as a closed-centre valve does (TJ71F72-calibrated: f1 0.1-1.8 % above
-  the linearisation's at three poses);
+  (:data:`SOFT_LINE_VOLUME_M3`), so that the closed-valve stiffness is the one the map assumes. Where that
+  soft chamber carries the cylinder's static load (a jib cylinder in tension with 'piston' trapped), the
+  trapped chamber is what stiffens the cylinder in both directions: at tank pressure it would cavitate at the
+  first 0.2 MPa of a load increase and the cylinder would run away on its soft line. Assumption: there the
+  trapped chamber starts at a back pressure of :data:`SOFT_LINE_BACK_PRESSURE_FRACTION` x the supply
+  (5.25 MPa at 21 MPa; the soft line holds the load plus that), as a circuit that holds the load through a
+  soft, pressurised line must; the closed-valve stiffness stays the map's;
 * the limits of :mod:`freqmap.model.dynamic.hydraulics`: a cavitation floor at the vapour pressure (oil mass
   conserved), port relief valves, end stops at both stroke ends and cushions where the variant has them.
 
@@ -75,6 +77,7 @@ __all__ = [
     "DEFAULT_STEP_S",
     "NEWTON_ABSOLUTE_TOLERANCE",
     "SAMPLE_FIELDS",
+    "SOFT_LINE_BACK_PRESSURE_FRACTION",
     "SOFT_LINE_VOLUME_M3",
     "DynamicCrane",
     "TimeIntegration",
@@ -88,6 +91,10 @@ DEFAULT_STEP_S = 0.002
 DEFAULT_SPECTRAL_RADIUS = 0.8
 #: Volume [m^3] that stands for a soft line on a chamber the valve does not trap (stiffness ~1e-4 of a trapped one).
 SOFT_LINE_VOLUME_M3 = 10.0
+#: Back pressure of a trapped chamber whose cylinder's load sits on the soft line, as a fraction of the supply
+#: pressure (module docstring; assumption: keeps the jib's piston chamber off the vapour pressure in the raw
+#: step, whose dynamic tension pulls it down by 4 MPa).
+SOFT_LINE_BACK_PRESSURE_FRACTION = 0.25
 #: Absolute Newton tolerance of the time integration (the statics' 1e-2 N floor, docs/exudyn-notes.md,
 #: "Static solver settings"; Exudyn's default 1e-10 lies below the residual's round-off).
 NEWTON_ABSOLUTE_TOLERANCE = 1e-2
@@ -155,18 +162,23 @@ def _implicit_orifice_pressure_pa(p_pa: float, source_pa: float, c: float) -> fl
     return source_pa - x * x if d >= 0.0 else source_pa + x * x
 
 
-def _initial_pressures_pa(cyl: Cylinder, tension_n: float, tank_pa: float) -> tuple[float, float]:
-    """Chamber pressures (p_A, p_B) [Pa] with p_B A_B - p_A A_A = tension (the unloaded chamber at tank)."""
+def _initial_pressures_pa(cyl: Cylinder, tension_n: float, tank_pa: float, trapped: str = "both",
+                          back_pressure_pa: float = 0.0) -> tuple[float, float]:
+    """Chamber pressures (p_A, p_B) [Pa] with p_B A_B - p_A A_A = tension: the unloaded chamber at tank, or at
+    ``back_pressure_pa`` where the load sits on the soft line (module docstring)."""
+    if trapped == "piston" and tension_n > 0.0:  # the load on the soft rod line, the trapped piston side holds
+        return back_pressure_pa, (tension_n + back_pressure_pa * cyl.piston_area_m2) / cyl.rod_side_area_m2
+    if trapped == "rod" and tension_n < 0.0:
+        return (-tension_n + back_pressure_pa * cyl.rod_side_area_m2) / cyl.piston_area_m2, back_pressure_pa
     return chamber_pressures_pa(cyl, -tension_n, tank_pa)
 
 
-def _hose_volumes_m3(cyl: Cylinder, trapped: str, tension_n: float = 0.0) -> tuple[float, float]:
-    """Dead volumes (A, B) [m^3]; a chamber the valve does not trap gets the soft line, unless it carries the
-    static load (module docstring: a soft line cannot hold the load once the other chamber cavitates)."""
+def _hose_volumes_m3(cyl: Cylinder, trapped: str) -> tuple[float, float]:
+    """Dead volumes (A, B) [m^3]; a chamber the valve does not trap gets the soft line."""
     va, vb = cyl.dead_volume_piston_m3, cyl.dead_volume_rod_m3
-    if trapped == "piston" and tension_n <= 0.0:
+    if trapped == "piston":
         vb = SOFT_LINE_VOLUME_M3
-    elif trapped == "rod" and tension_n >= 0.0:
+    elif trapped == "rod":
         va = SOFT_LINE_VOLUME_M3
     return va, vb
 
@@ -257,8 +269,10 @@ class DynamicCrane:
         self.actuators: dict[str, _Actuator] = {}
         for name in CYLINDERS:
             cyl: Cylinder = getattr(c, name)
-            pa, pb = _initial_pressures_pa(cyl, m.spring_tension_n(name), v.tank_pressure_pa)
-            va, vb = _hose_volumes_m3(cyl, c.hydraulics.trapped_chambers, m.spring_tension_n(name))
+            trapped = c.hydraulics.trapped_chambers
+            pa, pb = _initial_pressures_pa(cyl, m.spring_tension_n(name), v.tank_pressure_pa, trapped,
+                                           SOFT_LINE_BACK_PRESSURE_FRACTION * c.hydraulics.supply_pressure_pa)
+            va, vb = _hose_volumes_m3(cyl, trapped)
             act = _Actuator(name, m.springs[name].obj, cyl.piston_area_m2, cyl.rod_side_area_m2, va, vb,
                             cyl.min_length_m, cyl.stroke_max_m, flows[name], pa, pb,
                             cylinder_limits(cyl, c.hydraulics), c.damping.cylinder_damping_n_s_m,

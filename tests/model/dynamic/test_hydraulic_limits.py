@@ -82,7 +82,8 @@ def _run(crane, point, commands, n):
 
 def test_raw_step_never_pulls_a_chamber_below_minus_0_1_mpa():
     """The step_stop scenario's raw command (8 V lift for 2 s from X = 0.25 m, Y = 0.40 m, 425 kg), 4.5 s
-    after it: every chamber stays at or above -0.1 MPa gauge (before the floor: -0.55 and -3.9 MPa)."""
+    after it: every chamber stays at or above -0.1 MPa gauge (before the floor: -0.55 MPa lift rod side; the jib's
+    piston chamber, at tank before the back pressure, -3.9 MPa)."""
     crane = load_crane("tj71f72-calibrated")
     rows = _run(crane, OperatingPoint(0.25, 0.40, 0.0, 425.0), lambda k: (8.0 if 50 <= k < 250 else 0.0, 0.0), 700)
     p = rows[:, 3:7]
