@@ -272,6 +272,9 @@ Where the analytic score disagrees with the simulated one by more than 2 percent
 {dis_text}
 
 Plot: `tradeoff.png` (cycle time against sway for every candidate; simulated against analytic residual).
+To reproduce a case with `freqmap simulate`, run the scenario with this coefficient file as its map
+(`[map] coefficient_file = "{doc.get('coeffs', '')}"`, or `from_pipeline = true`) and the candidate's controller
+(`lp<P>` is `af<P>`); the residual is its `residual_ringing_pa` over the raw command's.
 """
     with open(out_dir / "report.md", encoding="utf-8") as f:
         old = f.read()
