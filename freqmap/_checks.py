@@ -33,6 +33,7 @@ __all__ = [
     "check_crane_name",
     "check_range",
     "parse_json_text",
+    "parse_name_number",
     "check_positive",
     "check_sample_time",
     "check_zeta",
@@ -148,6 +149,34 @@ def check_crane_name(name: str, field: str = "crane") -> str:
         raise ValidationError(f"{field}: {name!r} is not an allowed crane name (1-64 characters of "
                               "A-Z a-z 0-9 _ . -; the name goes into C headers and file names)")
     return name
+
+
+#: the number in a controller or candidate name (``ramp0.4``, ``af25``, ``sa1``): digits with an optional decimal part
+NAME_NUMBER = r"\d+(?:\.\d+)?"
+_NAME_NUMBER = re.compile(NAME_NUMBER)
+
+
+def parse_name_number(text: str, name: str, at: str, what: str) -> float:
+    """The number ``text`` of a controller or candidate name ``name``, read strictly.
+
+    Digits with an optional decimal part (no sign, exponent or ``inf``), and no leading zero before another
+    digit: ``ramp04`` is refused with the two readings it could mean (``ramp0.4`` or ``ramp4``) instead of
+    being taken as a 4 s ramp. ``what`` names the quantity in the message (``"ramp time [s]"``).
+
+    Raises
+    ------
+    ValidationError
+        Naming ``at``, the name, the number and the likely meant names.
+    """
+    if not _NAME_NUMBER.fullmatch(text):
+        raise ValidationError(f"{at} = {name!r}: {what} {text!r} is not a plain decimal number (e.g. 0.4 or 25)")
+    if len(text) > 1 and text[0] == "0" and text[1] != ".":
+        head = name[: name.index(text)]
+        tail = name[name.index(text) + len(text):]
+        digits = text.lstrip("0") or "0"
+        raise ValidationError(f"{at} = {name!r}: {what} {text!r} has a leading zero, which is ambiguous; write "
+                              f"{head}0.{text[1:]}{tail} or {head}{digits}{tail}")
+    return float(text)
 
 
 def parse_json_text(text: str, origin: str, max_depth: int = JSON_MAX_DEPTH):

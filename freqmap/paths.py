@@ -27,6 +27,7 @@ __all__ = [
     "PACKAGE_DIR",
     "PIPELINES_DIR",
     "REFERENCE_DIR",
+    "SCENARIOS_DIR",
     "SCHEMAS_DIR",
     "crane_dirs",
 ]
@@ -41,6 +42,8 @@ MAPS_DIR = DATA_DIR / "maps"
 EXAMPLES_DIR = DATA_DIR / "examples"
 SCHEMAS_DIR = PACKAGE_DIR / "schemas"
 PIPELINES_DIR = PACKAGE_DIR / "pipelines"
+#: the shipped scenarios of ``freqmap simulate`` (``freqmap scenarios`` lists them; they run by name)
+SCENARIOS_DIR = PIPELINES_DIR / "scenarios"
 
 
 def crane_dirs() -> list[Path]:

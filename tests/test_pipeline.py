@@ -177,7 +177,7 @@ def test_shipped_tj71f72_map_follows_the_model_at_extension_1m(shipped_tj71f72):
     out, res = shipped_tj71f72
     args = ["--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400", "--json"]
     ev = json.loads(cli("eval", str(out / "coeffs.json"), *args, "--extension", "1.0").stdout)
-    lin = json.loads(cli("linearize", "tj71f72-calibrated", *args, "--extension", "1.0").stdout)
+    lin = json.loads(cli("linearize", "--crane", "tj71f72-calibrated", *args, "--extension", "1.0").stdout)
     assert ev["clamped"] is False
     assert abs(ev["f1_hz"] - lin["f1_hz"]) / lin["f1_hz"] < 0.05, (ev["f1_hz"], lin["f1_hz"])
     coeffs = map_section(load_coeffs(out / "coeffs.json"))

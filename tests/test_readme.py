@@ -29,7 +29,7 @@ SMALLER = {
     "freqmap bench sweep": ["--n-points", "8", "--bare-points", "4", "--repeats", "1", "--rss-points", "0",
                             "--no-reference"],
     "freqmap bench simulate": ["--duration", "0.5", "--repeats", "1"],
-    "freqmap bench runtime": ["--repeat", "1"],
+    "freqmap bench runtime": ["--repeats", "1"],
 }
 #: commands that run the test suite: they are what runs this file
 RUNS_THE_TESTS = ("python -m pytest",)

@@ -179,7 +179,7 @@ def bench_controller(fm: FrequencyMap, repeat: int = 5, n: int = 20_000, sample_
     if fm.crane not in available_cranes():
         return res
     crane = load_crane(fm.crane)
-    ctl = Controller(fm, crane, sample_time_s)
+    ctl = Controller(fm, crane, sample_time_s, damping=True)  # the full per-sample path
     x0 = sum(fm.box["lift_stroke_m"]) / 2
     y0 = sum(fm.box["jib_stroke_m"]) / 2
     p_a = 1.2e5 / crane.lift_cylinder.piston_area_m2  # piston pressure of a 120 kN load [Pa]

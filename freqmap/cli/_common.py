@@ -23,13 +23,59 @@ from rich.table import Table
 from rich.text import Text
 
 from freqmap._io import to_jsonable
+from freqmap.errors import ValidationError
 
-__all__ = ["JSON_HELP", "SIGNIFICANT_DIGITS", "JsonFlag", "emit", "fmt", "print_json", "print_record", "print_table", "render_table",
-           "to_jsonable", "unit_of"]
+__all__ = ["JSON_HELP", "OUT_NAME", "SIGNIFICANT_DIGITS", "JsonFlag", "aliased", "crane_arg", "deprecated", "emit",
+           "fmt", "print_json", "print_record", "print_table", "render_table", "to_jsonable", "unit_of"]
 
 JSON_HELP = "Print one JSON document (full precision) instead of tables."
 #: the ``--json`` flag every command takes
 JsonFlag = Annotated[bool, typer.Option("--json", help=JSON_HELP)]
+
+#: the one output option of every command that writes files (``-o`` is its short form)
+OUT_NAME = "-o/--out"
+
+
+def deprecated(old: str, new: str) -> None:
+    """One ``warning:`` line on stderr: option ``old`` is an old spelling of ``new``, kept for one release."""
+    sys.stderr.write(f"warning: {old} is deprecated and will be removed in the next release; use {new}\n")
+
+
+def aliased(value: Any, old_value: Any, old: str, new: str = OUT_NAME, default: Any = None) -> Any:
+    """The value of option ``new``, or of its deprecated spelling ``old`` (with a :func:`deprecated` warning).
+
+    Raises
+    ------
+    ValidationError
+        Both spellings given with different values.
+    """
+    if old_value is None or old_value is False:
+        return value
+    deprecated(old, new)
+    if value not in (None, default) and value != old_value:
+        raise ValidationError(f"{new} {value} and {old} {old_value}: two values for one option; give {new} only")
+    return old_value
+
+
+def crane_arg(crane: str | None, positional: str | None, command: str) -> str:
+    """``--crane``, or the deprecated positional crane of ``command`` (one release, with a warning).
+
+    Raises
+    ------
+    ValidationError
+        Neither given, or both with different names.
+    """
+    if positional is not None:
+        deprecated(f"the positional crane ('freqmap {command} {positional}')",
+                   f"--crane ('freqmap {command} --crane {positional}')")
+        if crane is not None and crane != positional:
+            raise ValidationError(f"--crane {crane} and the positional crane {positional}: give --crane only")
+        return positional
+    if crane is None:
+        raise ValidationError(f"freqmap {command}: give the crane with --crane NAME (a registered name, see "
+                              "`freqmap cranes`, or a variant .toml file)")
+    return crane
+
 
 #: digits shown in tables: resolves 0.1 mHz at 1 Hz and 1 Pa at 10 kPa; --json keeps every digit
 SIGNIFICANT_DIGITS = 5

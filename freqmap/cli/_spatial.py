@@ -27,7 +27,7 @@ def check_model_choice(model: str, slew_angle_deg: float) -> None:
     if model not in MODEL_CHOICES:
         raise ValidationError(f"--model {model!r}: allowed values are {list(MODEL_CHOICES)}")
     if model == "planar" and slew_angle_deg != 0.0:
-        raise ValidationError(f"--slew-angle {slew_angle_deg!r}: the planar model has no slew; use --model 3d")
+        raise ValidationError(f"--slew-angle-deg {slew_angle_deg!r}: the planar model has no slew; use --model 3d")
 
 
 def lowest_mode_column(result, family: str) -> int:

@@ -35,6 +35,8 @@ _app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # -h and --help on every command (sub-commands inherit the root context's names)
+    context_settings={"help_option_names": ["-h", "--help"]},
     # plain help: rich markup would read the units in brackets ("[m]", "[kg]") as style tags and drop them
     rich_markup_mode=None,
 )
@@ -119,6 +121,9 @@ def build_cli():
             # the whole first sentence in command lists (click cuts it at the width with "...")
             cmd.short_help = _first_sentence(cmd.help)
         for param in cmd.params:
+            if param.param_type_name == "argument" and getattr(param, "hidden", False):
+                # a deprecated positional form (linearize's crane): accepted, not advertised in the usage line
+                param.get_usage_pieces = lambda ctx: []
             metavar = _element_metavar(param)
             if metavar is not None:
                 param.metavar = metavar
@@ -133,7 +138,8 @@ def _first_sentence(text: str) -> str:
 
 def _usage_error(exc: UsageError) -> int:
     """One ``error:`` line and one ``hint:`` line on stderr (click prints Usage / Try / Error)."""
-    message = " ".join(exc.format_message().split())
+    # typer's Literal choices say "Value error, 'x' is not one of ..."; the first two words add nothing
+    message = " ".join(exc.format_message().split()).replace("Value error, ", "")
     path = exc.ctx.command_path if exc.ctx is not None else "freqmap"
     sys.stderr.write(f"error: {message}\nhint: {path} --help\n")
     return exc.exit_code

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
 from freqmap.bench.runtime import bench_runtime
-from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.cli._common import JsonFlag, aliased, emit, print_table
 
 __all__ = ["bench_app", "model_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
 
@@ -24,10 +24,13 @@ def runtime_cmd(
                                                 "the thesis's Appendix A.")] = None,
     n_scalar: Annotated[int, typer.Option("--n-scalar", min=1, help="Scalar f1 calls per timing run.")] = 200_000,
     n_vector: Annotated[int, typer.Option("--n-vector", min=1, help="Points of the vectorised f1 call.")] = 1_000_000,
-    repeat: Annotated[int, typer.Option("--repeat", min=1, help="Timing runs; the best is shown.")] = 5,
+    repeat: Annotated[int, typer.Option("--repeats", min=1, help="Timing runs; the best is shown.")] = 5,
     as_json: JsonFlag = False,
+    old_repeat: Annotated[int | None, typer.Option("--repeat", min=1, hidden=True, help="Deprecated: "
+                                                   "--repeats.")] = None,
 ) -> None:
     """Time the scalar and vectorised runtime evaluation of f1, the filter blocks and a controller step."""
+    repeat = aliased(repeat, old_repeat, "--repeat", "--repeats", default=5)
     out = bench_runtime(coeffs, n_scalar=n_scalar, n_vector=n_vector, repeat=repeat)
     emit(out, as_json, lambda: print_table("runtime benchmark (best of repeats)", list(out), [list(out.values())]))
 
@@ -39,8 +42,9 @@ def model_cmd(
     n_points: Annotated[int, typer.Option("--n-points", min=1, help="Operating points per pass.")] = 30,
     # = linearize.BENCH_REPEATS, not imported at module level: the CLI must start without loading Exudyn
     repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes over the points.")] = 5,
-    model_dim: Annotated[str, typer.Option("--model", help="'planar' or '3d' (the 3D model: build + static + "
-                                           "tangent + both families).")] = "planar",
+    model_dim: Annotated[Literal["planar", "3d"], typer.Option("--model", help="planar or 3d (the 3D model: "
+                                                               "build + static + tangent + both "
+                                                               "families).")] = "planar",
     as_json: JsonFlag = False,
 ) -> None:
     """Per variant: ms per operating point (re-pose + static + eigen) on one core, DOF, ratio to bare eigh.

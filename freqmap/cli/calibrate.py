@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 import typer
 
-from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.cli._common import JsonFlag, aliased, crane_arg, emit, print_table
 from freqmap.errors import ValidationError
 
 __all__ = ["LOSSES", "calibrate_cmd", "calibrated_target", "register"]
@@ -63,24 +63,26 @@ def calibrated_target(base: str, src: Path, out_dir: Path, output: Path | None, 
         If ``-o`` and ``--write-variant`` are both given, the target is a folder, or it exists without ``--force``.
     """
     if output is not None and write_variant:
-        raise ValidationError("-o/--output and --write-variant name two targets: give one of them")
+        raise ValidationError("--variant-file and --write-variant name two targets: give one of them")
     target = output if output is not None else (src.parent if write_variant else out_dir) / f"{base}-calibrated.toml"
     if target.is_dir():
-        raise ValidationError(f"-o {target}: is a folder; give the calibrated variant's file name (.toml)")
+        raise ValidationError(f"--variant-file {target}: is a folder; give the calibrated variant's file name (.toml)")
     if target.suffix != ".toml":
-        raise ValidationError(f"-o {target}: the calibrated variant must be a .toml file")
+        raise ValidationError(f"--variant-file {target}: the calibrated variant must be a .toml file")
     in_out = target.resolve().parent == out_dir.resolve()
     if target.exists() and not in_out and not force:
         raise ValidationError(f"{target} exists (a variant: "
                               f"{'shipped' if write_variant else 'not in the report folder'}); add --force to "
-                              "overwrite it, or leave out --write-variant/-o to write into the report folder")
+                              "overwrite it, or leave out --write-variant/--variant-file to write into the report "
+                              "folder")
     return target
 
 
 def calibrate_cmd(
-    crane: Annotated[str, typer.Argument(help="Variant to calibrate (registered name or TOML path).")],
-    param: Annotated[list[str], typer.Option("-p", "--param", help="Dotted figure path to fit (repeat); bounds = "
-                                             "the figure's plausible range.")],
+    crane: Annotated[str | None, typer.Option("--crane", help="Variant to calibrate (registered name or TOML "
+                                              "path; required).")] = None,
+    param: Annotated[list[str] | None, typer.Option("-p", "--param", help="Dotted figure path to fit (repeat; "
+                                                    "required); bounds = the figure's plausible range.")] = None,
     trapped: Annotated[str, typer.Option("--trapped", help="hydraulics.trapped_chambers options to compare: "
                                          "'all', 'file' (keep the variant's) or a comma list of both,piston,rod.")] = "all",
     holdout_mass: Annotated[list[float] | None, typer.Option("--holdout-mass", help="Tip mass [kg] held out for "
@@ -89,7 +91,7 @@ def calibrate_cmd(
                                                       "in the figure's own unit (repeat).")] = None,
     reference: Annotated[Path | None, typer.Option("--reference", help="Reference eigendata (default thesis Appendix A).")] = None,
     reference_crane: Annotated[str | None, typer.Option("--reference-crane", help="Crane key in the reference file.")] = None,
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="Calibrated variant file to write (default "
+    output: Annotated[Path | None, typer.Option("--variant-file", help="Calibrated variant file to write (default "
                                                 "<out>/<name>-calibrated.toml, next to the report).")] = None,
     write_variant: Annotated[bool, typer.Option("--write-variant", help="Write the calibrated variant next to the "
                                                 "prior variant file (e.g. data/cranes/<name>-calibrated.toml), "
@@ -98,15 +100,19 @@ def calibrate_cmd(
                                         "report folder (with --write-variant or -o); refused otherwise, before "
                                         "the calibration starts.")] = False,
     no_write: Annotated[bool, typer.Option("--no-write", help="Do not write the calibrated variant.")] = False,
-    out: Annotated[Path | None, typer.Option("--out", help="Report folder (default out/calibrate/<name>); the "
-                                             "calibrated variant goes there too unless --write-variant or -o.")] = None,
+    out: Annotated[Path | None, typer.Option("-o", "--out", help="Report folder (default out/calibrate/<name>); "
+                                             "the calibrated variant goes there too unless --write-variant or "
+                                             "--variant-file.")] = None,
     workers: Annotated[int, typer.Option("--workers", min=1, help="Worker processes.")] = 2,
-    loss: Annotated[str, typer.Option("--loss", help="Robust loss of the first fit (soft_l1, huber, cauchy, linear).")] = "soft_l1",
+    loss: Annotated[Literal[LOSSES], typer.Option("--loss", help="Robust loss of the first fit.")] = "soft_l1",
     f_scale_hz: Annotated[float, typer.Option("--f-scale-hz", help="Scale of the robust loss [Hz].")] = 0.03,
     max_nfev: Annotated[int, typer.Option("--max-nfev", min=2, help="Residual evaluations per fit stage.")] = 40,
     no_progress: Annotated[bool, typer.Option("--no-progress", help="No progress lines on stderr (default: one "
                                               "per iteration on a terminal, about every 10 s otherwise).")] = False,
     as_json: JsonFlag = False,
+    crane_pos: Annotated[str | None, typer.Argument(hidden=True, metavar="", help="Deprecated: --crane.")] = None,
+    old_output: Annotated[Path | None, typer.Option("--output", hidden=True, help="Deprecated: "
+                                                    "--variant-file.")] = None,
 ) -> None:
     """Fit variant figures to reference f1 data; compare trapped-chamber options; validate on held-out masses.
 
@@ -118,6 +124,13 @@ def calibrate_cmd(
     from freqmap.variants import TRAPPED_CHOICES, crane_path, load_crane
 
     t0 = time.perf_counter()
+    crane = crane_arg(crane, crane_pos, "calibrate")
+    output = aliased(output, old_output, "--output", "--variant-file")
+    if not param:
+        raise ValidationError("freqmap calibrate: give the figures to fit with -p/--param PATH (repeat)")
+    if out is not None and out.suffix == ".toml":
+        raise ValidationError(f"-o/--out {out}: -o is the report folder now; give the calibrated variant's file "
+                              f"with --variant-file {out}")
     _check_loss(loss, f_scale_hz)
     variant = load_crane(crane)
     src = crane_path(crane).resolve()

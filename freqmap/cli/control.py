@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 import pandas as pd
@@ -34,7 +34,7 @@ import typer
 
 from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
 from freqmap._io import atomic_write_text
-from freqmap.cli._common import JsonFlag, emit, print_record
+from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, deprecated, emit, print_record
 from freqmap.errors import ValidationError
 from freqmap.fit import families, load_coeffs
 from freqmap.report.plotting import pyplot
@@ -135,7 +135,7 @@ def read_log(path: Path, on_bad_sample: str = "refuse"):
 
 
 def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log", tuning: float = 0.25,
-            zeta: float = 0.95, damping: bool = True, damping_gain: float = 1.0,
+            zeta: float = 0.95, damping: bool = False, damping_gain: float = 1.0,
             damping_full_scale_v: float = FULL_SCALE_V, efficiency: float = DEFAULT_EFFICIENCY,
             valve_limit_v: float = VALVE_LIMIT_V, on_bad_sample: str = "refuse",
             allow_crane_mismatch: bool = False, shaper: str | None = None,
@@ -273,7 +273,7 @@ def plot_log(df, out, path: Path) -> None:
 
 def _check_outputs(output: Path, plot: Path | None) -> None:
     """Refuse before the run what would fail after it: a missing folder, a folder as file, a plot type."""
-    for p, what in ((output, "-o/--output"), (plot, "--plot")):
+    for p, what in ((output, OUT_NAME), (plot, "--plot")):
         if p is None:
             continue
         if p.is_dir():
@@ -327,21 +327,23 @@ def register(app: typer.Typer) -> None:
     def filter_cmd(
         coeffs: Annotated[Path, typer.Argument(help="Coefficient file (freqmap fit / freqmap run).")],
         log: Annotated[Path, typer.Argument(help="Controller log CSV (format: README).")],
-        output: Annotated[Path, typer.Option("-o", "--output", help="CSV to write.")],
+        output: Annotated[Path | None, typer.Option("-o", "--out", help="CSV to write (required).")] = None,
         crane: Annotated[str | None, typer.Option("--crane", help="Variant name or TOML; default: the "
                                                   "coefficient file's crane (must be the file's crane).")] = None,
         tuning: Annotated[float, typer.Option("--tuning", help="Low-pass frequency as a fraction of f1 [-] "
                                               "(not with --shaper).")] = 0.25,
         zeta: Annotated[float, typer.Option("--zeta", help="Low-pass damping ratio [-] (not with --shaper).")] = 0.95,
-        shaper: Annotated[str | None, typer.Option("--shaper", help=f"Input shaper instead of the low-pass, "
-                                                   f"designed at f1: {', '.join(SHAPERS)} (freqmap tune "
-                                                   "recommends one). The output's 'filter' column names the "
-                                                   "filter that ran ('shaper zvd', 'low-pass 25 %').")] = None,
+        shaper: Annotated[Literal[SHAPERS] | None, typer.Option(
+            "--shaper", help="Input shaper instead of the low-pass, designed at f1 (freqmap tune recommends one). "
+                             "The output's 'filter' column names the filter that ran ('shaper zvd', "
+                             "'low-pass 25 %').")] = None,
         shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="Damping ratio of the lowest mode the "
                                                    "shaper is designed for [-], 0 .. 0.3 (default: the TJ71F72 "
                                                    "sweep's median, see freqmap.runtime.DEFAULT_SHAPER_ZETA)."
                                                    )] = DEFAULT_SHAPER_ZETA,
-        no_damping: Annotated[bool, typer.Option("--no-damping", help="Disable semi-active damping.")] = False,
+        damping: Annotated[bool, typer.Option("--damping", help="Semi-active damping on the lift "
+                                              "valve (eq. 3.58-3.61); off unless asked, as in Controller and "
+                                              "simulate.")] = False,
         damping_gain: Annotated[float, typer.Option("--damping-gain", help="Semi-active damping gain, eq. 3.61 "
                                                     "[-] (test drives: 1 and 2).")] = 1.0,
         damping_full_scale_v: Annotated[float, typer.Option(
@@ -351,7 +353,7 @@ def register(app: typer.Typer) -> None:
                                                   "payload estimate, eq. 3.55-3.57 [-], in (0, 1].")] = DEFAULT_EFFICIENCY,
         valve_limit_v: Annotated[float, typer.Option("--valve-limit-v", help="Valve command range +/- [V]; "
                                                      "commands are clipped to it.")] = VALVE_LIMIT_V,
-        on_bad_sample: Annotated[str, typer.Option("--on-bad-sample", help="refuse: stop at the first bad sample "
+        on_bad_sample: Annotated[Literal[BAD_SAMPLE_MODES], typer.Option("--on-bad-sample", help="refuse: stop at the first bad sample "
                                                    "(naming row and column); hold: hold the last output and flag "
                                                    "the row in bad_sample.")] = "refuse",
         allow_crane_mismatch: Annotated[bool, typer.Option("--allow-crane-mismatch", help="Accept a coefficient "
@@ -359,8 +361,18 @@ def register(app: typer.Typer) -> None:
         plot: Annotated[Path | None, typer.Option("--plot", help="PNG (or PDF, SVG) with commands, f1 and "
                                                   "mass.")] = None,
         as_json: JsonFlag = False,
+        old_output: Annotated[Path | None, typer.Option("--output", hidden=True, help="Deprecated: -o/--out.")] = None,
+        no_damping: Annotated[bool, typer.Option("--no-damping", hidden=True, help="Deprecated: damping is off "
+                                                 "unless --damping.")] = False,
     ) -> None:
-        """Run the command filter (low-pass or --shaper, payload estimate, damping) over a log; write the commands."""
+        """Run the command filter (low-pass or --shaper, payload estimate, --damping) over a log; write the commands."""
+        output = aliased(output, old_output, "--output")
+        if no_damping:
+            if damping:
+                raise ValidationError("--damping and --no-damping: give one of them")
+            deprecated("--no-damping", "nothing (damping is off unless --damping)")
+        if output is None:
+            raise ValidationError(f"freqmap filter: give the CSV to write with {OUT_NAME} FILE")
         if on_bad_sample not in BAD_SAMPLE_MODES:
             raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
         _check_filter(shaper, shaper_zeta, tuning, zeta)
@@ -370,7 +382,7 @@ def register(app: typer.Typer) -> None:
         df, h = read_log(log, on_bad_sample)
         lateral = _lateral_map(d, df, coeffs, log)
         out = run_log(df, h, FrequencyMap.from_dict(d), variant, log=log, tuning=tuning, zeta=zeta,
-                      damping=not no_damping, damping_gain=damping_gain, damping_full_scale_v=damping_full_scale_v,
+                      damping=damping, damping_gain=damping_gain, damping_full_scale_v=damping_full_scale_v,
                       efficiency=efficiency, valve_limit_v=valve_limit_v, on_bad_sample=on_bad_sample,
                       allow_crane_mismatch=allow_crane_mismatch, shaper=shaper, shaper_zeta=shaper_zeta,
                       lateral_map=lateral)

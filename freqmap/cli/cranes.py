@@ -7,11 +7,14 @@ import math
 import numpy as np
 import typer
 
-from freqmap.cli._common import JSON_HELP, emit, fmt, print_record, print_table
+from freqmap.cli._common import JSON_HELP, crane_arg, emit, fmt, print_record, print_table
 
 __all__ = ["register"]
 
-CraneArg = typer.Argument(..., help="Registered crane name (see `freqmap cranes`) or path to a TOML file.")
+CraneOpt = typer.Option(None, "--crane", help="Registered crane name (see `freqmap cranes`) or path to a TOML "
+                                              "file (required).")
+#: the positional crane of 0.1 (``freqmap show tj71f72``), kept hidden for one release with a warning
+CranePos = typer.Argument(None, hidden=True, metavar="", help="Deprecated: --crane.")
 JSON = typer.Option(False, "--json", help=JSON_HELP)
 
 
@@ -37,8 +40,9 @@ def register(app: typer.Typer) -> None:
               _rng(r["extension_range_m"]), _rng(r["tip_mass_range_kg"])) for r in rows]))
 
     @app.command("show")
-    def show_cmd(crane: str = CraneArg, as_json: bool = JSON) -> None:
+    def show_cmd(crane: str | None = CraneOpt, as_json: bool = JSON, crane_pos: str | None = CranePos) -> None:
         """Print every figure of a crane variant with its unit and source."""
+        crane = crane_arg(crane, crane_pos, "show")
         from freqmap.variants import figure_table, load_crane
 
         c = load_crane(crane)
@@ -52,12 +56,13 @@ def register(app: typer.Typer) -> None:
                   for r in rows]))
 
     @app.command("kinematics")
-    def kinematics_cmd(crane: str = CraneArg,
+    def kinematics_cmd(crane: str | None = CraneOpt,
                        lift_stroke: float = typer.Option(..., "--lift-stroke", help="Lift stroke X [m]."),
                        jib_stroke: float = typer.Option(..., "--jib-stroke", help="Jib stroke Y [m]."),
                        extension: float = typer.Option(0.0, "--extension", help="Extension s_E [m]."),
-                       as_json: bool = JSON) -> None:
+                       as_json: bool = JSON, crane_pos: str | None = CranePos) -> None:
         """Print lift and jib angles, joint positions and the tip position for given strokes."""
+        crane = crane_arg(crane, crane_pos, "kinematics")
         from freqmap.errors import ValidationError
         from freqmap.variants import kinematics as kin
         from freqmap.variants import load_crane

@@ -9,18 +9,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
 from freqmap._checks import check_range
 from freqmap._io import atomic_write_text
-from freqmap.cli._common import JsonFlag, emit, print_record, print_table
+from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, emit, print_record, print_table
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit import (
     DEFAULT_POINTS_PER_AXIS,
     FAMILIES,
     FAMILY_COLUMNS,
+    STAGE1_BASES,
+    STAGE2_BASES,
     coeffs_from_fits,
     eigendata_manifest,
     export_c_header,
@@ -44,6 +46,14 @@ __all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
 #: c-header: C99 header (freqmap.fit.c_header); csv / mat: the map on a regular grid over the validity box
 #: (freqmap.fit.lookup_table), mat for MATLAB/Simulink.
 EXPORT_FORMATS = ("c-header", "csv", "mat")
+#: the values ``--format`` lists in its help and accepts (extend EXPORT_FORMATS to add a format)
+ExportFormat = Literal[EXPORT_FORMATS]
+Family = Literal[FAMILIES]
+Shaper = Literal[SHAPERS]
+Stage1Basis = Literal[tuple(STAGE1_BASES)]
+Stage2Basis = Literal[tuple(STAGE2_BASES)]
+#: hidden old spelling of -o/--out (fit, export), kept for one release
+OldOutput = Annotated[Path | None, typer.Option("--output", hidden=True, help="Deprecated: -o/--out.")]
 
 
 def _range(v) -> tuple[float, float] | None:
@@ -103,12 +113,12 @@ def _variant_ranges(variant, crane, table, jib_range, ext_range):
 
 def fit_cmd(
     eigendata: Annotated[Path, typer.Argument(help="Tidy eigendata table (CSV or Parquet).")],
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="Coefficient file to write.")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--out", help="Coefficient file to write.")] = None,
     crane: Annotated[str | None, typer.Option("--crane", help="Crane to fit if the table holds several.")] = None,
-    stage1_basis: Annotated[str, typer.Option("--stage1-basis", help="Stage-1 basis over the strokes: "
-                                              "thesis-quadratic (eq. 3.16), linear or cubic.")] = "thesis-quadratic",
-    stage2_basis: Annotated[str, typer.Option("--stage2-basis", help="Stage-2 basis over the mass: thesis "
-                                              "(eq. 3.18), inverse-sqrt, inverse or quadratic.")] = "thesis",
+    stage1_basis: Annotated[Stage1Basis, typer.Option("--stage1-basis", help="Stage-1 basis over the strokes "
+                                                      "(thesis-quadratic: eq. 3.16).")] = "thesis-quadratic",
+    stage2_basis: Annotated[Stage2Basis, typer.Option("--stage2-basis", help="Stage-2 basis over the mass "
+                                                      "(thesis: eq. 3.18).")] = "thesis",
     mass_offset_kg: Annotated[float | None, typer.Option("--mass-offset-kg", help="m_e = m + offset [kg].")] = None,
     extension_slope: Annotated[
         float | None, typer.Option("--extension-slope-hz-per-m", help="k_E if no extension data [Hz/m].")
@@ -134,6 +144,7 @@ def fit_cmd(
                      "manifest (a CSV); read from the eigendata.parquet of freqmap sweep otherwise."),
     ] = None,
     as_json: JsonFlag = False,
+    old_output: OldOutput = None,
 ) -> None:
     """Fit the two-stage frequency surface and print its error table and glitch list.
 
@@ -141,6 +152,7 @@ def fit_cmd(
     0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly. Eigendata of a 3D sweep
     (with ``f_lateral_1_hz``) gives a file with both maps, vertical and lateral, fitted with the same options.
     """
+    output = aliased(output, old_output, "--output")
     table = F.read_eigendata(eigendata)
     extension_jib_stroke_range, extension_range = _variant_ranges(
         variant, crane, table, extension_jib_stroke_range, extension_range)
@@ -204,8 +216,8 @@ def eval_cmd(
     jib_stroke: Annotated[float, typer.Option("--jib-stroke", help="Jib cylinder stroke [m].")],
     mass: Annotated[float, typer.Option("--mass", help="Total tip mass, gripper + rotator + payload [kg].")],
     extension: Annotated[float, typer.Option("--extension", help="Extension stroke [m].")] = 0.0,
-    family: Annotated[str, typer.Option("--family", help=f"Which map of the file: {' or '.join(FAMILIES)} "
-                                        "(lateral: the slew sway of a 3D model's file).")] = "vertical",
+    family: Annotated[Family, typer.Option("--family", help="Which map of the file (lateral: the slew sway of a "
+                                           "3D model's file).")] = "vertical",
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate one map's frequency [Hz] at one operating point (inputs outside the validity box are clamped).
@@ -239,24 +251,27 @@ def eval_cmd(
 
 def export_cmd(
     coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-2 JSON; version-1 files load too).")],
-    fmt: Annotated[str, typer.Option("--format", help="Export format: c-header (C99), csv or mat (the map on a "
-                                     "regular grid over the validity box, for MATLAB/Simulink).")] = "c-header",
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="File to write (default: stdout; "
+    fmt: Annotated[ExportFormat, typer.Option("--format", help="Export format: c-header (C99), csv or mat (the "
+                                              "map on a regular grid over the validity box, for "
+                                              "MATLAB/Simulink).")] = "c-header",
+    output: Annotated[Path | None, typer.Option("-o", "--out", help="File to write (default: stdout; "
                                                 "required for mat).")] = None,
     prefix: Annotated[str | None, typer.Option("--prefix", help="c-header: prefix of every C identifier "
                                                "(default: the crane name as a C identifier).")] = None,
     points: Annotated[int, typer.Option("--points", help="csv/mat: grid values per input [-] (an input whose "
                                         "box is one value gets one).")] = DEFAULT_POINTS_PER_AXIS,
-    shaper: Annotated[str | None, typer.Option("--shaper", help=f"c-header: also write this input shaper's "
-                                               f"constants and its ring-buffer rule ({', '.join(SHAPERS)}; "
-                                               "freqmap tune recommends one).")] = None,
+    shaper: Annotated[Shaper | None, typer.Option("--shaper", help="c-header: also write this input shaper's "
+                                                  "constants and its ring-buffer rule (freqmap tune recommends "
+                                                  "one).")] = None,
     shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="c-header: design damping ratio of the "
                                                "shaper [-], 0 .. 0.3.")] = DEFAULT_SHAPER_ZETA,
-    family: Annotated[str | None, typer.Option("--family", help=f"csv/mat: which map ({' or '.join(FAMILIES)}; "
-                                               "default vertical). A c-header carries every map of the file "
-                                               "(<prefix>_f1_hz, <prefix>_f_lateral_hz).")] = None,
+    family: Annotated[Family | None, typer.Option("--family", help="csv/mat: which map (default vertical). A "
+                                                  "c-header carries every map of the file (<prefix>_f1_hz, "
+                                                  "<prefix>_f_lateral_hz).")] = None,
+    old_output: OldOutput = None,
 ) -> None:
     """Export a coefficient file: C99 header (every map) or one map's lookup table (csv, mat); stdout without -o."""
+    output = aliased(output, old_output, "--output")
     if fmt not in EXPORT_FORMATS:
         raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")
     if shaper is not None and fmt != "c-header":
@@ -270,9 +285,9 @@ def export_cmd(
         raise ValidationError("--family chooses the map of a csv/mat table; a c-header carries every map of the file "
                               "(<prefix>_f1_hz and, with a lateral map, <prefix>_f_lateral_hz)")
     if fmt == "mat" and output is None:
-        raise ValidationError("--format mat: give -o/--output (a MAT-file is binary)")
+        raise ValidationError(f"--format mat: give {OUT_NAME} (a MAT-file is binary)")
     if output is not None and not output.parent.is_dir():
-        raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
+        raise ValidationError(f"{OUT_NAME} {output}: folder {output.parent} does not exist")
     d = load_coeffs(coeffs)
     if fmt == "c-header":
         text = export_c_header(d, prefix=prefix, shaper=shaper, shaper_zeta=shaper_zeta)

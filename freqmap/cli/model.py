@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 import typer
 
-from freqmap.cli._common import JSON_HELP, emit, print_table
-from freqmap.cli._spatial import check_model_choice, linearize_3d_command
+from freqmap.cli._common import JSON_HELP, aliased, crane_arg, emit, print_table
+from freqmap.cli._spatial import MODEL_CHOICES, check_model_choice, linearize_3d_command
 from freqmap.report import check_plot_path
 from freqmap.report.spatial_plot import CYLINDER_JOINTS, LINK_JOINTS, MODE_SHAPE_FRACTION, pin_segments
 
@@ -68,7 +68,8 @@ def _plot(result, model, path: Path) -> dict[str, np.ndarray]:
 def register(app: typer.Typer) -> None:
     @app.command("linearize")
     def linearize_cmd(
-        crane: str = typer.Argument(..., help="Registered crane name (see `freqmap cranes`) or path to a TOML file."),
+        crane: str | None = typer.Option(None, "--crane", help="Registered crane name (see `freqmap cranes`) or "
+                                         "path to a TOML file (required)."),
         lift_stroke: float = typer.Option(..., "--lift-stroke", help="Lift cylinder stroke X [m]."),
         jib_stroke: float = typer.Option(..., "--jib-stroke", help="Jib cylinder stroke Y [m]."),
         extension: float = typer.Option(0.0, "--extension", help="Extension s_E [m]."),
@@ -83,12 +84,18 @@ def register(app: typer.Typer) -> None:
                                                   "(.png, .pdf or .svg file); with --model 3d the lowest "
                                                   "vertical mode in a side view (x-y) and the lowest lateral "
                                                   "mode in a top view (x-z).")] = None,
-        model_dim: str = typer.Option("planar", "--model", help="'planar' (luffing plane) or '3d' (also the "
-                                      "lateral/slew modes: f_vertical_hz, f_lateral_hz, f1_hz the lower)."),
-        slew_angle: float = typer.Option(0.0, "--slew-angle", help="Slew angle [deg] of the 3D model (0 = mid "
-                                         "stroke of the slew cylinders)."),
+        model_dim: Annotated[Literal[MODEL_CHOICES], typer.Option(
+            "--model", help="planar (luffing plane) or 3d (also the lateral/slew modes: f_vertical_hz, "
+                            "f_lateral_hz, f1_hz the lower).")] = "planar",
+        slew_angle: float = typer.Option(0.0, "--slew-angle-deg", help="Slew angle [deg] of the 3D model (0 = "
+                                         "mid stroke of the slew cylinders)."),
+        crane_pos: str | None = typer.Argument(None, hidden=True, metavar="", help="Deprecated: --crane."),
+        old_slew: float | None = typer.Option(None, "--slew-angle", hidden=True, help="Deprecated: "
+                                              "--slew-angle-deg [deg]."),
     ) -> None:
-        """Static equilibrium and eigenfrequencies [Hz] of CRANE at one operating point."""
+        """Static equilibrium and eigenfrequencies [Hz] of a crane (--crane) at one operating point."""
+        crane = crane_arg(crane, crane_pos, "linearize")
+        slew_angle = aliased(slew_angle, old_slew, "--slew-angle", "--slew-angle-deg", default=0.0)
         from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
         from freqmap.variants import load_crane, require_in_workspace
 

@@ -21,7 +21,7 @@ RestartOpt = Annotated[bool, typer.Option("--restart", help="Discard the chunks 
 WorkersOpt = Annotated[int | None, typer.Option("--workers", min=1, help="Worker processes (default: all cores).")]
 DaskOpt = Annotated[bool, typer.Option("--dask", help="Run on a Dask LocalCluster of --workers processes.")]
 SchedOpt = Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address, tcp://host:8786.")]
-OutOpt = Annotated[Path | None, typer.Option("--out", help="Output directory (default: the spec's out_dir).")]
+OutOpt = Annotated[Path | None, typer.Option("-o", "--out", help="Output directory (default: the spec's out_dir).")]
 EvalOpt = Annotated[str | None, typer.Option("--evaluator", help="Override model.evaluator: exudyn, analytic, module:factory.")]
 NoProgOpt = Annotated[bool, typer.Option("--no-progress", help="No progress bar.")]
 JsonOpt = JsonFlag

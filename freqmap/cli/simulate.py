@@ -41,14 +41,15 @@ def _progress(name: str, done: int, total: int) -> None:
 
 
 def simulate_cmd(
-    scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML, e.g. pipelines/scenarios/step_stop.toml).")],
+    scenario: Annotated[Path, typer.Argument(help="Scenario file (TOML) or the name of a shipped one (e.g. "
+                                                  "step_stop; `freqmap scenarios` lists them).")],
     controllers: Annotated[str | None, typer.Option("--controllers", help="Comma list instead of the scenario's: "
                                                     "raw, ramp<seconds>, af<percent>, af<percent>+sa<gain>, "
                                                     "an input shaper zv, mzv, zvd, ei, 2hump_ei (+sa<gain>) "
                                                     "(e.g. ramp0.4,ramp0.8,af25,af25+sa1,zvd).")] = None,
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time per controller [s] instead "
                                                    "of the scenario's.")] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: "
+    out: Annotated[Path | None, typer.Option("-o", "--out", help="Output folder (default: "
                                              "out/<crane>/simulate/<scenario>).")] = None,
     workers: Annotated[int | None, typer.Option("--workers", min=1, help="Processes (default: one per core, "
                                                 "at most one per controller).")] = None,
@@ -68,11 +69,65 @@ def simulate_cmd(
         scn = scn.with_controllers([c.strip() for c in controllers.split(",") if c.strip()])
     if duration is not None:
         scn = scn.with_duration(duration)
+    for spec in scn.controllers:
+        typer.echo(f"simulate: {spec.name} read as {spec.reading}", err=True)
     n = workers or min(os.cpu_count() or 1, len(scn.controllers))
     doc = run_scenario(scn, out, workers=n, progress=_progress, plots=not no_plots)
     emit(doc, as_json, lambda: _print(doc))
 
 
+def scenarios_cmd(as_json: JsonFlag = False) -> None:
+    """List the shipped scenarios of `freqmap simulate` (each runs by name from any folder)."""
+    from freqmap.simulate.scenario import available_scenarios, load_scenario, scenario_path
+
+    rows = []
+    for name in available_scenarios():
+        s = load_scenario(name)
+        rows.append({"name": name, "crane": s.crane_name, "command": s.command.source, "duration_s": s.duration_s,
+                     "controllers": [c.name for c in s.controllers], "path": str(scenario_path(name))})
+    emit({"scenarios": rows}, as_json, lambda: print_table(
+        "freqmap scenarios (freqmap simulate NAME)", ["name", "crane", "command", "duration [s]", "controllers"],
+        [(r["name"], r["crane"], r["command"], r["duration_s"], ",".join(r["controllers"])) for r in rows],
+        vertical=False))
+
+
+#: the controller names ``simulate --controllers`` and ``tune --candidates`` take (freqmap.simulate.controllers,
+#: freqmap.tune.candidates), with the allowed range of each number
+def _controller_forms() -> list[dict]:
+    from freqmap.runtime import SHAPERS
+    from freqmap.simulate.controllers import GAIN_RANGE, RAMP_RANGE_S, TUNING_RANGE_PCT
+
+    ramp, pct, gain = (f"{lo:g} .. {hi:g}" for lo, hi in (RAMP_RANGE_S, TUNING_RANGE_PCT, GAIN_RANGE))
+    return [
+        {"form": "raw", "example": "raw", "meaning": "the joystick straight to the valves", "range": "",
+         "commands": "simulate"},
+        {"form": "ramp<seconds>", "example": "ramp0.4", "meaning": "ramp limiter, 0 -> full scale in <seconds>",
+         "range": f"simulate {ramp} s, tune 0 .. 10 s", "commands": "simulate, tune"},
+        {"form": "af<percent>", "example": "af25", "meaning": "adaptive low-pass at <percent> of the map's f1",
+         "range": f"{pct} %", "commands": "simulate"},
+        {"form": "lp<percent>", "example": "lp25", "meaning": "the same low-pass, scored analytically",
+         "range": "0 .. 50 % (open)", "commands": "tune"},
+        {"form": "<shaper>", "example": "zvd", "meaning": "input shaper designed at the map's f1: "
+         + ", ".join(SHAPERS), "range": "", "commands": "simulate, tune"},
+        {"form": "<af or shaper>+sa<gain>", "example": "af25+sa1", "meaning": "with semi-active damping of that "
+         "gain (eq. 3.61); without +sa: no damping", "range": f"gain {gain}", "commands": "simulate"},
+    ]
+
+
+def controllers_cmd(as_json: JsonFlag = False) -> None:
+    """List the controller names of `simulate --controllers` and `tune --candidates`.
+
+    Numbers are plain decimals without a leading zero: ramp0.4, not ramp04 (refused with a hint).
+    """
+    rows = _controller_forms()
+    emit({"controllers": rows}, as_json, lambda: print_table(
+        "controller names (numbers: plain decimals, ramp0.4 not ramp04)",
+        ["form", "example", "meaning", "range", "commands"],
+        [(r["form"], r["example"], r["meaning"], r["range"], r["commands"]) for r in rows], vertical=False))
+
+
 def register(app: typer.Typer) -> None:
-    """Add `freqmap simulate` to ``app``."""
+    """Add `freqmap simulate`, `freqmap scenarios` and `freqmap controllers` to ``app``."""
     app.command("simulate")(simulate_cmd)
+    app.command("scenarios")(scenarios_cmd)
+    app.command("controllers")(controllers_cmd)

@@ -26,8 +26,9 @@ def _print_tune(doc: dict) -> None:
 
 
 def tune_cmd(
-    target: Annotated[Path, typer.Argument(help="Pipeline spec (.toml; its out_dir has coeffs.json and "
-                                                "eigendata.parquet) or a coefficient file (.json, with --eigendata).")],
+    target: Annotated[Path, typer.Argument(help="Pipeline spec (.toml, or the name of a shipped one, e.g. "
+                                                "tj71f72; its out_dir has coeffs.json and eigendata.parquet) or a "
+                                                "coefficient file (.json, with --eigendata).")],
     eigendata: Annotated[Path | None, typer.Option("--eigendata", help="Eigendata table (parquet or CSV, e.g. "
                                                    "data/reference/thesis_appendix_a.csv): the operating points.")] = None,
     candidates: Annotated[str | None, typer.Option("--candidates", help="Comma list: zv, mzv, zvd, ei, 2hump_ei, "
@@ -45,15 +46,22 @@ def tune_cmd(
                                                     "(default: the eigendata's, else 0).")] = None,
     crane: Annotated[str | None, typer.Option("--crane", help="Variant name or TOML (default: the spec's or "
                                               "the coefficient file's crane).")] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: <out_dir>/tune or "
+    out: Annotated[Path | None, typer.Option("-o", "--out", help="Output folder (default: <out_dir>/tune or "
                                              "out/<crane>/tune).")] = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Score command filters (input shapers, the adaptive low-pass, ramps) over the workspace; recommend one."""
+    from freqmap.pipeline import pipeline_path
+    from freqmap.tune.candidates import DEFAULT_CANDIDATES, candidate
+
+    names = None if candidates is None else [c for c in candidates.split(",") if c.strip()]
+    for name in names or DEFAULT_CANDIDATES:  # strictly, before any work; and say how each was read
+        typer.echo(f"tune: {name} read as {candidate(name).reading}", err=True)
     from freqmap.tune.run import resolve_inputs, run_tune
 
+    if not target.is_file() and not target.suffix and len(target.parts) == 1:
+        target = pipeline_path(target)  # a shipped spec by name, from any folder
     inputs = resolve_inputs(target, eigendata, out, crane)
-    names = None if candidates is None else [c for c in candidates.split(",") if c.strip()]
     doc = run_tune(inputs, names, limit_pct=limit, payload_sigma_kg=payload_error, calibration_rms_hz=calibration_rms,
                    design_zeta=design_zeta, mode_zeta=mode_zeta, log=log)
     emit(doc, as_json, lambda: _print_tune(doc))
@@ -82,7 +90,7 @@ def identify_cmd(
     neutral: Annotated[float, typer.Option("--neutral", help="Neutral band of the lift command [V].")] = 0.2,
     skip: Annotated[float, typer.Option("--skip", help="Time after a stop before the fit window [s].")] = 0.1,
     window: Annotated[float, typer.Option("--window", help="Longest fit window [s].")] = 4.0,
-    out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: out/<crane>/identify).")] = None,
+    out: Annotated[Path | None, typer.Option("-o", "--out", help="Output folder (default: out/<crane>/identify).")] = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Ringing frequency and damping after each stop of a log, compared with the map's f1 there."""

@@ -178,8 +178,9 @@ class Controller:
         Low-pass frequency as a fraction of f1 (section 4.5.1); not used by a shaper (module docstring).
     zeta : float, default 0.95
         Low-pass damping ratio (section 3.2.1); not used by a shaper.
-    damping : bool, default True
-        Add semi-active damping to the lift valve command (section 3.3).
+    damping : bool, default False
+        Add semi-active damping to the lift valve command (section 3.3). Off unless asked, as in
+        ``freqmap filter`` (``--damping``) and ``freqmap simulate`` (``af25+sa1``).
     damping_gain : float, default 1.0
         Gain of the damping term (1-2, section 4.5).
     damping_full_scale_v : float, default 10.0
@@ -212,7 +213,7 @@ class Controller:
     """
 
     def __init__(self, frequency_map, crane, sample_time_s: float, tuning: float = 0.25, zeta: float = 0.95,
-                 damping: bool = True, damping_gain: float = 1.0, estimator_kwargs: dict | None = None, *,
+                 damping: bool = False, damping_gain: float = 1.0, estimator_kwargs: dict | None = None, *,
                  damping_full_scale_v: float = FULL_SCALE_V, damping_cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                  efficiency: float = DEFAULT_EFFICIENCY, valve_limit_v: float = VALVE_LIMIT_V,
                  estimate_mass: bool = True, allow_crane_mismatch: bool = False, shaper: str | None = None,

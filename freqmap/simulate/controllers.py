@@ -27,6 +27,7 @@ import math
 import re
 from dataclasses import dataclass
 
+from freqmap._checks import NAME_NUMBER, parse_name_number
 from freqmap.errors import ValidationError
 from freqmap.runtime import SHAPERS, Controller, FrequencyMap, RampLimiter
 from freqmap.variants import CraneVariant
@@ -34,8 +35,8 @@ from freqmap.variants import CraneVariant
 __all__ = ["ControllerSpec", "Stepper", "make_stepper", "parse_controller"]
 
 _SHAPER_ALT = "|".join(sorted((re.escape(k) for k in SHAPERS), key=len, reverse=True))
-_PATTERN = re.compile(r"^(?:(raw)|ramp(\d+(?:\.\d+)?)|(?:af(\d+(?:\.\d+)?)|(" + _SHAPER_ALT
-                      + r"))(?:\+sa(\d+(?:\.\d+)?))?)$")
+_N = NAME_NUMBER
+_PATTERN = re.compile(rf"^(?:(raw)|ramp({_N})|(?:af({_N})|({_SHAPER_ALT}))(?:\+sa({_N}))?)$")
 #: Allowed ramp time [s], adaptive tuning [%] and damping gain [-].
 RAMP_RANGE_S = (0.05, 5.0)
 TUNING_RANGE_PCT = (5.0, 49.0)
@@ -69,6 +70,19 @@ class ControllerSpec:
             return f"shaper {self.shaper}" + (f" + damping {self.damping_gain:g}" if self.damping_gain else "")
         return f"adaptive {self.value:g} %" + (f" + damping {self.damping_gain:g}" if self.damping_gain else "")
 
+    @property
+    def reading(self) -> str:
+        """How the name was read, in words with units (``simulate`` prints it before the run)."""
+        damp = (f", semi-active damping gain {self.damping_gain:g} (eq. 3.61)" if self.damping_gain
+                else ", no damping")
+        if self.kind == "raw":
+            return "the joystick straight to the valves"
+        if self.kind == "ramp":
+            return f"ramp limiter, 0 -> full scale in {self.value:g} s"
+        if self.kind == "shaper":
+            return f"input shaper {self.shaper} designed at the map's f1{damp}"
+        return f"adaptive low-pass at {self.value:g} % of the map's f1 (eq. 3.28){damp}"
+
 
 def _bounded(v: float, lo: float, hi: float, what: str, at: str, name: str) -> float:
     if not lo <= v <= hi:
@@ -83,15 +97,18 @@ def parse_controller(name: object, at: str = "controller") -> ControllerSpec:
         raise ValidationError(f"{at} = {name!r}: expected raw, ramp<seconds> (ramp0.4), af<percent> (af25) or "
                               "af<percent>+sa<gain> (af25+sa1), or a shaper " + "/".join(SHAPERS) + " (zvd, ei+sa1)")
     raw, ramp, af, shaper, sa = m.groups()
+    name = name.strip()
     if raw:
         return ControllerSpec("raw", "raw")
     if ramp:
-        return ControllerSpec(name.strip(), "ramp", _bounded(float(ramp), *RAMP_RANGE_S, "ramp time [s]", at, name))
-    gain = _bounded(float(sa), *GAIN_RANGE, "damping gain", at, name) if sa else 0.0
+        t = parse_name_number(ramp, name, at, "ramp time [s]")
+        return ControllerSpec(name, "ramp", _bounded(t, *RAMP_RANGE_S, "ramp time [s]", at, name))
+    gain = (_bounded(parse_name_number(sa, name, at, "damping gain [-]"), *GAIN_RANGE, "damping gain", at, name)
+            if sa else 0.0)
     if shaper:
-        return ControllerSpec(name.strip(), "shaper", 0.0, gain, shaper)
-    tuning = _bounded(float(af), *TUNING_RANGE_PCT, "tuning [%]", at, name)
-    return ControllerSpec(name.strip(), "adaptive", tuning, gain)
+        return ControllerSpec(name, "shaper", 0.0, gain, shaper)
+    tuning = _bounded(parse_name_number(af, name, at, "tuning [%]"), *TUNING_RANGE_PCT, "tuning [%]", at, name)
+    return ControllerSpec(name, "adaptive", tuning, gain)
 
 
 class Stepper:

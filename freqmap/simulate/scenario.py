@@ -40,8 +40,9 @@ import numpy as np
 import pandas as pd
 
 from freqmap._checks import check_known_keys, check_range
-from freqmap.errors import ValidationError, where
+from freqmap.errors import UnknownNameError, ValidationError, where
 from freqmap.model import OperatingPoint, TimeIntegration
+from freqmap.paths import SCENARIOS_DIR
 from freqmap.simulate.controllers import ControllerSpec, parse_controller
 from freqmap.sweep import load_spec, resolve_crane_ref
 from freqmap.variants import CraneVariant, load_crane
@@ -57,8 +58,10 @@ __all__ = [
     "ControllerSettings",
     "MapSource",
     "Scenario",
+    "available_scenarios",
     "load_scenario",
     "parse_scenario",
+    "scenario_path",
 ]
 
 SCENARIO_VERSION = "1.0"
@@ -413,9 +416,33 @@ def parse_scenario(doc: Mapping[str, Any], origin: str = "<scenario>", base_dir:
                     settings=settings, integration=integ, path=origin)
 
 
+def available_scenarios() -> list[str]:
+    """Names of the shipped scenarios (``freqmap simulate step_stop`` runs one from any folder)."""
+    return sorted(p.stem for p in SCENARIOS_DIR.glob("*.toml"))
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file given by path, or a shipped scenario by name (``'step_stop'``).
+
+    Raises
+    ------
+    UnknownNameError
+        If it is neither an existing file nor a shipped name; the message lists the shipped names.
+    """
+    p = Path(name_or_path)
+    if p.is_file() or p.suffix == ".toml" or len(p.parts) > 1:
+        return p  # load_scenario reports a missing file with its path
+    shipped = SCENARIOS_DIR / f"{p.name}.toml"
+    if shipped.is_file():
+        return shipped
+    raise UnknownNameError(f"scenario '{name_or_path}' is neither a file nor a shipped name; shipped names are "
+                           f"{available_scenarios()} (`freqmap scenarios` lists them)")
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file (relative paths against its folder; name defaults to its stem)."""
-    path = Path(path)
+    """Read and validate a scenario TOML file (relative paths against its folder; name defaults to its stem), or
+    a shipped scenario by name (:func:`scenario_path`)."""
+    path = scenario_path(path)
     if not path.is_file():
         raise ValidationError(f"scenario file {path} does not exist")
     try:

@@ -186,8 +186,8 @@ def _append_lateral(cols: dict[str, list], n_modes: int, res: dict | None, f_ver
     cols["lateral_mode_shape"].append([float(v) for v in (lat.get("mode_shape") or [])])
     cols["lateral_slew_share"].append(float(lat.get("slew_share", math.nan)))
     f_lat = fr[0] if fr else math.nan
-    low = min(f_vertical_hz, f_lat) if res else math.nan
-    cols["f_lowest_hz"].append(low)
+    # which family is the lowest; its frequency is in f1_hz or f_lateral_1_hz (one name per quantity: no
+    # f_lowest_hz copy of one of them)
     cols["lowest_family"].append("" if not res else ("vertical" if f_vertical_hz <= f_lat else "lateral"))
 
 

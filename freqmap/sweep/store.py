@@ -59,7 +59,7 @@ __all__ = [
     "write_chunk",
 ]
 
-ENGINE_VERSION = 1  # part of the grid hash: bump when the point order or the chunk contents change
+ENGINE_VERSION = 2  # 2: no f_lowest_hz column in 3D chunks; part of the grid hash: bump when the point order or the chunk contents change
 STATUSES = ("ok", "failed", "skipped")
 MAX_LISTED_POINTS = 50  # flagged and failed points listed in a consolidation's summary
 
@@ -70,13 +70,14 @@ def chunk_columns(n_modes: int, families: Sequence[str] = ("vertical",)) -> list
 
     ``f{i}_hz``, ``damping_ratio_{i}``, ``mode_label`` and ``mode_shape`` are the vertical (luffing-plane) family's:
     in the planar model every mode is vertical. A 3D sweep (``families`` with ``"lateral"``) adds the lateral
-    family's :func:`lateral_columns` and ``f_lowest_hz`` / ``lowest_family`` (the lower of the two lowest).
+    family's :func:`lateral_columns` and ``lowest_family`` (which family's lowest frequency, ``f1_hz`` or
+    ``f_lateral_1_hz``, is the lower; older files also hold its value as ``f_lowest_hz``, still readable, not used).
     """
     cols = (["point_id", "chunk_id", "crane", *AXES, "status", "error"]
             + [f"f{i + 1}_hz" for i in range(n_modes)] + [f"damping_ratio_{i + 1}" for i in range(n_modes)]
             + ["mode_label", "mode_shape", "solver_path", "elapsed_s"])
     if "lateral" in families:
-        cols += lateral_columns(n_modes) + ["f_lowest_hz", "lowest_family"]
+        cols += lateral_columns(n_modes) + ["lowest_family"]
     return cols
 
 

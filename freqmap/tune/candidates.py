@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from freqmap._checks import parse_name_number
 from freqmap.errors import ValidationError
 from freqmap.runtime import RampLimiter
 from freqmap.runtime.lowpass import AdaptiveLowPass2
@@ -80,6 +81,15 @@ class Candidate:
             return f"low-pass {100 * self.value:g} %"
         return f"ramp {self.value:g} s"
 
+    @property
+    def reading(self) -> str:
+        """How the name was read, in words with units (``tune`` prints it before the scoring)."""
+        if self.family == "shaper":
+            return f"input shaper {self.name} designed at the map's f1"
+        if self.family == "lowpass":
+            return f"adaptive low-pass at {100 * self.value:g} % of the map's f1 (eq. 3.28), zeta {LOWPASS_ZETA:g}"
+        return f"ramp limiter, 0 -> full scale in {self.value:g} s"
+
 
 def candidate(name: str) -> Candidate:
     """Parse a candidate name (``ei``, ``lp25``, ``ramp0.4``); ValidationError names the allowed forms."""
@@ -87,16 +97,17 @@ def candidate(name: str) -> Candidate:
     if n in SHAPERS:
         return Candidate(n, "shaper")
     try:
-        if n.startswith("lp"):
-            t = float(n[2:]) / 100.0
+        if n.startswith("lp") and n[2:]:
+            t = parse_name_number(n[2:], n, "candidate", "tuning [%]") / 100.0
             if 0.0 < t < 0.5:
                 return Candidate(n, "lowpass", t)
-        elif n.startswith("ramp"):
-            t = float(n[4:])
+        elif n.startswith("ramp") and n[4:]:
+            t = parse_name_number(n[4:], n, "candidate", "ramp time [s]")
             if 0.0 < t <= 10.0:
                 return Candidate(n, "ramp", t)
-    except ValueError:
-        pass
+    except ValidationError as exc:
+        if "leading zero" in str(exc):  # the hint says which names were likely meant
+            raise
     raise ValidationError(f"candidate {name!r}: expected one of {', '.join(SHAPERS)}, lp<percent> with "
                           "0 < percent < 50 (e.g. lp25) or ramp<seconds> with 0 < seconds <= 10 (e.g. ramp0.4)")
 

@@ -112,7 +112,7 @@ def test_write_variant_over_an_existing_one_is_refused_before_any_work(tmp_path)
     d = _crane_dir(tmp_path)
     before = (d / "tj71f72-calibrated.toml").read_bytes()
     t0 = time.perf_counter()
-    r = subprocess.run([str(FREQMAP), "calibrate", str(d / "tj71f72.toml"), "-p", "hydraulics.beta_eff_pa",
+    r = subprocess.run([str(FREQMAP), "calibrate", "--crane", str(d / "tj71f72.toml"), "-p", "hydraulics.beta_eff_pa",
                         "--write-variant", "--out", str(tmp_path / "rep")], capture_output=True, text=True,
                        timeout=120, env=_env(d), cwd=tmp_path)
     assert r.returncode == 2, r.stderr
@@ -134,7 +134,7 @@ def test_calibrate_writes_into_the_report_folder_and_shows_progress(tmp_path):
     csv = tmp_path / "ref.csv"
     pts.assign(f1_hz=f_true, crane="tj71f72", status="ok").to_csv(csv, index=False)
     rep = tmp_path / "rep"
-    r = subprocess.run([str(FREQMAP), "calibrate", str(d / "tj71f72.toml"), "-p", "hydraulics.beta_eff_pa",
+    r = subprocess.run([str(FREQMAP), "calibrate", "--crane", str(d / "tj71f72.toml"), "-p", "hydraulics.beta_eff_pa",
                         "--reference", str(csv), "--trapped", "file", "--holdout-mass", "800", "--workers", "1",
                         "--max-nfev", "6", "--out", str(rep), "--json"], capture_output=True, text=True,
                        timeout=300, env=_env(d), cwd=tmp_path)

@@ -8,6 +8,7 @@ console script with a pipe.
 from __future__ import annotations
 
 import importlib
+import os
 import re
 import subprocess
 import sys
@@ -21,6 +22,8 @@ cli_app = importlib.import_module("freqmap.cli.app")  # the module; freqmap.cli.
 CLI = cli_app.build_cli()
 COMMANDS = [path for path, _cmd in cli_app.walk_commands(CLI)]
 FREQMAP = Path(sys.executable).parent / "freqmap"
+#: a worktree run with PYTHONPATH=$PWD keeps it in the console script's bare environment
+_PYTHONPATH = {k: v for k, v in os.environ.items() if k == "PYTHONPATH"}
 UNIT = re.compile(r"\[[^\]\s]+\]")  # "[m]", "[kg]", "[Hz/m]", "[-]"
 
 
@@ -32,7 +35,8 @@ def _command(path: tuple[str, ...]):
 
 
 def _options(path):
-    return [p for p in _command(path).params if p.param_type_name == "option"]
+    """The visible options (a hidden one is a deprecated spelling, kept for one release)."""
+    return [p for p in _command(path).params if p.param_type_name == "option" and not getattr(p, "hidden", False)]
 
 
 def _norm(text: str) -> str:
@@ -61,7 +65,7 @@ def test_help_shows_every_help_text_with_its_units(path, columns, capsys, monkey
     first = _norm(cmd.help.split("\n\n")[0]) if cmd.help else ""
     assert first in flat, f"{_id(path)}: command help changed in rendering:\n{text}"
     for p in cmd.params:
-        if p.help:
+        if p.help and not getattr(p, "hidden", False):
             # the whole help text, its bracketed units included (rich markup used to eat "[m]", "[kg]")
             assert _norm(p.help) in flat, f"{_id(path)} {p.opts or p.name}: help not shown as written:\n{text}"
     assert "<bool>" not in text and "<list[" not in text
@@ -88,7 +92,7 @@ def test_flags_show_no_value_and_lists_show_their_element(path, capsys, monkeypa
     text = _help(path, capsys, monkeypatch, 80)
     lines = [ln.strip() for ln in text.splitlines()]
     for p in _options(path):
-        decl = ", ".join(sorted(p.opts, key=lambda o: len(o) - len(o.lstrip("-"))))  # click: "-o, --output"
+        decl = ", ".join(sorted(p.opts, key=lambda o: len(o) - len(o.lstrip("-"))))  # click: "-o, --out"
         rest = next((ln[len(decl):] for ln in lines if ln.startswith(decl + " ") or ln == decl), None)
         assert rest is not None, f"{_id(path)} {decl} missing from the help:\n{text}"
         if p.is_flag:
@@ -100,7 +104,7 @@ def test_flags_show_no_value_and_lists_show_their_element(path, capsys, monkeypa
 
 def test_linearize_help_piped_through_the_console_script():
     r = subprocess.run([str(FREQMAP), "linearize", "--help"], capture_output=True, text=True, timeout=60,
-                       env={"COLUMNS": "80", "PATH": ""})
+                       env={"COLUMNS": "80", "PATH": "", **_PYTHONPATH})
     assert r.returncode == 0, r.stderr
     flat = _norm(r.stdout)
     for needle in ("Lift cylinder stroke X [m].", "Jib cylinder stroke Y [m].", "Extension s_E [m].",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib
 import io
 import json
+import os
 import re
 import subprocess
 import sys
@@ -20,6 +21,8 @@ from freqmap.errors import ValidationError
 cli_app = importlib.import_module("freqmap.cli.app")  # the module; freqmap.cli.app is also the function's name
 
 FREQMAP = Path(sys.executable).parent / "freqmap"
+#: a worktree run with PYTHONPATH=$PWD keeps it in the console script's bare environment
+_PYTHONPATH = {k: v for k, v in os.environ.items() if k == "PYTHONPATH"}
 ROOT = Path(__file__).resolve().parents[2]
 PATU_MAP = ROOT / "data" / "maps" / "patu655-appendix-a.json"
 ANSI = re.compile(r"\x1b\[[0-9;]*m")
@@ -27,14 +30,14 @@ ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
 def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([str(FREQMAP), *args], capture_output=True, text=True, timeout=120,
-                          env={"COLUMNS": "80", "PATH": ""}, cwd=ROOT)
+                          env={"COLUMNS": "80", "PATH": "", **_PYTHONPATH}, cwd=ROOT)
 
 
 @pytest.fixture(scope="module")
 def show_tj71f72():
-    r = _run("show", "tj71f72")
+    r = _run("show", "--crane", "tj71f72")
     assert r.returncode == 0, r.stderr
-    j = _run("show", "tj71f72", "--json")
+    j = _run("show", "--crane", "tj71f72", "--json")
     assert j.returncode == 0, j.stderr
     return r.stdout, json.loads(j.stdout)["figures"]
 
@@ -116,13 +119,13 @@ def test_eval_piped_is_a_vertical_record_and_json_keeps_full_precision():
 
 
 @pytest.mark.parametrize("args, says", [
-    (["linearize"], "Missing argument"),
-    (["linearize", "tj71f72", "--bogus"], "No such option: --bogus"),
-    (["linearize", "tj71f72", "--lift-stroke", "abc", "--jib-stroke", "0.3"], "--lift-stroke"),
+    (["linearize"], "Missing option"),
+    (["linearize", "--crane", "tj71f72", "--bogus"], "No such option: --bogus"),
+    (["linearize", "--crane", "tj71f72", "--lift-stroke", "abc", "--jib-stroke", "0.3"], "--lift-stroke"),
     (["eval", str(PATU_MAP), "--lift-stroke", "0.2"], "Missing option"),
     (["nosuchcommand"], "No such command"),
     (["bench", "nosuch"], "No such command"),
-    (["calibrate", "tj71f72", "-p", "x", "--workers", "0"], "--workers"),
+    (["calibrate", "--crane", "tj71f72", "-p", "x", "--workers", "0"], "--workers"),
 ])
 def test_usage_errors_are_one_error_line_and_one_hint(args, says):
     r = _run(*args)

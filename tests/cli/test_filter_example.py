@@ -45,4 +45,14 @@ def test_readme_filter_command_runs_on_the_example_log(tmp_path):
     # at rest before the step and after the vibration the estimate reads the 225 kg of the drive
     assert res["tip_mass_estimate_kg"].iloc[:200].to_numpy() == pytest.approx(225.0, rel=0.01)
     assert res["tip_mass_estimate_kg"].iloc[-200:].to_numpy() == pytest.approx(225.0, rel=0.03)
-    assert res["lift_valve_v"].abs().max() <= 10.0 and res["damping_v"].abs().max() > 0.1
+    assert res["lift_valve_v"].abs().max() <= 10.0
+    # semi-active damping is off unless asked (as in Controller and simulate); --damping turns it on
+    assert (res["damping_v"] == 0.0).all()
+    r = subprocess.run([str(FREQMAP), "filter", str(coeffs), str(LOG), "-o", str(out), "--damping"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    damped = pd.read_csv(out)
+    assert damped["damping_v"].abs().max() > 0.1
+    # the damping term is the only difference (eq. 3.61 added to the filtered command, then clipped)
+    same = damped["valve_saturated"].to_numpy() == res["valve_saturated"].to_numpy()
+    assert (damped["lift_valve_v"] - damped["damping_v"] - res["lift_valve_v"])[same].abs().max() < 1e-9

@@ -90,4 +90,7 @@ def test_map_of_another_crane_is_refused(coeffs, tmp_path):
 def test_outputs_checked_before_the_run(coeffs, tmp_path):
     _one_line_error(_run(coeffs, LOG, "-o", tmp_path / "o.csv", "--plot", tmp_path / "x.xyz"), "file type '.xyz'")
     _one_line_error(_run(coeffs, LOG, "-o", tmp_path / "missing" / "o.csv"), "does not exist")
-    _one_line_error(_run(coeffs, LOG, "-o", tmp_path / "o.csv", "--on-bad-sample", "skip"), "--on-bad-sample")
+    r = _run(coeffs, LOG, "-o", tmp_path / "o.csv", "--on-bad-sample", "skip")  # a usage error: error + hint
+    assert r.returncode == 2 and r.stderr.splitlines() == [
+        "error: Invalid value for '--on-bad-sample': 'skip' is not one of 'refuse', 'hold'.",
+        "hint: freqmap filter --help"], r.stderr

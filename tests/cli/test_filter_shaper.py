@@ -58,7 +58,7 @@ def test_plot_with_a_shaper(coeffs, tmp_path):
 
 
 @pytest.mark.parametrize("args, part", [
-    (["--shaper", "ei2"], "--shaper 'ei2': not one of zv, mzv, zvd, ei, 2hump_ei"),
+    (["--shaper", "ei2"], "Invalid value for '--shaper': 'ei2' is not one of 'zv', 'mzv', 'zvd', 'ei', '2hump_ei'"),
     (["--shaper", "zvd", "--tuning", "0.3"], "--tuning and --zeta set the low-pass"),
     (["--shaper", "zvd", "--zeta", "0.8"], "--tuning and --zeta set the low-pass"),
     (["--shaper-zeta", "0.02"], "--shaper-zeta is the design damping of a shaper: give --shaper too"),
@@ -68,8 +68,10 @@ def test_filter_choices_refused_before_the_run(coeffs, tmp_path, args, part):
     out = tmp_path / "o.csv"
     r = _run(coeffs, LOG, "-o", out, *args)
     assert r.returncode == 2, (r.stdout, r.stderr)
-    assert r.stderr.startswith("error: ") and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    assert part in r.stderr, r.stderr
+    lines = r.stderr.strip().splitlines()
+    # one error line; a usage error (a value not among the choices --help lists) adds one hint line
+    assert lines[0].startswith("error: ") and lines[1:] in ([], ["hint: freqmap filter --help"]), r.stderr
+    assert part in lines[0], r.stderr
     assert not out.exists()
 
 

@@ -82,7 +82,7 @@ def test_linearize_plot_draws_the_cylinders_at_the_kinematics_pins_and_states_th
     assert np.abs(drawn["lift_cylinder"][0] - np.array(c.pillar.lift_cylinder_pin_m)).max() <= 1e-9
 
     out = tmp_path / "cli.png"
-    r = _run("linearize", "tj71f72", "--lift-stroke", 0.45, "--jib-stroke", 0.35, "--mass", 300, "--plot", out)
+    r = _run("linearize", "--crane", "tj71f72", "--lift-stroke", 0.45, "--jib-stroke", 0.35, "--mass", 300, "--plot", out)
     assert r.returncode == 0, r.stderr
     assert out.stat().st_size > 10_000
 

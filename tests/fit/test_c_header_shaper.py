@@ -183,7 +183,11 @@ def test_cli_export_shaper_and_its_refusals(doc, tmp_path):
     assert "ring buffer" in r.stdout and "input shaper 'zvd'" in r.stdout
     plain = subprocess.run([str(FREQMAP), "export", str(p)], capture_output=True, text=True).stdout
     assert plain == export_c_header(doc) and "shaper" not in plain
-    for args, part in ((["--shaper", "ei2"], "unknown --shaper 'ei2'; valid: zv, mzv, zvd, ei, 2hump_ei"),
+    r = subprocess.run([str(FREQMAP), "export", str(p), "--shaper", "ei2"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.splitlines() == [  # a choice --help lists: a usage error, error + hint
+        "error: Invalid value for '--shaper': 'ei2' is not one of 'zv', 'mzv', 'zvd', 'ei', '2hump_ei'.",
+        "hint: freqmap export --help"], r.stderr
+    for args, part in (
                        (["--shaper", "zvd", "--format", "csv"], "--shaper goes into a C header only"),
                        (["--shaper-zeta", "0.02"], "--shaper-zeta is the design damping of a shaper"),
                        (["--shaper", "zvd", "--shaper-zeta", "0.5"],

@@ -123,4 +123,4 @@ def test_lookup_table_degenerate_axis_and_size_limit(tmp_path):
                         str(tmp_path / "x.mat")], capture_output=True, text=True)
     assert r.returncode == 2 and "125,000,000 points" in r.stderr and not (tmp_path / "x.mat").exists()
     r = subprocess.run([str(FREQMAP), "export", str(PATU), "--format", "mat"], capture_output=True, text=True)
-    assert r.returncode == 2 and "-o/--output" in r.stderr
+    assert r.returncode == 2 and "-o/--out" in r.stderr

@@ -43,7 +43,7 @@ def test_the_bounds_themselves_are_accepted(tj71f72):
 
 def test_cli_refuses_many_elements_at_once():
     t0 = time.perf_counter()
-    r = subprocess.run([str(FREQMAP), "linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323",
+    r = subprocess.run([str(FREQMAP), "linearize", "--crane", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323",
                         "--elements", "3000"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]

@@ -119,14 +119,14 @@ def test_cli_linearize_json_plot_and_error(tmp_path):
 
     png = tmp_path / "mode.png"
     code = "from freqmap.cli.app import app; app()"
-    out = subprocess.run([sys.executable, "-c", code, "linearize", "tj71f72", "--lift-stroke", "0.33",
+    out = subprocess.run([sys.executable, "-c", code, "linearize", "--crane", "tj71f72", "--lift-stroke", "0.33",
                           "--jib-stroke", "0.323", "--mass", "400", "--modes", "3", "--json", "--plot", str(png)],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     assert {"f1_hz", "frequencies_hz", "damping_ratios", "mode_label", "static_pressures_pa"} <= set(d)
     assert len(d["frequencies_hz"]) == 3 and png.stat().st_size > 1000
-    bad = subprocess.run([sys.executable, "-c", code, "linearize", "tj71f72", "--lift-stroke", "0.9",
+    bad = subprocess.run([sys.executable, "-c", code, "linearize", "--crane", "tj71f72", "--lift-stroke", "0.9",
                           "--jib-stroke", "0.3"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "lift_stroke_m" in bad.stderr
 
@@ -160,7 +160,7 @@ lin._newton = newton
 from freqmap.cli.app import app
 app()
 """
-    args = ["linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400", "--json"]
+    args = ["linearize", "--crane", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400", "--json"]
     out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "SOLVER FAILED" not in out.stdout

@@ -15,8 +15,8 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_linearize_3d_json_gives_both_families():
-    p = _run("linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400",
-             "--model", "3d", "--slew-angle", "20", "--json")
+    p = _run("linearize", "--crane", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400",
+             "--model", "3d", "--slew-angle-deg", "20", "--json")
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     for key in ("f_vertical_hz", "f_lateral_hz", "f1_hz", "vertical_label", "lateral_label", "f1_family"):
@@ -25,18 +25,18 @@ def test_linearize_3d_json_gives_both_families():
     assert d["vertical_label"].startswith("vertical ") and d["lateral_label"].startswith("lateral ")
     assert d["slew_angle_deg"] == 20.0 and d["k_slew_n_m_rad"] > 0
     # the vertical family is the planar model's f1 (within the 3D beams' discretisation)
-    planar = json.loads(_run("linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass",
+    planar = json.loads(_run("linearize", "--crane", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass",
                              "400", "--json").stdout)
     assert d["f_vertical_hz"] == pytest.approx(planar["f1_hz"], rel=5e-3)
 
 
 @pytest.mark.parametrize("args, msg", [
     (["--model", "2d"], "--model"),
-    (["--slew-angle", "10"], "--slew-angle"),
-    (["--model", "3d", "--slew-angle", "89"], "slew_angle_range_deg"),
+    (["--slew-angle-deg", "10"], "--slew-angle-deg"),
+    (["--model", "3d", "--slew-angle-deg", "89"], "slew_angle_range_deg"),
 ])
 def test_linearize_refusals_are_one_error_line(args, msg):
-    p = _run("linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", *args)
+    p = _run("linearize", "--crane", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", *args)
     assert p.returncode == 2
     assert p.stderr.startswith("error:") and msg in p.stderr.splitlines()[0]
 

@@ -130,11 +130,11 @@ def test_scale_is_stated_and_the_cylinders_are_the_kinematics_pins(drawn, view):
 
 def test_cli_writes_the_plot_and_checks_the_path_first(tmp_path):
     out = tmp_path / "modes.png"
-    r = subprocess.run([str(FREQMAP), "linearize", "tj71f72", "--lift-stroke", "0.45", "--jib-stroke", "0.35",
+    r = subprocess.run([str(FREQMAP), "linearize", "--crane", "tj71f72", "--lift-stroke", "0.45", "--jib-stroke", "0.35",
                         "--mass", "300", "--model", "3d", "--plot", str(out), "--json"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert out.stat().st_size > 10_000
     # a bad --plot path is refused before the crane is even loaded (an unknown crane would be the next error)
-    r = subprocess.run([str(FREQMAP), "linearize", "no-such-crane", "--lift-stroke", "0.45", "--jib-stroke", "0.35",
+    r = subprocess.run([str(FREQMAP), "linearize", "--crane", "no-such-crane", "--lift-stroke", "0.45", "--jib-stroke", "0.35",
                         "--model", "3d", "--plot", str(tmp_path / "modes.txt")], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.startswith("error:") and "--plot" in r.stderr.splitlines()[0], r.stderr

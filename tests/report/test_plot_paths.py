@@ -23,7 +23,7 @@ def test_bad_plot_paths_are_refused(tmp_path, name, needle):
 
 
 def test_linearize_refuses_plot_xyz_in_one_line_before_building_the_model(tmp_path):
-    r = subprocess.run([FREQMAP, "linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323",
+    r = subprocess.run([FREQMAP, "linearize", "--crane", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323",
                         "--plot", str(tmp_path / "x.xyz")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and r.stderr.startswith("error: ") and r.stderr.count("\n") == 1, r.stderr
     assert ".xyz" in r.stderr and r.stdout == ""

@@ -47,7 +47,8 @@ def test_one_bad_sample_is_held_flagged_and_does_not_poison(fmap, crane, field, 
     pa, pb = _static_pressures(crane, 0.33, 0.323, 400.0)
     good = dict(joystick_lift_v=3.0, joystick_jib_v=-2.0, lift_stroke_m=0.33, jib_stroke_m=0.323, extension_m=0.0,
                 lift_pressure_a_pa=pa, lift_pressure_b_pa=pb)
-    ref, ctl = Controller(fmap, crane, 0.002), Controller(fmap, crane, 0.002)
+    # damping on: the bad sample must not touch its high-pass state either
+    ref, ctl = Controller(fmap, crane, 0.002, damping=True), Controller(fmap, crane, 0.002, damping=True)
     for _ in range(300):
         ref.step(**good)
         ctl.step(**good)
@@ -69,7 +70,7 @@ def test_bad_sample_before_the_first_valid_one_holds_the_rest_state(fmap, crane)
 
 
 def test_nan_pressures_with_a_given_mass_mean_no_damping(fmap, crane):
-    ctl = Controller(fmap, crane, 0.002)
+    ctl = Controller(fmap, crane, 0.002, damping=True)  # asked for, but there are no pressures to damp on
     out = ctl.step(1.0, 0.0, 0.33, 0.323, 0.0, tip_mass_kg=400.0)
     assert not out.bad_sample and out.damping_v == 0.0
     assert ctl.step(1.0, 0.0, 0.33, 0.323, 0.0, math.inf, 1e6, tip_mass_kg=400.0).bad_field == "lift_pressure_a_pa"
@@ -78,7 +79,7 @@ def test_nan_pressures_with_a_given_mass_mean_no_damping(fmap, crane):
 # ------------------------------------------------------------------------------------------ item 5
 def test_valve_commands_are_clipped_and_flagged(fmap, crane):
     """Before: lift_valve_v = filtered command + damping reached 10.27 V."""
-    ctl = Controller(fmap, crane, 0.002, damping_gain=2.0)
+    ctl = Controller(fmap, crane, 0.002, damping=True, damping_gain=2.0)
     pa, pb = _static_pressures(crane, 0.33, 0.323, 400.0)
     lift: list[float] = []
     sat: list[bool] = []

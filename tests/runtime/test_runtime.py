@@ -193,7 +193,7 @@ def test_cli_eval_and_bench(fits, tmp_path):
                        capture_output=True, text=True, check=False)
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "non-finite" in r.stderr
     r = subprocess.run([str(FREQMAP), "bench", "runtime", "--coeffs", str(p), "--n-scalar", "2000", "--n-vector",
-                        "10000", "--repeat", "1", "--json"], capture_output=True, text=True, check=False)
+                        "10000", "--repeats", "1", "--json"], capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr
     b = json.loads(r.stdout)
     print("\nbench (tiny, not a measurement):", b)

@@ -60,7 +60,10 @@ def test_3d_sweep_writes_both_families(tmp_path):
     want = [_lateral_hz(a.lift_stroke_m, a.jib_stroke_m, a.extension_m, a.tip_mass_kg, xr, yr, 40.0, 3.0e6)
             for a in ok.itertuples()]
     np.testing.assert_allclose(ok["f_lateral_1_hz"], want, rtol=1e-12)
-    np.testing.assert_allclose(ok["f_lowest_hz"], np.minimum(ok["f1_hz"], ok["f_lateral_1_hz"]), rtol=0)
+    # one name per quantity: the lowest family is named, its frequency is in its own column (no f_lowest_hz)
+    assert "f_lowest_hz" not in ok.columns
+    lateral = ok["f_lateral_1_hz"] < ok["f1_hz"]
+    assert (ok["lowest_family"] == np.where(lateral, "lateral", "vertical")).all()
     low = np.where(ok["f1_hz"] <= ok["f_lateral_1_hz"], "vertical", "lateral")
     assert (ok["lowest_family"] == low).all() and set(low) == {"vertical", "lateral"}  # both occur on this grid
     for c in ("f_lateral_6_hz", "lateral_mode_label", "lateral_mode_shape", "lateral_slew_share",

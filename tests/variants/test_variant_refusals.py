@@ -27,7 +27,7 @@ def test_invalid_utf8_is_one_validation_error(tmp_path):
     p = _copy_with(tmp_path, b'title = "', b'title = "\xff\xfe')
     with pytest.raises(ValidationError, match=r"not valid TOML: invalid UTF-8 at byte \d+ \(line 8\)"):
         load_crane(str(p))
-    r = subprocess.run([str(FREQMAP), "show", str(p)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([str(FREQMAP), "show", "--crane", str(p)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and "UTF-8" in lines[0], r.stderr

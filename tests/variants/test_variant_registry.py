@@ -57,7 +57,7 @@ def test_cli_cranes_json_and_show():
     r = _cli("cranes", "--json")
     assert r.returncode == 0, r.stderr
     assert [c["name"] for c in json.loads(r.stdout)["cranes"]] == SHIPPED
-    r = _cli("show", "tj71f72", "--json")
+    r = _cli("show", "--crane", "tj71f72", "--json")
     assert r.returncode == 0, r.stderr
     figs = {f["field"]: f for f in json.loads(r.stdout)["figures"]}
     assert figs["pillar.lift_cylinder_pin_m"]["printed"] == [0.192, 0.6]
@@ -65,7 +65,7 @@ def test_cli_cranes_json_and_show():
 
 
 def test_cli_bad_input_one_line_error_exit_2():
-    r = _cli("show", "nosuch")
+    r = _cli("show", "--crane", "nosuch")
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and r.stderr.startswith("error: unknown crane 'nosuch'")
     assert "Traceback" not in r.stderr
@@ -74,5 +74,5 @@ def test_cli_bad_input_one_line_error_exit_2():
 def test_cli_usage_errors_print_usage_not_a_traceback():
     r = _cli()
     assert "Usage:" in r.stdout + r.stderr and "Traceback" not in r.stderr
-    r = _cli("show", "tj71f72", "--bogus")
+    r = _cli("show", "--crane", "tj71f72", "--bogus")
     assert r.returncode == 2 and "No such option" in r.stderr and "Traceback" not in r.stderr
