@@ -54,6 +54,8 @@ LAYERS["freqmap"] = {"freqmap._compat"}
 DEFERRED_IMPORTS_ALLOWED = {
     ("freqmap.report.plotting", "pyplot"): "matplotlib.pyplot binds its backend when first imported",
     ("freqmap._compat", "create_module"): "the alias target is named by a string",
+    ("freqmap._io", "atomic_write_table"): "pyarrow is offline-only: the runtime-only install writes text and "
+                                           "JSON through the same writer",
 }
 #: The CLI is thin and starts fast: a command imports the freqmap subsystem it drives when it runs (importing
 #: every subsystem up front costs ~1.7 s, loading Exudyn, SciPy and pandas, for `freqmap --help`). Only freqmap

@@ -25,7 +25,7 @@ from rich.text import Text
 from freqmap._io import to_jsonable
 from freqmap.errors import ValidationError
 
-__all__ = ["JSON_HELP", "OUT_NAME", "SIGNIFICANT_DIGITS", "JsonFlag", "aliased", "crane_arg", "deprecated", "emit",
+__all__ = ["JSON_HELP", "OUT_NAME", "OverwriteFlag", "SIGNIFICANT_DIGITS", "JsonFlag", "aliased", "crane_arg", "deprecated", "emit",
            "fmt", "print_json", "print_record", "print_table", "render_table", "to_jsonable", "unit_of"]
 
 JSON_HELP = "Print one JSON document (full precision) instead of tables."
@@ -76,6 +76,11 @@ def crane_arg(crane: str | None, positional: str | None, command: str) -> str:
                               "`freqmap cranes`, or a variant .toml file)")
     return crane
 
+
+#: ``--overwrite``: the one way to write into a folder that holds an earlier run's results
+OverwriteFlag = Annotated[bool, typer.Option("--overwrite", help="Replace the results of an earlier run in the "
+                                                                 "output folder (refused otherwise, before any "
+                                                                 "work).")]
 
 #: digits shown in tables: resolves 0.1 mHz at 1 Hz and 1 Pa at 10 kPa; --json keeps every digit
 SIGNIFICANT_DIGITS = 5

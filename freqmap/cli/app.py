@@ -81,8 +81,8 @@ COMMAND_MODULES = [
 for _name in COMMAND_MODULES:
     importlib.import_module(_name).register(_app)
 
-INTERRUPTED = ("interrupted: the work finished so far is on disk; `freqmap run` and `freqmap sweep` continue it "
-               "with --resume")
+INTERRUPTED = ("interrupted: the work finished so far is on disk; `freqmap run`, `sweep` and `simulate` continue "
+               "it with --resume")
 
 
 def walk_commands(cmd, path: tuple[str, ...] = ("freqmap",)) -> Iterator[tuple[tuple[str, ...], object]]:
@@ -166,6 +166,12 @@ def app(argv: Sequence[str] | None = None) -> None:
     except typer.Abort:
         sys.stderr.write("aborted\n")
         sys.exit(130)
+    except OSError as exc:  # a full disk or a read-only folder at any stage: one line, the work so far kept
+        from freqmap._io import DISK_ERRORS, write_failure
+
+        msg = write_failure(exc) if exc.errno in DISK_ERRORS else " ".join(str(exc).split())
+        sys.stderr.write(f"error: {msg}\n")
+        sys.exit(2)
     if isinstance(rc, int) and not isinstance(rc, bool) and rc != 0:
         if rc == 130:
             sys.stderr.write(INTERRUPTED + "\n")

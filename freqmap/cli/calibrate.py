@@ -30,6 +30,20 @@ def _parse_bounds(items: list[str] | None) -> dict[str, tuple[float, float]]:
     return out
 
 
+def _spellings(crane, crane_pos, output, old_output, force, old_force, param, out):
+    """The crane, variant file and --overwrite from the current or the deprecated spellings; -o naming a .toml
+    (the variant file of 0.1) refused with the option that names it now."""
+    crane = crane_arg(crane, crane_pos, "calibrate")
+    output = aliased(output, old_output, "--output", "--variant-file")
+    force = aliased(force, old_force, "--force", "--overwrite", default=False)
+    if not param:
+        raise ValidationError("freqmap calibrate: give the figures to fit with -p/--param PATH (repeat)")
+    if out is not None and out.suffix == ".toml":
+        raise ValidationError(f"-o/--out {out}: -o is the report folder now; give the calibrated variant's file "
+                              f"with --variant-file {out}")
+    return crane, output, force
+
+
 def _check_loss(loss: str, f_scale_hz: float) -> None:
     if loss not in LOSSES:
         raise ValidationError(f"--loss {loss!r}: allowed values are {', '.join(LOSSES)}")
@@ -55,12 +69,12 @@ def calibrated_target(base: str, src: Path, out_dir: Path, output: Path | None, 
 
     Default ``<out_dir>/<base>-calibrated.toml`` (rewritten by every run into that folder); ``--write-variant``:
     next to the prior variant (e.g. ``data/cranes``, where ``freqmap`` finds it by name); ``-o PATH``: there.
-    An existing file anywhere but in ``out_dir`` is overwritten only with ``--force``.
+    An existing file anywhere but in ``out_dir`` is overwritten only with ``--overwrite``.
 
     Raises
     ------
     ValidationError
-        If ``-o`` and ``--write-variant`` are both given, the target is a folder, or it exists without ``--force``.
+        If ``--variant-file`` and ``--write-variant`` are both given, the target is a folder, or it exists without ``--overwrite``.
     """
     if output is not None and write_variant:
         raise ValidationError("--variant-file and --write-variant name two targets: give one of them")
@@ -72,7 +86,7 @@ def calibrated_target(base: str, src: Path, out_dir: Path, output: Path | None, 
     in_out = target.resolve().parent == out_dir.resolve()
     if target.exists() and not in_out and not force:
         raise ValidationError(f"{target} exists (a variant: "
-                              f"{'shipped' if write_variant else 'not in the report folder'}); add --force to "
+                              f"{'shipped' if write_variant else 'not in the report folder'}); add --overwrite to "
                               "overwrite it, or leave out --write-variant/--variant-file to write into the report "
                               "folder")
     return target
@@ -95,10 +109,11 @@ def calibrate_cmd(
                                                 "<out>/<name>-calibrated.toml, next to the report).")] = None,
     write_variant: Annotated[bool, typer.Option("--write-variant", help="Write the calibrated variant next to the "
                                                 "prior variant file (e.g. data/cranes/<name>-calibrated.toml), "
-                                                "where freqmap finds it by name; an existing one needs --force.")] = False,
-    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing calibrated variant outside the "
-                                        "report folder (with --write-variant or -o); refused otherwise, before "
-                                        "the calibration starts.")] = False,
+                                                "where freqmap finds it by name; an existing one needs --overwrite.")] = False,
+    force: Annotated[bool, typer.Option("--overwrite", help="Replace an earlier run's report and calibrated "
+                                        "variant (in the report folder, or with --write-variant or "
+                                        "--variant-file); refused otherwise, before the calibration "
+                                        "starts.")] = False,
     no_write: Annotated[bool, typer.Option("--no-write", help="Do not write the calibrated variant.")] = False,
     out: Annotated[Path | None, typer.Option("-o", "--out", help="Report folder (default out/calibrate/<name>); "
                                              "the calibrated variant goes there too unless --write-variant or "
@@ -113,24 +128,20 @@ def calibrate_cmd(
     crane_pos: Annotated[str | None, typer.Argument(hidden=True, metavar="", help="Deprecated: --crane.")] = None,
     old_output: Annotated[Path | None, typer.Option("--output", hidden=True, help="Deprecated: "
                                                     "--variant-file.")] = None,
+    old_force: Annotated[bool, typer.Option("--force", hidden=True, help="Deprecated: --overwrite.")] = False,
 ) -> None:
     """Fit variant figures to reference f1 data; compare trapped-chamber options; validate on held-out masses.
 
     Writes the report and the calibrated variant into the report folder (out/calibrate/<name>); a variant in
-    the crane folder (data/cranes) is written only with --write-variant, and overwritten only with --force.
+    the crane folder (data/cranes) is written only with --write-variant, and overwritten only with --overwrite.
     Progress (iteration, cost, RMS [Hz], elapsed) goes to stderr.
     """
     import freqmap.calibration as cal
+    from freqmap._io import check_results_folder
     from freqmap.variants import TRAPPED_CHOICES, crane_path, load_crane
 
     t0 = time.perf_counter()
-    crane = crane_arg(crane, crane_pos, "calibrate")
-    output = aliased(output, old_output, "--output", "--variant-file")
-    if not param:
-        raise ValidationError("freqmap calibrate: give the figures to fit with -p/--param PATH (repeat)")
-    if out is not None and out.suffix == ".toml":
-        raise ValidationError(f"-o/--out {out}: -o is the report folder now; give the calibrated variant's file "
-                              f"with --variant-file {out}")
+    crane, output, force = _spellings(crane, crane_pos, output, old_output, force, old_force, param, out)
     _check_loss(loss, f_scale_hz)
     variant = load_crane(crane)
     src = crane_path(crane).resolve()
@@ -143,6 +154,7 @@ def calibrate_cmd(
     masses = sorted(set(float(m) for m in ref["tip_mass_kg"]))
     hold = [float(m) for m in (holdout_mass or [masses[len(masses) // 2]])]
     out_dir = out or Path("out") / "calibrate" / base
+    check_results_folder(out_dir, ("report.md", "calibration.json", f"{base}-calibrated.toml"), overwrite=force)
     target = None if no_write else calibrated_target(base, src, out_dir, output, write_variant, force)
 
     pr = cal.CalibrationProgress(f"calibrate {variant.name}", enabled=not no_progress)
@@ -151,20 +163,24 @@ def calibrate_cmd(
               max_nfev=max_nfev, progress=pr.on_step)
     with pr, cal.PointPool(str(src), ref, workers=workers, on_points=pr.on_points) as pool:
         prior_f, prior_metrics, best, table, ho = _run_fits(cal, pr, pool, str(src), param, ref, choices, hold, kw)
-    written = None
-    if target is not None:
-        written = str(cal.write_calibrated_variant(best, target, table, ho))
+    written = None if target is None else str(cal.write_calibrated_variant(best, target, table, ho))
     files = cal.write_report(out_dir, best, table, ho, prior=prior_f, prior_metrics=prior_metrics,
                              variant_path=written)
-    doc = {"crane": variant.name, "reference_crane": ref_key, "prior": prior_metrics,
-           "result": {k: v for k, v in best.to_dict().items() if k != "points"}, "trapped_chambers": table,
-           "holdout": {"fit_masses_kg": ho.fit_masses_kg, "holdout_masses_kg": ho.holdout_masses_kg,
-                       "fitted": ho.fitted, **{k: ho.metrics[k] for k in ("holdout_all", "holdout_unflagged")}},
-           "variant": written, "files": files, "total_s": time.perf_counter() - t0}
+    doc = _document(variant.name, ref_key, prior_metrics, best, table, ho, written, files, time.perf_counter() - t0)
 
     emit(doc, as_json, lambda: _print_calibration(variant.name, prior_metrics, best, table, ho,
                                                   best.fixed_overrides.get(cal.TRAPPED_PATH), written, files,
                                                   doc["total_s"]))
+
+
+def _document(name: str, ref_key: str, prior_metrics: dict, best, table, ho, written: str | None, files: dict,
+              total_s: float) -> dict:
+    """The --json document of a calibration."""
+    return {"crane": name, "reference_crane": ref_key, "prior": prior_metrics,
+            "result": {k: v for k, v in best.to_dict().items() if k != "points"}, "trapped_chambers": table,
+            "holdout": {"fit_masses_kg": ho.fit_masses_kg, "holdout_masses_kg": ho.holdout_masses_kg,
+                        "fitted": ho.fitted, **{k: ho.metrics[k] for k in ("holdout_all", "holdout_unflagged")}},
+            "variant": written, "files": files, "total_s": total_s}
 
 
 def _run_fits(cal, pr, pool, src: str, param: list[str], ref, choices: list[str], hold: list[float], kw: dict):

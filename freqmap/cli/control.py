@@ -33,7 +33,7 @@ import pandas as pd
 import typer
 
 from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
-from freqmap._io import atomic_write_text
+from freqmap._io import atomic_write_figure, atomic_write_text, check_output_file
 from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, deprecated, emit, print_record
 from freqmap.errors import ValidationError
 from freqmap.fit import families, load_coeffs
@@ -267,19 +267,15 @@ def plot_log(df, out, path: Path) -> None:
         ax[2].plot([], [], " ", label="no clamped, held or bad samples")
     ax[2].legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic_write_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
 def _check_outputs(output: Path, plot: Path | None) -> None:
     """Refuse before the run what would fail after it: a missing folder, a folder as file, a plot type."""
     for p, what in ((output, OUT_NAME), (plot, "--plot")):
-        if p is None:
-            continue
-        if p.is_dir():
-            raise ValidationError(f"{what} {p}: is a folder; give a file name")
-        if not p.parent.is_dir():
-            raise ValidationError(f"{what} {p}: folder {p.parent} does not exist")
+        if p is not None:
+            check_output_file(p, what)
     if plot is not None and plot.suffix.lower() not in PLOT_SUFFIXES:
         raise ValidationError(f"--plot {plot}: file type {plot.suffix or '(none)'!r} not supported; use one of "
                               f"{', '.join(PLOT_SUFFIXES)}")

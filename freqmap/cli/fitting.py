@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 import typer
 
 from freqmap._checks import check_range
-from freqmap._io import atomic_write_text
+from freqmap._io import atomic_write_text, check_output_file
 from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, emit, print_record, print_table
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit import (
@@ -153,6 +153,8 @@ def fit_cmd(
     (with ``f_lateral_1_hz``) gives a file with both maps, vertical and lateral, fitted with the same options.
     """
     output = aliased(output, old_output, "--output")
+    if output is not None:
+        check_output_file(output)  # before the fit, not after
     table = F.read_eigendata(eigendata)
     extension_jib_stroke_range, extension_range = _variant_ranges(
         variant, crane, table, extension_jib_stroke_range, extension_range)
@@ -286,8 +288,8 @@ def export_cmd(
                               "(<prefix>_f1_hz and, with a lateral map, <prefix>_f_lateral_hz)")
     if fmt == "mat" and output is None:
         raise ValidationError(f"--format mat: give {OUT_NAME} (a MAT-file is binary)")
-    if output is not None and not output.parent.is_dir():
-        raise ValidationError(f"{OUT_NAME} {output}: folder {output.parent} does not exist")
+    if output is not None:
+        check_output_file(output)
     d = load_coeffs(coeffs)
     if fmt == "c-header":
         text = export_c_header(d, prefix=prefix, shaper=shaper, shaper_zeta=shaper_zeta)

@@ -25,6 +25,7 @@ def _plot(result, model, path: Path) -> dict[str, np.ndarray]:
     static sag under gravity moves the pins by millimetres, invisible at this scale. Returns the drawn
     cylinder end points (name -> (2, 2) [m]), read back from the plotted lines.
     """
+    from freqmap._io import atomic_write_figure
     from freqmap.report.plotting import pyplot
 
     plt = pyplot()
@@ -60,7 +61,7 @@ def _plot(result, model, path: Path) -> dict[str, np.ndarray]:
                  f"s_E={p['extension_m']} m, tip mass {p['tip_mass_kg']} kg")
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    atomic_write_figure(fig, path, dpi=120)
     plt.close(fig)
     return drawn
 

@@ -7,7 +7,8 @@ from typing import Annotated
 
 import typer
 
-from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap._io import check_results_folder
+from freqmap.cli._common import JsonFlag, OverwriteFlag, aliased, emit, print_table
 from freqmap.errors import ValidationError
 from freqmap.pipeline import load_spec, run_pipeline
 from freqmap.sweep import EVALUATORS, run_sweep
@@ -17,7 +18,7 @@ __all__ = ["register", "run_cmd", "sweep_cmd"]
 SpecArg = Annotated[Path, typer.Argument(help="Pipeline spec file (e.g. pipelines/tj71f72.toml) or the name of a "
                                               "shipped one (e.g. tj71f72).")]
 ResumeOpt = Annotated[bool, typer.Option("--resume", help="Continue an interrupted sweep (same grid hash).")]
-RestartOpt = Annotated[bool, typer.Option("--restart", help="Discard the chunks of an interrupted sweep.")]
+RestartOpt = Annotated[bool, typer.Option("--restart", hidden=True, help="Deprecated: --overwrite.")]
 WorkersOpt = Annotated[int | None, typer.Option("--workers", min=1, help="Worker processes (default: all cores).")]
 DaskOpt = Annotated[bool, typer.Option("--dask", help="Run on a Dask LocalCluster of --workers processes.")]
 SchedOpt = Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address, tcp://host:8786.")]
@@ -25,6 +26,18 @@ OutOpt = Annotated[Path | None, typer.Option("-o", "--out", help="Output directo
 EvalOpt = Annotated[str | None, typer.Option("--evaluator", help="Override model.evaluator: exudyn, analytic, module:factory.")]
 NoProgOpt = Annotated[bool, typer.Option("--no-progress", help="No progress bar.")]
 JsonOpt = JsonFlag
+
+
+#: what a finished sweep / pipeline leaves in its folder (a second run into it needs --resume or --overwrite)
+SWEEP_RESULTS = ("eigendata.parquet",)
+RUN_RESULTS = ("eigendata.parquet", "coeffs.json", "coeffs.h", "report.md")
+
+
+def _guard(s, out: Path | None, results: tuple[str, ...], resume: bool, overwrite: bool, restart: bool) -> bool:
+    """Refuse a second run into a folder with results before any work; returns the engine's ``restart``."""
+    overwrite = aliased(overwrite, restart, "--restart", "--overwrite", default=False)
+    check_results_folder(out or Path(s.out_dir), results, overwrite=overwrite, resume=resume, resumable=True)
+    return overwrite
 
 
 def _load(spec: Path, evaluator: str | None):
@@ -57,21 +70,31 @@ def _print_sweep(s: dict) -> None:
     typer.echo(f"wrote {s['eigendata']}")
 
 
-def sweep_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = False, workers: WorkersOpt = None,
+def sweep_cmd(spec: SpecArg, resume: ResumeOpt = False, overwrite: OverwriteFlag = False, workers: WorkersOpt = None,
               dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
-              no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
-    """Run only the sweep of a pipeline spec: <out>/eigendata.parquet."""
+              no_progress: NoProgOpt = False, as_json: JsonOpt = False, restart: RestartOpt = False) -> None:
+    """Run only the sweep of a pipeline spec: <out>/eigendata.parquet.
+
+    A folder that holds an earlier sweep (finished or interrupted) is written into again only with --resume
+    (continue it) or --overwrite (start again).
+    """
     s = _load(spec, evaluator)
+    restart = _guard(s, out, SWEEP_RESULTS, resume, overwrite, restart)
     r = run_sweep(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
                   progress=not (no_progress or as_json))
     emit(r.summary, as_json, lambda: _print_sweep(r.summary))
 
 
-def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = False, workers: WorkersOpt = None,
+def run_cmd(spec: SpecArg, resume: ResumeOpt = False, overwrite: OverwriteFlag = False, workers: WorkersOpt = None,
             dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
-            no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
-    """Sweep -> fit -> eigendata.parquet, coeffs.json, coeffs.h and report.md with plots."""
+            no_progress: NoProgOpt = False, as_json: JsonOpt = False, restart: RestartOpt = False) -> None:
+    """Sweep -> fit -> eigendata.parquet, coeffs.json, coeffs.h and report.md with plots.
+
+    A folder that holds an earlier run (finished or interrupted) is written into again only with --resume
+    (continue it; a finished sweep is kept and fitted again) or --overwrite (start again).
+    """
     s = _load(spec, evaluator)
+    restart = _guard(s, out, RUN_RESULTS, resume, overwrite, restart)
     r = run_pipeline(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
                      progress=not (no_progress or as_json))
 

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.cli._common import JsonFlag, OverwriteFlag, emit, print_table
 
 __all__ = ["register", "simulate_cmd"]
 
@@ -54,25 +55,40 @@ def simulate_cmd(
     workers: Annotated[int | None, typer.Option("--workers", min=1, help="Processes (default: one per core, "
                                                 "at most one per controller).")] = None,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="Skip the PNG plots.")] = False,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue an earlier run into the output folder: the "
+                                         "controllers finished there (<out>/.runs) are kept.")] = False,
+    overwrite: OverwriteFlag = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Run the crane in time with each controller on the scenario's command; metrics, plots, thesis comparison.
 
     Writes timeseries.parquet, summary.json, summary.md and the plots (lift pressure, tip height, tip
     acceleration, valve command). Finished controllers are kept in <out>/.runs: a run stopped by Ctrl-C
-    continues where it was when started again.
+    continues where it was with --resume; a folder with results is written into again only with --resume or
+    --overwrite.
     """
-    from freqmap.simulate import load_scenario, run_scenario
+    from freqmap._io import check_results_folder
+    from freqmap.errors import ValidationError
+    from freqmap.simulate import default_out_dir, load_scenario, run_scenario
+    from freqmap.sweep import out_dir_lock, prepare_out_dir
 
     scn = load_scenario(scenario)
     if controllers is not None:
         scn = scn.with_controllers([c.strip() for c in controllers.split(",") if c.strip()])
     if duration is not None:
         scn = scn.with_duration(duration)
-    for spec in scn.controllers:
-        typer.echo(f"simulate: {spec.name} read as {spec.reading}", err=True)
     n = workers or min(os.cpu_count() or 1, len(scn.controllers))
-    doc = run_scenario(scn, out, workers=n, progress=_progress, plots=not no_plots)
+    if resume and overwrite:
+        raise ValidationError("--resume keeps the finished controllers, --overwrite discards them: give one")
+    target = Path(out) if out is not None else default_out_dir(scn)
+    check_results_folder(target, ("summary.json", "timeseries.parquet", ".runs"), overwrite=overwrite,
+                         resume=resume, resumable=True)
+    with out_dir_lock(prepare_out_dir(target)):  # re-entrant: run_scenario takes it again
+        if overwrite:
+            shutil.rmtree(target / ".runs", ignore_errors=True)
+        for spec in scn.controllers:  # how each name was read, before the long work
+            typer.echo(f"simulate: {spec.name} read as {spec.reading}", err=True)
+        doc = run_scenario(scn, target, workers=n, progress=_progress, plots=not no_plots)
     emit(doc, as_json, lambda: _print(doc))
 
 

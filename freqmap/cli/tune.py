@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.cli._common import JsonFlag, OverwriteFlag, emit, print_table
 
 __all__ = ["identify_cmd", "register", "tune_cmd"]
 
@@ -48,22 +48,25 @@ def tune_cmd(
                                               "the coefficient file's crane).")] = None,
     out: Annotated[Path | None, typer.Option("-o", "--out", help="Output folder (default: <out_dir>/tune or "
                                              "out/<crane>/tune).")] = None,
+    overwrite: OverwriteFlag = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Score command filters (input shapers, the adaptive low-pass, ramps) over the workspace; recommend one."""
+    from freqmap._io import check_results_folder
     from freqmap.pipeline import pipeline_path
     from freqmap.tune.candidates import DEFAULT_CANDIDATES, candidate
 
     names = None if candidates is None else [c for c in candidates.split(",") if c.strip()]
-    for name in names or DEFAULT_CANDIDATES:  # strictly, before any work; and say how each was read
-        typer.echo(f"tune: {name} read as {candidate(name).reading}", err=True)
+    readings = [f"tune: {n} read as {candidate(n).reading}" for n in names or DEFAULT_CANDIDATES]  # strictly, first
     from freqmap.tune.run import resolve_inputs, run_tune
 
     if not target.is_file() and not target.suffix and len(target.parts) == 1:
         target = pipeline_path(target)  # a shipped spec by name, from any folder
     inputs = resolve_inputs(target, eigendata, out, crane)
+    check_results_folder(inputs.out_dir, ("tune.json", "report.md"), overwrite=overwrite)
     doc = run_tune(inputs, names, limit_pct=limit, payload_sigma_kg=payload_error, calibration_rms_hz=calibration_rms,
                    design_zeta=design_zeta, mode_zeta=mode_zeta, log=log)
+    typer.echo("\n".join(readings), err=True)  # how each name was read (the scores are in the table)
     emit(doc, as_json, lambda: _print_tune(doc))
 
 
@@ -91,16 +94,24 @@ def identify_cmd(
     skip: Annotated[float, typer.Option("--skip", help="Time after a stop before the fit window [s].")] = 0.1,
     window: Annotated[float, typer.Option("--window", help="Longest fit window [s].")] = 4.0,
     out: Annotated[Path | None, typer.Option("-o", "--out", help="Output folder (default: out/<crane>/identify).")] = None,
+    overwrite: OverwriteFlag = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Ringing frequency and damping after each stop of a log, compared with the map's f1 there."""
+    from freqmap._io import check_results_folder
     from freqmap.errors import ValidationError
+    from freqmap.runtime import FrequencyMap
+    from freqmap.sweep import prepare_out_dir, safe_path_name
     from freqmap.tune.identify import IdentifyOptions
     from freqmap.tune.run import run_identify
 
     for name, v, lo, hi in (("--neutral", neutral, 0.0, 5.0), ("--skip", skip, 0.0, 10.0), ("--window", window, 0.1, 60.0)):
         if not lo <= v <= hi:
             raise ValidationError(f"{name} = {v!r}: expected {lo:g} .. {hi:g}")
+    if out is None:  # the crane name comes from the file: one safe path component below out/
+        out = Path("out") / safe_path_name(FrequencyMap.load(coeffs).crane) / "identify"
+    check_results_folder(out, ("identify.json", "identify.md", "identify.png"), overwrite=overwrite)
+    prepare_out_dir(out)  # a file in the way, a read-only folder: refused before the work
     doc = run_identify(coeffs, log, out, crane, IdentifyOptions(neutral_v=neutral, skip_s=skip, window_s=window))
     emit(doc, as_json, lambda: _print_identify(doc))
 

@@ -6,11 +6,11 @@ render on a headless machine and in worker processes; nothing on the runtime sid
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
 
+from freqmap._io import check_output_file
 from freqmap.errors import ValidationError
 
 __all__ = ["PLOT_SUFFIXES", "check_plot_path", "pyplot"]
@@ -40,11 +40,4 @@ def check_plot_path(path: str | Path, option: str = "--plot") -> Path:
     if path.suffix.lower() not in PLOT_SUFFIXES:
         raise ValidationError(f"{option} {path}: file type {path.suffix or '(none)'!r} is not supported; use one of "
                               f"{', '.join(PLOT_SUFFIXES)}")
-    folder = path.parent
-    if path.is_dir():
-        raise ValidationError(f"{option} {path}: is a folder, expected a file name")
-    if not folder.is_dir():
-        raise ValidationError(f"{option} {path}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ValidationError(f"{option} {path}: folder {folder} is not writable")
-    return path
+    return check_output_file(path, option)  # a folder, a missing folder, below a file, a read-only folder

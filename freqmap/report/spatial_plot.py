@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from freqmap._io import atomic_write_figure
 from freqmap.report.plotting import pyplot
 from freqmap.variants import CraneVariant, kinematics
 
@@ -175,6 +176,6 @@ def plot_spatial_modes(drawing: SpatialDrawing, path: str | Path, dpi: int = 120
                  f"s_E={p['extension_m']} m, tip mass {p['tip_mass_kg']} kg, slew angle {drawing.slew_angle_deg} deg",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    atomic_write_figure(fig, path, dpi=dpi)
     plt.close(fig)
     return drawn

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from freqmap._io import atomic_write_text
+from freqmap._io import atomic_write_figure, atomic_write_text
 from freqmap.fit import FAMILY_COLUMNS, family_table
 from freqmap.report.markdown import provenance_lines, residual_lines, validity_lines
 from freqmap.report.plotting import pyplot
@@ -90,7 +90,7 @@ def plot_surfaces(table, fmap, path: str | Path, crane: str, quantity: str = "f1
     spare.legend(handles, labels, fontsize=8 if spare is not axes[0][0] else 7, title="jib stroke (lines fitted, "
                  "markers simulated)", title_fontsize=8, loc="center" if spare is not axes[0][0] else "best")
     fig.suptitle(f"{crane}: {quantity} at s_E = 0, simulated (markers) and fitted map (lines)")
-    fig.savefig(path, dpi=100)
+    atomic_write_figure(fig, path, dpi=100)
     plt.close(fig)
     return Path(path)
 
@@ -121,7 +121,7 @@ def plot_parity(table, fmap, path: str | Path, crane: str, quantity: str = "f1")
     ax.set_title(f"{crane}: parity of map and model ({len(sim)} fitted rows)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=100)
+    atomic_write_figure(fig, path, dpi=100)
     plt.close(fig)
     return Path(path)
 
@@ -154,7 +154,7 @@ def plot_residuals(table, fmap, path: str | Path, crane: str, quantity: str = "f
     if sc is not None:
         fig.colorbar(sc, ax=axes.ravel().tolist(), label="residual fitted - simulated [Hz]")
     fig.suptitle(f"{crane}: {quantity} fit residuals")
-    fig.savefig(path, dpi=90)
+    atomic_write_figure(fig, path, dpi=90)
     plt.close(fig)
     return Path(path)
 
@@ -181,7 +181,7 @@ def plot_extension(table, fmap, path: str | Path, crane: str, quantity: str = "f
                  "dots simulated, lines fitted (eq. 3.23, one k_E)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.savefig(path, dpi=100)
+    atomic_write_figure(fig, path, dpi=100)
     plt.close(fig)
     return Path(path)
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from freqmap._io import atomic_write_figure
 from freqmap.report.plotting import pyplot
 
 __all__ = ["PLOTS", "write_plots"]
@@ -49,9 +50,7 @@ def write_plots(series: dict[str, dict[str, np.ndarray]], labels: dict[str, str]
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
         fig.tight_layout()
-        tmp = out_dir / f".{fname}.tmp.png"
-        fig.savefig(tmp, dpi=110)
+        atomic_write_figure(fig, out_dir / fname, dpi=110)  # the one writer (freqmap._io)
         plt.close(fig)
-        tmp.replace(out_dir / fname)
         names.append(fname)
     return names

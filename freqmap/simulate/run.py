@@ -91,14 +91,33 @@ def _save(path: Path | None, cols: dict[str, np.ndarray]) -> None:
         atomic_write_bytes(path, buf.getvalue())
 
 
-def _load(path: Path | None) -> dict[str, np.ndarray] | None:
+def _load(path: Path | None, scn: Scenario | None = None) -> dict[str, np.ndarray] | None:
+    """A cached controller's series, or None when there is none or it is torn, poisoned or of another run.
+
+    Checked, not trusted: every record field present as a 1-D float array of the run's length (duration /
+    sample time + 1 samples), time on the run's sample grid; anything else is simulated again.
+    """
     if path is None or not path.is_file():
         return None
     try:
-        with np.load(path) as z:
-            return {k: z[k] for k in z.files}
-    except (OSError, ValueError):  # a torn or foreign file: simulate again
+        with np.load(path, allow_pickle=False) as z:
+            cols = {k: z[k] for k in z.files}
+    except Exception:  # noqa: BLE001 - truncated zip, bad CRC, pickled objects, foreign bytes: simulate again
         return None
+    if scn is not None and not _plausible(cols, scn):
+        return None
+    return cols
+
+
+def _plausible(cols: dict[str, np.ndarray], scn: Scenario) -> bool:
+    n = int(round(scn.duration_s / scn.sample_time_s)) + 1
+    if not set(RECORD_FIELDS) <= set(cols) or "f1_model_hz" not in cols:
+        return False
+    if any(cols[f].ndim != 1 or cols[f].dtype.kind != "f" or len(cols[f]) != n for f in RECORD_FIELDS):
+        return False
+    t = cols["time_s"]
+    return bool(np.allclose(t, np.arange(n) * scn.sample_time_s, rtol=0.0, atol=1e-9)
+                and cols["f1_model_hz"].shape == (1,) and np.isfinite(cols["f1_model_hz"]).all())
 
 
 def _start_method() -> str:
@@ -114,10 +133,16 @@ def simulate_all(scn: Scenario, coeffs: dict | None, workers: int = 1, cache: Pa
     out: dict[str, dict[str, np.ndarray]] = {}
     todo = []
     for spec in scn.controllers:
-        got = _load(_cache_path(cache, spec, key))
-        if got is not None and set(RECORD_FIELDS) <= set(got):
+        path = _cache_path(cache, spec, key)
+        got = _load(path, scn)
+        if got is not None:
             out[spec.name] = got
         else:
+            if path is not None and path.is_file():  # torn or poisoned: rebuilt, and said so
+                path.unlink(missing_ok=True)
+                if progress:
+                    progress(f"cache {path.name} was torn or foreign; simulating {spec.name} again", len(out),
+                             len(scn.controllers))
             todo.append(spec)
     n_total, done = len(scn.controllers), len(out)
     if progress and out:

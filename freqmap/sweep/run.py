@@ -121,8 +121,8 @@ def _rate(n: int, seconds: float) -> float | None:
 def _check_request(spec: PipelineSpec, resume: bool, restart: bool) -> None:
     """What can be refused before the output folder is touched: flags, grid size, the evaluator factory."""
     if resume and restart:
-        raise ValidationError("--resume and --restart exclude each other: --resume continues the unfinished sweep, "
-                              "--restart discards it")
+        raise ValidationError("--resume and --overwrite exclude each other: --resume continues the unfinished sweep, "
+                              "--overwrite discards it")
     check_grid_size(dict(zip(AXES, spec.grid.shape, strict=True)), spec.evaluator, spec.path or "<spec>")
     check_evaluator(spec.evaluator)
 

@@ -266,21 +266,21 @@ def open_store(out: Path, spec: PipelineSpec, ghash: str, n_chunks: int, *, resu
         if not resume:
             n_have = len(list(parts.glob("chunk-*.parquet")))
             raise FreqmapError(f"{parts} holds {n_have} chunk(s) of an unfinished sweep; pass --resume to continue "
-                               "it or --restart to discard it")
+                               "it or --overwrite to discard it")
         try:
             old = json.loads(man_path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
-            raise FreqmapError(f"cannot resume: {man_path} is missing or unreadable ({exc}); use --restart") from exc
+            raise FreqmapError(f"cannot resume: {man_path} is missing or unreadable ({exc}); use --overwrite") from exc
         if old.get("grid_hash") != ghash:
             raise FreqmapError(f"cannot resume: {man_path} belongs to a different grid/model/chunking (grid hash "
-                               f"{str(old.get('grid_hash'))[:12]} != {ghash[:12]}); use --restart to start over")
+                               f"{str(old.get('grid_hash'))[:12]} != {ghash[:12]}); use --overwrite to start over")
         return _scan_parts(parts, spec, n_chunks)
     if resume and not parts.exists() and final.is_file():
         done_hash = completed_eigendata_hash(final)
         if done_hash == ghash:
             return ResumeState(complete=True)
         raise FreqmapError(f"cannot resume: {final} is a finished sweep of a different grid/model/chunking (grid hash "
-                           f"{str(done_hash)[:12]} != {ghash[:12]}); pass --restart to replace it")
+                           f"{str(done_hash)[:12]} != {ghash[:12]}); pass --overwrite to replace it")
     if parts.exists():
         shutil.rmtree(parts)
     parts.mkdir(parents=True)

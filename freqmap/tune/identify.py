@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from freqmap._io import atomic_write_text, to_jsonable
+from freqmap._io import atomic_write_figure, atomic_write_text, to_jsonable
 from freqmap.errors import ValidationError
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import FrequencyMap, PayloadEstimator
@@ -251,7 +251,7 @@ def write_identify_report(res: dict, out_dir: Path) -> dict:
     ax.set_title(f"{res['crane']}: map vs log ({len(ok)} stops)", fontsize=10)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out_dir / "identify.png", dpi=110)
+    atomic_write_figure(fig, out_dir / "identify.png", dpi=110)
     plt.close(fig)
     rows = [f"| {s['stop_time_s']:.2f} | {s.get('lift_stroke_m', 0):.3f} | {s.get('jib_stroke_m', 0):.3f} | "
             f"{s.get('tip_mass_kg', 0):.0f} | " + (f"{s['f_hz']:.4f} +/- {s['f_std_hz']:.4f} | {s['zeta']:.4f} +/- "

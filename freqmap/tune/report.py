@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from freqmap._io import atomic_write_text, to_jsonable
+from freqmap._io import atomic_write_figure, atomic_write_text, to_jsonable
 from freqmap.report.plotting import pyplot
 from freqmap.tune.candidates import Candidate, residual
 from freqmap.tune.workspace import TuneResult
@@ -48,7 +48,7 @@ def plot_residual_curves(candidates: list[Candidate], path: Path, f_hz: float = 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic_write_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -92,7 +92,7 @@ def plot_heatmaps(r: TuneResult, names: list[str], path: Path) -> None:
                 axes[a, b].set_xlabel("lift stroke X [m]", fontsize=8)
     fig.colorbar(im, ax=axes, shrink=0.8, label="residual vibration, p95 over map error [%]")
     fig.suptitle(f"residual vibration over the workspace (limit {r.limit_pct:g} %; worst over s_E)", fontsize=10)
-    fig.savefig(path, dpi=100)
+    atomic_write_figure(fig, path, dpi=100)
     plt.close(fig)
 
 

@@ -1,5 +1,5 @@
 """`freqmap calibrate` (issue 14): progress lines on stderr, the calibrated variant into the report folder by
-default, a variant in the crane folder only with --write-variant and overwritten only with --force (refused
+default, a variant in the crane folder only with --write-variant and overwritten only with --overwrite (refused
 before any work)."""
 
 from __future__ import annotations
@@ -84,10 +84,10 @@ def test_target_defaults_to_the_report_folder_and_protects_variants(tmp_path):
     assert calibrated_target("tj71f72", src, out, None, False, False) == out / "tj71f72-calibrated.toml"
     assert calibrated_target("tj71f72", src, out, None, True, False) == cranes / "tj71f72-calibrated.toml"
     (cranes / "tj71f72-calibrated.toml").write_text("x")
-    with pytest.raises(ValidationError, match="exists .*--force"):
+    with pytest.raises(ValidationError, match="exists .*--overwrite"):
         calibrated_target("tj71f72", src, out, None, True, False)
     assert calibrated_target("tj71f72", src, out, None, True, True) == cranes / "tj71f72-calibrated.toml"
-    with pytest.raises(ValidationError, match="--force"):
+    with pytest.raises(ValidationError, match="--overwrite"):
         calibrated_target("tj71f72", src, out, cranes / "tj71f72-calibrated.toml", False, False)
     with pytest.raises(ValidationError, match="two targets"):
         calibrated_target("tj71f72", src, out, tmp_path / "a.toml", True, False)
@@ -117,7 +117,7 @@ def test_write_variant_over_an_existing_one_is_refused_before_any_work(tmp_path)
                        timeout=120, env=_env(d), cwd=tmp_path)
     assert r.returncode == 2, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: ") and "--force" in lines[0], r.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "--overwrite" in lines[0], r.stderr
     assert (d / "tj71f72-calibrated.toml").read_bytes() == before
     assert not (tmp_path / "rep").exists() and time.perf_counter() - t0 < 60
 

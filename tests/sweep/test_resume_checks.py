@@ -45,7 +45,7 @@ def test_resume_over_a_finished_sweep_of_another_grid_is_refused_and_keeps_it(tm
     done = run_sweep(spec, out_dir=tmp_path, workers=1)
     before = (tmp_path / "eigendata.parquet").read_bytes()
     edited = parse_spec(small_doc(grid={"tip_mass_kg": [0, 200, 400]}))
-    with pytest.raises(FreqmapError, match="finished sweep of a different grid.*--restart"):
+    with pytest.raises(FreqmapError, match="finished sweep of a different grid.*--overwrite"):
         run_sweep(edited, out_dir=tmp_path, workers=1, resume=True)
     assert (tmp_path / "eigendata.parquet").read_bytes() == before
     assert done.summary["n_points"] == 60

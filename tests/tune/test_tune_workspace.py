@@ -82,7 +82,7 @@ def test_cli_tune_on_the_thesis_appendix(tj71f72_map, tmp_path):
     for f in ("report.md", "tune.json", "residual_curves.png", "heatmaps.png"):
         assert (out / f).stat().st_size > 0
     assert json.loads((out / "tune.json").read_text())["recommendation"] == doc["recommendation"]
-    r = subprocess.run([str(FREQMAP), "tune", str(tj71f72_map), "--eigendata", str(THESIS), "--out", str(out)],
+    r = subprocess.run([str(FREQMAP), "tune", str(tj71f72_map), "--eigendata", str(THESIS), "--out", str(out), "--overwrite"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "recommendation:" in r.stdout and "reason:" in r.stdout
 
