@@ -7,13 +7,47 @@ on a controller with numpy and the standard library only. Importing this package
 but the standard library (``tests/test_architecture.py`` checks it).
 """
 
-from importlib.metadata import PackageNotFoundError, version
+import os
+import sys
 
 from freqmap import _compat
 
-try:
-    __version__ = version("freqmap")  # one source of truth: pyproject.toml, through the installed metadata
-except PackageNotFoundError:  # pragma: no cover - running from a source tree that was never installed
-    __version__ = "0+unknown"
-
 _compat.install()
+
+
+def _installed_version() -> str:
+    """The version in the installed metadata (one source of truth: pyproject.toml), read when first asked for.
+
+    The ``freqmap-<version>.dist-info`` folder is found on ``sys.path`` in the order importlib.metadata searches
+    it; importing importlib.metadata itself costs more than numpy's own import on a loaded host, so it is the
+    fallback (a fast ``freqmap --version``, issue 27).
+    """
+    for entry in sys.path:
+        try:
+            names = os.listdir(entry or ".")
+        except OSError:
+            continue
+        for name in names:
+            if name.startswith("freqmap-") and name.endswith(".dist-info"):
+                try:
+                    with open(os.path.join(entry, name, "METADATA"), encoding="utf-8") as fh:
+                        for line in fh:
+                            if line.startswith("Version:"):
+                                return line.split(":", 1)[1].strip()
+                            if not line.strip():
+                                break
+                except OSError:
+                    pass
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("freqmap")
+    except PackageNotFoundError:  # pragma: no cover - a source tree that was never installed
+        return "0+unknown"
+
+
+def __getattr__(name: str):
+    if name == "__version__":
+        globals()["__version__"] = v = _installed_version()
+        return v
+    raise AttributeError(f"module 'freqmap' has no attribute {name!r}")

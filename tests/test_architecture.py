@@ -54,6 +54,10 @@ LAYERS["freqmap"] = {"freqmap._compat"}
 DEFERRED_IMPORTS_ALLOWED = {
     ("freqmap.report.plotting", "pyplot"): "matplotlib.pyplot binds its backend when first imported",
     ("freqmap._compat", "create_module"): "the alias target is named by a string",
+    ("freqmap.fit.lookup_table", "write_mat"): "scipy is offline-only: csv and the C header export with the "
+                                               "runtime-only install",
+    ("freqmap", "_installed_version"): "importlib.metadata only when the dist-info is not on sys.path: its import "
+                                        "costs more than numpy's (a fast freqmap --version)",
     ("freqmap._io", "atomic_write_table"): "pyarrow is offline-only: the runtime-only install writes text and "
                                            "JSON through the same writer",
 }

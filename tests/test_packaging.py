@@ -1,19 +1,23 @@
 """Packaging: the version comes from the metadata, shipped data is found through the package, users add variants.
 
-The wheel test builds the wheel, installs it into a fresh venv outside the clone (no network: the venv reaches
-this environment's dependencies through a .pth line) and runs ``freqmap cranes`` and a small ``freqmap run``.
+The wheel tests build the wheel once and install it into fresh venvs outside the clone (no network): one reaches
+this environment's dependencies through a .pth line and runs ``freqmap cranes`` and a small ``freqmap run``; the
+other gets numpy only (the runtime-only install, issue 27) and runs ``eval``, ``filter`` and ``export``.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import freqmap
-from freqmap.paths import CRANES_DIR, crane_dirs
+from freqmap.paths import CRANES_DIR, DATA_DIR, MAPS_DIR, crane_dirs
 from freqmap.variants import available_cranes, load_crane
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,21 +108,36 @@ def _copy_sources(dst: Path) -> None:
             shutil.copy2(src, target)
 
 
-def test_wheel_installs_and_runs_outside_the_clone(tmp_path):
-    """Build the wheel, install it into a fresh venv outside the clone, run `freqmap cranes`, `--version` and a
-    small `freqmap run` there. The venv gets the dependencies through a .pth line to this environment's
-    site-packages (no network); that folder's own .pth files (the editable install of the clone) are not run."""
-    src, dist, venv, work = (tmp_path / n for n in ("src", "dist", "venv", "work"))
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    """The wheel of this clone's sources, built once (offline: no build isolation)."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    src, dist = tmp / "src", tmp / "dist"
     _copy_sources(src)
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
                     str(src)], check=True, capture_output=True, timeout=600)
-    wheel = next(dist.glob("freqmap-*.whl"))
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    return next(dist.glob("freqmap-*.whl"))
+
+
+def _venv(venv: Path, wheel: Path) -> tuple[Path, str]:
+    """A fresh venv (no system site-packages) with the wheel installed without dependencies; its python and
+    site-packages folder."""
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=300)
     vpy = venv / "bin" / "python"
-    subprocess.run([str(vpy), "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)], check=True,
-                   capture_output=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(vpy), "install", "-q", "--no-deps", "--no-index",
+                    str(wheel)], check=True, capture_output=True, timeout=300)
     site = subprocess.run([str(vpy), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                           capture_output=True, text=True, check=True).stdout.strip()
+    return vpy, site
+
+
+@pytest.mark.slow
+def test_wheel_installs_and_runs_outside_the_clone(tmp_path, wheel):
+    """Install the wheel into a fresh venv outside the clone, run `freqmap cranes`, `--version` and a
+    small `freqmap run` there. The venv gets the dependencies through a .pth line to this environment's
+    site-packages (no network); that folder's own .pth files (the editable install of the clone) are not run."""
+    venv, work = tmp_path / "venv", tmp_path / "work"
+    vpy, site = _venv(venv, wheel)
     deps = subprocess.run([sys.executable, "-c", "import numpy, os; print(os.path.dirname(os.path.dirname("
                            "numpy.__file__)))"], capture_output=True, text=True, check=True).stdout.strip()
     Path(site, "_freqmap_test_deps.pth").write_text(deps + "\n")
@@ -135,8 +154,6 @@ def test_wheel_installs_and_runs_outside_the_clone(tmp_path):
                            capture_output=True, text=True, check=True).stdout
     assert where.startswith(site), where
     assert run("--version").strip() == f"freqmap {freqmap.__version__}"
-    import json
-
     names = {c["name"] for c in json.loads(run("cranes", "--json"))["cranes"]}
     assert names == set(available_cranes()) and len(names) == 6
     (work / "small.toml").write_text(SMALL_SPEC)
@@ -144,3 +161,65 @@ def test_wheel_installs_and_runs_outside_the_clone(tmp_path):
     coeffs = json.loads((work / "out" / "small" / "coeffs.json").read_text())
     assert coeffs["crane"] == "tj71f72-calibrated"
     assert (work / "out" / "small" / "report.md").is_file()
+
+
+def _wheel_requirements(wheel: Path) -> list[str]:
+    import zipfile
+
+    with zipfile.ZipFile(wheel) as z:
+        meta = next(n for n in z.namelist() if n.endswith(".dist-info/METADATA"))
+        return [ln.split(":", 1)[1].strip() for ln in z.read(meta).decode().splitlines()
+                if ln.startswith("Requires-Dist:")]
+
+
+@pytest.mark.slow
+def test_runtime_only_install_runs_eval_filter_and_export(tmp_path, wheel):
+    """`pip install freqmap` brings numpy only: the wheel's one unconditional requirement is numpy, and in a fresh
+    venv holding just numpy (linked from this environment: no network) eval, filter and export run and give the
+    same numbers as the full install; an offline command says which extra to install."""
+    required = [r for r in _wheel_requirements(wheel) if "extra ==" not in r]
+    assert len(required) == 1 and required[0].startswith("numpy"), required
+    assert any("offline" in r and r.startswith("scipy") for r in _wheel_requirements(wheel))
+    vpy, site = _venv(tmp_path / "venv", wheel)
+    np_dir = Path(subprocess.run([sys.executable, "-c", "import numpy, os; print(os.path.dirname(numpy.__file__))"],
+                                 capture_output=True, text=True, check=True).stdout.strip())
+    for d in np_dir.parent.glob("numpy*"):  # numpy, numpy.libs, numpy-<v>.dist-info
+        (Path(site) / d.name).symlink_to(d)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("FREQMAP_", "PYTHON"))}
+    work = tmp_path / "work"
+    work.mkdir()
+    probe = subprocess.run([str(vpy), "-c", "import importlib.util as u; print([m for m in ('scipy', 'pandas', "
+                            "'exudyn', 'typer', 'rich', 'matplotlib', 'pyarrow', 'jsonschema') if u.find_spec(m)])"],
+                           capture_output=True, text=True, env=env, cwd=work, check=True)
+    assert probe.stdout.strip() == "[]", probe.stdout  # truly numpy only
+    cli, full = str(tmp_path / "venv" / "bin" / "freqmap"), [sys.executable, "-c", "from freqmap.cli import app; app()"]
+
+    def both(*args):
+        a = subprocess.run([cli, *map(str, args)], cwd=work, capture_output=True, text=True, env=env, timeout=300)
+        b = subprocess.run([*full, *map(str, args)], cwd=work, capture_output=True, text=True, timeout=300)
+        assert a.returncode == 0, f"{args}: {a.stderr}"
+        assert b.returncode == 0, f"{args}: {b.stderr}"
+        return a.stdout, b.stdout
+
+    patu = MAPS_DIR / "patu655-appendix-a.json"
+    lean, rich = both("eval", patu, "--lift-stroke", "0.2", "--jib-stroke", "0.39", "--mass", "200", "--json")
+    assert json.loads(lean) == json.loads(rich)
+    lean, rich = both("export", patu)
+    assert lean == rich and "patu655" in lean
+    lean, rich = both("export", patu, "--format", "csv")
+    assert lean == rich
+    log = DATA_DIR / "examples" / "tj71f72_step_log.csv"
+    tj = work / "tj71f72.json"  # the example log's crane: its map fitted by the full install
+    subprocess.run([*full, "fit", str(DATA_DIR / "reference" / "thesis_appendix_a.csv"), "--crane", "tj71f72", "-o",
+                    str(tj)], check=True, capture_output=True, timeout=300)
+    for exe, name in (((cli,), "lean.csv"), (tuple(full), "full.csv")):
+        r = subprocess.run([*exe, "filter", str(tj), str(log), "-o", str(work / name), "--damping"], cwd=work,
+                           capture_output=True, text=True, env=env if exe == (cli,) else None, timeout=300)
+        assert r.returncode == 0, r.stderr
+    assert (work / "lean.csv").read_text() == (work / "full.csv").read_text()
+    r = subprocess.run([cli, "run", "tj71f72"], cwd=work, capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 2 and r.stderr.startswith("error: freqmap run needs ")
+    assert "pip install 'freqmap[offline]'" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([cli, "export", patu, "--format", "mat", "-o", work / "m.mat"], cwd=work, capture_output=True,
+                       text=True, env=env, timeout=300)
+    assert r.returncode == 2 and "freqmap[offline]" in r.stderr and not (work / "m.mat").exists()

@@ -30,6 +30,7 @@ SMALLER = {
                             "--no-reference"],
     "freqmap bench simulate": ["--duration", "0.5", "--repeats", "1"],
     "freqmap bench runtime": ["--repeats", "1"],
+    "freqmap bench startup": ["--repeats", "1"],
 }
 #: commands that run the test suite: they are what runs this file
 RUNS_THE_TESTS = ("python -m pytest",)

@@ -16,16 +16,21 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Annotated
 
-import typer
-from typer.core import TyperGroup
-
 import freqmap
+from freqmap.cli._typer import HAVE_TYPER, typer
 from freqmap.errors import FreqmapError, ValidationError
 
-try:  # typer >= 0.26 carries its own copy of click
-    from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
-except ImportError:  # pragma: no cover - older typer runs on click itself
-    from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+if HAVE_TYPER:
+    from typer.core import TyperGroup
+
+    try:  # typer >= 0.26 carries its own copy of click
+        from typer._click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+    except ImportError:  # pragma: no cover - older typer runs on click itself
+        from click.exceptions import ClickException, NoArgsIsHelpError, UsageError
+else:  # the runtime-only install: the same commands on argparse (freqmap.cli._argparse)
+    from freqmap.cli._argparse import ClickException, NoArgsIsHelpError, UsageError
+
+    TyperGroup = type(None)
 
 __all__ = ["COMMAND_MODULES", "app", "build_cli", "walk_commands"]
 
@@ -81,6 +86,9 @@ COMMAND_MODULES = [
 for _name in COMMAND_MODULES:
     importlib.import_module(_name).register(_app)
 
+#: what ``freqmap[offline]`` adds to the runtime-only install (numpy); a command that needs one says so
+OFFLINE_PACKAGES = ("exudyn", "scipy", "pandas", "pyarrow", "matplotlib", "jsonschema", "typer", "rich", "dask")
+
 INTERRUPTED = ("interrupted: the work finished so far is on disk; `freqmap run`, `sweep` and `simulate` continue "
                "it with --resume")
 
@@ -112,7 +120,10 @@ def _type_name(annotation) -> str:
 
 
 def build_cli():
-    """The click command tree of the freqmap app, with plain help and value-only metavars on every command."""
+    """The click command tree of the freqmap app, with plain help and value-only metavars on every command
+    (the argparse stand-in's tree with the runtime-only install)."""
+    if not HAVE_TYPER:
+        return typer.get_command(_app)
     cli = typer.main.get_command(_app)
     for _path, cmd in walk_commands(cli):
         # sub-apps (bench) are separate typer.Typer objects with their own markup mode
@@ -166,6 +177,14 @@ def app(argv: Sequence[str] | None = None) -> None:
     except typer.Abort:
         sys.stderr.write("aborted\n")
         sys.exit(130)
+    except ImportError as exc:  # an offline command with the runtime-only install: say which extra
+        top = (exc.name or "").split(".")[0]
+        if top not in OFFLINE_PACKAGES:
+            raise
+        command = next((a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")), "")
+        sys.stderr.write(f"error: freqmap {command} needs {top}, which the runtime-only install (numpy only) leaves "
+                         f"out: pip install 'freqmap[offline]' (eval, filter and export run without it)\n")
+        sys.exit(2)
     except OSError as exc:  # a full disk or a read-only folder at any stage: one line, the work so far kept
         from freqmap._io import DISK_ERRORS, write_failure
 

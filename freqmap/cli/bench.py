@@ -6,10 +6,8 @@ import os
 from pathlib import Path
 from typing import Annotated, Literal
 
-import typer
-
-from freqmap.bench.runtime import bench_runtime
 from freqmap.cli._common import JsonFlag, aliased, emit, print_table
+from freqmap.cli._typer import typer
 
 __all__ = ["bench_app", "model_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
 
@@ -30,9 +28,35 @@ def runtime_cmd(
                                                    "--repeats.")] = None,
 ) -> None:
     """Time the scalar and vectorised runtime evaluation of f1, the filter blocks and a controller step."""
+    from freqmap.bench.runtime import bench_runtime
+
     repeat = aliased(repeat, old_repeat, "--repeat", "--repeats", default=5)
     out = bench_runtime(coeffs, n_scalar=n_scalar, n_vector=n_vector, repeat=repeat)
     emit(out, as_json, lambda: print_table("runtime benchmark (best of repeats)", list(out), [list(out.values())]))
+
+
+@bench_app.command("startup")
+def startup_cmd(
+    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Runs of each command (fresh processes, "
+                                         "interleaved); the median is shown.")] = 7,
+    as_json: JsonFlag = False,
+) -> None:
+    """Start-up time of `freqmap --version` and `freqmap --help` next to a bare `python -c "import numpy"`.
+
+    Target (issue 27): within 0.3 s of the numpy import. The three run interleaved, so the ratios are
+    comparable on a loaded host; the seconds are that host's.
+    """
+    from freqmap.bench.startup import bench_startup
+
+    out = bench_startup(repeats)
+    emit(out, as_json, lambda: print_table(
+        f"start-up: median of {repeats} fresh processes each (target: within {out['target_s']:g} s of the numpy "
+        "import)", ["command", "median [s]", "over numpy [s]", "ratio to numpy", "within target"],
+        [("python -c 'import numpy'", out["numpy_import_s"], 0.0, 1.0, ""),
+         ("freqmap --version", out["version_s"], out["version_over_numpy_s"], out["version_ratio"],
+          out["version_within_target"]),
+         ("freqmap --help", out["help_s"], out["help_over_numpy_s"], out["help_ratio"], out["help_within_target"])],
+        vertical=False))
 
 
 @bench_app.command("model")

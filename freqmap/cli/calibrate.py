@@ -7,9 +7,9 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-import typer
 
 from freqmap.cli._common import JsonFlag, aliased, crane_arg, emit, print_table
+from freqmap.cli._typer import typer
 from freqmap.errors import ValidationError
 
 __all__ = ["LOSSES", "calibrate_cmd", "calibrated_target", "register"]

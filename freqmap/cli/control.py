@@ -24,20 +24,19 @@ without that column runs and writes exactly as before.
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-import pandas as pd
-import typer
 
 from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
 from freqmap._io import atomic_write_figure, atomic_write_text, check_output_file
 from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, deprecated, emit, print_record
+from freqmap.cli._typer import typer
 from freqmap.errors import ValidationError
-from freqmap.fit import families, load_coeffs
-from freqmap.report.plotting import pyplot
 from freqmap.runtime import (
     DEFAULT_EFFICIENCY,
     DEFAULT_SHAPER_ZETA,
@@ -49,7 +48,7 @@ from freqmap.runtime import (
     FrequencyMap,
     same_crane,
 )
-from freqmap.variants import load_crane
+from freqmap.runtime.coeffs_format import families
 
 __all__ = ["BAD_SAMPLE_MODES", "ESTIMATOR_MAX_SAMPLE_TIME_S", "OPTIONAL", "PLOT_SUFFIXES", "REQUIRED", "SHADED_FLAGS",
            "flag_spans", "plot_log", "read_log", "register", "run_log"]
@@ -73,13 +72,44 @@ _SLEW_COLUMNS = ("slew_valve_v", "f_lateral_hz", "omega_lateral_rad_s")
 _SLEW_FLAGS = ("lateral_clamped",)
 
 
-def _read_csv(path: Path) -> pd.DataFrame:
+class Log(dict):
+    """A log's columns (name -> 1-D array), in file order; ``columns`` lists them (numpy only: the
+    runtime-only install has no pandas)."""
+
+    @property
+    def columns(self) -> list[str]:
+        return list(self)
+
+
+def _read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of a CSV file, as text (numbers are read by :func:`_cell`)."""
     try:
-        return pd.read_csv(path)
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
     except FileNotFoundError:
         raise ValidationError(f"log file '{path}' does not exist") from None
-    except Exception as exc:  # pandas parser errors, invalid UTF-8
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ValidationError(f"{path}: not a readable CSV: {exc}") from None
+    rows = [r for r in rows if r]  # blank lines, as pandas skips them
+    if not rows:
+        raise ValidationError(f"{path}: not a readable CSV: the file is empty")
+    head = [h.strip() for h in rows[0]]
+    for i, r in enumerate(rows[1:]):
+        if len(r) != len(head):
+            raise ValidationError(f"{path}: not a readable CSV: row {i + 2} has {len(r)} fields, the header "
+                                  f"{len(head)}")
+    return head, rows[1:]
+
+
+def _cell(text: str):
+    """A cell as a float, or the text itself when it is not a number (an empty cell is NaN, as in pandas)."""
+    t = text.strip()
+    if not t:
+        return float("nan")
+    try:
+        return float(t)
+    except ValueError:
+        return t
 
 
 def read_log(path: Path, on_bad_sample: str = "refuse"):
@@ -94,7 +124,9 @@ def read_log(path: Path, on_bad_sample: str = "refuse"):
     pandas.DataFrame, float
         The log and its sample time [s].
     """
-    df = _read_csv(path)
+    head, rows = _read_csv(path)
+    raw = {c: [_cell(r[j]) for r in rows] for j, c in enumerate(head) if c in (*REQUIRED, *OPTIONAL)}
+    df = Log({c: raw[c] for c in head if c in raw})
     missing = [c for c in REQUIRED if c not in df.columns]
     if missing:
         raise ValidationError(f"{path}: missing column(s) {missing}; required {list(REQUIRED)}, optional "
@@ -104,16 +136,15 @@ def read_log(path: Path, on_bad_sample: str = "refuse"):
         raise ValidationError(f"{path}: needs lift_pressure_a_pa and lift_pressure_b_pa (for the payload "
                               "estimate) or tip_mass_kg")
     for c in [c for c in (*REQUIRED, *OPTIONAL) if c in df.columns]:
-        col = pd.to_numeric(df[c], errors="coerce").to_numpy(dtype=float)
+        col = np.array([v if isinstance(v, float) else np.nan for v in raw[c]], dtype=float)
         bad = ~np.isfinite(col)
         if bad.any() and (c == "time_s" or on_bad_sample == "refuse"):
             i = int(np.argmax(bad))
             hint = "" if c == "time_s" else " (--on-bad-sample hold holds the last output for such rows)"
-            v = df[c].iloc[i]
-            v = v.item() if isinstance(v, np.generic) else v  # nan, not np.float64(nan)
+            v = raw[c][i]
             raise ValidationError(f"{path}: column '{c}' row {i + 2} = {v!r}: expected a finite number{hint}")
         df[c] = col
-    t = df["time_s"].to_numpy()
+    t = df["time_s"]
     if len(t) < 2:
         raise ValidationError(f"{path}: needs at least 2 samples, got {len(t)}")
     dt = np.diff(t)
@@ -165,19 +196,19 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
                      damping_full_scale_v=damping_full_scale_v, efficiency=efficiency, valve_limit_v=valve_limit_v,
                      estimate_mass=estimate, allow_crane_mismatch=allow_crane_mismatch, shaper=shaper,
                      shaper_zeta=shaper_zeta, lateral_map=lateral_map if slew else None)
-    n = len(df)
+    n = len(df["time_s"])
     cols, flags = (*_OUT_COLUMNS, *(_SLEW_COLUMNS if slew else ())), (*_FLAGS, *(_SLEW_FLAGS if slew else ()))
     res = {c: np.empty(n) for c in cols} | {c: np.zeros(n, dtype=bool) for c in flags}
-    get = lambda c, d: df[c].to_numpy() if c in df.columns else np.full(n, d)  # noqa: E731
+    get = lambda c, d: np.asarray(df[c], dtype=float) if c in df.columns else np.full(n, d)  # noqa: E731
     jl, jj, js = get("joystick_lift_v", 0.0), get("joystick_jib_v", 0.0), get("joystick_slew_v", 0.0)
     x, y, s = get("lift_stroke_m", 0.0), get("jib_stroke_m", 0.0), get("extension_m", 0.0)
     pa, pb = get("lift_pressure_a_pa", np.nan), get("lift_pressure_b_pa", np.nan)
-    mk = None if estimate else df["tip_mass_kg"].to_numpy()
+    mk = None if estimate else np.asarray(df["tip_mass_kg"], dtype=float)
     for i in range(n):
         o = ctl.step(jl[i], jj[i], x[i], y[i], s[i], pa[i], pb[i], None if mk is None else mk[i], joystick_slew_v=js[i])
         if o.bad_sample and on_bad_sample == "refuse":
             lo, hi = ctl.allowed_range(o.bad_field)
-            v = df[o.bad_field].iloc[i].item() if o.bad_field in df.columns else None
+            v = float(df[o.bad_field][i]) if o.bad_field in df.columns else None
             raise ValidationError(
                 f"{log}: row {i + 2}, column '{o.bad_field}' = {v!r}: not a plausible reading (allowed a finite number "
                 f"in [{lo:.6g}, {hi:.6g}]); --on-bad-sample hold holds the last output for such rows and flags them")
@@ -185,11 +216,28 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
             res[c][i] = getattr(o, c)
         for c in flags:
             res[c][i] = getattr(o, c)
-    out = pd.DataFrame({"time_s": df["time_s"].to_numpy()})
+    out = Log(time_s=np.asarray(df["time_s"], dtype=float))
     for c in (*cols, *flags):
         out["tip_mass_estimate_kg" if c == "tip_mass_kg" else c] = res[c]
-    out["filter"] = ctl.filter_label
+    out["filter"] = np.full(n, ctl.filter_label, dtype=object)
     return out
+
+
+def log_csv(out: Log) -> str:
+    """The output log as CSV text: floats as Python writes them (full precision, as pandas does), flags as
+    True/False, NaN as an empty cell."""
+    def text(a: np.ndarray) -> list[str]:
+        if a.dtype == bool:
+            return ["True" if v else "False" for v in a.tolist()]
+        if a.dtype.kind == "f":
+            return ["" if v != v else repr(v) for v in a.tolist()]
+        return [str(v) for v in a.tolist()]
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(out.columns)
+    w.writerows(zip(*(text(np.asarray(a)) for a in out.values()), strict=True))
+    return buf.getvalue()
 
 
 #: Flag columns :func:`plot_log` shades, with the legend text and colour of each.
@@ -204,11 +252,11 @@ def flag_spans(out) -> dict[str, list[tuple[float, float]]]:
     A run of samples ``i..j`` covers ``t_i - h/2 .. t_j + h/2`` (``h``: the median sample time), so a single
     flagged sample shows as a band one sample wide. Columns missing from ``out`` give no spans.
     """
-    t = out["time_s"].to_numpy(dtype=float)
+    t = np.asarray(out["time_s"], dtype=float)
     h = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     spans = {}
     for col in SHADED_FLAGS:
-        f = out[col].to_numpy(dtype=bool) if col in out.columns else np.zeros(len(t), dtype=bool)
+        f = np.asarray(out[col], dtype=bool) if col in out.columns else np.zeros(len(t), dtype=bool)
         edges = np.diff(np.concatenate(([0], f.astype(np.int8), [0])))
         starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
         spans[col] = [(float(t[a] - h / 2), float(t[b] + h / 2)) for a, b in zip(starts, ends, strict=True)]
@@ -237,8 +285,10 @@ def plot_log(df, out, path: Path) -> None:
     Samples flagged ``clamped``, ``holding`` or ``bad_sample`` are shaded in all panels
     (:func:`flag_spans`); the bottom panel's legend names the shadings, or says that none occurred.
     """
+    from freqmap.report.plotting import pyplot  # matplotlib: freqmap[offline]
+
     plt = pyplot()
-    t = df["time_s"].to_numpy()
+    t = np.asarray(df["time_s"], dtype=float)
     fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     ax[0].plot(t, df["joystick_lift_v"], label="joystick lift")
     ax[0].plot(t, out["lift_valve_v"], label="lift valve (filtered + damping)")
@@ -253,7 +303,7 @@ def plot_log(df, out, path: Path) -> None:
     ax[1].plot(t, out["f1_hz"], label="f1 from the map")
     if "f_lateral_hz" in out.columns:
         ax[1].plot(t, out["f_lateral_hz"], label="f_lateral from the lateral map")
-    name = str(out["filter"].iloc[0]) if "filter" in out.columns else "filter"
+    name = str(out["filter"][0]) if "filter" in out.columns else "filter"
     ax[1].plot(t, out["omega_rad_s"] / (2 * np.pi), label=f"{name}: frequency it ran at")
     ax[1].set_ylabel("frequency [Hz]")
     ax[1].legend(loc="best", fontsize=8)
@@ -297,6 +347,8 @@ def _check_filter(shaper: str | None, shaper_zeta: float, tuning: float, zeta: f
 
 
 def _variant(d: dict, crane: str | None, coeffs: Path, allow_mismatch: bool):
+    from freqmap.variants import load_crane
+
     variant = load_crane(crane or d["crane"])
     if not allow_mismatch and not same_crane(d["crane"], variant.name):
         raise ValidationError(f"--crane {crane}: the coefficient file {coeffs} is for crane '{d['crane']}', not "
@@ -314,6 +366,12 @@ def _lateral_map(d: dict, df, coeffs: Path, log: Path) -> FrequencyMap | None:
         raise ValidationError(f"{log}: column 'joystick_slew_v' needs a lateral map to filter the slew command on; "
                               f"{coeffs} has: {', '.join(have)} (a 3D model's coefficient file has vertical, lateral)")
     return FrequencyMap.from_dict(d, "lateral")
+
+
+def _no_damping(damping: bool) -> None:
+    if damping:
+        raise ValidationError("--damping and --no-damping: give one of them")
+    deprecated("--no-damping", "nothing (damping is off unless --damping)")
 
 
 def register(app: typer.Typer) -> None:
@@ -363,15 +421,15 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Run the command filter (low-pass or --shaper, payload estimate, --damping) over a log; write the commands."""
         output = aliased(output, old_output, "--output")
-        if no_damping:
-            if damping:
-                raise ValidationError("--damping and --no-damping: give one of them")
-            deprecated("--no-damping", "nothing (damping is off unless --damping)")
+        if no_damping:  # the old spelling of the default
+            _no_damping(damping)
         if output is None:
             raise ValidationError(f"freqmap filter: give the CSV to write with {OUT_NAME} FILE")
         if on_bad_sample not in BAD_SAMPLE_MODES:
             raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
         _check_filter(shaper, shaper_zeta, tuning, zeta)
+        from freqmap.fit import load_coeffs
+
         d = load_coeffs(coeffs)
         variant = _variant(d, crane, coeffs, allow_crane_mismatch)
         _check_outputs(output, plot)
@@ -382,12 +440,12 @@ def register(app: typer.Typer) -> None:
                       efficiency=efficiency, valve_limit_v=valve_limit_v, on_bad_sample=on_bad_sample,
                       allow_crane_mismatch=allow_crane_mismatch, shaper=shaper, shaper_zeta=shaper_zeta,
                       lateral_map=lateral)
-        atomic_write_text(output, out.to_csv(index=False))
+        atomic_write_text(output, log_csv(out))
         if plot is not None:
             plot_log(df, out, plot)
         summary = {"output_path": str(output), "plot_path": None if plot is None else str(plot),
-                   "samples": len(out), "sample_time_s": h, "crane": variant.name,
-                   "filter": str(out["filter"].iloc[0]),
+                   "samples": len(out["time_s"]), "sample_time_s": h, "crane": variant.name,
+                   "filter": str(out["filter"][0]),
                    "f1_hz_range": [float(out["f1_hz"].min()), float(out["f1_hz"].max())],
                    "tip_mass_kg_range": [float(out["tip_mass_estimate_kg"].min()),
                                          float(out["tip_mass_estimate_kg"].max())],

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import typer
 
 from freqmap.cli._common import JSON_HELP, crane_arg, emit, fmt, print_record, print_table
+from freqmap.cli._typer import typer
 
 __all__ = ["register"]
 

@@ -11,35 +11,20 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal
 
-import typer
-
 from freqmap._checks import check_range
 from freqmap._io import atomic_write_text, check_output_file
 from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, emit, print_record, print_table
+from freqmap.cli._typer import typer
 from freqmap.errors import UnknownNameError, ValidationError
-from freqmap.fit import (
-    DEFAULT_POINTS_PER_AXIS,
-    FAMILIES,
-    FAMILY_COLUMNS,
-    STAGE1_BASES,
-    STAGE2_BASES,
-    coeffs_from_fits,
-    eigendata_manifest,
-    export_c_header,
-    families,
-    family_table,
-    load_coeffs,
-    lookup_table,
-    map_section,
-    save_coeffs,
-    sha256_file,
-    table_csv,
-    validity_rule,
-    write_mat,
-)
-from freqmap.fit import surface as F
-from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap
-from freqmap.variants import available_cranes, load_crane
+from freqmap.runtime import DEFAULT_SHAPER_ZETA, FAMILIES, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap
+from freqmap.runtime.coeffs_format import families, map_section
+
+# The fit's modules load when a command runs (a fast start; eval and export need neither SciPy nor pandas).
+#: names of freqmap.fit.STAGE1_BASES / STAGE2_BASES and freqmap.fit.DEFAULT_POINTS_PER_AXIS, for --help
+#: (tests/cli/test_cli_vocabulary.py checks that they match)
+STAGE1_NAMES = ("thesis-quadratic", "linear", "cubic")
+STAGE2_NAMES = ("thesis", "inverse-sqrt", "inverse", "quadratic")
+DEFAULT_POINTS_PER_AXIS = 11
 
 __all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
 
@@ -50,8 +35,8 @@ EXPORT_FORMATS = ("c-header", "csv", "mat")
 ExportFormat = Literal[EXPORT_FORMATS]
 Family = Literal[FAMILIES]
 Shaper = Literal[SHAPERS]
-Stage1Basis = Literal[tuple(STAGE1_BASES)]
-Stage2Basis = Literal[tuple(STAGE2_BASES)]
+Stage1Basis = Literal[STAGE1_NAMES]
+Stage2Basis = Literal[STAGE2_NAMES]
 #: hidden old spelling of -o/--out (fit, export), kept for one release
 OldOutput = Annotated[Path | None, typer.Option("--output", hidden=True, help="Deprecated: -o/--out.")]
 
@@ -98,6 +83,9 @@ def _print_fit(coeffs: dict, out: Path | None, family: str = "vertical") -> None
 
 def _variant_ranges(variant, crane, table, jib_range, ext_range):
     """Fill the extension ranges not given with the validity rule `freqmap run` uses (freqmap.fit.validity_rule)."""
+    from freqmap.fit import validity_rule
+    from freqmap.variants import available_cranes, load_crane
+
     if variant is None:
         names = [crane] if crane else sorted(set(table["crane"])) if "crane" in table else []
         if len(names) == 1 and names[0] in available_cranes():
@@ -152,6 +140,9 @@ def fit_cmd(
     0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly. Eigendata of a 3D sweep
     (with ``f_lateral_1_hz``) gives a file with both maps, vertical and lateral, fitted with the same options.
     """
+    from freqmap.fit import FAMILY_COLUMNS, coeffs_from_fits, family_table, save_coeffs, sha256_file
+    from freqmap.fit import surface as F
+
     output = aliased(output, old_output, "--output")
     if output is not None:
         check_output_file(output)  # before the fit, not after
@@ -199,6 +190,8 @@ def _eigendata_model(path: Path, slew_angle_deg: float | None) -> dict:
     ValidationError
         Neither the file nor the option gives the slew angle, or the two disagree.
     """
+    from freqmap.fit import eigendata_manifest
+
     psi = eigendata_manifest(path).get("slew_angle_deg")
     if slew_angle_deg is not None:
         check_range("--slew-angle-deg", slew_angle_deg, -180.0, 180.0, "deg")
@@ -227,6 +220,8 @@ def eval_cmd(
     The output names the value by the map: ``f1_hz`` for the vertical map (the thesis's f1), ``f_lateral_hz``
     for the lateral one; ``families`` lists the maps the file holds.
     """
+    from freqmap.fit import load_coeffs
+
     d = load_coeffs(coeffs)
     fm = FrequencyMap.from_dict(d, _family(d, family, coeffs))
     try:
@@ -273,6 +268,8 @@ def export_cmd(
     old_output: OldOutput = None,
 ) -> None:
     """Export a coefficient file: C99 header (every map) or one map's lookup table (csv, mat); stdout without -o."""
+    from freqmap.fit import export_c_header, load_coeffs, lookup_table, table_csv, write_mat
+
     output = aliased(output, old_output, "--output")
     if fmt not in EXPORT_FORMATS:
         raise UnknownNameError(f"unknown export format {fmt!r}; valid: {', '.join(EXPORT_FORMATS)}")

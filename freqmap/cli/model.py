@@ -6,14 +6,12 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-import typer
 
 from freqmap.cli._common import JSON_HELP, aliased, crane_arg, emit, print_table
 from freqmap.cli._spatial import MODEL_CHOICES, check_model_choice, linearize_3d_command
-from freqmap.report import check_plot_path
-from freqmap.report.spatial_plot import CYLINDER_JOINTS, LINK_JOINTS, MODE_SHAPE_FRACTION, pin_segments
+from freqmap.cli._typer import typer
 
-__all__ = ["CYLINDER_JOINTS", "LINK_JOINTS", "MODE_SHAPE_FRACTION", "register"]
+__all__ = ["register"]
 
 
 def _plot(result, model, path: Path) -> dict[str, np.ndarray]:
@@ -27,6 +25,7 @@ def _plot(result, model, path: Path) -> dict[str, np.ndarray]:
     """
     from freqmap._io import atomic_write_figure
     from freqmap.report.plotting import pyplot
+    from freqmap.report.spatial_plot import CYLINDER_JOINTS, LINK_JOINTS, MODE_SHAPE_FRACTION, pin_segments
 
     plt = pyplot()
     phi = result.mode_shapes[:, result.mode_index]
@@ -98,6 +97,7 @@ def register(app: typer.Typer) -> None:
         crane = crane_arg(crane, crane_pos, "linearize")
         slew_angle = aliased(slew_angle, old_slew, "--slew-angle", "--slew-angle-deg", default=0.0)
         from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
+        from freqmap.report import check_plot_path
         from freqmap.variants import load_crane, require_in_workspace
 
         check_model_choice(model_dim, slew_angle)

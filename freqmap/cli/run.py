@@ -5,13 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import typer
-
 from freqmap._io import check_results_folder
 from freqmap.cli._common import JsonFlag, OverwriteFlag, aliased, emit, print_table
+from freqmap.cli._typer import typer
 from freqmap.errors import ValidationError
-from freqmap.pipeline import load_spec, run_pipeline
-from freqmap.sweep import EVALUATORS, run_sweep
 
 __all__ = ["register", "run_cmd", "sweep_cmd"]
 
@@ -41,6 +38,9 @@ def _guard(s, out: Path | None, results: tuple[str, ...], resume: bool, overwrit
 
 
 def _load(spec: Path, evaluator: str | None):
+    from freqmap.pipeline import load_spec
+    from freqmap.sweep import EVALUATORS
+
     s = load_spec(spec)
     if evaluator is not None:
         if evaluator not in EVALUATORS and ":" not in evaluator:
@@ -80,6 +80,8 @@ def sweep_cmd(spec: SpecArg, resume: ResumeOpt = False, overwrite: OverwriteFlag
     """
     s = _load(spec, evaluator)
     restart = _guard(s, out, SWEEP_RESULTS, resume, overwrite, restart)
+    from freqmap.sweep import run_sweep
+
     r = run_sweep(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
                   progress=not (no_progress or as_json))
     emit(r.summary, as_json, lambda: _print_sweep(r.summary))
@@ -95,6 +97,8 @@ def run_cmd(spec: SpecArg, resume: ResumeOpt = False, overwrite: OverwriteFlag =
     """
     s = _load(spec, evaluator)
     restart = _guard(s, out, RUN_RESULTS, resume, overwrite, restart)
+    from freqmap.pipeline import run_pipeline
+
     r = run_pipeline(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
                      progress=not (no_progress or as_json))
 

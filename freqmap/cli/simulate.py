@@ -8,9 +8,8 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
-import typer
-
 from freqmap.cli._common import JsonFlag, OverwriteFlag, emit, print_table
+from freqmap.cli._typer import typer
 
 __all__ = ["register", "simulate_cmd"]
 

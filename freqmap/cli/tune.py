@@ -5,9 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import typer
-
 from freqmap.cli._common import JsonFlag, OverwriteFlag, emit, print_table
+from freqmap.cli._typer import typer
 
 __all__ = ["identify_cmd", "register", "tune_cmd"]
 

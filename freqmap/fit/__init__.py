@@ -5,73 +5,78 @@ evaluation, eq. 3.17, 3.20, 3.22, 3.23), ``diagnostics`` (errors, cross validati
 ``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``validation``, ``coefficient_file``
 (schema 2: one map per mode family, :func:`coeffs_from_fits`, :func:`map_section`),
 ``c_header`` (C99 header, optionally with the command filter's shaper) and ``lookup_table`` (csv / mat grids).
+
+The names below load their module on first use (PEP 562): ``from freqmap.fit import export_c_header`` needs
+neither SciPy nor pandas, so the C header and the csv table export work with the runtime-only install
+(``pip install freqmap``); the fit itself needs ``freqmap[offline]``.
 """
 
-from freqmap._io import sha256_file
-from freqmap.fit.basis import (
-    STAGE1_BASES,
-    STAGE2_BASES,
-    Basis,
-    get_basis,
-)
-from freqmap.fit.c_header import (
-    C_PREFIX_PATTERN,
-    default_prefix,
-    export_c_header,
-)
-from freqmap.fit.coefficient_file import (
-    FAMILIES,
-    coeffs_from_fit,
-    coeffs_from_fits,
-    families,
-    load_coeffs,
-    map_section,
-    save_coeffs,
-    upgrade_coeffs,
-)
-from freqmap.fit.diagnostics import (
-    Diagnostics,
-    Glitch,
-    MassDiagnostics,
-)
-from freqmap.fit.eigendata import (
-    FAMILY_COLUMNS,
-    eigendata_manifest,
-    family_table,
-    read_eigendata,
-    select_crane,
-)
-from freqmap.fit.lookup_table import (
-    DEFAULT_POINTS_PER_AXIS,
-    MAX_TABLE_POINTS,
-    UNITS,
-    VALUE_NAMES,
-    lookup_table,
-    table_csv,
-    write_csv,
-    write_mat,
-)
-from freqmap.fit.stages import (
-    evaluate_surface,
-    fit_extension_slope,
-    fit_stage1,
-    fit_stage2,
-    loo_residuals,
-)
-from freqmap.fit.surface import (
-    DEFAULT_EXTENSION_SLOPE_HZ_PER_M,
-    DEFAULT_GLITCH_THRESHOLD,
-    DEFAULT_MASS_OFFSET_KG,
-    SurfaceFit,
-    ValidityRule,
-    fit_surface,
-    validity_rule,
-)
-from freqmap.fit.validation import (
-    SCHEMA_PATH,
-    SCHEMA_VERSION,
-    validate_coeffs,
-)
+import importlib
+
+#: public name -> the module that defines it
+_WHERE = {
+    "sha256_file": "freqmap._io",
+    "STAGE1_BASES": "freqmap.fit.basis",
+    "STAGE2_BASES": "freqmap.fit.basis",
+    "Basis": "freqmap.fit.basis",
+    "get_basis": "freqmap.fit.basis",
+    "C_PREFIX_PATTERN": "freqmap.fit.c_header",
+    "default_prefix": "freqmap.fit.c_header",
+    "export_c_header": "freqmap.fit.c_header",
+    "FAMILIES": "freqmap.fit.coefficient_file",
+    "coeffs_from_fit": "freqmap.fit.coefficient_file",
+    "coeffs_from_fits": "freqmap.fit.coefficient_file",
+    "families": "freqmap.fit.coefficient_file",
+    "load_coeffs": "freqmap.fit.coefficient_file",
+    "map_section": "freqmap.fit.coefficient_file",
+    "save_coeffs": "freqmap.fit.coefficient_file",
+    "upgrade_coeffs": "freqmap.fit.coefficient_file",
+    "Diagnostics": "freqmap.fit.diagnostics",
+    "Glitch": "freqmap.fit.diagnostics",
+    "MassDiagnostics": "freqmap.fit.diagnostics",
+    "FAMILY_COLUMNS": "freqmap.fit.eigendata",
+    "eigendata_manifest": "freqmap.fit.eigendata",
+    "family_table": "freqmap.fit.eigendata",
+    "read_eigendata": "freqmap.fit.eigendata",
+    "select_crane": "freqmap.fit.eigendata",
+    "DEFAULT_POINTS_PER_AXIS": "freqmap.fit.lookup_table",
+    "MAX_TABLE_POINTS": "freqmap.fit.lookup_table",
+    "UNITS": "freqmap.fit.lookup_table",
+    "VALUE_NAMES": "freqmap.fit.lookup_table",
+    "lookup_table": "freqmap.fit.lookup_table",
+    "table_csv": "freqmap.fit.lookup_table",
+    "write_csv": "freqmap.fit.lookup_table",
+    "write_mat": "freqmap.fit.lookup_table",
+    "evaluate_surface": "freqmap.fit.stages",
+    "fit_extension_slope": "freqmap.fit.stages",
+    "fit_stage1": "freqmap.fit.stages",
+    "fit_stage2": "freqmap.fit.stages",
+    "loo_residuals": "freqmap.fit.stages",
+    "DEFAULT_EXTENSION_SLOPE_HZ_PER_M": "freqmap.fit.surface",
+    "DEFAULT_GLITCH_THRESHOLD": "freqmap.fit.surface",
+    "DEFAULT_MASS_OFFSET_KG": "freqmap.fit.surface",
+    "SurfaceFit": "freqmap.fit.surface",
+    "ValidityRule": "freqmap.fit.surface",
+    "fit_surface": "freqmap.fit.surface",
+    "validity_rule": "freqmap.fit.surface",
+    "SCHEMA_PATH": "freqmap.fit.validation",
+    "SCHEMA_VERSION": "freqmap.fit.validation",
+    "validate_coeffs": "freqmap.fit.validation",
+}
+
+
+def __getattr__(name: str):
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'freqmap.fit' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "Basis",

@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.io
 
 from freqmap._io import atomic_write_bytes, atomic_write_text
 from freqmap.errors import ValidationError
@@ -103,6 +102,11 @@ def write_mat(table: dict[str, Any], path: str | Path) -> Path:
     units = {k: UNITS[k] for k in (*INPUTS, name)} | {"f_min_hz": "Hz", "f_max_hz": "Hz"}
     doc |= {"crane": table["crane"], "family": table.get("family", "vertical"), "f_min_hz": float(table["f_min_hz"]),
             "f_max_hz": float(table["f_max_hz"]), "units": units}
+    try:
+        import scipy.io  # offline side: csv and the C header need only numpy
+    except ImportError:
+        raise ValidationError("--format mat needs SciPy, which the runtime-only install leaves out: "
+                              "pip install 'freqmap[offline]' (or use --format csv)") from None
     buf = io.BytesIO()
     scipy.io.savemat(buf, doc, do_compression=True, oned_as="row")
     return atomic_write_bytes(path, buf.getvalue())

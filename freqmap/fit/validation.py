@@ -21,7 +21,10 @@ import json
 import math
 from typing import Any
 
-import jsonschema
+try:  # in freqmap[offline]; the runtime-only install checks the fields without the JSON Schema (see below)
+    import jsonschema
+except ImportError:
+    jsonschema = None
 
 from freqmap._checks import JSON_MAX_DEPTH
 from freqmap.errors import ValidationError
@@ -116,6 +119,10 @@ def _json_path(parts) -> str:
 
 def _check_schema(d: dict[str, Any], major: int) -> None:
     """The JSON Schema of major version ``major``; the first error (in path order) names its field."""
+    if jsonschema is None:
+        # runtime-only install (numpy only): the depth, version, finiteness and plausibility checks and the
+        # runtime's own reading of every field it uses still run; the structural schema needs freqmap[offline]
+        return
     schema = json.loads(SCHEMA_PATHS[major].read_text(encoding="utf-8"))
     errs = sorted(jsonschema.Draft202012Validator(schema).iter_errors(d), key=lambda e: list(e.absolute_path))
     if errs:

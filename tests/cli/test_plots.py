@@ -12,6 +12,7 @@ import pandas as pd
 
 from freqmap.cli.control import SHADED_FLAGS, flag_spans
 from freqmap.paths import DATA_DIR, REFERENCE_DIR
+from freqmap.report.spatial_plot import MODE_SHAPE_FRACTION
 
 FREQMAP = Path(sys.executable).parent / "freqmap"
 LOG = DATA_DIR / "examples" / "tj71f72_step_log.csv"
@@ -64,8 +65,9 @@ def test_filter_plot_with_clamped_held_and_bad_samples(tmp_path):
 def test_linearize_plot_draws_the_cylinders_at_the_kinematics_pins_and_states_the_scale(tmp_path):
     """The drawn cylinder ends are J6-J7 and J9-J10 of freqmap.variants.kinematics.pose (1e-9 m); the legend
     states the tip displacement the mode shape is drawn with, and it is MODE_SHAPE_FRACTION of the extent or less."""
-    from freqmap.cli.model import CYLINDER_JOINTS, _plot
+    from freqmap.cli.model import _plot
     from freqmap.model import CraneModel, Fidelity, OperatingPoint, linearize_model
+    from freqmap.report.spatial_plot import CYLINDER_JOINTS
     from freqmap.variants import kinematics, load_crane
 
     c = load_crane("tj71f72")
@@ -106,4 +108,4 @@ def test_linearize_plot_legend_states_the_mode_shape_scale(tmp_path, monkeypatch
     d = [float(x[1]) for x in m if x]
     assert len(d) == 1, texts
     extent = max(np.ptp(np.vstack(list(model.node_positions().values()))[:, i]) for i in (0, 1))
-    assert 0.0 < d[0] <= cli_model.MODE_SHAPE_FRACTION * extent + 0.005, (d, extent)
+    assert 0.0 < d[0] <= MODE_SHAPE_FRACTION * extent + 0.005, (d, extent)
