@@ -13,6 +13,9 @@ neither SciPy nor pandas, so the C header and the csv table export work with the
 
 import importlib
 
+# a function named like its module: bound now, or importing the submodule would leave the module under that name
+from freqmap.fit.lookup_table import lookup_table
+
 #: public name -> the module that defines it
 _WHERE = {
     "sha256_file": "freqmap._io",
