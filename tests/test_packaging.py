@@ -142,7 +142,7 @@ def test_wheel_installs_and_runs_outside_the_clone(tmp_path, wheel):
                            "numpy.__file__)))"], capture_output=True, text=True, check=True).stdout.strip()
     Path(site, "_freqmap_test_deps.pth").write_text(deps + "\n")
     work.mkdir()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("FREQMAP_")}
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("FREQMAP_", "PYTHONPATH"))}
     cli = str(venv / "bin" / "freqmap")
 
     def run(*args):

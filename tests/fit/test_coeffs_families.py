@@ -319,8 +319,9 @@ def test_cli_refuses_a_family_the_file_lacks(tmp_path):
                 ["eval", str(V1_MAP), *args, "--family", "sideways"],
                 ["export", str(V1_MAP), "--format", "c-header", "--family", "vertical"]):
         r = subprocess.run([str(FREQMAP), *cmd], capture_output=True, text=True)
-        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, (cmd, r.stderr)
-        assert ("it has: vertical" in r.stderr or "valid: vertical, lateral" in r.stderr
+        lines = r.stderr.strip().splitlines()  # a value outside --help's choices adds one hint line
+        assert r.returncode == 2 and lines[1:] in ([], [f"hint: freqmap {cmd[0]} --help"]), (cmd, r.stderr)
+        assert ("it has: vertical" in r.stderr or "'sideways' is not one of 'vertical', 'lateral'" in r.stderr
                 or "every map" in r.stderr), r.stderr
 
 

@@ -307,7 +307,8 @@ def test_cli_fit_table_output(tmp_path):
         (["fit", "/nonexistent/eigendata.csv"], "not found"),
         (["fit", str(APPENDIX_A)], "several cranes"),
         (["fit", str(APPENDIX_A), "--crane", "nope"], "valid: patu655"),
-        (["fit", str(APPENDIX_A), "--crane", "patu655", "--stage2-basis", "x"], "valid:"),
+        (["fit", str(APPENDIX_A), "--crane", "patu655", "--stage2-basis", "x"],
+         "'x' is not one of 'thesis', 'inverse-sqrt', 'inverse', 'quadratic'"),
         (["fit", str(APPENDIX_A), "--crane", "tj71f72", "--mass-offset-kg", "0"], "m_offset_kg"),
     ],
 )
@@ -315,7 +316,8 @@ def test_cli_fit_bad_input_exit_2(args, msg):
     r = subprocess.run([str(FREQMAP), *args], capture_output=True, text=True, check=False)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and msg in lines[0]
+    # one error line; a value outside the choices --help lists is a usage error and adds one hint line
+    assert lines[0].startswith("error: ") and msg in lines[0] and lines[1:] in ([], ["hint: freqmap fit --help"])
 
 
 def test_cli_fit_garbage_file(tmp_path):
