@@ -16,7 +16,8 @@ _compat.install()
 
 
 def _installed_version() -> str:
-    """The version in the installed metadata (one source of truth: pyproject.toml), read when first asked for.
+    """The version in the installed metadata, read when first asked for. One source of truth: the git tag vX.Y.Z
+    (setuptools-scm at build time); every file freqmap writes that records a version takes this one.
 
     The ``freqmap-<version>.dist-info`` folder is found on ``sys.path`` in the order importlib.metadata searches
     it; importing importlib.metadata itself costs more than numpy's own import on a loaded host, so it is the
@@ -43,7 +44,7 @@ def _installed_version() -> str:
     try:
         return version("freqmap")
     except PackageNotFoundError:  # pragma: no cover - a source tree that was never installed
-        return "0+unknown"
+        return "0+unknown"  # setuptools-scm's fallback_version (pyproject.toml) for a tree without git metadata
 
 
 def __getattr__(name: str):

@@ -29,6 +29,16 @@ def _print(doc: dict) -> None:
     print_table(f"{s['crane']}: {s['name']} ({s['command']}); metrics after the stop, % of {doc['baseline']}",
                 [h for _k, h, _s in _TABLE], [[_scaled(r.get(k), sc) for k, _h, sc in _TABLE]
                                               for r in doc["controllers"]], vertical=False)
+    if doc.get("cycle"):
+        from freqmap.simulate.summary import CYCLE_COLUMNS
+
+        print_table(f"loading cycle: {doc['cycle']['end_criterion']}", ["controller"] + [h for _k, h, _s in CYCLE_COLUMNS],
+                    [[r["controller"]] + [_scaled(r.get(k), sc) for k, _h, sc in CYCLE_COLUMNS]
+                     for r in doc["controllers"]], vertical=False)
+        best = doc["cycle"].get("fastest_without_more_sway")
+        if best:
+            typer.echo(f"fastest with no more sway than {doc['baseline']}: {best['controller']} "
+                       f"({best['cycle_time_s']:.2f} s, {best['cycle_time_ratio']:.2f} x; sway {best['sway_rms_ratio']:.2f} x)")
     for c in doc["thesis"]["directions"]:
         if c["match"] is not None:
             typer.echo(f"{'match' if c['match'] else 'DIFFERS'}: {c['claim']}")

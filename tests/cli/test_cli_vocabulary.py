@@ -149,7 +149,7 @@ def test_scenarios_lists_the_shipped_ones_and_unknown_names_say_them(tmp_path):
     names = {s["name"] for s in json.loads(r.stdout)["scenarios"]}
     assert names == {p.stem for p in SCENARIOS_DIR.glob("*.toml")} and "step_stop" in names
     r = _run("simulate", "no_such", cwd=tmp_path)
-    assert r.returncode == 2 and "shipped names are" in r.stderr and "step_stop" in r.stderr
+    assert r.returncode == 2 and "shipped scenarios by name" in r.stderr and "step_stop" in r.stderr
 
 
 def test_tune_reads_its_candidates_strictly_and_says_how(tmp_path):
