@@ -96,4 +96,4 @@ def test_usage_errors_and_offline_commands_in_the_runtime_only_cli(tmp_path):
     lean, _ = _both("--version", cwd=tmp_path)
     assert lean.returncode == 0 and lean.stdout.startswith("freqmap ")
     lean, _ = _both("export", "-h", cwd=tmp_path)
-    assert lean.returncode == 0 and "<c-header|csv|mat>" in lean.stdout and "-o" in lean.stdout
+    assert lean.returncode == 0 and "<c-header|st|vectors|csv|mat>" in lean.stdout and "-o" in lean.stdout

@@ -95,7 +95,7 @@ def test_the_crane_is_always_the_option_crane():
 
 
 @pytest.mark.parametrize("command, option, choices", [
-    ("export", "--format", "c-header|csv|mat"), ("export", "--family", "vertical|lateral"),
+    ("export", "--format", "c-header|st|vectors|csv|mat"), ("export", "--precision", "float64|float32"), ("export", "--family", "vertical|lateral"),
     ("export", "--shaper", "zv|mzv|zvd|ei|2hump_ei"), ("eval", "--family", "vertical|lateral"),
     ("filter", "--on-bad-sample", "refuse|hold"), ("filter", "--shaper", "zv|mzv|zvd|ei|2hump_ei"),
     ("linearize", "--model", "planar|3d"), ("calibrate", "--loss", "linear|soft_l1|huber|cauchy|arctan"),

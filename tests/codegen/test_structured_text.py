@@ -161,4 +161,6 @@ def test_cli_writes_the_same_text_with_version_and_sha(tmp_path, cli):
                                           coeffs_sha256=sha256_file(src))
     assert f"freqmap {freqmap.__version__} from the coefficient file with sha256 {sha256_file(src)}" in text
     code, _, err = cli("export", str(src), "--format", "st", "--precision", "float16")
-    assert code == 2 and err.startswith("error: unknown --precision 'float16'")
+    # a value outside the choices --help lists: a usage error (error + hint)
+    assert code == 2 and err.startswith("error: Invalid value for '--precision': 'float16' is not one of 'float64', "
+                                        "'float32'.")
