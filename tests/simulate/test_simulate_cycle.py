@@ -15,7 +15,15 @@ import pytest
 
 from freqmap.errors import ValidationError
 from freqmap.simulate import load_scenario, parse_controller
-from freqmap.simulate.cycle import DONE, CycleSpec, Operator, Waypoint, cycle_metrics, parse_cycle, tip_jacobian
+from freqmap.simulate.cycle import (
+    DONE,
+    CycleSpec,
+    Operator,
+    Waypoint,
+    cycle_metrics,
+    parse_cycle,
+    tip_jacobian,
+)
 from freqmap.simulate.loop import resolve_map, simulate_controller
 from freqmap.variants import load_crane
 from freqmap.variants.kinematics import pose
