@@ -5,12 +5,10 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
-import typer
-
-from freqmap.bench.runtime import bench_runtime
-from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.cli._common import JsonFlag, aliased, emit, print_table
+from freqmap.cli._typer import typer
 
 __all__ = ["bench_app", "model_cmd", "payload_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
 
@@ -25,12 +23,41 @@ def runtime_cmd(
                                                 "the thesis's Appendix A.")] = None,
     n_scalar: Annotated[int, typer.Option("--n-scalar", min=1, help="Scalar f1 calls per timing run.")] = 200_000,
     n_vector: Annotated[int, typer.Option("--n-vector", min=1, help="Points of the vectorised f1 call.")] = 1_000_000,
-    repeat: Annotated[int, typer.Option("--repeat", min=1, help="Timing runs; the best is shown.")] = 5,
+    repeat: Annotated[int, typer.Option("--repeats", min=1, help="Timing runs; the best is shown.")] = 5,
     as_json: JsonFlag = False,
+    old_repeat: Annotated[int | None, typer.Option("--repeat", min=1, hidden=True, help="Deprecated: "
+                                                   "--repeats.")] = None,
 ) -> None:
     """Time the scalar and vectorised runtime evaluation of f1, the filter blocks and a controller step."""
+    from freqmap.bench.runtime import bench_runtime
+
+    repeat = aliased(repeat, old_repeat, "--repeat", "--repeats", default=5)
     out = bench_runtime(coeffs, n_scalar=n_scalar, n_vector=n_vector, repeat=repeat)
     emit(out, as_json, lambda: print_table("runtime benchmark (best of repeats)", list(out), [list(out.values())]))
+
+
+@bench_app.command("startup")
+def startup_cmd(
+    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Runs of each command (fresh processes, "
+                                         "interleaved); the median is shown.")] = 7,
+    as_json: JsonFlag = False,
+) -> None:
+    """Start-up time of `freqmap --version` and `freqmap --help` next to a bare `python -c "import numpy"`.
+
+    Target (issue 27): within 0.3 s of the numpy import. The three run interleaved, so the ratios are
+    comparable on a loaded host; the seconds are that host's.
+    """
+    from freqmap.bench.startup import bench_startup
+
+    out = bench_startup(repeats)
+    emit(out, as_json, lambda: print_table(
+        f"start-up: median of {repeats} fresh processes each (target: within {out['target_s']:g} s of the numpy "
+        "import)", ["command", "median [s]", "over numpy [s]", "ratio to numpy", "within target"],
+        [("python -c 'import numpy'", out["numpy_import_s"], 0.0, 1.0, ""),
+         ("freqmap --version", out["version_s"], out["version_over_numpy_s"], out["version_ratio"],
+          out["version_within_target"]),
+         ("freqmap --help", out["help_s"], out["help_over_numpy_s"], out["help_ratio"], out["help_within_target"])],
+        vertical=False))
 
 
 @bench_app.command("model")
@@ -40,8 +67,9 @@ def model_cmd(
     n_points: Annotated[int, typer.Option("--n-points", min=1, help="Operating points per pass.")] = 30,
     # = linearize.BENCH_REPEATS, not imported at module level: the CLI must start without loading Exudyn
     repeats: Annotated[int, typer.Option("--repeats", min=1, help="Passes over the points.")] = 5,
-    model_dim: Annotated[str, typer.Option("--model", help="'planar' or '3d' (the 3D model: build + static + "
-                                           "tangent + both families).")] = "planar",
+    model_dim: Annotated[Literal["planar", "3d"], typer.Option("--model", help="planar or 3d (the 3D model: "
+                                                               "build + static + tangent + both "
+                                                               "families).")] = "planar",
     as_json: JsonFlag = False,
 ) -> None:
     """Per variant: ms per operating point (re-pose + static + eigen) on one core, DOF, ratio to bare eigh.

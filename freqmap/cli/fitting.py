@@ -12,34 +12,22 @@ import math
 import os
 import shutil
 from pathlib import Path
-from typing import Annotated
-
-import typer
+from typing import Annotated, Literal
 
 from freqmap._checks import check_range
-from freqmap._io import atomic_write_text
-from freqmap.cli._common import JsonFlag, emit, print_record, print_table
+from freqmap._io import atomic_write_text, check_output_file
+from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, emit, print_record, print_table
+from freqmap.cli._typer import typer
 from freqmap.errors import UnknownNameError, ValidationError
-from freqmap.fit import (
-    DEFAULT_POINTS_PER_AXIS,
-    FAMILIES,
-    FAMILY_COLUMNS,
-    coeffs_from_fits,
-    eigendata_manifest,
-    families,
-    family_table,
-    load_coeffs,
-    lookup_table,
-    map_section,
-    save_coeffs,
-    sha256_file,
-    table_csv,
-    validity_rule,
-    write_mat,
-)
-from freqmap.fit import surface as F
-from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap
-from freqmap.variants import available_cranes, load_crane
+from freqmap.runtime import DEFAULT_SHAPER_ZETA, FAMILIES, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap
+from freqmap.runtime.coeffs_format import families, map_section
+
+# The fit's modules load when a command runs (a fast start; eval and export need neither SciPy nor pandas).
+#: names of freqmap.fit.STAGE1_BASES / STAGE2_BASES and freqmap.fit.DEFAULT_POINTS_PER_AXIS, for --help
+#: (tests/cli/test_cli_vocabulary.py checks that they match)
+STAGE1_NAMES = ("thesis-quadratic", "linear", "cubic")
+STAGE2_NAMES = ("thesis", "inverse-sqrt", "inverse", "quadratic")
+DEFAULT_POINTS_PER_AXIS = 11
 
 __all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
 
@@ -50,6 +38,15 @@ EXPORT_FORMATS = ("c-header", "st", "vectors", "csv", "mat")
 #: --precision: the generated code's floating-point type (c-header, st, vectors).
 PRECISIONS = ("float64", "float32")
 _CODE_FORMATS = ("c-header", "st")
+Precision = Literal[PRECISIONS]
+#: the values ``--format`` lists in its help and accepts (extend EXPORT_FORMATS to add a format)
+ExportFormat = Literal[EXPORT_FORMATS]
+Family = Literal[FAMILIES]
+Shaper = Literal[SHAPERS]
+Stage1Basis = Literal[STAGE1_NAMES]
+Stage2Basis = Literal[STAGE2_NAMES]
+#: hidden old spelling of -o/--out (fit, export), kept for one release
+OldOutput = Annotated[Path | None, typer.Option("--output", hidden=True, help="Deprecated: -o/--out.")]
 
 
 def _range(v) -> tuple[float, float] | None:
@@ -94,6 +91,9 @@ def _print_fit(coeffs: dict, out: Path | None, family: str = "vertical") -> None
 
 def _variant_ranges(variant, crane, table, jib_range, ext_range):
     """Fill the extension ranges not given with the validity rule `freqmap run` uses (freqmap.fit.validity_rule)."""
+    from freqmap.fit import validity_rule
+    from freqmap.variants import available_cranes, load_crane
+
     if variant is None:
         names = [crane] if crane else sorted(set(table["crane"])) if "crane" in table else []
         if len(names) == 1 and names[0] in available_cranes():
@@ -109,12 +109,12 @@ def _variant_ranges(variant, crane, table, jib_range, ext_range):
 
 def fit_cmd(
     eigendata: Annotated[Path, typer.Argument(help="Tidy eigendata table (CSV or Parquet).")],
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="Coefficient file to write.")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--out", help="Coefficient file to write.")] = None,
     crane: Annotated[str | None, typer.Option("--crane", help="Crane to fit if the table holds several.")] = None,
-    stage1_basis: Annotated[str, typer.Option("--stage1-basis", help="Stage-1 basis over the strokes: "
-                                              "thesis-quadratic (eq. 3.16), linear or cubic.")] = "thesis-quadratic",
-    stage2_basis: Annotated[str, typer.Option("--stage2-basis", help="Stage-2 basis over the mass: thesis "
-                                              "(eq. 3.18), inverse-sqrt, inverse or quadratic.")] = "thesis",
+    stage1_basis: Annotated[Stage1Basis, typer.Option("--stage1-basis", help="Stage-1 basis over the strokes "
+                                                      "(thesis-quadratic: eq. 3.16).")] = "thesis-quadratic",
+    stage2_basis: Annotated[Stage2Basis, typer.Option("--stage2-basis", help="Stage-2 basis over the mass "
+                                                      "(thesis: eq. 3.18).")] = "thesis",
     mass_offset_kg: Annotated[float | None, typer.Option("--mass-offset-kg", help="m_e = m + offset [kg].")] = None,
     extension_slope: Annotated[
         float | None, typer.Option("--extension-slope-hz-per-m", help="k_E if no extension data [Hz/m].")
@@ -140,6 +140,7 @@ def fit_cmd(
                      "manifest (a CSV); read from the eigendata.parquet of freqmap sweep otherwise."),
     ] = None,
     as_json: JsonFlag = False,
+    old_output: OldOutput = None,
 ) -> None:
     """Fit the two-stage frequency surface and print its error table and glitch list.
 
@@ -147,6 +148,12 @@ def fit_cmd(
     0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly. Eigendata of a 3D sweep
     (with ``f_lateral_1_hz``) gives a file with both maps, vertical and lateral, fitted with the same options.
     """
+    from freqmap.fit import FAMILY_COLUMNS, coeffs_from_fits, family_table, save_coeffs, sha256_file
+    from freqmap.fit import surface as F
+
+    output = aliased(output, old_output, "--output")
+    if output is not None:
+        check_output_file(output)  # before the fit, not after
     table = F.read_eigendata(eigendata)
     extension_jib_stroke_range, extension_range = _variant_ranges(
         variant, crane, table, extension_jib_stroke_range, extension_range)
@@ -191,6 +198,8 @@ def _eigendata_model(path: Path, slew_angle_deg: float | None) -> dict:
     ValidationError
         Neither the file nor the option gives the slew angle, or the two disagree.
     """
+    from freqmap.fit import eigendata_manifest
+
     psi = eigendata_manifest(path).get("slew_angle_deg")
     if slew_angle_deg is not None:
         check_range("--slew-angle-deg", slew_angle_deg, -180.0, 180.0, "deg")
@@ -210,8 +219,8 @@ def eval_cmd(
     jib_stroke: Annotated[float, typer.Option("--jib-stroke", help="Jib cylinder stroke [m].")],
     mass: Annotated[float, typer.Option("--mass", help="Total tip mass, gripper + rotator + payload [kg].")],
     extension: Annotated[float, typer.Option("--extension", help="Extension stroke [m].")] = 0.0,
-    family: Annotated[str, typer.Option("--family", help=f"Which map of the file: {' or '.join(FAMILIES)} "
-                                        "(lateral: the slew sway of a 3D model's file).")] = "vertical",
+    family: Annotated[Family, typer.Option("--family", help="Which map of the file (lateral: the slew sway of a "
+                                           "3D model's file).")] = "vertical",
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate one map's frequency [Hz] at one operating point (inputs outside the validity box are clamped).
@@ -219,6 +228,8 @@ def eval_cmd(
     The output names the value by the map: ``f1_hz`` for the vertical map (the thesis's f1), ``f_lateral_hz``
     for the lateral one; ``families`` lists the maps the file holds.
     """
+    from freqmap.fit import load_coeffs
+
     d = load_coeffs(coeffs)
     fm = FrequencyMap.from_dict(d, _family(d, family, coeffs))
     try:
@@ -245,30 +256,33 @@ def eval_cmd(
 
 def export_cmd(
     coeffs: Annotated[Path, typer.Argument(help="Coefficient file (coeffs-2 JSON; version-1 files load too).")],
-    fmt: Annotated[str, typer.Option("--format", help="Export format: c-header (C99), st (IEC 61131-3 Structured "
-                                     "Text), vectors (reference vectors in CSV and a C harness, into the folder "
-                                     "-o), csv or mat (the map on a regular grid over the validity box, for "
-                                     "MATLAB/Simulink).")] = "c-header",
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="File to write (default: stdout; "
+    fmt: Annotated[ExportFormat, typer.Option("--format", help="Export format: c-header (C99), st (IEC 61131-3 "
+                                              "Structured Text), vectors (reference vectors in CSV and a C harness, "
+                                              "into the folder -o), csv or mat (the map on a regular grid over the "
+                                              "validity box, for MATLAB/Simulink).")] = "c-header",
+    output: Annotated[Path | None, typer.Option("-o", "--out", help="File to write (default: stdout; "
                                                 "required for mat; a new or empty folder for vectors).")] = None,
     prefix: Annotated[str | None, typer.Option("--prefix", help="c-header/st/vectors: prefix of every generated "
                                                "identifier (default: the crane name as an identifier).")] = None,
-    precision_name: Annotated[str, typer.Option("--precision", help="c-header/st/vectors: float64 (C double, ST "
+    precision_name: Annotated[Precision, typer.Option("--precision", help="c-header/st/vectors: float64 (C double, ST "
                                                 "LREAL) or float32 (C float, ST REAL; the header states its "
                                                 "error against the double map).")] = "float64",
     points: Annotated[int, typer.Option("--points", help="csv/mat: grid values per input [-] (an input whose "
                                         "box is one value gets one).")] = DEFAULT_POINTS_PER_AXIS,
-    shaper: Annotated[str | None, typer.Option("--shaper", help=f"c-header/st: also write this input shaper "
-                                               f"({', '.join(SHAPERS)}; freqmap tune recommends one): its "
-                                               "constants and ring-buffer rule in C, the filter of every channel "
-                                               "in ST.")] = None,
+    shaper: Annotated[Shaper | None, typer.Option("--shaper", help="c-header/st: also write this input shaper "
+                                                  "(freqmap tune recommends one): its constants and ring-buffer "
+                                                  "rule in C, the filter of every channel in ST.")] = None,
     shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="c-header/st: design damping ratio of the "
                                                "shaper [-], 0 .. 0.3.")] = DEFAULT_SHAPER_ZETA,
-    family: Annotated[str | None, typer.Option("--family", help=f"csv/mat: which map ({' or '.join(FAMILIES)}; "
-                                               "default vertical). A c-header carries every map of the file "
-                                               "(<prefix>_f1_hz, <prefix>_f_lateral_hz).")] = None,
+    family: Annotated[Family | None, typer.Option("--family", help="csv/mat: which map (default vertical). A "
+                                                  "c-header carries every map of the file (<prefix>_f1_hz, "
+                                                  "<prefix>_f_lateral_hz).")] = None,
+    old_output: OldOutput = None,
 ) -> None:
     """Export a coefficient file: C99 header, Structured Text, reference vectors, or one map's lookup table."""
+    from freqmap.fit import load_coeffs, lookup_table, sha256_file, table_csv, write_mat
+
+    output = aliased(output, old_output, "--output")
     _check_export_options(fmt, output, precision_name, shaper, shaper_zeta, family)
     d = load_coeffs(coeffs)
     sha = sha256_file(coeffs)
@@ -322,16 +336,16 @@ def _check_export_options(fmt, output, precision_name, shaper, shaper_zeta, fami
         raise ValidationError("--family chooses the map of a csv/mat table; a c-header carries every map of the file "
                               "(<prefix>_f1_hz and, with a lateral map, <prefix>_f_lateral_hz)")
     if fmt in ("mat", "vectors") and output is None:
-        raise ValidationError(f"--format {fmt}: give -o/--output (" + ("a MAT-file is binary)" if fmt == "mat" else
+        raise ValidationError(f"--format {fmt}: give {OUT_NAME} (" + ("a MAT-file is binary)" if fmt == "mat" else
                               "the folder the vectors and the harness go into)"))
     if fmt == "vectors":
         if output.exists() and (not output.is_dir() or any(output.iterdir())):
-            raise ValidationError(f"-o/--output {output}: exists and is not an empty folder (vectors are never "
+            raise ValidationError(f"{OUT_NAME} {output}: exists and is not an empty folder (vectors are never "
                                   "written over a user's files)")
         if not output.parent.is_dir():
-            raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
-    elif output is not None and not output.parent.is_dir():
-        raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
+            raise ValidationError(f"{OUT_NAME} {output}: folder {output.parent} does not exist")
+    elif output is not None:
+        check_output_file(output)  # a folder, a missing folder, below a file, read-only: before the work
 
 
 def _write_folder(out: Path, files: dict[str, str]) -> None:
@@ -351,6 +365,8 @@ def _write_folder(out: Path, files: dict[str, str]) -> None:
 
 def _payload_crane(d: dict):
     """The crane variant of the file's crane for the payload vectors, or None (not a registered variant)."""
+    from freqmap.variants import available_cranes, load_crane
+
     try:
         return load_crane(d["crane"].removesuffix("-calibrated")) if d["crane"] not in available_cranes() \
             else load_crane(d["crane"])

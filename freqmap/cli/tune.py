@@ -5,11 +5,10 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
-import typer
-
-from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.cli._common import JsonFlag, OverwriteFlag, emit, print_table
+from freqmap.cli._typer import typer
 
 __all__ = ["identify_cmd", "register", "tune_cmd"]
 
@@ -41,8 +40,9 @@ def _print_tune(doc: dict) -> None:
 
 
 def tune_cmd(
-    target: Annotated[Path, typer.Argument(help="Pipeline spec (.toml; its out_dir has coeffs.json and "
-                                                "eigendata.parquet) or a coefficient file (.json, with --eigendata).")],
+    target: Annotated[Path, typer.Argument(help="Pipeline spec (.toml, or the name of a shipped one, e.g. "
+                                                "tj71f72; its out_dir has coeffs.json and eigendata.parquet) or a "
+                                                "coefficient file (.json, with --eigendata).")],
     eigendata: Annotated[Path | None, typer.Option("--eigendata", help="Eigendata table (parquet or CSV, e.g. "
                                                    "data/reference/thesis_appendix_a.csv): the operating points.")] = None,
     candidates: Annotated[str | None, typer.Option("--candidates", help="Comma list: zv, mzv, zvd, ei, 2hump_ei, "
@@ -60,9 +60,9 @@ def tune_cmd(
                                                     "(default: the eigendata's, else 0).")] = None,
     crane: Annotated[str | None, typer.Option("--crane", help="Variant name or TOML (default: the spec's or "
                                               "the coefficient file's crane).")] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: <out_dir>/tune or "
+    out: Annotated[Path | None, typer.Option("-o", "--out", help="Output folder (default: <out_dir>/tune or "
                                              "out/<crane>/tune).")] = None,
-    score: Annotated[str, typer.Option("--score", help="analytic (|G(p)| over the workspace) or simulate (also "
+    score: Annotated[Literal["analytic", "simulate"], typer.Option("--score", help="analytic (|G(p)| over the workspace) or simulate (also "
                                        "every candidate in time on --scenarios; resumable).")] = "analytic",
     scenarios: Annotated[str, typer.Option("--scenarios", help="With --score simulate: comma list of scenario "
                                            "names or files.")] = "step_stop,loading_cycle",
@@ -72,14 +72,22 @@ def tune_cmd(
                                             "scenario (1-3).")] = 2,
     workers: Annotated[int | None, typer.Option("--workers", min=1, help="With --score simulate: processes "
                                                 "(default: one per core).")] = None,
+    overwrite: OverwriteFlag = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Score command filters (input shapers, the adaptive low-pass, ramps) over the workspace; recommend one."""
+    from freqmap._io import check_results_folder
+    from freqmap.pipeline import pipeline_path
+    from freqmap.tune.candidates import DEFAULT_CANDIDATES, candidate
+
+    names = None if candidates is None else [c for c in candidates.split(",") if c.strip()]
+    readings = [f"tune: {n} read as {candidate(n).reading}" for n in names or DEFAULT_CANDIDATES]  # strictly, first
     from freqmap.tune.run import resolve_inputs, run_tune
     from freqmap.tune.scored import SimulateScoring
 
+    if not target.is_file() and not target.suffix and len(target.parts) == 1:
+        target = pipeline_path(target)  # a shipped spec by name, from any folder
     inputs = resolve_inputs(target, eigendata, out, crane)
-    names = None if candidates is None else [c for c in candidates.split(",") if c.strip()]
     scoring = SimulateScoring(tuple(s.strip() for s in scenarios.split(",") if s.strip()), sim_poses, sim_masses,
                               workers or (os.cpu_count() or 1))
 
@@ -87,9 +95,11 @@ def tune_cmd(
         sys.stderr.write(f"tune: {name} ({done}/{total})\n")
         sys.stderr.flush()
 
+    check_results_folder(inputs.out_dir, ("tune.json", "report.md"), overwrite=overwrite)
     doc = run_tune(inputs, names, limit_pct=limit, payload_sigma_kg=payload_error, calibration_rms_hz=calibration_rms,
                    design_zeta=design_zeta, mode_zeta=mode_zeta, log=log, score=score, scoring=scoring,
                    progress=progress)
+    typer.echo("\n".join(readings), err=True)  # how each name was read (the scores are in the table)
     emit(doc, as_json, lambda: _print_tune(doc))
 
 
@@ -116,17 +126,25 @@ def identify_cmd(
     neutral: Annotated[float, typer.Option("--neutral", help="Neutral band of the lift command [V].")] = 0.2,
     skip: Annotated[float, typer.Option("--skip", help="Time after a stop before the fit window [s].")] = 0.1,
     window: Annotated[float, typer.Option("--window", help="Longest fit window [s].")] = 4.0,
-    out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: out/<crane>/identify).")] = None,
+    out: Annotated[Path | None, typer.Option("-o", "--out", help="Output folder (default: out/<crane>/identify).")] = None,
+    overwrite: OverwriteFlag = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Ringing frequency and damping after each stop of a log, compared with the map's f1 there."""
+    from freqmap._io import check_results_folder
     from freqmap.errors import ValidationError
+    from freqmap.runtime import FrequencyMap
+    from freqmap.sweep import prepare_out_dir, safe_path_name
     from freqmap.tune.identify import IdentifyOptions
     from freqmap.tune.run import run_identify
 
     for name, v, lo, hi in (("--neutral", neutral, 0.0, 5.0), ("--skip", skip, 0.0, 10.0), ("--window", window, 0.1, 60.0)):
         if not lo <= v <= hi:
             raise ValidationError(f"{name} = {v!r}: expected {lo:g} .. {hi:g}")
+    if out is None:  # the crane name comes from the file: one safe path component below out/
+        out = Path("out") / safe_path_name(FrequencyMap.load(coeffs).crane) / "identify"
+    check_results_folder(out, ("identify.json", "identify.md", "identify.png"), overwrite=overwrite)
+    prepare_out_dir(out)  # a file in the way, a read-only folder: refused before the work
     doc = run_identify(coeffs, log, out, crane, IdentifyOptions(neutral_v=neutral, skip_s=skip, window_s=window))
     emit(doc, as_json, lambda: _print_identify(doc))
 

@@ -59,8 +59,10 @@ __all__ = [
     "ControllerSettings",
     "MapSource",
     "Scenario",
+    "available_scenarios",
     "load_scenario",
     "parse_scenario",
+    "scenario_path",
     "shipped_scenarios",
 ]
 
@@ -433,14 +435,26 @@ def shipped_scenarios() -> dict[str, Path]:
     return {p.stem: p for p in sorted(d.glob("*.toml"))} if d.is_dir() else {}
 
 
+def available_scenarios() -> list[str]:
+    """Names of the shipped scenarios (``freqmap simulate step_stop`` runs one from any folder)."""
+    return list(shipped_scenarios())
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file given by path, or a shipped scenario by name (``'step_stop'``); a name that is neither is
+    returned as given (:func:`load_scenario` says it does not exist and lists the shipped names)."""
+    p = Path(name_or_path)
+    if not p.is_file() and p.suffix == "" and len(p.parts) == 1 and str(p) in shipped_scenarios():
+        return shipped_scenarios()[str(p)]
+    return p
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file (relative paths against its folder; name defaults to its stem).
 
-    ``path`` may also name a shipped scenario (:func:`shipped_scenarios`, e.g. ``loading_cycle``).
+    ``path`` may also name a shipped scenario (:func:`scenario_path`, e.g. ``loading_cycle``).
     """
-    path = Path(path)
-    if not path.is_file() and path.suffix == "" and len(path.parts) == 1 and str(path) in shipped_scenarios():
-        path = shipped_scenarios()[str(path)]
+    path = scenario_path(path)
     if not path.is_file():
         names = ", ".join(shipped_scenarios())
         raise ValidationError(f"scenario file {path} does not exist (shipped scenarios by name: {names})")
