@@ -2,8 +2,10 @@
 
 Modules: ``basis`` (bases as data, eq. 3.16, 3.18), ``stages`` (stage 1 / stage 2 least squares and the
 evaluation, eq. 3.17, 3.20, 3.22, 3.23), ``diagnostics`` (errors, cross validation, glitches),
-``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``validation``, ``coefficient_file``
-(schema 2: one map per mode family, :func:`coeffs_from_fits`, :func:`map_section`),
+``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``poly`` (polynomial maps over X, Y, m,
+s_E), ``selection`` (the basis family and its k-fold cross validation), ``map_fit`` (:func:`fit_map`: the basis
+chosen or named), ``heldout`` (errors on held-out model points), ``refine`` (where to sample next),
+``validation``, ``coefficient_file`` (schema 3: one map per mode family, :func:`coeffs_from_fits`, :func:`map_section`),
 ``c_header`` (C99 header, optionally with the command filter's shaper) and ``lookup_table`` (csv / mat grids).
 """
 
@@ -41,6 +43,12 @@ from freqmap.fit.eigendata import (
     read_eigendata,
     select_crane,
 )
+from freqmap.fit.heldout import (
+    HeldoutDistribution,
+    error_summary,
+    heldout_distribution,
+    heldout_validation,
+)
 from freqmap.fit.lookup_table import (
     DEFAULT_POINTS_PER_AXIS,
     MAX_TABLE_POINTS,
@@ -51,6 +59,9 @@ from freqmap.fit.lookup_table import (
     write_csv,
     write_mat,
 )
+from freqmap.fit.map_fit import PolyMapFit, fit_map
+from freqmap.fit.poly import PolyBasis, PolyFit, fit_poly
+from freqmap.fit.selection import MAP_BASES, Selection, check_map_basis, select_basis
 from freqmap.fit.stages import (
     evaluate_surface,
     fit_extension_slope,
@@ -74,6 +85,19 @@ from freqmap.fit.validation import (
 )
 
 __all__ = [
+    "HeldoutDistribution",
+    "MAP_BASES",
+    "PolyBasis",
+    "PolyFit",
+    "PolyMapFit",
+    "Selection",
+    "check_map_basis",
+    "error_summary",
+    "fit_map",
+    "fit_poly",
+    "heldout_distribution",
+    "heldout_validation",
+    "select_basis",
     "Basis",
     "C_PREFIX_PATTERN",
     "DEFAULT_POINTS_PER_AXIS",

@@ -35,7 +35,7 @@ from freqmap.fit.validation import validate_coeffs
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap, shaper_impulses
 from freqmap.runtime.coeffs_format import families, map_section
 
-__all__ = ["C_PREFIX_PATTERN", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header"]
+__all__ = ["C_PREFIX_PATTERN", "SHAPER_MAX_OMEGA_H", "default_prefix", "export_c_header", "operation_count"]
 
 #: A prefix for the generated identifiers: a C identifier of at most 40 characters that does not start with
 #: an underscore (identifiers starting with ``__`` or ``_`` + capital are reserved to the implementation).
@@ -89,6 +89,65 @@ static inline double @fn@(double lift_stroke_m, double jib_stroke_m, double tip_
     return f;
 }
 """
+
+
+# The polynomial form (schema 3, freqmap.runtime.polynomial_map): u_i = (t_i - center_i) / half_range_i,
+# z = sum_k c_k prod_i u_i^e_ki, f = z or z^-1/2. @mass@: the mass transform of t_2, @out@: the output.
+_POLY_FUNCTION = """
+static inline double @fn@(double lift_stroke_m, double jib_stroke_m, double tip_mass_kg,
+                                   double extension_m, int *clamped)
+{
+    double v[4] = {lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m};
+    int c = 0;
+    for (int i = 0; i < 4; ++i) {
+        if (!isfinite(v[i])) {
+            if (clamped) *clamped = -1;
+            return NAN;
+        }
+        if (v[i] < @q@_box_min[i]) { v[i] = @q@_box_min[i]; c = 1; }
+        else if (v[i] > @q@_box_max[i]) { v[i] = @q@_box_max[i]; c = 1; }
+    }
+    if (!(v[1] >= @q@_ext_jib_stroke_min_m && v[1] <= @q@_ext_jib_stroke_max_m)) {
+        if (v[3] != 0.0) c = 1;  /* extended where the workspace rule allows none: the s_E = 0 value, flagged */
+        v[3] = 0.0;
+    }
+    double t[4] = {v[0], v[1], @mass@, v[3]};
+    double pw[4][@Q@_MAX_DEGREE + 1];
+    for (int i = 0; i < 4; ++i) {
+        double u = (t[i] - @q@_center[i]) / @q@_half_range[i];
+        pw[i][0] = 1.0;
+        for (int d = 1; d <= @Q@_MAX_DEGREE; ++d) pw[i][d] = pw[i][d - 1] * u;
+    }
+    double z = 0.0;
+    for (int k = 0; k < @Q@_N_TERMS; ++k)
+        z += @q@_coef[k] * pw[0][@q@_exp[k][0]] * pw[1][@q@_exp[k][1]] * pw[2][@q@_exp[k][2]] * pw[3][@q@_exp[k][3]];
+    double f = @out@;
+    if (!(f > @q@_f_min_hz)) f = @q@_f_min_hz;  /* NaN included */
+    if (f > @q@_f_max_hz) f = @q@_f_max_hz;
+    if (clamped) *clamped = c;
+    return f;
+}
+"""
+
+
+def operation_count(sec: dict[str, Any]) -> dict[str, int]:
+    """Floating-point operations of one call of a map's C function (after the 8 box comparisons).
+
+    ``mul`` multiplications and divisions, ``add`` additions and subtractions, ``pow`` calls of pow() or
+    sqrt(). Two-stage: the stage-1 monomials by integer powers, one dot product per stage-2 term (eq. 3.22);
+    polynomial: 4 normalisations, the power tables and 5 multiplications and one addition per term.
+    """
+    if sec.get("form", "two-stage") == "polynomial":
+        p = sec["polynomial"]
+        n, dmax = len(p["exponents"]), max(max(e) for e in p["exponents"])
+        inv = p["mass_transform"] == "inverse_sqrt"
+        out = p["target"] == "inverse_square"
+        return {"mul": 4 + 4 * dmax + 4 * n + int(inv) + int(out), "add": 4 + n + int(inv),
+                "pow": int(inv) + int(out)}
+    e1 = [t["exponents"] for t in sec["stage1_basis"]["terms"]]
+    n1, n2 = len(e1), len(sec["stage2_basis"]["terms"])
+    return {"mul": sum(int(ex) + int(ey) for ex, ey in e1) + n1 + n2 * (n1 + 1) + 1,
+            "add": n2 * (n1 + 1) + 2, "pow": n2}
 
 
 #: omega h above which InputShaper (and the C rule) designs at the ceiling 0.5 / h (its default max_omega_h).
@@ -182,6 +241,24 @@ def default_prefix(crane: str) -> str:
     return ("c_" + p if not p[0].isalpha() else p)[:40]
 
 
+def _basis_text(sec: dict[str, Any]) -> str:
+    """One map's form in words for the comment, with its operation count."""
+    ops = operation_count(sec)
+    count = f"per call {ops['mul']} mul/div, {ops['add']} add, {ops['pow']} pow/sqrt (+ 8 comparisons)"
+    if sec.get("form", "two-stage") == "polynomial":
+        p = sec["polynomial"]
+        return (f"polynomial basis '{_safe(p['name'])}' ({len(p['exponents'])} terms, target {p['target']}, mass "
+                f"transform {p['mass_transform']}); {count}")
+    return (f"stage-1 basis '{_safe(sec['stage1_basis']['name'])}', stage-2 basis "
+            f"'{_safe(sec['stage2_basis']['name'])}'; {count}")
+
+
+_FORMULA = {"two-stage": """ *   F = sum_k M_k(m_e) * sum_j a[k][j] * X^ex[j] * Y^ey[j] - k_E * s_E,  m_e = m + m_offset_kg
+ *   f1 = min(max(F, f_min_hz), f_max_hz)""",
+            "polynomial": """ *   u_i = (t_i - center_i) / half_range_i, t = (X, Y, T(m), s_E), T(m) = m or (m + m_offset_kg)^-1/2
+ *   z = sum_k coef[k] * prod_i u_i^exp[k][i];  F = z or z^-1/2;  f1 = min(max(F, f_min_hz), f_max_hz)"""}
+
+
 def _comment(d: dict[str, Any], prefix: str, shaper: str | None = None) -> str:
     """The header's opening comment: what the functions compute and where the numbers come from."""
     prov = d["provenance"]
@@ -192,13 +269,11 @@ def _comment(d: dict[str, Any], prefix: str, shaper: str | None = None) -> str:
         sl = map_section(d, "lateral")
         lat = (f" * Lateral (slew sway) frequency [Hz], the same formula with its own constants {prefix}_lat_*:\n"
                f" *   call {prefix}_f_lateral_hz(X, Y, m, s_E, &clamped); made at slew angle "
-               f"{_safe(d['model']['slew_angle_deg'])} deg (no input), stage-1 basis '{_safe(sl['stage1_basis']['name'])}', "
-               f"stage-2 basis '{_safe(sl['stage2_basis']['name'])}'.\n")
+               f"{_safe(d['model']['slew_angle_deg'])} deg (no input),\n *   {_basis_text(sl)}.\n")
     return f"""/* freqmap coefficient header for crane '{_safe(d["crane"])}' -- generated, do not edit.
- * Lowest natural frequency f1 [Hz] of the vertical (luffing-plane) mode (Kovanen 2003, eq. 3.22-3.23):
- *   F = sum_k M_k(m_e) * sum_j a[k][j] * X^ex[j] * Y^ey[j] - k_E * s_E,  m_e = m + m_offset_kg
- *   f1 = min(max(F, f_min_hz), f_max_hz);  call {prefix}_f1_hz(X, Y, m, s_E, &clamped)
- * stage-1 basis '{_safe(v["stage1_basis"]["name"])}', stage-2 basis '{_safe(v["stage2_basis"]["name"])}'.
+ * Lowest natural frequency f1 [Hz] of the vertical (luffing-plane) mode ({"Kovanen 2003, eq. 3.22-3.23" if v.get("form", "two-stage") == "two-stage" else "polynomial map, freqmap.runtime.polynomial_map"}):
+{_FORMULA[v.get("form", "two-stage")]};  call {prefix}_f1_hz(X, Y, m, s_E, &clamped)
+ * {_basis_text(v)}.
 {lat} * source sha256 {_safe(prov["source_sha256"])}, created {_safe(prov["created_utc"])}, freqmap {_safe(prov["freqmap_version"])}.
  * Inputs: lift_stroke_m [m], jib_stroke_m [m], tip_mass_kg [kg] (gripper + rotator + payload), extension_m [m].
 {filt} */
@@ -241,12 +316,52 @@ _FAMILY_NAMES = {"vertical": ("", "_f1_hz", "vertical (luffing-plane) map: f1, t
                  "lateral": ("_lat", "_f_lateral_hz", "lateral (slew sway) map, made at one slew angle")}
 
 
+def _poly_constants(sec: dict[str, Any], f_max_hz: float, what: str) -> tuple[str, str]:
+    """A polynomial map's constants and its function text (mass transform and output filled in)."""
+    p = sec["polynomial"]
+    box, ext = sec["validity_box"], sec["extension"]
+    exps = ",\n".join("    {" + ", ".join(str(int(v)) for v in e) + "}" for e in p["exponents"])
+    coefs = ",\n".join("    " + ", ".join(_c(v) for v in p["coefficients"][i:i + 4])
+                        for i in range(0, len(p["coefficients"]), 4))
+    text = f"""/* {what} */
+#define @Q@_N_TERMS {len(p["exponents"])}
+#define @Q@_MAX_DEGREE {max(max(e) for e in p["exponents"])}
+
+/* validity box, order: lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m */
+static const double @q@_box_min[4] = {{{", ".join(_c(box[k][0]) for k in _ORDER)}}};
+static const double @q@_box_max[4] = {{{", ".join(_c(box[k][1]) for k in _ORDER)}}};
+static const double @q@_m_offset_kg = {_c(p["m_offset_kg"])};
+static const double @q@_ext_jib_stroke_min_m = {_c(ext["jib_stroke_range_m"][0])};
+static const double @q@_ext_jib_stroke_max_m = {_c(ext["jib_stroke_range_m"][1])};
+static const double @q@_f_min_hz = {_c(sec["f_min_hz"])};
+static const double @q@_f_max_hz = {_c(f_max_hz)};
+/* normalisation of t = (X, Y, T(m), s_E) */
+static const double @q@_center[4] = {{{", ".join(_c(v) for v in p["center"])}}};
+static const double @q@_half_range[4] = {{{", ".join(_c(v) for v in p["half_range"])}}};
+/* exponents of u = (X, Y, T(m), s_E) per term, and the coefficients */
+static const unsigned char @q@_exp[@Q@_N_TERMS][4] = {{
+{exps}
+}};
+static const double @q@_coef[@Q@_N_TERMS] = {{
+{coefs}
+}};
+"""
+    mass = "v[2]" if p["mass_transform"] == "identity" else "1.0 / sqrt(v[2] + @q@_m_offset_kg)"
+    out = "z" if p["target"] == "f" else "(z > 0.0 ? 1.0 / sqrt(z) : NAN)"
+    return text, _POLY_FUNCTION.replace("@mass@", mass).replace("@out@", out)
+
+
 def _map_part(d: dict[str, Any], family: str, p: str) -> str:
     """Constants and evaluation function of one family's map, names filled in."""
     q_suffix, fn_suffix, what = _FAMILY_NAMES[family]
     q = p + q_suffix
     f_max = FrequencyMap.from_dict(d, family).f_max_hz
-    text = _constants(map_section(d, family), f_max, what) + _F1_FUNCTION
+    sec = map_section(d, family)
+    if sec.get("form", "two-stage") == "polynomial":
+        consts, fn = _poly_constants(sec, f_max, what)
+        text = consts + fn
+    else:
+        text = _constants(sec, f_max, what) + _F1_FUNCTION
     return text.replace("@fn@", p + fn_suffix).replace("@q@", q).replace("@Q@", q.upper())
 
 
@@ -266,7 +381,9 @@ def export_c_header(d: dict[str, Any], prefix: str | None = None, *, shaper: str
     Parameters
     ----------
     d : dict
-        A coefficient-file dictionary, schema 1.x or 2.x (validated first).
+        A coefficient-file dictionary, schema 1.x, 2.x or 3.x (validated first); a polynomial map (schema 3) gets
+        the polynomial form's function (:mod:`freqmap.runtime.polynomial_map`). The opening comment states
+        each map's operation count per call (:func:`operation_count`).
     prefix : str, optional
         Prefix of every identifier (`C_PREFIX_PATTERN`); default :func:`default_prefix` of the crane name.
         Functions and constants are ``<prefix>_...``, macros ``<PREFIX>_...``.

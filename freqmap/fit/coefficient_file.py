@@ -26,6 +26,7 @@ from freqmap._io import atomic_write_json, sha256_file
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit.c_header import export_c_header
 from freqmap.fit.validation import SCHEMA_PATH, SCHEMA_VERSION, validate_coeffs
+from freqmap.fit.poly import INPUT_ORDER
 from freqmap.runtime.bounds import F_MAX_HZ_DEFAULT
 from freqmap.runtime.coeffs_format import FAMILIES, OUTPUT_NAMES, families, map_section, upgrade_coeffs
 
@@ -87,8 +88,38 @@ def _errors(diag) -> dict[str, Any]:
     }
 
 
+def _poly_body(fit, family: str) -> dict[str, Any]:
+    """One polynomial map's BODY from a :class:`freqmap.fit.map_fit.PolyMapFit` (evaluation form:
+    :mod:`freqmap.runtime.polynomial_map`)."""
+    p = fit.poly
+    return {
+        "output": {"name": OUTPUT_NAMES[family], "unit": "Hz", "family": family},
+        "form": "polynomial",
+        "validity_box": {k: [float(lo), float(hi)] for k, (lo, hi) in fit.box.items()},
+        "polynomial": {
+            "name": p.basis.name, "target": p.basis.target, "mass_transform": p.basis.mass_transform,
+            "m_offset_kg": float(p.m_offset_kg), "variables": list(INPUT_ORDER),
+            "center": [float(v) for v in p.center], "half_range": [float(v) for v in p.half_range],
+            "exponents": [[int(v) for v in e] for e in p.exponents],
+            "coefficients": [float(v) for v in p.coefficients],
+        },
+        "extension": {"jib_stroke_range_m": [float(v) for v in fit.extension_jib_stroke_range_m],
+                      "source": "fitted variable"},
+        "f_min_hz": fit.f_min_hz,
+        "f_max_hz": F_MAX_HZ_DEFAULT,
+        "fit_errors": {"convention": "residual = fitted - simulated [Hz] (training rows: grid and refinement)",
+                       "overall": _stats(fit.overall), "extension": _stats(fit.extension),
+                       "cv_rms_hz": _num(fit.cv_rms_hz),
+                       "cv_note": "k-fold cross validation of the chosen basis (see basis_selection)"},
+        "glitches": [],
+    }
+
+
 def _map_body(fit, family: str) -> dict[str, Any]:
-    """One map's BODY (``maps.<family>``) from a :class:`freqmap.fit.surface.SurfaceFit`."""
+    """One map's BODY (``maps.<family>``) from a :class:`freqmap.fit.surface.SurfaceFit` or
+    :class:`freqmap.fit.map_fit.PolyMapFit`."""
+    if hasattr(fit, "poly"):
+        return _poly_body(fit, family)
     errors = _errors(fit.diagnostics)
     errors["excluded_status_rows"] = fit.n_excluded_status
     errors["excluded_glitch_points"] = fit.n_excluded_glitches
@@ -97,6 +128,7 @@ def _map_body(fit, family: str) -> dict[str, Any]:
     )
     return {
         "output": {"name": OUTPUT_NAMES[family], "unit": "Hz", "family": family},
+        "form": "two-stage",
         "validity_box": {k: [float(lo), float(hi)] for k, (lo, hi) in fit.box.items()},
         "stage1_basis": fit.stage1.to_dict(),
         "stage2_basis": fit.stage2.to_dict(),
@@ -130,13 +162,14 @@ def _check_fits(fits: Mapping[str, Any]) -> str:
 
 def coeffs_from_fits(fits: Mapping[str, Any], *, source_sha256: str, source_name: str | None = None,
                      model: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Schema-2.0 coefficient-file dictionary with one map per mode family.
+    """Schema-3.0 coefficient-file dictionary with one map per mode family (two-stage or polynomial form).
 
     Parameters
     ----------
     fits : Mapping[str, freqmap.fit.surface.SurfaceFit]
         ``{"vertical": fit}`` or ``{"vertical": fit_v, "lateral": fit_l}`` (:data:`FAMILIES`), all of one
-        crane, each fitted with :func:`freqmap.fit.fit_surface` (eq. 3.14-3.23) to that family's frequency.
+        crane, each fitted with :func:`freqmap.fit.fit_surface` (eq. 3.14-3.23) or :func:`freqmap.fit.fit_map`
+        (a :class:`freqmap.fit.map_fit.PolyMapFit`) to that family's frequency.
     source_sha256 : str
         sha256 of the eigendata file (or table bytes) the fits used.
     source_name : str, optional
@@ -168,8 +201,9 @@ def coeffs_from_fits(fits: Mapping[str, Any], *, source_sha256: str, source_name
             "source_sha256": source_sha256,
             "source_name": source_name,
             "created_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-            "stage1_basis": v.stage1.name,
-            "stage2_basis": v.stage2.name,
+            "stage1_basis": v.stage1.name if hasattr(v, "stage1") else None,
+            "stage2_basis": v.stage2.name if hasattr(v, "stage2") else None,
+            "basis": v.poly.basis.name if hasattr(v, "poly") else "thesis",
             "options": v.options,
             "map_options": {f: fits[f].options for f in FAMILIES if f in fits},
         },

@@ -9,7 +9,8 @@ box, exponents, every term of the surface, the band ``[f_min_hz, f_max_hz]``, th
 is a :class:`freqmap.errors.ValidationError` whose message starts with the offending field's JSON path as
 it is in the file (``maps.lateral.f_min_hz`` in a version-2 file, ``f_min_hz`` in a version-1 file).
 
-Schema 2.0 holds one map per mode family (:mod:`freqmap.runtime.coeffs_format`); a version-1 file is
+Schema 3.0 adds the polynomial form and a map's ``validation`` / ``basis_selection`` blocks (checked for
+plausibility here); schema 2.0 holds one map per mode family (:mod:`freqmap.runtime.coeffs_format`); a version-1 file is
 validated against its own schema and returned upgraded to 2.0 (:func:`freqmap.runtime.coeffs_format.upgrade_coeffs`).
 Schema 1.1 added the optional ``f_max_hz``; 1.0 files load with
 :data:`freqmap.runtime.bounds.F_MAX_HZ_DEFAULT` = 10 Hz.
@@ -39,16 +40,18 @@ from freqmap.runtime.coeffs_format import (
 
 __all__ = ["SCHEMA_VERSION", "SCHEMA_PATH", "SCHEMA_PATHS", "validate_coeffs"]
 
-#: Version written into new coefficient files (2.0: one map per mode family, ``maps.vertical`` required).
-SCHEMA_VERSION = "2.0"
+#: Version written into new coefficient files (3.0: one map per mode family, ``maps.vertical`` required, each
+#: map two-stage or polynomial, with its held-out validation and basis selection).
+SCHEMA_VERSION = "3.0"
 #: Bound on every fit statistic in Hz (residual min/max/RMS, glitch f1 and residual): a residual larger
 #: than the largest allowed f_max_hz means the fit did not describe the data at all (an eigendata row with
 #: f1 = 1e300 gave RMS "None" and coefficients near 1e303).
 STAT_LIMIT_HZ = F_MAX_HZ_LIMIT
 #: JSON Schema of each major version of the format.
-SCHEMA_PATHS = {1: SCHEMAS_DIR / "coeffs-1.schema.json", 2: SCHEMAS_DIR / "coeffs-2.schema.json"}
-#: JSON Schema of the format new files are written in (``coeffs-2``).
-SCHEMA_PATH = SCHEMA_PATHS[2]
+SCHEMA_PATHS = {1: SCHEMAS_DIR / "coeffs-1.schema.json", 2: SCHEMAS_DIR / "coeffs-2.schema.json",
+                3: SCHEMAS_DIR / "coeffs-3.schema.json"}
+#: JSON Schema of the format new files are written in (``coeffs-3``).
+SCHEMA_PATH = SCHEMA_PATHS[3]
 
 
 def _nonfinite(obj: Any) -> str | None:
@@ -88,6 +91,7 @@ def _check_fit_errors(d: dict[str, Any], at: str = "") -> None:
     ``at`` is the map's field prefix (``""`` or ``"maps.<family>."``)."""
     e = d["fit_errors"]
     blocks = [e, e.get("before_glitch_exclusion") or {}]
+    _check_validation(d, at)
     for prefix, b in zip((f"{at}fit_errors", f"{at}fit_errors.before_glitch_exclusion"), blocks, strict=True):
         for name in ("overall", "extension"):
             _check_stats(f"{prefix}.{name}", b.get(name))
@@ -100,11 +104,28 @@ def _check_fit_errors(d: dict[str, Any], at: str = "") -> None:
         v = b.get("cv_rms_hz")
         if v is not None and not (isinstance(v, (int, float)) and 0 <= v <= STAT_LIMIT_HZ):
             raise ValidationError(f"{prefix}.cv_rms_hz = {v!r}: allowed null or [0, {STAT_LIMIT_HZ:g}] Hz")
-    for i, g in enumerate(d["glitches"]):
+    for i, g in enumerate(d.get("glitches") or []):
         for k, lo in (("f1_hz", 0.0), ("residual_hz", -STAT_LIMIT_HZ)):
             v = g.get(k)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= STAT_LIMIT_HZ:
                 raise ValidationError(f"{at}glitches[{i}].{k} = {v!r}: allowed [{lo:g}, {STAT_LIMIT_HZ:g}] Hz")
+
+
+def _check_validation(d: dict[str, Any], at: str) -> None:
+    """A map's held-out validation figures: finite, |error| within 100 % and STAT_LIMIT_HZ, RMS <= max."""
+    v = d.get("validation")
+    if not isinstance(v, dict) or not v.get("count"):
+        return
+    e = v["errors"]
+    for k, lim in (("rms_pct", 100.0), ("p95_abs_pct", 100.0), ("max_abs_pct", 100.0), ("min_pct", 100.0),
+                   ("max_pct", 100.0), ("rms_hz", STAT_LIMIT_HZ), ("max_abs_hz", STAT_LIMIT_HZ)):
+        x = e.get(k)
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not abs(x) <= lim:
+            raise ValidationError(f"{at}validation.errors.{k} = {x!r}: a held-out error over {v['count']} points "
+                                  f"must be a number within +/- {lim:g}")
+    if e["rms_pct"] > e["max_abs_pct"] + 1e-12 or e["min_pct"] > e["max_pct"]:
+        raise ValidationError(f"{at}validation.errors: inconsistent (RMS {e['rms_pct']!r} %, max |e| "
+                              f"{e['max_abs_pct']!r} %, min {e['min_pct']!r} %, max {e['max_pct']!r} %)")
 
 
 def _json_path(parts) -> str:
@@ -156,7 +177,7 @@ def validate_coeffs(d: Any) -> dict[str, Any]:
     check_model(d)
     for fam in families(d):
         sec, at = map_section(d, fam), field_prefix(d, fam)
-        for i, t in enumerate(sec["stage1_basis"]["terms"]):
+        for i, t in enumerate(sec["stage1_basis"]["terms"] if sec.get("form", "two-stage") == "two-stage" else []):
             if len(t["exponents"]) != len(sec["stage1_basis"]["variables"]):
                 raise ValidationError(f"{at}stage1_basis.terms[{i}].exponents: length must equal number of variables")
         _check_fit_errors(sec, at)

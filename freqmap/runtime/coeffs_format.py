@@ -17,6 +17,12 @@ file holds for its one map (:data:`MAP_FIELDS`): ``output`` (``{"name": "f_verti
 "unit": "Hz", "family": ...}``), ``validity_box``, ``stage1_basis``, ``stage2_basis``, ``coefficients`` (matrix a,
 eq. 3.20), ``m_offset_kg``, ``extension`` (k_E, eq. 3.23), ``f_min_hz``, ``f_max_hz``, ``fit_errors``, ``glitches``.
 
+Schema 3 (``coeffs-3``, "3.x") has the layout of schema 2; a map BODY states its ``form`` (:data:`MAP_FORMS`):
+``"two-stage"`` (the BODY of schema 2) or ``"polynomial"`` (``polynomial`` block instead of the stage bases,
+``coefficients`` and k_E; ``extension.jib_stroke_range_m`` as before), and may carry ``validation`` (the held-out
+error, :mod:`freqmap.fit.heldout`) and ``basis_selection`` (the cross validation that chose the basis). A
+version-2 map is a two-stage map.
+
 Version-1 files (1.0, 1.1: one flat map, the vertical family, ``output.name = "f1_hz"``) are read through
 :func:`upgrade_coeffs`; version-1.0 files (no ``f_max_hz``) get
 :data:`freqmap.runtime.bounds.F_MAX_HZ_DEFAULT` = 10 Hz, the value the runtime always used for them, so a
@@ -37,6 +43,7 @@ from freqmap.runtime.bounds import F_MAX_HZ_DEFAULT
 __all__ = [
     "FAMILIES",
     "MAP_FIELDS",
+    "MAP_FORMS",
     "MODEL_DIMENSIONS",
     "OUTPUT_NAMES",
     "SCHEMA_MAJORS",
@@ -50,7 +57,10 @@ __all__ = [
 ]
 
 #: Schema major versions this freqmap reads (it writes the last one).
-SCHEMA_MAJORS = (1, 2)
+SCHEMA_MAJORS = (1, 2, 3)
+#: ``form`` of a map BODY in schema 3: the thesis's two-stage surface (the only form of schemas 1 and 2) or the
+#: polynomial over all four inputs (:mod:`freqmap.runtime.polynomial_map`).
+MAP_FORMS = ("two-stage", "polynomial")
 #: Mode families a schema-2 file may hold a map for; "vertical" is required.
 FAMILIES = ("vertical", "lateral")
 #: ``output.name`` of each family's map [Hz].
@@ -110,7 +120,7 @@ def upgrade_coeffs(d: Mapping[str, Any]) -> dict[str, Any]:
     dict
         The version-2 dictionary.
     """
-    if schema_major(d) == 2:
+    if schema_major(d) >= 2:
         return d  # type: ignore[return-value]
     src = copy.deepcopy(dict(d))
     ver = src.pop("schema_version")
@@ -144,7 +154,7 @@ def _maps(d: Mapping[str, Any]) -> Mapping[str, Any]:
 def families(d: Mapping[str, Any]) -> tuple[str, ...]:
     """Mode families a coefficient dictionary holds a map for, in :data:`FAMILIES` order.
 
-    A version-1 dictionary holds ``("vertical",)``. Names outside :data:`FAMILIES` are not listed (the
+    A version-1 dictionary holds ``("vertical",)``; versions 2 and 3 list ``maps``. Names outside :data:`FAMILIES` are not listed (the
     validation refuses them).
     """
     if schema_major(d) == 1:
@@ -154,7 +164,7 @@ def families(d: Mapping[str, Any]) -> tuple[str, ...]:
 
 
 def field_prefix(d: Mapping[str, Any], family: str = "vertical") -> str:
-    """Where one map's fields sit in the file as written: ``""`` for version 1, ``"maps.<family>."`` for 2.
+    """Where one map's fields sit in the file as written: ``""`` for version 1, ``"maps.<family>."`` for 2 and 3.
 
     Error messages name a field by this prefix plus its name, so they point into the file the user has.
     """

@@ -24,6 +24,7 @@ from freqmap.errors import ValidationError
 from freqmap.runtime import bounds as B
 from freqmap.runtime.coeffs_format import (
     FAMILIES,
+    MAP_FORMS,
     OUTPUT_NAMES,
     SCHEMA_MAJORS,
     check_model,
@@ -32,6 +33,7 @@ from freqmap.runtime.coeffs_format import (
     schema_major,
 )
 from freqmap.runtime.coeffs_format import families as _families
+from freqmap.runtime.polynomial_map import PolynomialSurface
 
 __all__ = ["FAMILIES", "FrequencyMap", "SCHEMA_MAJOR", "SCHEMA_MAJORS", "INPUTS"]
 
@@ -42,7 +44,7 @@ SCHEMA_MAJOR = SCHEMA_MAJORS[-1]
 INPUTS = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m")
 _MAP_REQUIRED = ("validity_box", "stage1_basis", "stage2_basis", "coefficients", "m_offset_kg", "extension",
                  "f_min_hz")
-_REQUIRED = ("crane", *_MAP_REQUIRED)
+_POLY_REQUIRED = ("validity_box", "polynomial", "extension", "f_min_hz")
 
 
 #: Most terms a basis may have: the cubic stage-1 basis has 10, the thesis's stage 2 has 3; 64 bounds the
@@ -156,7 +158,11 @@ class FrequencyMap:
             raise ValidationError("coefficient file: expected a JSON object")
         prefix = field_prefix(d, family)  # checks the schema version: "" (version 1) or "maps.<family>."
         sec = map_section(d, family)
-        missing = [prefix + k if k in _MAP_REQUIRED else k for k in _REQUIRED if k not in sec]
+        self.form = sec.get("form", "two-stage")
+        if self.form not in MAP_FORMS:
+            raise ValidationError(f"{prefix}form = {self.form!r}: allowed {', '.join(MAP_FORMS)}")
+        need = _POLY_REQUIRED if self.form == "polynomial" else _MAP_REQUIRED
+        missing = [prefix + k if k in need else k for k in ("crane", *need) if k not in sec]
         if missing:
             raise ValidationError(f"coefficient file lacks field(s): {', '.join(missing)}")
         self.family = family
@@ -184,6 +190,24 @@ class FrequencyMap:
         except KeyError as exc:
             raise ValidationError(f"validity_box.{exc.args[0]}: missing") from exc
         B.check_box_limits(self.box)
+        self.f_min_hz = _finite("f_min_hz", d["f_min_hz"])
+        self.f_max_hz = _finite("f_max_hz", d.get("f_max_hz", B.F_MAX_HZ_DEFAULT))
+        B.check_band(self.f_min_hz, self.f_max_hz)
+        if self.form == "polynomial":
+            self.poly: PolynomialSurface | None = PolynomialSurface(d["polynomial"], self.box)
+            ext = d["extension"]
+            self.ext_y = _pair("extension.jib_stroke_range_m", ext.get("jib_stroke_range_m") if isinstance(
+                ext, Mapping) else None, False)
+            self.k_e_hz_per_m = 0.0
+            self.m_offset_kg = self.poly.m_offset_kg
+        else:
+            self.poly = None
+            self._load_two_stage(d)
+        self._prepare()
+        self._check_surface_in_band()
+
+    def _load_two_stage(self, d: Mapping[str, Any]) -> None:
+        """The two-stage form's fields (eq. 3.20-3.23)."""
         self.e1 = _basis("stage1_basis", d["stage1_basis"], 2, integer=True)
         self.e2 = tuple(e[0] for e in _basis("stage2_basis", d["stage2_basis"], 1, integer=False))
         self.a = _matrix(d["coefficients"], len(self.e2), len(self.e1))
@@ -196,11 +220,6 @@ class FrequencyMap:
             raise ValidationError("m_offset_kg: tip mass box minimum + m_offset_kg must be > 0 (1/m_e term)")
         B.check_term_bounds(self.a.tolist(), B.term_sup(self.box, self.m_offset_kg, self.e1, self.e2))
         self.k_e_hz_per_m, self.ext_y = _extension(d["extension"])
-        self.f_min_hz = _finite("f_min_hz", d["f_min_hz"])
-        self.f_max_hz = _finite("f_max_hz", d.get("f_max_hz", B.F_MAX_HZ_DEFAULT))
-        B.check_band(self.f_min_hz, self.f_max_hz)
-        self._prepare()
-        self._check_surface_in_band()
 
     def _check_surface_in_band(self) -> None:
         """Refuse a surface that exceeds ``f_max_hz`` on a grid over the box (7 values per axis, both
@@ -208,19 +227,34 @@ class FrequencyMap:
         a wild fit is refused at load instead of being capped silently sample after sample."""
         axes = [np.linspace(lo, hi, 7 if k != "extension_m" else 2) for k, (lo, hi) in self.box.items()]
         grid = np.meshgrid(*axes, indexing="ij")
-        f = self._surface(grid[0].ravel(), grid[1].ravel(), grid[2].ravel())
-        lo, hi = self.ext_y
-        y, s = grid[1].ravel(), grid[3].ravel()
-        f = f - np.where((y >= lo) & (y <= hi), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
-        i = int(np.argmax(f))
+        f = self._full_surface(*(g.ravel() for g in grid))
+        i = int(np.argmax(np.where(np.isnan(f), -np.inf, f)))
         if not f[i] <= self.f_max_hz:
             at = ", ".join(f"{k} = {float(g.ravel()[i]):.6g}" for k, g in zip(INPUTS, grid, strict=True))
             raise ValidationError(f"coefficients: the {'f1' if self.family == 'vertical' else 'f_lateral'} surface reaches {float(f[i]):.6g} Hz at {at}, above "
                                   f"f_max_hz = {self.f_max_hz:g} Hz (allowed band [{self.f_min_hz:g}, "
                                   f"{self.f_max_hz:g}] Hz)")
 
+    def _full_surface(self, x: np.ndarray, y: np.ndarray, m: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """The map's value [Hz] on 1-D arrays inside the box, before the band: eq. 3.22-3.23 (two-stage) or the
+        polynomial (:mod:`freqmap.runtime.polynomial_map`) with ``s_E = 0`` outside the extension's jib interval."""
+        lo, hi = self.ext_y
+        inside = (y >= lo) & (y <= hi)
+        if self.poly is not None:
+            return self.poly.evaluate(x, y, m, np.where(inside, s, 0.0))
+        f = self._surface(x, y, m)
+        if self.k_e_hz_per_m != 0.0:
+            f = f - np.where(inside, self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
+        return f
+
     def _prepare(self) -> None:
         """Precompute plain-Python tuples for the scalar path."""
+        (self._xl, self._xh), (self._yl, self._yh), (self._ml, self._mh), (self._sl, self._sh) = (
+            self.box[k] for k in INPUTS
+        )
+        self._el, self._eh = self.ext_y
+        if self.poly is not None:
+            return
         self._deg_x = int(max(e[0] for e in self.e1))
         self._deg_y = int(max(e[1] for e in self.e1))
         self._ix = tuple(int(e[0]) for e in self.e1)
@@ -229,10 +263,6 @@ class FrequencyMap:
         self._ij = tuple(zip(self._ix, self._iy, strict=True))
         e2i = tuple(int(e) if e == int(e) else e for e in self.e2)
         self._e2rows = tuple(zip(e2i, self._rows, strict=True))
-        (self._xl, self._xh), (self._yl, self._yh), (self._ml, self._mh), (self._sl, self._sh) = (
-            self.box[k] for k in INPUTS
-        )
-        self._el, self._eh = self.ext_y
 
     # ---------------------------------------------------------------------------------- construction
     @classmethod
@@ -296,6 +326,11 @@ class FrequencyMap:
             s_e, c = self._sl, True
         elif s_e > self._sh:
             s_e, c = self._sh, True
+        if self.poly is not None:
+            if not self._el <= y <= self._eh and s_e != 0.0:
+                s_e, c = 0.0, True  # extended where the workspace rule allows none: the s_E = 0 value, flagged
+            f = self.poly.scalar(x, y, m, s_e)
+            return self._band_scalar(f, c)
         px = [1.0]
         for _ in range(self._deg_x):
             px.append(px[-1] * x)
@@ -311,6 +346,10 @@ class FrequencyMap:
             f -= self.k_e_hz_per_m * s_e  # eq. 3.23
         elif s_e != 0.0:
             c = True  # extended where the workspace rule allows no extension: the s_E = 0 value, flagged
+        return self._band_scalar(f, c)
+
+    def _band_scalar(self, f: float, c: bool) -> float:
+        """Floor at f_min_hz (NaN included), cap at f_max_hz, and record the flags of a scalar call."""
         fl = not f > self.f_min_hz  # NaN included: the floor is the safe (slow) side
         if fl:
             f = self.f_min_hz
@@ -391,9 +430,7 @@ class FrequencyMap:
         (array([2.5, 2. ]), array([False,  True]))
         """
         x, y, m, s, clamped = self._box_inputs((lift_stroke_m, jib_stroke_m, mass_kg, extension_m), out_of_box)
-        f = self._surface(x.ravel(), y.ravel(), m.ravel()).reshape(x.shape)
-        if self.k_e_hz_per_m != 0.0:
-            f -= np.where((y >= self._el) & (y <= self._eh), self.k_e_hz_per_m * s, 0.0)  # eq. 3.23
+        f = self._full_surface(x.ravel(), y.ravel(), m.ravel(), s.ravel()).reshape(x.shape)
         floored, capped = ~(f > self.f_min_hz), f > self.f_max_hz  # NaN floored: the safe (slow) side
         f = np.where(floored, self.f_min_hz, np.minimum(f, self.f_max_hz))
         if x.ndim == 0:

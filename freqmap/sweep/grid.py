@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["AXES", "AXIS_UNITS", "Grid", "grid_points", "snake_indices"]
+__all__ = ["AXES", "AXIS_UNITS", "Grid", "PointList", "grid_points", "snake_indices"]
 
 AXES = ("tip_mass_kg", "extension_m", "lift_stroke_m", "jib_stroke_m")  # outermost -> innermost
 AXIS_UNITS = {"tip_mass_kg": "kg", "extension_m": "m", "lift_stroke_m": "m", "jib_stroke_m": "m"}
@@ -83,8 +83,43 @@ def snake_indices(point_id: np.ndarray, shape: Sequence[int]) -> tuple[np.ndarra
     return tuple(out)
 
 
-def grid_points(grid: Grid, start: int, stop: int) -> dict[str, np.ndarray]:
-    """Operating points with ids ``start .. stop-1`` (clipped to the grid).
+@dataclass(frozen=True)
+class PointList:
+    """Scattered operating points (not a grid), swept by the same chunked, resumable machinery as a :class:`Grid`.
+
+    Point ``i`` is ``(lift_stroke_m[i], jib_stroke_m[i], extension_m[i], tip_mass_kg[i])`` [m, m, m, kg]; the ids
+    are the list order. The held-out validation set and the refinement batches of a pipeline
+    (:mod:`freqmap.sweep.holdout`, :mod:`freqmap.sweep.refine`) are point lists. Consecutive points are no
+    neighbours, so their mode tracking is switched off (:func:`freqmap.sweep.holdout.point_list_spec`).
+    """
+
+    lift_stroke_m: tuple[float, ...]
+    jib_stroke_m: tuple[float, ...]
+    extension_m: tuple[float, ...]
+    tip_mass_kg: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        n = {len(getattr(self, a)) for a in AXES}
+        if len(n) != 1:
+            raise ValueError(f"PointList: the four coordinate tuples differ in length ({sorted(n)})")
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """``(n_points, 1, 1, 1)``: the size check of a grid (:func:`freqmap.sweep.spec.check_grid_size`) applies."""
+        return (len(self.lift_stroke_m), 1, 1, 1)
+
+    @property
+    def n_points(self) -> int:
+        """Number of points."""
+        return len(self.lift_stroke_m)
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """Plain lists per axis (JSON-safe; part of the grid hash), in :data:`AXES` order, plus ``"kind"``."""
+        return {"kind": "points", **{a: list(getattr(self, a)) for a in AXES}}
+
+
+def grid_points(grid: Grid | PointList, start: int, stop: int) -> dict[str, np.ndarray]:
+    """Operating points with ids ``start .. stop-1`` (clipped to the grid or point list).
 
     Returns
     -------
@@ -92,6 +127,8 @@ def grid_points(grid: Grid, start: int, stop: int) -> dict[str, np.ndarray]:
         ``point_id`` [-] and one array per axis of :data:`AXES` [m or kg].
     """
     ids = np.arange(start, min(stop, grid.n_points), dtype=np.int64)
+    if isinstance(grid, PointList):
+        return {"point_id": ids, **{a: np.asarray(getattr(grid, a), dtype=float)[ids] for a in AXES}}
     idx = snake_indices(ids, grid.shape)
     pts = {"point_id": ids}
     for a, ia in zip(AXES, idx, strict=True):

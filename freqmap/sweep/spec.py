@@ -23,13 +23,27 @@ File format (see :func:`load_spec`)::
     mac_min = 0.8                     # mode tracking: MAC with the previous point below this -> flag
     f1_jump_max_ratio = 0.35          # |f1 - f1_prev| / f1_prev above this -> flag
 
-    [fit]                             # options of freqmap.fit.fit_surface
-    stage1_basis = "thesis-quadratic"
+    [fit]                             # options of freqmap.fit.fit_map / fit_surface
+    basis = "auto"                    # "auto" (chosen by k-fold CV), "thesis" (eq. 3.14-3.23) or a candidate name
+    stage1_basis = "thesis-quadratic" # basis = "thesis" only: its two stages
     stage2_basis = "thesis"
     mass_offset_kg = 250.0
     extension_slope_hz_per_m = 0.15
     exclude_glitches = false
     exclude_mode_flagged = false
+
+    [holdout]                         # the off-grid validation set (freqmap.sweep.holdout)
+    points = 128                      # scrambled Sobol points inside the workspace; 0: none
+    seed = 24
+
+    [refine]                          # adaptive sampling (freqmap.sweep.refine; `freqmap run --refine`)
+    enabled = false
+    max_model_runs = 128              # extra model runs at most (default: the grid's, less the held-out set)
+    batch_points = 32
+    target_rms_pct = 1.0              # stop when the cross-validated error meets all three [%]
+    target_p95_pct = 2.0
+    target_max_pct = 4.0
+    seed = 25
 
     [output]
     out_dir = "out/tj71f72"           # relative to the current directory
@@ -73,6 +87,8 @@ __all__ = [
     "DEFAULT_MAC_MIN",
     "DEFAULT_N_MODES",
     "FIT_DEFAULTS",
+    "HOLDOUT_DEFAULTS",
+    "REFINE_DEFAULTS",
     "SPEC_VERSION",
     "THESIS_GRIDS",
     "PipelineSpec",
@@ -127,6 +143,7 @@ THESIS_GRIDS: dict[str, dict[str, list[float]]] = {
 
 #: Options of the ``[fit]`` section and their defaults (None: the fit's own default).
 FIT_DEFAULTS: dict[str, Any] = {
+    "basis": "auto",
     "stage1_basis": "thesis-quadratic",
     "stage2_basis": "thesis",
     "mass_offset_kg": None,
@@ -136,15 +153,29 @@ FIT_DEFAULTS: dict[str, Any] = {
     "exclude_mode_flagged": False,
 }
 
+#: Options of the ``[holdout]`` section: the off-grid validation set (:mod:`freqmap.sweep.holdout`). 128 points
+#: put about 6 beyond the 95th percentile of |error|, enough for a p95 that moves by a few tenths of a percent
+#: between seeds; 0 points: no validation set.
+HOLDOUT_DEFAULTS: dict[str, Any] = {"points": 128, "seed": 24}
+#: Options of the ``[refine]`` section (:mod:`freqmap.sweep.refine`); ``max_model_runs`` None: the grid's
+#: workspace points less the held-out set (all model runs together twice the grid's).
+REFINE_DEFAULTS: dict[str, Any] = {"enabled": False, "max_model_runs": None, "batch_points": 32,
+                                   "target_rms_pct": 1.0, "target_p95_pct": 2.0, "target_max_pct": 4.0, "seed": 25}
+_REFINE_LIMITS = {"max_model_runs": (0, 100_000), "batch_points": (1, 10_000), "seed": (0, 2**32 - 1)}
+
 _SPEC_KEYS: dict[str, dict[str, str]] = {
     "grid": {a: "list of numbers or { start, stop, count }" for a in AXES},
     "model": {"evaluator": "string", "n_modes": "integer 1..50", "fidelity": "table",
               "dimension": "'planar' or '3d'", "slew_angle_deg": "number (3d only) in the variant's slew range"},
     "sweep": {"chunk_points": "integer 1..100000", "mac_min": "number in [0, 1]",
               "f1_jump_max_ratio": "number > 0"},
-    "fit": {"stage1_basis": "string", "stage2_basis": "string", "mass_offset_kg": "number >= 0",
+    "fit": {"basis": "'auto', 'thesis' or a candidate name (freqmap.fit.MAP_BASES)", "stage1_basis": "string", "stage2_basis": "string", "mass_offset_kg": "number >= 0",
             "extension_slope_hz_per_m": "number", "exclude_glitches": "true/false",
             "glitch_threshold": "number > 0", "exclude_mode_flagged": "true/false"},
+    "holdout": {"points": "integer 0..100000", "seed": "integer >= 0"},
+    "refine": {"enabled": "true/false", "max_model_runs": "integer 0..100000", "batch_points": "integer 1..10000",
+               "target_rms_pct": "number > 0", "target_p95_pct": "number > 0", "target_max_pct": "number > 0",
+               "seed": "integer >= 0"},
     "output": {"out_dir": "string (path)"},
 }
 _TOP_KEYS = ("spec_version", "crane", *_SPEC_KEYS)
@@ -173,6 +204,8 @@ class PipelineSpec:
     mac_min: float = DEFAULT_MAC_MIN
     f1_jump_max_ratio: float = DEFAULT_F1_JUMP_MAX_RATIO
     fit: dict = field(default_factory=lambda: dict(FIT_DEFAULTS))
+    holdout: dict = field(default_factory=lambda: dict(HOLDOUT_DEFAULTS))
+    refine: dict = field(default_factory=lambda: dict(REFINE_DEFAULTS))
     out_dir: str = ""
     path: str = ""
 
@@ -452,12 +485,12 @@ def _parse_fit(f: Mapping[str, Any], origin: str, check_basis: BasisCheck | None
         w = where(origin, "fit." + key)
         if key in ("exclude_glitches", "exclude_mode_flagged"):
             fit[key] = _bool(val, w)
-        elif key in ("stage1_basis", "stage2_basis"):
+        elif key in ("basis", "stage1_basis", "stage2_basis"):
             if not isinstance(val, str):
                 raise ValidationError(f"{w} = {val!r}: expected a basis name")
-            if check_basis is not None:
+            if check_basis is not None:  # stage 0: the map's basis (freqmap.fit.check_map_basis)
                 try:
-                    check_basis(1 if key == "stage1_basis" else 2, val)
+                    check_basis({"basis": 0, "stage1_basis": 1, "stage2_basis": 2}[key], val)
                 except FreqmapError as exc:
                     raise ValidationError(f"{w} = {val!r}: {exc}") from None
             fit[key] = val
@@ -469,6 +502,29 @@ def _parse_fit(f: Mapping[str, Any], origin: str, check_basis: BasisCheck | None
                 raise ValidationError(f"{w} = {x!r}: must be > 0")
             fit[key] = x
     return fit
+
+
+def _parse_holdout(h: Mapping[str, Any], origin: str) -> dict[str, Any]:
+    out = dict(HOLDOUT_DEFAULTS)
+    out["points"] = _integer(h.get("points", out["points"]), where(origin, "holdout.points"), 0, 100_000)
+    out["seed"] = _integer(h.get("seed", out["seed"]), where(origin, "holdout.seed"), 0, 2**32 - 1)
+    return out
+
+
+def _parse_refine(r: Mapping[str, Any], origin: str) -> dict[str, Any]:
+    out = dict(REFINE_DEFAULTS)
+    for key, val in r.items():
+        w = where(origin, "refine." + key)
+        if key == "enabled":
+            out[key] = _bool(val, w)
+        elif key in _REFINE_LIMITS:
+            out[key] = _integer(val, w, *_REFINE_LIMITS[key])
+        else:
+            x = _number(val, w)
+            if x <= 0:
+                raise ValidationError(f"{w} = {x!r}: must be > 0 [%]")
+            out[key] = x
+    return out
 
 
 def _parse_out_dir(o: Mapping[str, Any], crane_name: str, origin: str) -> str:
@@ -517,7 +573,8 @@ def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | P
     fit = _parse_fit(sections["fit"], origin, check_basis)
     out_dir = _parse_out_dir(sections["output"], crane.name, origin)
     return PipelineSpec(crane_ref=crane_ref, crane_name=crane.name, grid=grid, **model, **sweep, fit=fit,
-                        out_dir=out_dir, path=origin)
+                        holdout=_parse_holdout(sections["holdout"], origin),
+                        refine=_parse_refine(sections["refine"], origin), out_dir=out_dir, path=origin)
 
 
 def load_spec(path: str | Path, *, check_basis: BasisCheck | None = None) -> PipelineSpec:

@@ -41,7 +41,7 @@ def test_round_trip_exact(doc, tmp_path):
 
 
 def test_contents(doc):
-    assert doc["schema_version"] == "2.0" and list(doc["maps"]) == ["vertical"]
+    assert doc["schema_version"] == "3.0" and list(doc["maps"]) == ["vertical"]
     assert doc["model"] == {"dimension": "planar", "slew_angle_deg": None}
     assert [i["name"] for i in doc["inputs"]] == ["lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m"]
     prov = doc["provenance"]
@@ -80,7 +80,7 @@ def _v(d: dict) -> dict:
 @pytest.mark.parametrize(
     "mutate, field",
     [
-        (lambda d: d.update(schema_version="3.0"), "schema_version"),
+        (lambda d: d.update(schema_version="4.0"), "schema_version"),
         (lambda d: d.update(schema_version="x"), "schema_version"),
         (lambda d: _v(d).pop("coefficients"), "maps.vertical.coefficients"),
         (lambda d: d["provenance"].pop("source_sha256"), "provenance.source_sha256"),
@@ -165,7 +165,7 @@ def test_c_header_matches_python_runtime(doc, tmp_path):
     stdin = "\n".join(" ".join(f"{v:.17g}" for v in p) for p in pts)
     out = subprocess.run([str(exe)], input=stdin, capture_output=True, text=True, check=True).stdout.split("\n")
     got = np.array([[float(t) for t in line.split()] for line in out[:n]])
-    assert out[n].split() == ["2", "0"]
+    assert out[n].split() == ["3", "0"]
     fm = FrequencyMap.from_dict(doc)
     f_py, mask = fm.lowest_frequency_hz(pts[:, 0], pts[:, 1], pts[:, 2], pts[:, 3], return_mask=True)
     assert_allclose(got[:, 0], f_py, rtol=1e-12, atol=0)
@@ -182,6 +182,6 @@ def test_cli_export(doc, tmp_path):
     r = subprocess.run([str(FREQMAP), "export", str(p), "--format", "rust"], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "c-header" in r.stderr
     bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps(_mutated(doc, lambda d: d.update(schema_version="3.1"))))
+    bad.write_text(json.dumps(_mutated(doc, lambda d: d.update(schema_version="4.1"))))
     r = subprocess.run([str(FREQMAP), "export", str(bad)], capture_output=True, text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "schema_version" in r.stderr

@@ -143,7 +143,7 @@ def test_v1_error_messages_name_the_field_as_in_the_file():
 def test_v2_round_trip_exact(doc, tmp_path):
     p = save_coeffs(doc, tmp_path / "c.json")
     back = load_coeffs(p)
-    assert back == doc and back["schema_version"] == "2.0" and families(back) == ("vertical", "lateral")
+    assert back == doc and back["schema_version"] == "3.0" and families(back) == ("vertical", "lateral")
     for fam in ("vertical", "lateral"):
         assert _hex(map_section(back, fam)["coefficients"]) == _hex(map_section(doc, fam)["coefficients"])
     assert back["model"] == MODEL_3D
@@ -199,10 +199,10 @@ def test_unknown_family_is_refused_naming_the_families(fits, doc):
         FrequencyMap.from_dict({**doc, "model": {"dimension": "3d", "slew_angle_deg": 200.0}})
 
 
-@pytest.mark.parametrize("ver", ["3.0", "0.9", "10.2"])
+@pytest.mark.parametrize("ver", ["4.0", "0.9", "10.2"])
 def test_unknown_major_version_is_refused(doc, tmp_path, ver):
     d = {**doc, "schema_version": ver}
-    msg = rf"^schema_version: unsupported major version '{ver}'; this freqmap reads 1.x, 2.x$"
+    msg = rf"^schema_version: unsupported major version '{ver}'; this freqmap reads 1.x, 2.x, 3.x$"
     with pytest.raises(ValidationError, match=msg):
         validate_coeffs(d)
     with pytest.raises(ValidationError, match=msg):
@@ -213,7 +213,7 @@ def test_unknown_major_version_is_refused(doc, tmp_path, ver):
         load_coeffs(p)
     r = subprocess.run([str(FREQMAP), "eval", str(p), "--lift-stroke", "0.3", "--jib-stroke", "0.3", "--mass", "100"],
                        capture_output=True, text=True)
-    assert r.returncode == 2 and "1.x, 2.x" in r.stderr and ver in r.stderr
+    assert r.returncode == 2 and "1.x, 2.x, 3.x" in r.stderr and ver in r.stderr
 
 
 def test_lateral_errors_name_the_lateral_field(doc):
@@ -273,7 +273,7 @@ def test_c_header_with_both_maps_matches_the_runtime(doc, tmp_path):
     stdin = "\n".join(" ".join(f"{v:.17g}" for v in p) for p in pts)
     out = subprocess.run([str(exe)], input=stdin, capture_output=True, text=True, check=True).stdout.split("\n")
     got = np.array([[float(t) for t in line.split()] for line in out[:n]])
-    assert out[n].split() == ["2", "0", "6", "3"]
+    assert out[n].split() == ["3", "0", "6", "3"]
     for fam, col in (("vertical", 0), ("lateral", 2)):
         fm = FrequencyMap.from_dict(doc, family=fam)
         f_py, mask = fm.lowest_frequency_hz(*pts.T, return_mask=True)

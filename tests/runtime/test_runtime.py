@@ -147,10 +147,10 @@ def test_filter_frequency(fm):
 
 def test_load_validation(fits, tmp_path):
     d = copy.deepcopy(fits["patu655"][1])
-    d["schema_version"] = "3.0"
-    p = tmp_path / "v3.json"
+    d["schema_version"] = "4.0"
+    p = tmp_path / "v4.json"
     p.write_text(json.dumps(d))
-    with pytest.raises(ValueError, match=r"^schema_version: unsupported major version '3.0'; this freqmap reads 1.x, 2.x$"):
+    with pytest.raises(ValueError, match=r"^schema_version: unsupported major version '4.0'; this freqmap reads 1.x, 2.x, 3.x$"):
         FrequencyMap.load(p)
     d = copy.deepcopy(fits["patu655"][1])
     del d["maps"]["vertical"]["f_min_hz"]
