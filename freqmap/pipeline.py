@@ -351,7 +351,9 @@ def _run_locked(spec: PipelineSpec, out: Path, report: bool, sweep_kw: Mapping[s
     save_coeffs(coeffs, out / "coeffs.json")
     atomic_write_text(out / "coeffs.h", export_c_header(coeffs))
     if report:
-        files["report"] = str(write_report(out, table, coeffs, sw.summary, {**fit_summary, "refine": rlog}))
+        ho_table = None if ho is None else read_eigendata(ho.eigendata_path)
+        files["report"] = str(write_report(out, table, coeffs, sw.summary,
+                                           {**fit_summary, "refine": rlog, "holdout_table": ho_table}))
     fit_summary = {k: v for k, v in fit_summary.items() if k != "fitted_point_ids"}
     fit_summary["families"] = {f: {k: v for k, v in d.items() if k != "fitted_point_ids"}
                                for f, d in fit_summary["families"].items()}

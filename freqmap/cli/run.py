@@ -24,6 +24,8 @@ SchedOpt = Annotated[str | None, typer.Option("--scheduler", help="Dask schedule
 OutOpt = Annotated[Path | None, typer.Option("--out", help="Output directory (default: the spec's out_dir).")]
 EvalOpt = Annotated[str | None, typer.Option("--evaluator", help="Override model.evaluator: exudyn, analytic, module:factory.")]
 NoProgOpt = Annotated[bool, typer.Option("--no-progress", help="No progress bar.")]
+RefineOpt = Annotated[bool, typer.Option("--refine", help="Adaptive sampling where the cross-validated error is "
+                                                          "largest, until the [refine] targets or budget.")]
 JsonOpt = JsonFlag
 
 
@@ -69,19 +71,34 @@ def sweep_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fa
 
 def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = False, workers: WorkersOpt = None,
             dask: DaskOpt = False, scheduler: SchedOpt = None, out: OutOpt = None, evaluator: EvalOpt = None,
-            no_progress: NoProgOpt = False, as_json: JsonOpt = False) -> None:
-    """Sweep -> fit -> eigendata.parquet, coeffs.json, coeffs.h and report.md with plots."""
+            no_progress: NoProgOpt = False, as_json: JsonOpt = False, refine: RefineOpt = False) -> None:
+    """Sweep -> held-out set -> (refinement) -> fit -> eigendata.parquet, coeffs.json, coeffs.h and report.md."""
     s = _load(spec, evaluator)
     r = run_pipeline(s, out_dir=out, workers=workers, resume=resume, restart=restart, dask=dask, scheduler=scheduler,
-                     progress=not (no_progress or as_json))
+                     progress=not (no_progress or as_json), refine=True if refine else None)
 
     def human() -> None:
         _print_sweep(r["sweep"])
+        rl = r.get("refine")
+        if rl:
+            typer.echo(f"refine: {rl['model_runs']} model run(s) added (budget {rl['budget_model_runs']}; "
+                       f"{rl['stopped']})")
         for fam, f in r["fit"]["families"].items():
-            typer.echo(f"fit ({fam} map, {f['column']}): {f['n_fitted']} ok rows fitted; excluded {f['n_failed']} "
-                       f"failed, {f['n_skipped']} skipped, {f['n_mode_flagged_excluded']} mode-flagged; RMS "
-                       f"{f['fit_rms_hz']:.4g} Hz, max |error| {f['fit_max_abs_hz']:.4g} Hz; k_E "
-                       f"{f['k_e_hz_per_m']:.4g} Hz/m ({f.get('k_e_source', '')})")
+            k_e = ("s_E fitted" if f.get("k_e_hz_per_m") is None
+                   else f"k_E {f['k_e_hz_per_m']:.4g} Hz/m ({f.get('k_e_source', '')})")
+            typer.echo(f"fit ({fam} map, {f['column']}, basis {f.get('basis')}): {f['n_fitted']} ok rows fitted; "
+                       f"excluded {f['n_failed']} failed, {f['n_skipped']} skipped, {f['n_mode_flagged_excluded']} "
+                       f"mode-flagged; training RMS {f['fit_rms_hz']:.4g} Hz, max |error| {f['fit_max_abs_hz']:.4g} "
+                       f"Hz; {k_e}")
+            h = f.get("holdout")
+            if h and h.get("count"):
+                typer.echo(f"held-out ({fam}, {h['count']} points, map - model): RMS {h['rms_pct']:.3g} % "
+                           f"({h['rms_hz']:.3g} Hz), p95 {h['p95_abs_pct']:.3g} %, max {h['max_abs_pct']:.3g} %; "
+                           f"signed {h['min_pct']:+.3g} .. {h['max_pct']:+.3g} % (positive = map high, unsafe)")
+        mr = r.get("model_runs")
+        if mr:
+            typer.echo(f"model runs: {mr['total']} (grid {mr['grid']}, held-out {mr['holdout']}, "
+                       f"refinement {mr['refine']})")
         for k, v in r["files"].items():
             typer.echo(f"wrote {k}: {v}")
         typer.echo(f"total {r['total_s']:.1f} s")

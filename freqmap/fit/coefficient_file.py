@@ -14,7 +14,9 @@ in kg. The C99 export is :mod:`freqmap.fit.c_header`.
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import math
+import re
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
@@ -22,7 +24,7 @@ from typing import Any
 
 from freqmap import __version__
 from freqmap._checks import parse_json_text
-from freqmap._io import atomic_write_json, sha256_file
+from freqmap._io import atomic_write_text, sha256_file
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit.c_header import export_c_header
 from freqmap.fit.validation import SCHEMA_PATH, SCHEMA_VERSION, validate_coeffs
@@ -220,12 +222,28 @@ def coeffs_from_fit(fit, *, source_sha256: str, source_name: str | None = None,
     return coeffs_from_fits({"vertical": fit}, source_sha256=source_sha256, source_name=source_name, model=model)
 
 
+#: A JSON list of numbers only (no nested list or object): written on one line.
+_NUMBER_LIST = re.compile(r"\[\s*(-?[0-9][-+0-9.eE]*(?:,\s*-?[0-9][-+0-9.eE]*)*)\s*\]")
+
+
+def coeffs_text(d: dict[str, Any]) -> str:
+    """The file text of a validated dictionary: indented JSON with every list of numbers on one line (a
+    70-term map's exponents and coefficients stay a few kB, not one line per number); floats in repr precision."""
+    text = json.dumps(d, indent=1, allow_nan=False)
+    def one_line(mt: re.Match) -> str:  # only lists json.dumps broke over lines (never text inside a string)
+        if "\n" not in mt.group(0):
+            return mt.group(0)
+        return "[" + ", ".join(v.strip() for v in mt.group(1).split(",")) + "]"
+
+    return _NUMBER_LIST.sub(one_line, text) + "\n"
+
+
 def save_coeffs(d: dict[str, Any], path: str | Path) -> Path:
     """Validate and write a coefficient file atomically (floats in repr precision; NaN refused).
 
-    A version-1 dictionary is written upgraded to 2.0 (every new file is 2.0).
+    A version-1 dictionary is written upgraded to 2.0; new files are 3.0. Text: :func:`coeffs_text`.
     """
-    return atomic_write_json(Path(path), validate_coeffs(d))
+    return atomic_write_text(Path(path), coeffs_text(validate_coeffs(d)))
 
 
 def load_coeffs(path: str | Path) -> dict[str, Any]:

@@ -119,7 +119,8 @@ class Selection:
                           f"max/{TARGETS_PCT['max']:g} %) of the relative error map - model",
                 "folds": self.folds, "seed": self.seed, "n_rows": self.n_rows, "n_candidates": len(self.ranking),
                 "chosen": best.to_dict(),
-                "runners_up": [r.to_dict() for r in self.ranking if r.name != self.chosen][:n_runners_up]}
+                "runners_up": [r.to_dict() for r in self.ranking if r.name != self.chosen][:n_runners_up]
+                + [r.to_dict() for r in self.ranking[n_runners_up + 1:] if r.name == "thesis"]}
 
 
 def _folds(n: int, k: int, seed: int) -> np.ndarray:

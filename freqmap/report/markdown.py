@@ -26,6 +26,10 @@ def k_e_line(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> str:
     ext = coeffs["extension"]
     e_lo, e_hi = coeffs["validity_box"]["extension_m"]
     y_lo, y_hi = ext["jib_stroke_range_m"]
+    rule = fit_summary.get("extension_rule")
+    if coeffs.get("form") == "polynomial":
+        return (f"extension s_E is a variable of the polynomial map in [{e_lo:g}, {e_hi:g}] m, for jib strokes in "
+                f"[{y_lo:.4g}, {y_hi:.4g}] m" + (f" ({rule})" if rule else "") + "; elsewhere s_E = 0 (flagged)")
     n_ext = (coeffs["fit_errors"].get("extension") or {}).get("count") or 0
     if ext["source"] == "fitted":
         src = f"fitted from {n_ext} row(s) with s_E > 0 by least squares on the zero-extension residuals"
@@ -33,7 +37,6 @@ def k_e_line(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> str:
         src = "default value, no row with s_E > 0 inside the interval"
     used = (f"applied for s_E in [{e_lo:g}, {e_hi:g}] m" if e_hi > e_lo
             else "not used: the box has no extension (s_E is clamped to 0 and flagged)")
-    rule = fit_summary.get("extension_rule")
     return (f"k_E = {ext['k_e_hz_per_m']:.4g} Hz/m ({src}); {used}, jib stroke in [{y_lo:.4g}, {y_hi:.4g}] m"
             + (f" ({rule})" if rule else ""))
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from freqmap._io import atomic_write_text
 from freqmap.fit import FAMILY_COLUMNS, family_table
+from freqmap.report.heldout import heldout_lines, plot_heldout, selection_lines, training_note
 from freqmap.report.markdown import provenance_lines, residual_lines, validity_lines
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import FrequencyMap
@@ -198,7 +199,7 @@ def error_table_md(coeffs: Mapping[str, Any]) -> str:
     """Markdown fit-error table (per mass and overall) from a coefficient-file dict."""
     e = coeffs["fit_errors"]
     lines = ["| tip mass [kg] | n | min [Hz] | max [Hz] | RMS [Hz] | CV RMS [Hz] |", "|---|---|---|---|---|---|"]
-    for p in e["per_mass"]:
+    for p in e.get("per_mass") or []:
         lines.append(f"| {p['tip_mass_kg']:g} | {p['count']} | {_fmt(p['min_hz'])} | {_fmt(p['max_hz'])} | "
                      f"{_fmt(p['rms_hz'])} | {_fmt(p['cv_rms_hz'])} |")
     o = e["overall"]
@@ -224,12 +225,19 @@ def _family_section(out: Path, table, coeffs: Mapping[str, Any], fit_summary: Ma
     fmap = FrequencyMap.from_dict(coeffs, family=family)
     rows = family_table(table, family)
     fit_rows = rows[rows["point_id"].isin(fs.get("fitted_point_ids", rows["point_id"]))]
-    plot_surfaces(fit_rows, fmap, out / f"{pre or 'f1_'}surfaces.png", crane, qty)
+    grid_rows = fit_rows[fit_rows["grid"].astype(bool)] if "grid" in fit_rows.columns else fit_rows
+    plot_surfaces(grid_rows, fmap, out / f"{pre or 'f1_'}surfaces.png", crane, qty)
     plot_parity(fit_rows, fmap, out / f"{pre}parity.png", crane, qty)
     plot_residuals(fit_rows, fmap, out / f"{pre}residuals.png", crane, qty)
-    ext = plot_extension(fit_rows, fmap, out / f"{pre}extension.png", crane, qty)
+    ext = plot_extension(grid_rows, fmap, out / f"{pre}extension.png", crane, qty)
     lines = [] if title is None else [f"# {title}", "", f"The {family} family's lowest frequency "
                                       f"`{FAMILY_COLUMNS[family]}` [Hz], fitted as the vertical one is.", ""]
+    ho_plot = None
+    ho = fit_summary.get("holdout_table")
+    if ho is not None and sec.get("validation"):
+        ho_plot = plot_heldout(ho, fmap, out / f"{pre}heldout_error.png", crane, FAMILY_COLUMNS[family], qty)
+    lines += heldout_lines(sec, fs, qty, None if ho_plot is None else ho_plot.name)
+    lines += selection_lines(sec, fit_summary.get("refine") if family == "vertical" else None)
     lines += validity_lines(sec, fs, qty) + _fit_lines(sec, fs) + residual_lines(fit_rows, fmap, qty)
     return lines + _plot_lines(ext is not None, pre, qty)
 
@@ -285,18 +293,27 @@ def _sweep_lines(s: Mapping[str, Any]) -> list[str]:
 
 
 def _fit_lines(coeffs: Mapping[str, Any], fit_summary: Mapping[str, Any]) -> list[str]:
-    """The report's "Fit" section: rows used, bases, k_E (eq. 3.23), glitches and the error table."""
+    """The report's "Fit" section: rows used, bases, k_E (eq. 3.23), glitches and the training-error table."""
+    if coeffs.get("form") == "polynomial":
+        p = coeffs["polynomial"]
+        basis = (f"- polynomial `{p['name']}`: {len(p['exponents'])} terms, target {p['target']}, mass transform "
+                 f"{p['mass_transform']}" + (f" (m_offset {p['m_offset_kg']:g} kg)"
+                                              if p["mass_transform"] == "inverse_sqrt" else ""))
+    else:
+        basis = (f"- stage 1 `{coeffs['stage1_basis']['name']}`, stage 2 `{coeffs['stage2_basis']['name']}`, "
+                 f"m_offset {coeffs['m_offset_kg']:g} kg")
     return [
         "## Fit",
         "",
         f"- rows fitted: {fit_summary.get('n_fitted')}; excluded: {fit_summary.get('n_failed')} failed, "
         f"{fit_summary.get('n_skipped')} skipped, {fit_summary.get('n_mode_flagged_excluded', 0)} mode-flagged, "
         f"{coeffs['fit_errors'].get('excluded_glitch_points', 0)} glitch point(s)",
-        f"- stage 1 `{coeffs['stage1_basis']['name']}`, stage 2 `{coeffs['stage2_basis']['name']}`, "
-        f"m_offset {coeffs['m_offset_kg']:g} kg",
+        basis,
+        f"- rows: {fit_summary.get('n_grid_rows', fit_summary.get('n_fitted'))} grid, "
+        f"{fit_summary.get('n_refine_rows', 0)} refinement",
         f"- glitches flagged: {len(coeffs.get('glitches', []))}",
         "",
-        "Fit error, residual = fitted - simulated [Hz]:",
+        training_note(),
         "",
         error_table_md(coeffs),
         "",
