@@ -27,8 +27,8 @@ from freqmap._checks import parse_json_text
 from freqmap._io import atomic_write_text, sha256_file
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit.c_header import export_c_header
-from freqmap.fit.validation import SCHEMA_PATH, SCHEMA_VERSION, validate_coeffs
 from freqmap.fit.poly import INPUT_ORDER
+from freqmap.fit.validation import SCHEMA_PATH, SCHEMA_VERSION, validate_coeffs
 from freqmap.runtime.bounds import F_MAX_HZ_DEFAULT
 from freqmap.runtime.coeffs_format import FAMILIES, OUTPUT_NAMES, families, map_section, upgrade_coeffs
 

@@ -11,16 +11,16 @@ extension):
 4. ``f = z`` (``target = "f"``) or ``f = z^-1/2`` (``target = "inverse_square"``; ``z <= 0`` gives NaN, which
    the caller floors at ``f_min_hz``) [Hz].
 
-The scalar path groups the terms by their (m, s_E) exponents: ``z = sum_g M_g(u_m, u_s) * P_g(u_X, u_Y)`` with
-the X-Y monomials computed once, so a 70-term map costs about 90 multiplications and no allocation of numpy
-arrays.
+The scalar path evaluates step 3 in nested Horner form (:func:`horner_expression`: one multiplication and
+one addition per term, no powers), compiled once at load into a plain Python function. The compiled source is
+generated from the file's validated numbers only (``repr`` of finite floats) and four fixed names, never from
+the file's text; exporters (C, Structured Text) can emit the same expression.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from operator import itemgetter, mul
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,7 @@ import numpy as np
 from freqmap.errors import ValidationError
 from freqmap.runtime import bounds as B
 
-__all__ = ["POLY_MASS_TRANSFORMS", "POLY_MAX_TERMS", "POLY_TARGETS", "PolynomialSurface"]
+__all__ = ["POLY_MASS_TRANSFORMS", "POLY_MAX_TERMS", "POLY_TARGETS", "PolynomialSurface", "horner_expression"]
 
 POLY_TARGETS = ("f", "inverse_square")
 POLY_MASS_TRANSFORMS = ("identity", "inverse_sqrt")
@@ -47,6 +47,33 @@ def _vector(path: str, v: Any, n: int) -> tuple[float, ...]:
     if not isinstance(v, list) or len(v) != n:
         raise ValidationError(f"{path}: expected a list of {n} numbers")
     return tuple(_num(f"{path}[{i}]", x) for i, x in enumerate(v))
+
+
+def horner_expression(exponents, coefficients, names=("ux", "uy", "um", "us")) -> str:
+    """``sum_k c_k prod_i u_i^e_ki`` as a nested Horner expression in the variables ``names`` (an arithmetic
+    expression with ``+``, ``*``, parentheses, the names and float literals ``repr(c)``: valid Python and C).
+
+    The terms are grouped by the power of the first variable, each group's factor recursively by the next one:
+    ``P = P_0 + u_0 * (P_1 + u_0 * (P_2 + ...))``, so every term costs one multiplication and one addition.
+    """
+    def expr(terms: list[tuple[tuple[int, ...], float]], k: int) -> str:
+        if k == len(names):
+            return f"({sum(c for _, c in terms)!r})"
+        by_power: dict[int, list] = {}
+        for e, c in terms:
+            by_power.setdefault(int(e[k]), []).append((e, c))
+        h = ""
+        for p in range(max(by_power), -1, -1):
+            part = expr(by_power[p], k + 1) if p in by_power else ""
+            if not h:
+                h = part
+            elif part:
+                h = f"({part} + {names[k]} * {h})"
+            else:
+                h = f"{names[k]} * {h}"
+        return h
+
+    return expr([(tuple(e), float(c)) for e, c in zip(exponents, coefficients, strict=True)], 0)
 
 
 class PolynomialSurface:
@@ -109,22 +136,14 @@ class PolynomialSurface:
         return (v + self.m_offset_kg) ** -0.5 if i == 2 and self.mass_transform == "inverse_sqrt" else v
 
     def _prepare(self) -> None:
-        xy = sorted({(e[0], e[1]) for e in self.exponents})
-        self._xy = tuple(xy)
-        pos = {p: j for j, p in enumerate(xy)}
-        groups: dict[tuple[int, int], tuple[list[int], list[float]]] = {}
-        for e, c in zip(self.exponents, self.coefficients, strict=True):
-            idx, cs = groups.setdefault((e[2], e[3]), ([], []))
-            idx.append(pos[(e[0], e[1])])
-            cs.append(c)
-        self._groups = tuple((me, se, itemgetter(*idx) if len(idx) > 1 else (lambda v, i=idx[0]: (v[i],)),
-                              tuple(cs)) for (me, se), (idx, cs) in groups.items())
         self._dx = max(e[0] for e in self.exponents)
         self._dy = max(e[1] for e in self.exponents)
         self._dm = max(e[2] for e in self.exponents)
         self._ds = max(e[3] for e in self.exponents)
-        self._ex = np.array(self.exponents, dtype=np.int64)
-        self._c = np.array(self.coefficients)
+        src = f"def z(ux, uy, um, us):\n    return {horner_expression(self.exponents, self.coefficients)}\n"
+        ns: dict[str, Any] = {}
+        exec(compile(src, f"<freqmap polynomial map {self.name[:40]!r}>", "exec"), {"__builtins__": {}}, ns)  # noqa: S102
+        self._z = ns["z"]
 
     @property
     def n_terms(self) -> int:
@@ -151,24 +170,8 @@ class PolynomialSurface:
         """f [Hz] at one point (plain floats; NaN where ``z <= 0`` for the inverse-square target)."""
         c0, c1, c2, c3 = self.center
         h0, h1, h2, h3 = self.half_range
-        ux, uy, us = (x - c0) / h0, (y - c1) / h1, (s - c3) / h3
-        um = ((m if self.mass_transform == "identity" else (m + self.m_offset_kg) ** -0.5) - c2) / h2
-        px = [1.0]
-        for _ in range(self._dx):
-            px.append(px[-1] * ux)
-        py = [1.0]
-        for _ in range(self._dy):
-            py.append(py[-1] * uy)
-        pm = [1.0]
-        for _ in range(self._dm):
-            pm.append(pm[-1] * um)
-        ps = [1.0]
-        for _ in range(self._ds):
-            ps.append(ps[-1] * us)
-        pxy = [px[a] * py[b] for a, b in self._xy]
-        z = 0.0
-        for me, se, get, cs in self._groups:
-            z += pm[me] * ps[se] * sum(map(mul, cs, get(pxy)))
+        mt = m if self.mass_transform == "identity" else (m + self.m_offset_kg) ** -0.5
+        z = self._z((x - c0) / h0, (y - c1) / h1, (mt - c2) / h2, (s - c3) / h3)
         if self.target == "f":
             return z
         return z**-0.5 if z > 0.0 else math.nan
