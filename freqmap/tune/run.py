@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from freqmap.errors import ValidationError
-from freqmap.fit import load_coeffs, read_eigendata
+from freqmap.fit import heldout_distribution, load_coeffs, read_eigendata
 from freqmap.runtime import FrequencyMap
 from freqmap.sweep import load_spec
 from freqmap.tune.candidates import DEFAULT_CANDIDATES, candidate
@@ -76,6 +76,11 @@ def _crane_rows(table: pd.DataFrame, crane) -> pd.DataFrame:
     raise ValidationError(f"eigendata holds cranes {sorted(names)}, none of them {crane.name!r}")
 
 
+def _heldout(coeffs_path):
+    """The held-out error distribution of the coefficient file's vertical map, None without one."""
+    return None if coeffs_path is None else heldout_distribution(coeffs_path)
+
+
 def run_tune(inputs: TuneInputs, candidates: list[str] | None = None, limit_pct: float = DEFAULT_LIMIT_PCT,
              payload_sigma_kg: float = DEFAULT_PAYLOAD_SIGMA_KG, calibration_rms_hz: float | None = None,
              design_zeta: float | None = None, mode_zeta: float | None = None, log: Path | None = None,
@@ -100,6 +105,8 @@ def run_tune(inputs: TuneInputs, candidates: list[str] | None = None, limit_pct:
         if not errs:
             raise ValidationError(f"{log}: no stop gave a usable ringing estimate; cannot use it as the map error")
         em = ErrorModel(log_relative_errors=errs, source="log")
+    elif (held := _heldout(inputs.coeffs_path)) is not None:  # the map's error off the grid (issue 24)
+        em = ErrorModel(log_relative_errors=tuple(held.errors_pct / 100.0), source="held-out")
     else:
         em = ErrorModel(calibration_rms_hz=float(cal), payload_sigma_kg=payload_sigma_kg)
     dz = float(np.median(pts["zeta"])) if design_zeta is None else float(design_zeta)

@@ -65,7 +65,9 @@ class ErrorModel:
         """One line for the report."""
         if self.log_relative_errors:
             e = np.asarray(self.log_relative_errors)
-            return (f"measured in a log ({e.size} stops): relative map error mean {100 * e.mean():+.2f} %, "
+            what = f"measured in a log ({e.size} stops)" if self.source == "log" else (
+                f"held-out map error ({e.size} model points off the grid, map - model)")
+            return (f"{what}: relative map error mean {100 * e.mean():+.2f} %, "
                     f"RMS {100 * math.sqrt(np.mean(e * e)):.2f} %, applied at every point")
         return (f"model-based: fit residual at each point + normal error of sigma^2 = calibration RMS "
                 f"{self.calibration_rms_hz:.4g} Hz^2 + (dF/dm x {self.payload_sigma_kg:g} kg)^2, "
