@@ -7,6 +7,7 @@ sweep (:mod:`freqmap.sweep`), the surface fit and coefficient files (:mod:`freqm
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -34,7 +35,7 @@ from freqmap.fit import (
 from freqmap.fit.poly import INPUT_ORDER
 from freqmap.fit.refine import propose_points
 from freqmap.fit.surface import DEFAULT_MASS_OFFSET_KG
-from freqmap.model import single_thread_blas
+from freqmap.model import single_thread_blas, slew_stiffness_n_m_rad
 from freqmap.paths import PIPELINES_DIR
 from freqmap.report import write_report
 from freqmap.sweep import (
@@ -215,6 +216,9 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path, *, extra_paths
     for fam in spec.families:
         fits[fam], sels[fam], fams[fam] = _fit_family(spec, table, crane, fam)
     model = {"dimension": spec.dimension, "slew_angle_deg": spec.slew_angle_deg if spec.dimension == "3d" else None}
+    if spec.dimension == "3d":  # the one source of k_slew: the model's own function of [slew] and [hydraulics]
+        model["slew_stiffness_n_m_rad"] = float(slew_stiffness_n_m_rad(crane.slew, crane.hydraulics,
+                                                                         math.radians(spec.slew_angle_deg)))
     coeffs = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata_path), source_name=eigendata_path.name,
                               model=model)
     n_not_ok = int((table["status"].astype(str) != "ok").sum())
@@ -230,7 +234,8 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path, *, extra_paths
             fams[fam]["holdout"] = body["validation"]["errors"]
     validate_coeffs(coeffs)
     summary = {**fams["vertical"], "families": fams, "spec": spec.path, "evaluator": spec.evaluator,
-               "dimension": spec.dimension, "variant_sha256": sha256_file(crane_path(spec.crane_ref)),
+               "dimension": spec.dimension, "slew_stiffness_n_m_rad": model.get("slew_stiffness_n_m_rad"),
+               "slew_angle_deg": model["slew_angle_deg"], "variant_sha256": sha256_file(crane_path(spec.crane_ref)),
                "variant": spec.crane_ref}
     return coeffs, summary, table
 

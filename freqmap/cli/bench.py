@@ -11,7 +11,7 @@ import typer
 from freqmap.bench.runtime import bench_runtime
 from freqmap.cli._common import JsonFlag, emit, print_table
 
-__all__ = ["bench_app", "model_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
+__all__ = ["bench_app", "map_cmd", "model_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
 
 # plain help like the main app: rich markup would drop the units in brackets
 bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True,
@@ -201,6 +201,25 @@ def simulate_cmd(
          "us/step (CPU)", "elapsed [s]"],
         [(out["real_time_factor"], out["real_time_factor_cpu"], out["step_s"], out["sample_time_s"], out["steps"],
           out["us_per_step"], out["elapsed_s"])], vertical=True))
+
+
+@bench_app.command("map")
+def map_cmd(
+    crane: Annotated[list[str] | None, typer.Option("--crane", help="Shipped planar pipeline (repeat for several); "
+                                                    "default: tj71f72, tj71f100, patu655.")] = None,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="Sweep workers.")] = 2,
+    as_json: JsonFlag = False,
+) -> None:
+    """Per crane: model runs until the held-out error meets RMS <= 1 %, p95 <= 2 %, max <= 4 % (limit: 2x grid)."""
+    from freqmap.bench.map import bench_map
+
+    rows = bench_map(crane or ["tj71f72", "tj71f100", "patu655"], workers=workers)
+    emit({"map": rows}, as_json, lambda: print_table(
+        "map benchmark: model runs to reach the held-out targets (grid + held-out + refinement <= 2x grid)",
+        ["pipeline", "grid", "held-out", "refine", "total", "limit", "met", "basis", "RMS [%]", "p95 [%]", "max [%]"],
+        [[r["pipeline"], r["grid_runs"], r["holdout_runs"], r["refine_runs_needed"], r["total_runs"], r["limit_runs"],
+          r["met"], r["basis"], r["heldout_rms_pct"], r["heldout_p95_pct"], r["heldout_max_pct"]] for r in rows],
+        vertical=False))
 
 
 def register(app: typer.Typer) -> None:

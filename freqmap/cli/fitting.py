@@ -35,7 +35,9 @@ from freqmap.fit import (
     validity_rule,
     write_mat,
 )
+from freqmap.fit import map_fit as F_map
 from freqmap.fit import surface as F
+from freqmap.fit.heldout import heldout_validation
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap
 from freqmap.variants import available_cranes, load_crane
 
@@ -52,9 +54,25 @@ def _range(v) -> tuple[float, float] | None:
     return float(v[0]), float(v[1])
 
 
+def _print_heldout(d: dict) -> None:
+    v = d.get("validation")
+    if v and v.get("count"):
+        h = v["errors"]
+        typer.echo(f"held-out ({d['family']}, {h['count']} points, map - model): RMS {h['rms_pct']:.3g} % "
+                   f"({h['rms_hz']:.3g} Hz), p95 {h['p95_abs_pct']:.3g} %, max {h['max_abs_pct']:.3g} %; signed "
+                   f"{h['min_pct']:+.3g} .. {h['max_pct']:+.3g} % (positive = map high, unsafe)")
+
+
 def _print_fit(coeffs: dict, out: Path | None, family: str = "vertical") -> None:
     d = map_section(coeffs, family)
     e = d["fit_errors"]
+    if d.get("form") == "polynomial":
+        o = e["overall"]
+        typer.echo(f"{d['crane']} ({family} map): polynomial {d['polynomial']['name']} "
+                   f"({len(d['polynomial']['exponents'])} terms); training error RMS {o['rms_hz']:.4g} Hz over "
+                   f"{o['count']} rows, CV RMS {e['cv_rms_hz']:.4g} Hz")
+        _print_heldout(d)
+        return
     rows = [
         (p["tip_mass_kg"], p["count"], p["min_hz"], p["max_hz"], p["rms_hz"], p["cv_rms_hz"])  # None prints as n/a
         for p in e["per_mass"]
@@ -82,6 +100,7 @@ def _print_fit(coeffs: dict, out: Path | None, family: str = "vertical") -> None
         f"[{ext['jib_stroke_range_m'][0]:g}, {ext['jib_stroke_range_m'][1]:g}] m; "
         f"excluded rows with status != ok: {e['excluded_status_rows']}"
     )
+    _print_heldout(d)
     if out is not None:
         typer.echo(f"wrote {out}")
 
@@ -133,9 +152,13 @@ def fit_cmd(
         typer.Option("--slew-angle-deg", help="Slew angle [deg] of a 3D sweep's eigendata without a freqmap "
                      "manifest (a CSV); read from the eigendata.parquet of freqmap sweep otherwise."),
     ] = None,
+    basis: Annotated[str, typer.Option("--basis", help="'thesis' (the two-stage form, eq. 3.14-3.23), 'auto' "
+                                       "(chosen by 5-fold CV) or a name of freqmap.fit.MAP_BASES.")] = "thesis",
+    holdout: Annotated[Path | None, typer.Option("--holdout", help="Held-out eigendata for the map's validation "
+                                                 "(default: holdout/eigendata.parquet beside EIGENDATA).")] = None,
     as_json: JsonFlag = False,
 ) -> None:
-    """Fit the two-stage frequency surface and print its error table and glitch list.
+    """Fit the frequency map and print its error table, glitch list and held-out error.
 
     The extension validity range and the jib-stroke interval where eq. 3.23 applies (jib angles
     0 .. -90 deg, section 3.2.2) come from the crane variant unless given explicitly. Eigendata of a 3D sweep
@@ -149,21 +172,22 @@ def fit_cmd(
         kw["m_offset_kg"] = mass_offset_kg
     if extension_slope is not None:
         kw["extension_slope_hz_per_m"] = extension_slope
-    fits = {}
+    fits, sels = {}, {}
     # the vertical family always (the fit names missing columns); the lateral one when the table has it
     for fam in [f for f, col in FAMILY_COLUMNS.items() if f == "vertical" or col in table.columns]:
-        fits[fam] = F.fit_surface(
-            family_table(table, fam) if fam != "vertical" else table,
-            crane=crane,
-            stage1_basis=stage1_basis,
-            stage2_basis=stage2_basis,
-            extension_jib_stroke_range_m=_range(extension_jib_stroke_range),
-            extension_range_m=_range(extension_range),
-            exclude_glitches=exclude_glitches,
-            **kw,
-        )
+        fits[fam], sels[fam] = F_map.fit_map(
+            family_table(table, fam) if fam != "vertical" else table, crane=crane, basis=basis,
+            stage1_basis=stage1_basis, stage2_basis=stage2_basis,
+            extension_jib_stroke_range_m=_range(extension_jib_stroke_range), extension_range_m=_range(extension_range),
+            exclude_glitches=exclude_glitches, **kw)
     model = _eigendata_model(eigendata, slew_angle_deg) if "lateral" in fits else None
     d = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata), source_name=eigendata.name, model=model)
+    ho_path = holdout if holdout is not None else eigendata.parent / "holdout" / "eigendata.parquet"
+    ho = F.read_eigendata(ho_path) if holdout is not None or ho_path.is_file() else None
+    for fam in fits:
+        body = d["maps"][fam]
+        body["basis_selection"] = None if sels[fam] is None else sels[fam].to_dict()
+        body["validation"] = None if ho is None else heldout_validation(d, ho, fam, column=FAMILY_COLUMNS[fam])
     if output is not None:
         save_coeffs(d, output)
 

@@ -95,6 +95,10 @@ def run_cmd(spec: SpecArg, resume: ResumeOpt = False, restart: RestartOpt = Fals
                 typer.echo(f"held-out ({fam}, {h['count']} points, map - model): RMS {h['rms_pct']:.3g} % "
                            f"({h['rms_hz']:.3g} Hz), p95 {h['p95_abs_pct']:.3g} %, max {h['max_abs_pct']:.3g} %; "
                            f"signed {h['min_pct']:+.3g} .. {h['max_pct']:+.3g} % (positive = map high, unsafe)")
+        k = r["fit"].get("slew_stiffness_n_m_rad")
+        if k:
+            typer.echo(f"slew drive: k_slew = {k:.4g} N m/rad at slew angle {r['fit'].get('slew_angle_deg') or 0.0:g} "
+                       "deg (freqmap.model.slew_stiffness_n_m_rad from the variant's [slew] and [hydraulics])")
         mr = r.get("model_runs")
         if mr:
             typer.echo(f"model runs: {mr['total']} (grid {mr['grid']}, held-out {mr['holdout']}, "

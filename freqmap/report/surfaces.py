@@ -271,6 +271,11 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     lines = [f"# freqmap run: {crane}", "", f"Spec `{fit_summary.get('spec', '')}`, evaluator "
              f"`{fit_summary.get('evaluator', '')}`, model {fit_summary.get('dimension', 'planar')}; maps: "
              f"{', '.join(fams)}.", ""]
+    k = (coeffs.get("model") or {}).get("slew_stiffness_n_m_rad")
+    if k:
+        lines += [f"Slew drive: k_slew = {k:.4g} N m/rad at slew angle {coeffs['model']['slew_angle_deg']:g} deg, "
+                  "computed by the model from the variant's [slew] and [hydraulics] "
+                  "(`freqmap.model.slew_stiffness_n_m_rad`, the one source of the figure).", ""]
     lines += _sweep_lines(sweep_summary) + _family_section(out, table, coeffs, fit_summary, "vertical", crane)
     for fam in fams[1:]:
         lines += _family_section(out, table, coeffs, fit_summary, fam, crane)
