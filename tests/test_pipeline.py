@@ -38,6 +38,7 @@ fidelity = {{ fail_point_ids = [7] }}
 chunk_points = 9
 
 [fit]
+basis = "thesis"   # these tests check the two-stage fit's own statistics
 mass_offset_kg = 250.0
 
 [output]
@@ -182,7 +183,7 @@ def test_shipped_tj71f72_map_follows_the_model_at_extension_1m(shipped_tj71f72):
     assert abs(ev["f1_hz"] - lin["f1_hz"]) / lin["f1_hz"] < 0.05, (ev["f1_hz"], lin["f1_hz"])
     coeffs = map_section(load_coeffs(out / "coeffs.json"))
     assert coeffs["validity_box"]["extension_m"] == [0.0, 1.25]  # the variant's whole extension range
-    assert coeffs["extension"]["source"] == "fitted"
+    assert coeffs["extension"]["source"] == "fitted variable"  # issue 24: s_E inside the fit (basis = "auto")
     per = {p["extension_m"]: p for p in res["fit"]["per_extension"]}
     assert set(per) == {0.0, 0.625, 1.25} and per[0.0]["n_skipped"] == 0
     assert per[1.25]["n_skipped"] == 4 * 5 and per[1.25]["n_fitted"] == 4 * 4 * 5  # Y = 0.73 m is -121 deg
@@ -190,13 +191,15 @@ def test_shipped_tj71f72_map_follows_the_model_at_extension_1m(shipped_tj71f72):
 
 def test_run_and_fit_share_one_validity_rule(shipped_tj71f72, tmp_path):
     out, _ = shipped_tj71f72
-    r = cli("fit", str(out / "eigendata.parquet"), "--json")
+    r = cli("fit", str(out / "eigendata.parquet"), "--basis", "auto", "--json")
     assert r.returncode == 0, r.stderr
     fitted = map_section(json.loads(r.stdout)["coeffs"])
     run = map_section(load_coeffs(out / "coeffs.json"))
     assert fitted["validity_box"] == run["validity_box"]
     assert fitted["extension"]["jib_stroke_range_m"] == run["extension"]["jib_stroke_range_m"]
-    assert fitted["extension"]["k_e_hz_per_m"] == run["extension"]["k_e_hz_per_m"]
+    assert run["basis_selection"]["chosen"]["name"] == fitted["polynomial"]["name"]
+    if not res_refined(out):  # no refinement rows: the same rows, the same map
+        assert fitted["polynomial"] == run["polynomial"] and fitted["validation"]["errors"] == run["validation"]["errors"]
     # eigendata of s_E = 0 only: both give the box [0, 0] (the map claims no extension it was not fitted to)
     t = pd.read_parquet(out / "eigendata.parquet")
     t[t["extension_m"] == 0].to_parquet(tmp_path / "e0.parquet")
@@ -204,10 +207,16 @@ def test_run_and_fit_share_one_validity_rule(shipped_tj71f72, tmp_path):
     assert f0["validity_box"]["extension_m"] == [0.0, 0.0]
 
 
+def res_refined(out: Path) -> bool:
+    """Whether the run added refinement batches."""
+    return (out / "refine").is_dir() and any((out / "refine").iterdir())
+
+
 def test_report_states_what_was_fitted(shipped_tj71f72):
     out, _ = shipped_tj71f72
     rep = (out / "report.md").read_text()
-    for needle in ("## Validity box", "extension s_E [m] | 0 | 1.25", "k_E = ", "(fitted from", "## Provenance",
+    for needle in ("## Held-out validation", "unsafe", "## Basis", "Training error", "heldout_error.png",
+                   "## Validity box", "extension s_E [m] | 0 | 1.25", "extension s_E is a variable", "## Provenance",
                    "sha256", "Exudyn", "## Rows per extension", "parity.png", "## Largest residuals"):
         assert needle in rep, needle
     for png in ("f1_surfaces.png", "parity.png", "residuals.png", "extension.png"):

@@ -29,7 +29,7 @@ def _doc(**model):
     return {"crane": "tj71f72", "model": {"evaluator": "analytic", "dimension": "3d", **model},
             "grid": {"lift_stroke_m": [0.185, 0.33, 0.49, 0.61], "jib_stroke_m": [0.134, 0.323, 0.417, 0.59, 0.73],
                      "extension_m": [0.0, 0.625, 1.25], "tip_mass_kg": [0, 200, 400, 600, 800]},
-            "fit": {"mass_offset_kg": 250.0}}
+            "fit": {"basis": "thesis", "mass_offset_kg": 250.0}}  # the two-stage fit's own statistics are checked
 
 
 def test_analytic_3d_pipeline_fits_both_families(tmp_path):
@@ -120,15 +120,18 @@ def test_freqmap_fit_of_3d_eigendata_is_the_runs_two_maps(shipped_3d, tmp_path):
     """`freqmap fit` of a 3D sweep's eigendata fits both families: the same coefficients as `freqmap run`; a CSV
     copy (no manifest) needs the slew angle given."""
     out, _ = shipped_3d
-    r = subprocess.run([FREQMAP, "fit", str(out / "eigendata.parquet"), "-o", str(tmp_path / "refit.json")],
+    r = subprocess.run([FREQMAP, "fit", str(out / "eigendata.parquet"), "--basis", "auto", "-o",
+                        str(tmp_path / "refit.json")],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "(vertical map)" in r.stdout and "(lateral map)" in r.stdout
     a, b = load_coeffs(tmp_path / "refit.json"), load_coeffs(out / "coeffs.json")
-    assert a["model"] == b["model"] == {"dimension": "3d", "slew_angle_deg": 0.0}
+    assert a["model"] == {"dimension": "3d", "slew_angle_deg": 0.0}
+    assert {k: b["model"][k] for k in a["model"]} == a["model"] and b["model"]["slew_stiffness_n_m_rad"] > 0
     for fam in ("vertical", "lateral"):
-        for key in ("coefficients", "validity_box", "extension", "f_min_hz"):
+        for key in ("polynomial", "validity_box", "extension", "f_min_hz"):
             assert a["maps"][fam][key] == b["maps"][fam][key], (fam, key)
+        assert a["maps"][fam]["validation"]["errors"] == b["maps"][fam]["validation"]["errors"]
     pd.read_parquet(out / "eigendata.parquet").drop(columns=["mode_shape", "lateral_mode_shape"]).to_csv(
         tmp_path / "e.csv", index=False)
     r = subprocess.run([FREQMAP, "fit", str(tmp_path / "e.csv")], capture_output=True, text=True, timeout=300)

@@ -16,7 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
+from freqmap import pipeline as P
+from freqmap.fit import read_eigendata
 from freqmap.fit.heldout import heldout_validation
+from freqmap.sweep import run_sweep
+from freqmap.sweep.holdout import holdout_spec
+from freqmap.sweep.refine import batch_spec, candidate_pool
+from freqmap.variants import load_crane
 
 __all__ = ["TARGETS_PCT", "bench_map"]
 
@@ -40,13 +46,6 @@ def bench_map(pipelines: list[str], workers: int = 2, batch_points: int = 32) ->
     batch_points : int
         Points per refinement batch.
     """
-    from freqmap import pipeline as P
-    from freqmap.fit import read_eigendata
-    from freqmap.sweep import run_sweep
-    from freqmap.sweep.holdout import holdout_spec
-    from freqmap.sweep.refine import batch_spec, candidate_pool
-    from freqmap.variants import load_crane
-
     rows = []
     for name in pipelines:
         spec = P.load_spec(name)
@@ -60,7 +59,7 @@ def bench_map(pipelines: list[str], workers: int = 2, batch_points: int = 32) ->
             grid_runs, ho_runs = P._runs(sw.summary), P._runs(ho.summary)
             budget = max(0, grid_runs - ho_runs)
             crane = load_crane(spec.crane_ref)
-            pool, free, paths, spent = candidate_pool(spec), None, [], 0
+            pool, paths, spent = candidate_pool(spec), [], 0
             free = np.ones(len(pool), bool)
             while True:
                 coeffs, _, table = P.fit_eigendata(spec, sw.eigendata_path, extra_paths=paths)

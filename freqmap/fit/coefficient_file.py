@@ -226,6 +226,10 @@ def coeffs_from_fit(fit, *, source_sha256: str, source_name: str | None = None,
 _NUMBER_LIST = re.compile(r"\[\s*(-?[0-9][-+0-9.eE]*(?:,\s*-?[0-9][-+0-9.eE]*)*)\s*\]")
 
 
+#: A list whose items are one-line number lists, one per line (the exponents): written on one line.
+_LIST_OF_LISTS = re.compile(r"\[\n\s*(\[[-+0-9.eE, ]*\](?:,\n\s*\[[-+0-9.eE, ]*\])*)\n\s*\]")
+
+
 def coeffs_text(d: dict[str, Any]) -> str:
     """The file text of a validated dictionary: indented JSON with every list of numbers on one line (a
     70-term map's exponents and coefficients stay a few kB, not one line per number); floats in repr precision."""
@@ -235,7 +239,8 @@ def coeffs_text(d: dict[str, Any]) -> str:
             return mt.group(0)
         return "[" + ", ".join(v.strip() for v in mt.group(1).split(",")) + "]"
 
-    return _NUMBER_LIST.sub(one_line, text) + "\n"
+    text = _NUMBER_LIST.sub(one_line, text)
+    return _LIST_OF_LISTS.sub(lambda mt: "[" + ", ".join(v.strip() for v in mt.group(1).split(",\n")) + "]", text) + "\n"
 
 
 def save_coeffs(d: dict[str, Any], path: str | Path) -> Path:

@@ -17,11 +17,15 @@ from typing import Any
 import numpy as np
 
 from freqmap.errors import ValidationError
+from freqmap.fit.coefficient_file import load_coeffs
 from freqmap.runtime import FrequencyMap
+from freqmap.runtime.coeffs_format import map_section
 
-__all__ = ["CONVENTION", "UNSAFE_SIDE", "HeldoutDistribution", "error_summary", "heldout_distribution",
+__all__ = ["QUANTILE_LEVELS", "CONVENTION", "UNSAFE_SIDE", "HeldoutDistribution", "error_summary", "heldout_distribution",
            "heldout_validation"]
 
+#: Levels of the stored quantiles of the signed error (min, 5 %, ..., 95 %, max).
+QUANTILE_LEVELS = np.linspace(0.0, 1.0, 21)
 CONVENTION = "error = map - model; relative 100 (map - model) / model [%]"
 UNSAFE_SIDE = "map above model (positive error): the filter's cutoff is too high and passes more sway"
 _AXES = ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m")
@@ -73,7 +77,8 @@ def heldout_validation(coeffs: Mapping[str, Any], table, family: str = "vertical
     -------
     dict
         ``kind``, ``convention``, ``unsafe_side``, ``count``, ``seed``, ``errors`` (:func:`error_summary`) and
-        ``errors_pct`` (every point's signed relative error [%], rounded to 1e-4 %, in the table's order).
+        ``quantiles_pct`` (the signed relative error's quantiles [%] at :data:`QUANTILE_LEVELS`, 0 to 1 in steps
+        of 0.05: the distribution ``freqmap tune`` samples, 21 numbers whatever the size of the set).
     """
     ok = table[table["status"].astype(str) == "ok"]
     fm = FrequencyMap.from_dict(coeffs, family)
@@ -83,7 +88,7 @@ def heldout_validation(coeffs: Mapping[str, Any], table, family: str = "vertical
     errs = error_summary(f_map, f)
     return {"kind": "held-out scrambled Sobol set inside the workspace (never fitted)", "convention": CONVENTION,
             "unsafe_side": UNSAFE_SIDE, "count": errs["count"], "seed": seed, "errors": errs,
-            "errors_pct": [round(float(v), 4) for v in 100.0 * (f_map - f) / f]}
+            "quantiles_pct": [round(float(v), 4) for v in np.quantile(100.0 * (f_map - f) / f, QUANTILE_LEVELS)]}
 
 
 class HeldoutDistribution:
@@ -92,7 +97,8 @@ class HeldoutDistribution:
     Attributes
     ----------
     errors_pct : ndarray
-        Every held-out point's signed relative error [%].
+        Samples of the signed relative error [%]: the stored quantiles at :data:`QUANTILE_LEVELS` (equally
+        spaced in probability, so they stand for the distribution as equally weighted samples).
     summary : dict
         :func:`error_summary` of them.
     """
@@ -121,14 +127,12 @@ def heldout_distribution(coeffs_or_path: Mapping[str, Any] | str | Path,
     ValidationError
         If the file cannot be read or is not a valid coefficient file.
     """
-    from freqmap.fit.coefficient_file import load_coeffs, map_section  # the writer imports this module
-
     d = coeffs_or_path if isinstance(coeffs_or_path, Mapping) else load_coeffs(coeffs_or_path)
     sec = map_section(d, family)
     v = sec.get("validation")
     if not isinstance(v, Mapping) or not v.get("count"):
         return None
-    e = v.get("errors_pct")
-    if not isinstance(e, list) or len(e) != v["count"]:
-        raise ValidationError(f"maps.{family}.validation.errors_pct: expected {v['count']} values")
+    e = v.get("quantiles_pct")
+    if not isinstance(e, list) or len(e) != QUANTILE_LEVELS.size:
+        raise ValidationError(f"maps.{family}.validation.quantiles_pct: expected {QUANTILE_LEVELS.size} values")
     return HeldoutDistribution(e, v["errors"])

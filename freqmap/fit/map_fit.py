@@ -103,18 +103,19 @@ def fit_map(table, *, crane: str | None = None, basis: str = "auto",
         return fit_surface(thesis_table, crane=crane_name, **kw), None
     c = eigendata_columns(sub)
     x, y, m, s, f = (c[k] for k in NUMERIC_COLUMNS)
-    cols = (x, y, m, s, f)
-    thesis = fit_surface(thesis_table, crane=crane_name, **kw)  # its box, band floor and k_E interval are the map's
-    box = dict(thesis.box)
-    for name, v in zip(INPUT_ORDER, (x, y, m, s), strict=True):  # refinement points lie inside the grid's box
-        box[name] = (min(box[name][0], float(v.min())), max(box[name][1], float(v.max())))
-    ext_lo, ext_hi = thesis.extension_jib_stroke_range_m
+    if not f.size:
+        raise ValidationError("no ok rows to fit")
+    # the box and the extension's jib interval as the thesis form states them (fit_surface), from the data alone
+    e_lo, e_hi = extension_range_m or (float(s.min()), float(s.max()))
+    box = {"lift_stroke_m": (float(x.min()), float(x.max())), "jib_stroke_m": (float(y.min()), float(y.max())),
+           "tip_mass_kg": (float(m.min()), float(m.max())), "extension_m": (float(e_lo), float(e_hi))}
+    ext_lo, ext_hi = (float(v) for v in (extension_jib_stroke_range_m or box["jib_stroke_m"]))
     s_eff = np.where((y >= ext_lo) & (y <= ext_hi), s, 0.0)
     cols = (x, y, m, s_eff, f)
     sel = select_basis(box, cols, m_offset_kg=m_offset_kg, only=basis,
                        thesis_cv=_thesis_cv(sub, crane_name, kw, mask, cols))
     if sel.fit is None:
-        return thesis, sel
+        return fit_surface(thesis_table, crane=crane_name, **kw), sel
     r = sel.fit.evaluate(x, y, m, s_eff) - f
     if not np.all(np.isfinite(r)):
         raise ValidationError(f"basis {sel.chosen!r}: the fitted map is not finite at every row")

@@ -111,7 +111,7 @@ class Selection:
     seed: int
     n_rows: int
 
-    def to_dict(self, n_runners_up: int = 5) -> dict:
+    def to_dict(self, n_runners_up: int = 4) -> dict:
         """The coefficient file's ``basis_selection`` block."""
         best = next(r for r in self.ranking if r.name == self.chosen)
         return {"method": f"{self.folds}-fold cross validation, seeded permutation (seed {self.seed}) over "

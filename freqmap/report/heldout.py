@@ -43,7 +43,7 @@ def heldout_lines(sec: Mapping[str, Any], fit_summary: Mapping[str, Any], quanti
               f"- unsafe side ({v.get('unsafe_side', 'map above model')}): "
               f"{100 * (e.get('unsafe_fraction') or 0):.0f} % of the points, at most {_f(e['max_pct'], '+.3g')} %",
               "- safety margin for the filter's tuning: the map may read up to the held-out p95 of the signed "
-              f"error, {_f(float(np.percentile(v['errors_pct'], 95)) if v.get('errors_pct') else None, '+.3g')} %, "
+              f"error, {_f(v['quantiles_pct'][19] if v.get('quantiles_pct') else None, '+.3g')} %, "
               "above the model (`freqmap tune` uses this distribution)"]
     runs = fit_summary.get("model_runs")
     if runs:

@@ -39,6 +39,10 @@ from freqmap.runtime.first_order import (
 from freqmap.runtime.frequency_map import (
     FrequencyMap,
 )
+from freqmap.runtime.polynomial_map import (
+    PolynomialSurface,
+    horner_expression,
+)
 from freqmap.runtime.lowpass import (
     REALISATIONS,
     TUNING_ALLOWED_OPEN,
@@ -83,6 +87,8 @@ from freqmap.runtime.signals import (
 )
 
 __all__ = [
+    "PolynomialSurface",
+    "horner_expression",
     "AVERAGE_FORMS",
     "AdaptiveLowPass2",
     "Controller",

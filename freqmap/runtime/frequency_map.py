@@ -3,8 +3,10 @@
 Loads one map of a coefficient file (schema ``coeffs-2``, or a version-1 file through the upgrade of
 :mod:`freqmap.runtime.coeffs_format`; written by ``freqmap.fit.coefficient_file``) with light validation (no
 jsonschema): the ``family`` "vertical" (the thesis's f1, luffing plane; the default) or "lateral" (slew sway of
-the 3D model, made at one slew angle). Each family's map is evaluated the same way: ``F(X, Y, m) = p(X, Y) . (M(m_e) a)`` (eq. 3.22) minus ``k_E s_E`` (eq. 3.23), with the
-bases read from the file as data. Inputs are clamped to the validity box (or rejected), and the result is
+the 3D model, made at one slew angle). A map is in one of two forms (schema 3 ``form``): the thesis's
+two-stage surface ``F(X, Y, m) = p(X, Y) . (M(m_e) a)`` (eq. 3.22) minus ``k_E s_E`` (eq. 3.23), with the bases read
+from the file as data (every map of schemas 1 and 2), or the polynomial over the normalised inputs X, Y, T(m), s_E
+(:mod:`freqmap.runtime.polynomial_map`, where its evaluation is written out for code generators). Inputs are clamped to the validity box (or rejected), and the result is
 floored at ``f_min_hz`` and capped at ``f_max_hz``, so that it is always a finite frequency inside that
 band [Hz]. The file's numbers are checked against the plausibility bounds of :mod:`freqmap.runtime.bounds`.
 """

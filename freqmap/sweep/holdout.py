@@ -20,6 +20,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import qmc
 
 from freqmap.sweep.grid import AXES, PointList
 from freqmap.sweep.spec import PipelineSpec
@@ -54,8 +55,6 @@ def sobol_workspace_points(spec: PipelineSpec, n: int, seed: int) -> PointList:
     g = spec.grid
     lo = np.array([min(getattr(g, a)) for a in AXES])
     hi = np.array([max(getattr(g, a)) for a in AXES])
-    from scipy.stats import qmc  # scipy is heavy to import; only the pipeline needs it here
-
     with warnings.catch_warnings():  # a non-power-of-two n is fine for a validation set
         warnings.simplefilter("ignore", UserWarning)
         u = qmc.Sobol(d=len(AXES), scramble=True, seed=int(seed)).random(int(n))

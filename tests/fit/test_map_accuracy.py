@@ -82,7 +82,7 @@ def test_stored_heldout_figures_match_an_independent_model_evaluation(analytic_r
     e = 100 * (f_map - f_model) / f_model
     v = d["maps"]["vertical"]["validation"]
     assert v["count"] == 64 and v["seed"] == 7
-    assert_allclose(v["errors_pct"], e, atol=1e-4)
+    assert_allclose(v["quantiles_pct"], np.quantile(e, np.linspace(0, 1, 21)), atol=6e-5)
     stored = v["errors"]
     assert_allclose(stored["rms_pct"], np.sqrt(np.mean(e**2)), rtol=1e-9)
     assert_allclose(stored["p95_abs_pct"], np.percentile(np.abs(e), 95), rtol=1e-9)
@@ -109,7 +109,7 @@ def test_model_runs_and_file_size(analytic_run, tmp_path):
     assert r["model_runs"] == {"grid": 260, "holdout": 64, "refine": 0, "total": 324}
     assert Path(r["files"]["coeffs"]).stat().st_size <= 16_000
     dist = heldout_distribution(r["files"]["coeffs"])
-    assert dist.errors_pct.size == 64 and dist.unsafe_p95_pct >= 0
+    assert dist.errors_pct.size == 21 and dist.unsafe_p95_pct >= 0
 
 
 def test_refinement_adds_points_in_batches_within_the_budget(tmp_path, monkeypatch):
@@ -181,7 +181,8 @@ def test_shipped_tj71f72_map_meets_the_targets_against_linearize(tmp_path):
     for i in range(0, 128, 16):
         pt = {a: float(ho[a][i]) for a in AXES}
         f = linearize(crane, **pt).f1_hz
-        e = 100 * (fm.lowest_frequency_hz_scalar(*pt.values()) - f) / f
-        assert_allclose(v["errors_pct"][i], e, atol=2e-4)
+        assert_allclose(ho["f1_hz"][i], f, rtol=1e-9)  # the held-out sweep's f1 is the model's
+    e = 100 * (fm.lowest_frequency_hz(*(ho[a].to_numpy() for a in AXES)) - ho["f1_hz"]) / ho["f1_hz"]
+    assert_allclose(v["errors"]["rms_pct"], np.sqrt(np.mean(e**2)), rtol=1e-9)
     assert extension_jib_stroke_range_m(crane)[1] == pytest.approx(d["maps"]["vertical"]["extension"][
         "jib_stroke_range_m"][1])
