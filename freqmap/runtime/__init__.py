@@ -39,10 +39,6 @@ from freqmap.runtime.first_order import (
 from freqmap.runtime.frequency_map import (
     FrequencyMap,
 )
-from freqmap.runtime.polynomial_map import (
-    PolynomialSurface,
-    horner_expression,
-)
 from freqmap.runtime.lowpass import (
     REALISATIONS,
     TUNING_ALLOWED_OPEN,
@@ -63,6 +59,10 @@ from freqmap.runtime.payload import (
     cylinder_force_n,
     dynamic_tip_mass_kg,
     static_tip_mass_kg,
+)
+from freqmap.runtime.polynomial_map import (
+    PolynomialSurface,
+    horner_expression,
 )
 from freqmap.runtime.ramp import (
     RAMP_TIME_NORMAL_S,
