@@ -288,7 +288,8 @@ def _runs(summary: Mapping[str, Any] | None) -> int:
 
 def _refine_loop(spec: PipelineSpec, out: Path, grid_path: Path, grid_runs: int,
                  sweep_kw: Mapping[str, Any]) -> tuple[list[Path], dict]:
-    """Refinement batches until the CV error is within CV_MARGIN of the targets or the budget is spent."""
+    """Refinement batches until the CV error of every family's map is within CV_MARGIN of the targets or the budget
+    is spent; each batch samples where the map furthest from its targets is least certain."""
     budget = refine_budget(spec, grid_runs)
     log: dict[str, Any] = {"budget_model_runs": budget, "model_runs": 0, "batches": [], "stopped": ""}
     if spec.fit.get("basis", "auto") == "thesis":
@@ -300,10 +301,12 @@ def _refine_loop(spec: PipelineSpec, out: Path, grid_path: Path, grid_runs: int,
     paths: list[Path] = []
     while True:
         table = _read_tables(grid_path, paths)
-        _, sel, _ = _fit_family(spec, table, crane, "vertical")
+        sels = {fam: _fit_family(spec, table, crane, fam)[1] for fam in spec.families}
+        fam = max(sels, key=lambda f: sels[f].ranking[0].score)  # sample for the family furthest from its targets
+        sel = sels[fam]
         best = sel.ranking[0]
-        entry = {"rows": sel.n_rows, "chosen": sel.chosen, "cv_rms_pct": best.rms_pct, "cv_p95_pct": best.p95_pct,
-                 "cv_max_pct": best.max_pct, "cv_score": best.score}
+        entry = {"rows": sel.n_rows, "family": fam, "chosen": sel.chosen, "cv_rms_pct": best.rms_pct,
+                 "cv_p95_pct": best.p95_pct, "cv_max_pct": best.max_pct, "cv_score": best.score}
         log["batches"].append(entry)
         left = budget - log["model_runs"]
         if best.score <= CV_MARGIN:
@@ -312,7 +315,7 @@ def _refine_loop(spec: PipelineSpec, out: Path, grid_path: Path, grid_runs: int,
         if left <= 0 or not free.any():
             log["stopped"] = "budget of model runs spent"
             break
-        box, cols = _refine_inputs(spec, table, crane)
+        box, cols = _refine_inputs(spec, table, crane, fam)
         with single_thread_blas():
             idx = np.flatnonzero(free)[propose_points(sel, box, cols, pool[free], min(left, int(
                 spec.refine["batch_points"])), float(spec.fit.get("mass_offset_kg") or DEFAULT_MASS_OFFSET_KG))]
@@ -325,9 +328,10 @@ def _refine_loop(spec: PipelineSpec, out: Path, grid_path: Path, grid_runs: int,
     return paths, log
 
 
-def _refine_inputs(spec: PipelineSpec, table: pd.DataFrame, crane) -> tuple[dict, tuple]:
-    """The vertical family's box and rows ``(x, y, m, s, f)`` as the fit sees them (s_E = 0 outside its interval)."""
-    ok = table[table["status"].astype(str) == "ok"]
+def _refine_inputs(spec: PipelineSpec, table: pd.DataFrame, crane, family: str = "vertical") -> tuple[dict, tuple]:
+    """A family's box and rows ``(x, y, m, s, f)`` as the fit sees them (s_E = 0 outside its interval)."""
+    ok = family_table(table, family)
+    ok = ok[ok["status"].astype(str) == "ok"]
     rule = validity_rule(ok[ok["grid"]], crane)
     lo, hi = rule.extension_jib_stroke_range_m or (-np.inf, np.inf)
     x, y, m, s, f = (ok[k].to_numpy(float) for k in ("lift_stroke_m", "jib_stroke_m", "tip_mass_kg", "extension_m",
