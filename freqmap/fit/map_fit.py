@@ -17,7 +17,7 @@ import numpy as np
 from freqmap._stats import ErrorStats
 from freqmap.errors import FreqmapError, ValidationError
 from freqmap.fit.eigendata import NUMERIC_COLUMNS, eigendata_columns, select_crane
-from freqmap.fit.poly import INPUT_ORDER, PolyFit
+from freqmap.fit.poly import PolyFit
 from freqmap.fit.selection import Selection, check_map_basis, select_basis
 from freqmap.fit.surface import DEFAULT_MASS_OFFSET_KG, SurfaceFit, fit_surface
 

@@ -20,6 +20,7 @@ from scipy.stats import qmc
 from freqmap.fit import MAP_BASES, fit_map, fit_surface, heldout_distribution, read_eigendata
 from freqmap.fit.heldout import error_summary, heldout_validation
 from freqmap.fit.selection import select_basis
+from freqmap.model import single_thread_blas
 from freqmap.pipeline import parse_spec, run_pipeline
 from freqmap.runtime import FrequencyMap
 from freqmap.sweep import make_analytic_evaluator
@@ -149,8 +150,9 @@ def test_selection_is_reproducible_and_finds_a_shape_in_the_family():
     m, s = rng.uniform(0, 800, n), rng.uniform(0, 1.2, n)
     f = np.sqrt((2e5 * (1 + x - 0.5 * y**2 - 0.1 * s)) / (250 + m)) / (2 * np.pi)  # 1/f^2 linear in m
     box = {"lift_stroke_m": (0.2, 0.6), "jib_stroke_m": (0.1, 0.7), "tip_mass_kg": (0, 800), "extension_m": (0, 1.2)}
-    a = select_basis(box, (x, y, m, s, f), m_offset_kg=250.0)
-    b = select_basis(box, (x, y, m, s, f), m_offset_kg=250.0)
+    with single_thread_blas():  # ~300 small least-squares fits: threaded BLAS on shared cores is 20x slower
+        a = select_basis(box, (x, y, m, s, f), m_offset_kg=250.0)
+        b = select_basis(box, (x, y, m, s, f), m_offset_kg=250.0)
     assert a.chosen == b.chosen and [r.name for r in a.ranking] == [r.name for r in b.ranking]
     assert a.ranking[0].rms_pct < 0.05  # the spring-mass shape fits it (nearly) exactly
     assert MAP_BASES[a.chosen] is not None
