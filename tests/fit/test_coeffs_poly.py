@@ -18,6 +18,7 @@ from numpy.testing import assert_allclose
 from freqmap.errors import ValidationError
 from freqmap.fit import coeffs_from_fits, export_c_header, fit_map, load_coeffs, lookup_table, save_coeffs
 from freqmap.fit.c_header import operation_count
+from freqmap.model import single_thread_blas
 from freqmap.runtime import FrequencyMap
 from freqmap.runtime.polynomial_map import horner_expression
 
@@ -39,7 +40,8 @@ def poly_doc(request):
     x[:4], y[:4], m[:4], s[:4] = [0.185, 0.61, 0.185, 0.61], [0.134, 0.73, 0.73, 0.134], [0, 800, 0, 800], [0, 0, 0, 1.25]
     t = pd.DataFrame({"crane": "tj71f72", "lift_stroke_m": x, "jib_stroke_m": y, "tip_mass_kg": m, "extension_m": s,
                       "f1_hz": _truth(x, y, m, s), "status": "ok"})
-    fit, sel = fit_map(t, basis=request.param, extension_jib_stroke_range_m=(0.05, 0.59))
+    with single_thread_blas():  # threaded BLAS on shared cores makes the small fits 20x slower
+        fit, sel = fit_map(t, basis=request.param, extension_jib_stroke_range_m=(0.05, 0.59))
     d = coeffs_from_fits({"vertical": fit}, source_sha256="0" * 64)
     d["maps"]["vertical"]["basis_selection"] = sel.to_dict()
     return d

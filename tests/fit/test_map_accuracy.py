@@ -113,6 +113,7 @@ def test_model_runs_and_file_size(analytic_run, tmp_path):
     assert dist.errors_pct.size == 21 and dist.unsafe_p95_pct >= 0
 
 
+@pytest.mark.slow
 def test_refinement_adds_points_in_batches_within_the_budget(tmp_path, monkeypatch):
     import freqmap.pipeline as P
 
