@@ -111,12 +111,12 @@ class Selection:
     seed: int
     n_rows: int
 
-    def to_dict(self, n_runners_up: int = 4) -> dict:
+    def to_dict(self, n_runners_up: int = 3) -> dict:
         """The coefficient file's ``basis_selection`` block."""
         best = next(r for r in self.ranking if r.name == self.chosen)
-        return {"method": f"{self.folds}-fold cross validation, seeded permutation (seed {self.seed}) over "
-                          f"{self.n_rows} rows; score max(RMS/{TARGETS_PCT['rms']:g} %, p95/{TARGETS_PCT['p95']:g} %, "
-                          f"max/{TARGETS_PCT['max']:g} %) of the relative error map - model",
+        return {"method": f"{self.folds}-fold cross validation (seeded permutation); score max(RMS/"
+                          f"{TARGETS_PCT['rms']:g} %, p95/{TARGETS_PCT['p95']:g} %, max/{TARGETS_PCT['max']:g} %) of "
+                          "100 (map - model) / model",
                 "folds": self.folds, "seed": self.seed, "n_rows": self.n_rows, "n_candidates": len(self.ranking),
                 "chosen": best.to_dict(),
                 "runners_up": [r.to_dict() for r in self.ranking if r.name != self.chosen][:n_runners_up]

@@ -63,6 +63,30 @@ def test_schema_3_file_round_trip_and_size(poly_doc, tmp_path):
     assert back["maps"]["vertical"]["form"] == "polynomial"
 
 
+def test_a_file_with_two_maps_of_the_largest_candidate_stays_under_16_kb(poly_doc, tmp_path):
+    from freqmap.fit import MAP_BASES
+    biggest = max((b for b in MAP_BASES.values() if b is not None), key=lambda b: len(b.exponents()))
+    d = json.loads(json.dumps(poly_doc))
+    body = d["maps"]["vertical"]
+    p = body["polynomial"]
+    p["exponents"] = [list(e) for e in biggest.exponents()]
+    p["coefficients"] = [-0.123456789012345678 * (i % 3 == 0) + 1e-3 * 0.987654321 for i in range(len(p["exponents"]))]
+    p["coefficients"][0] = 1.2345678901234567
+    p["name"] = biggest.name
+    body["validation"] = {"kind": "held-out scrambled Sobol set inside the workspace (never fitted)",
+                          "convention": "x" * 60, "unsafe_side": "y" * 90, "count": 128, "seed": 24,
+                          "errors": {k: -1.2345678901234567 if "min" in k else 1.2345678901234567 for k in (
+                              "rms_pct", "p95_abs_pct", "max_abs_pct", "min_pct", "max_pct", "rms_hz", "p95_abs_hz",
+                              "max_abs_hz", "min_hz", "max_hz", "unsafe_fraction")},
+                          "quantiles_pct": [-1.2345 + 0.1234 * i for i in range(21)]}
+    body["validation"]["errors"]["rms_pct"] = 0.5
+    d["maps"]["lateral"] = {**json.loads(json.dumps(body)), "output": {"name": "f_lateral_hz", "unit": "Hz",
+                                                                          "family": "lateral"}}
+    d["model"] = {"dimension": "3d", "slew_angle_deg": 0.0, "slew_stiffness_n_m_rad": 1.2e6}
+    from freqmap.fit.coefficient_file import coeffs_text
+    assert len(coeffs_text(d).encode()) <= 16_000, len(coeffs_text(d).encode())
+
+
 def test_runtime_is_the_polynomial_by_definition(poly_doc):
     fm = FrequencyMap.from_dict(poly_doc)
     p = poly_doc["maps"]["vertical"]["polynomial"]
