@@ -128,10 +128,13 @@ def test_freqmap_fit_of_3d_eigendata_is_the_runs_two_maps(shipped_3d, tmp_path):
     a, b = load_coeffs(tmp_path / "refit.json"), load_coeffs(out / "coeffs.json")
     assert a["model"] == {"dimension": "3d", "slew_angle_deg": 0.0}
     assert {k: b["model"][k] for k in a["model"]} == a["model"] and b["model"]["slew_stiffness_n_m_rad"] > 0
+    refined = (out / "refine").is_dir() and any((out / "refine").iterdir())  # the run fitted more rows than the grid
     for fam in ("vertical", "lateral"):
-        for key in ("polynomial", "validity_box", "extension", "f_min_hz"):
+        for key in ("validity_box", "extension") + (() if refined else ("polynomial", "f_min_hz")):
             assert a["maps"][fam][key] == b["maps"][fam][key], (fam, key)
-        assert a["maps"][fam]["validation"]["errors"] == b["maps"][fam]["validation"]["errors"]
+        if not refined:
+            assert a["maps"][fam]["validation"]["errors"] == b["maps"][fam]["validation"]["errors"]
+        assert a["maps"][fam]["validation"]["count"] == b["maps"][fam]["validation"]["count"] == 128
     pd.read_parquet(out / "eigendata.parquet").drop(columns=["mode_shape", "lateral_mode_shape"]).to_csv(
         tmp_path / "e.csv", index=False)
     r = subprocess.run([FREQMAP, "fit", str(tmp_path / "e.csv")], capture_output=True, text=True, timeout=300)
