@@ -139,7 +139,7 @@ def test_freqmap_fit_of_3d_eigendata_is_the_runs_two_maps(shipped_3d, tmp_path):
         tmp_path / "e.csv", index=False)
     r = subprocess.run([FREQMAP, "fit", str(tmp_path / "e.csv")], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "give --slew-angle-deg" in r.stderr
-    r = subprocess.run([FREQMAP, "fit", str(tmp_path / "e.csv"), "--slew-angle-deg", "0", "--json"],
+    r = subprocess.run([FREQMAP, "fit", str(tmp_path / "e.csv"), "--slew-angle-deg", "0", "--basis", "auto", "--json"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    assert json.loads(r.stdout)["coeffs"]["maps"]["lateral"]["coefficients"] == b["maps"]["lateral"]["coefficients"]
+    assert json.loads(r.stdout)["coeffs"]["maps"]["lateral"]["polynomial"] == a["maps"]["lateral"]["polynomial"]
