@@ -10,7 +10,8 @@ from typing import Annotated, Literal
 from freqmap.cli._common import JsonFlag, aliased, emit, print_table
 from freqmap.cli._typer import typer
 
-__all__ = ["bench_app", "model_cmd", "payload_cmd", "register", "runtime_cmd", "simulate_cmd", "sweep_cmd"]
+__all__ = ["bench_app", "map_cmd", "model_cmd", "payload_cmd", "register", "runtime_cmd", "simulate_cmd",
+           "sweep_cmd"]
 
 # plain help like the main app: rich markup would drop the units in brackets
 bench_app = typer.Typer(name="bench", help="Benchmarks (print figures only).", no_args_is_help=True,
@@ -267,6 +268,25 @@ def _print_payload(out: dict, grouped, target_rows) -> None:
     print_table(f"payload benchmark: whole table, {s['n_cases']} cases, {s['n_samples']} samples in motion, full "
                 f"scale {out['full_scale_kg']:g} kg, {out['elapsed_s']:.0f} s (issue 25 targets)",
                 ["figure", "measured", "target", "verdict"], target_rows(s))
+
+
+@bench_app.command("map")
+def map_cmd(
+    crane: Annotated[list[str] | None, typer.Option("--crane", help="Shipped planar pipeline (repeat for several); "
+                                                    "default: tj71f72, tj71f100, patu655.")] = None,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="Sweep workers.")] = 2,
+    as_json: JsonFlag = False,
+) -> None:
+    """Per crane: model runs until the held-out error meets RMS <= 1 %, p95 <= 2 %, max <= 4 % (limit: 2x grid)."""
+    from freqmap.bench.map import bench_map
+
+    rows = bench_map(crane or ["tj71f72", "tj71f100", "patu655"], workers=workers)
+    emit({"map": rows}, as_json, lambda: print_table(
+        "map benchmark: model runs to reach the held-out targets (grid + held-out + refinement <= 2x grid)",
+        ["pipeline", "grid", "held-out", "refine", "total", "limit", "met", "basis", "RMS [%]", "p95 [%]", "max [%]"],
+        [[r["pipeline"], r["grid_runs"], r["holdout_runs"], r["refine_runs_needed"], r["total_runs"], r["limit_runs"],
+          r["met"], r["basis"], r["heldout_rms_pct"], r["heldout_p95_pct"], r["heldout_max_pct"]] for r in rows],
+        vertical=False))
 
 
 def register(app: typer.Typer) -> None:

@@ -2,8 +2,10 @@
 
 Modules: ``basis`` (bases as data, eq. 3.16, 3.18), ``stages`` (stage 1 / stage 2 least squares and the
 evaluation, eq. 3.17, 3.20, 3.22, 3.23), ``diagnostics`` (errors, cross validation, glitches),
-``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``validation``, ``coefficient_file``
-(schema 2: one map per mode family, :func:`coeffs_from_fits`, :func:`map_section`),
+``eigendata`` (the input table), ``surface`` (:func:`fit_surface`), ``poly`` (polynomial maps over X, Y, m,
+s_E), ``selection`` (the basis family and its k-fold cross validation), ``map_fit`` (:func:`fit_map`: the basis
+chosen or named), ``heldout`` (errors on held-out model points), ``refine`` (where to sample next),
+``validation``, ``coefficient_file`` (schema 3: one map per mode family, :func:`coeffs_from_fits`, :func:`map_section`),
 ``c_header`` (C99 header, optionally with the command filter's shaper) and ``lookup_table`` (csv / mat grids).
 
 The names below load their module on first use (PEP 562): ``from freqmap.fit import export_c_header`` needs
@@ -65,6 +67,19 @@ _WHERE = {
     "SCHEMA_PATH": "freqmap.fit.validation",
     "SCHEMA_VERSION": "freqmap.fit.validation",
     "validate_coeffs": "freqmap.fit.validation",
+    "HeldoutDistribution": "freqmap.fit.heldout",
+    "error_summary": "freqmap.fit.heldout",
+    "heldout_distribution": "freqmap.fit.heldout",
+    "heldout_validation": "freqmap.fit.heldout",
+    "PolyMapFit": "freqmap.fit.map_fit",
+    "fit_map": "freqmap.fit.map_fit",
+    "PolyBasis": "freqmap.fit.poly",
+    "PolyFit": "freqmap.fit.poly",
+    "fit_poly": "freqmap.fit.poly",
+    "MAP_BASES": "freqmap.fit.selection",
+    "Selection": "freqmap.fit.selection",
+    "check_map_basis": "freqmap.fit.selection",
+    "select_basis": "freqmap.fit.selection",
 }
 
 
@@ -82,6 +97,19 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "HeldoutDistribution",
+    "MAP_BASES",
+    "PolyBasis",
+    "PolyFit",
+    "PolyMapFit",
+    "Selection",
+    "check_map_basis",
+    "error_summary",
+    "fit_map",
+    "fit_poly",
+    "heldout_distribution",
+    "heldout_validation",
+    "select_basis",
     "Basis",
     "C_PREFIX_PATTERN",
     "DEFAULT_POINTS_PER_AXIS",

@@ -65,6 +65,10 @@ from freqmap.runtime.payload_motion import (
     LiftFriction,
     MotionPayloadEstimator,
 )
+from freqmap.runtime.polynomial_map import (
+    PolynomialSurface,
+    horner_expression,
+)
 from freqmap.runtime.ramp import (
     RAMP_TIME_NORMAL_S,
     RAMP_TIME_SLOW_S,
@@ -88,6 +92,8 @@ from freqmap.runtime.signals import (
 )
 
 __all__ = [
+    "PolynomialSurface",
+    "horner_expression",
     "AVERAGE_FORMS",
     "AdaptiveLowPass2",
     "Controller",
