@@ -377,6 +377,22 @@ def _no_damping(damping: bool) -> None:
     deprecated("--no-damping", "nothing (damping is off unless --damping)")
 
 
+# filter's longer options (kept here so that register stays short)
+EfficiencyOpt = Annotated[float, typer.Option("--efficiency", help="Lift-cylinder efficiency eta of the thesis's "
+                                              "payload estimate, eq. 3.55-3.57 [-], in (0, 1] (with --estimator "
+                                              "thesis).")]
+EstimatorOpt = Annotated[Literal["motion", "thesis"], typer.Option("--estimator", help="Payload estimator: motion "
+                                                                   "(holds in motion, issue 25) or thesis (eq. 3.54, "
+                                                                   "Figure 4.9, eq. 4.1-4.2).")]
+FullScaleOpt = Annotated[float, typer.Option("--damping-full-scale-v", help="Volts per unit of eq. 3.61's "
+                                             "dimensionless damp signal [V] (the valve's full scale, 10 V; 1 reads "
+                                             "it as volts).")]
+BadSampleOpt = Annotated[Literal[BAD_SAMPLE_MODES], typer.Option("--on-bad-sample", help="refuse: stop at the first "
+                                                                  "bad sample (naming row and column); hold: hold "
+                                                                  "the last output and flag the row in "
+                                                                  "bad_sample.")]
+
+
 def register(app: typer.Typer) -> None:
     """Add `freqmap filter` to ``app``."""
 
@@ -403,19 +419,12 @@ def register(app: typer.Typer) -> None:
                                               "simulate.")] = False,
         damping_gain: Annotated[float, typer.Option("--damping-gain", help="Semi-active damping gain, eq. 3.61 "
                                                     "[-] (test drives: 1 and 2).")] = 1.0,
-        damping_full_scale_v: Annotated[float, typer.Option(
-            "--damping-full-scale-v", help="Volts per unit of eq. 3.61's dimensionless damp signal [V] (the valve's "
-                                           "full scale, 10 V; 1 reads it as volts).")] = FULL_SCALE_V,
-        efficiency: Annotated[float, typer.Option("--efficiency", help="Lift-cylinder efficiency eta of the "
-                                                  "thesis's payload estimate, eq. 3.55-3.57 [-], in (0, 1] (with "
-                                                  "--estimator thesis).")] = DEFAULT_EFFICIENCY,
-        estimator: Annotated[str, typer.Option("--estimator", help="Payload estimator: motion (holds in motion, "
-                                               "issue 25) or thesis (eq. 3.54, Figure 4.9, eq. 4.1-4.2).")] = "motion",
+        damping_full_scale_v: FullScaleOpt = FULL_SCALE_V,
+        efficiency: EfficiencyOpt = DEFAULT_EFFICIENCY,
+        estimator: EstimatorOpt = "motion",
         valve_limit_v: Annotated[float, typer.Option("--valve-limit-v", help="Valve command range +/- [V]; "
                                                      "commands are clipped to it.")] = VALVE_LIMIT_V,
-        on_bad_sample: Annotated[Literal[BAD_SAMPLE_MODES], typer.Option("--on-bad-sample", help="refuse: stop at the first bad sample "
-                                                   "(naming row and column); hold: hold the last output and flag "
-                                                   "the row in bad_sample.")] = "refuse",
+        on_bad_sample: BadSampleOpt = "refuse",
         allow_crane_mismatch: Annotated[bool, typer.Option("--allow-crane-mismatch", help="Accept a coefficient "
                                                            "file of another crane than --crane.")] = False,
         plot: Annotated[Path | None, typer.Option("--plot", help="PNG (or PDF, SVG) with commands, f1 and "

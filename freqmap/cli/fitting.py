@@ -172,7 +172,6 @@ def fit_cmd(
     from freqmap.fit import FAMILY_COLUMNS, coeffs_from_fits, family_table, save_coeffs, sha256_file
     from freqmap.fit import map_fit as F_map
     from freqmap.fit import surface as F
-    from freqmap.fit.heldout import heldout_validation
 
     output = aliased(output, old_output, "--output")
     if output is not None:
@@ -180,11 +179,8 @@ def fit_cmd(
     table = F.read_eigendata(eigendata)
     extension_jib_stroke_range, extension_range = _variant_ranges(
         variant, crane, table, extension_jib_stroke_range, extension_range)
-    kw = {}
-    if mass_offset_kg is not None:
-        kw["m_offset_kg"] = mass_offset_kg
-    if extension_slope is not None:
-        kw["extension_slope_hz_per_m"] = extension_slope
+    kw = {k: v for k, v in (("m_offset_kg", mass_offset_kg), ("extension_slope_hz_per_m", extension_slope))
+          if v is not None}
     fits, sels = {}, {}
     # the vertical family always (the fit names missing columns); the lateral one when the table has it
     for fam in [f for f, col in FAMILY_COLUMNS.items() if f == "vertical" or col in table.columns]:
@@ -195,12 +191,7 @@ def fit_cmd(
             exclude_glitches=exclude_glitches, **kw)
     model = _eigendata_model(eigendata, slew_angle_deg) if "lateral" in fits else None
     d = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata), source_name=eigendata.name, model=model)
-    ho_path = holdout if holdout is not None else eigendata.parent / "holdout" / "eigendata.parquet"
-    ho = F.read_eigendata(ho_path) if holdout is not None or ho_path.is_file() else None
-    for fam in fits:
-        body = d["maps"][fam]
-        body["basis_selection"] = None if sels[fam] is None else sels[fam].to_dict()
-        body["validation"] = None if ho is None else heldout_validation(d, ho, fam, column=FAMILY_COLUMNS[fam])
+    _attach_validation(d, sels, eigendata, holdout)
     if output is not None:
         save_coeffs(d, output)
 
@@ -211,6 +202,21 @@ def fit_cmd(
             typer.echo(f"wrote {output}")
 
     emit({"output_path": None if output is None else str(output), "coeffs": d}, as_json, human)
+
+
+def _attach_validation(d: dict, sels: dict, eigendata: Path, holdout: Path | None) -> None:
+    """Each map's basis selection and its held-out validation (``holdout``, else ``holdout/eigendata.parquet``
+    beside ``eigendata`` when a run wrote one) into the coefficient document ``d``."""
+    from freqmap.fit import FAMILY_COLUMNS
+    from freqmap.fit import surface as F
+    from freqmap.fit.heldout import heldout_validation
+
+    ho_path = holdout if holdout is not None else eigendata.parent / "holdout" / "eigendata.parquet"
+    ho = F.read_eigendata(ho_path) if holdout is not None or ho_path.is_file() else None
+    for fam, sel in sels.items():
+        body = d["maps"][fam]
+        body["basis_selection"] = None if sel is None else sel.to_dict()
+        body["validation"] = None if ho is None else heldout_validation(d, ho, fam, column=FAMILY_COLUMNS[fam])
 
 
 def _eigendata_model(path: Path, slew_angle_deg: float | None) -> dict:

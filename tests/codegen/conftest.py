@@ -73,6 +73,12 @@ def poly(patu, request) -> dict:
     return _polynomial(patu, *request.param)
 
 
+@pytest.fixture(scope="session")
+def make_polynomial():
+    """The polynomial-map builder behind ``poly``, for a test that needs other sizes."""
+    return _polynomial
+
+
 @pytest.fixture
 def cli(capsys):
     """Run ``freqmap ARGS`` in this process (the command tree is imported once): ``(exit code, stdout, stderr)``."""

@@ -94,10 +94,8 @@ def test_structured_text_is_the_runtime(poly):
 
 
 @pytest.mark.slow  # blark's Earley parser is superlinear in an array literal's length: an 8-term map (~3 s)
-def test_structured_text_parses(patu):
-    from conftest import _polynomial
-
-    text = export_structured_text(_polynomial(patu, "inverse_square", "inverse_sqrt", n_terms=8),
+def test_structured_text_parses(patu, make_polynomial):
+    text = export_structured_text(make_polynomial(patu, "inverse_square", "inverse_sqrt", n_terms=8),
                                   precision_name="float32")
     text = text[:text.index("(* Adaptive low-pass")]  # the map's block (the filters are parsed in test_structured_text)
     assert "FUNCTION_BLOCK FB_patu655_F1" in text
