@@ -25,10 +25,10 @@ COEFFS = ROOT / "data" / "maps" / "patu655-appendix-a.json"
 #: top-level unit -> the freqmap units it may import (besides itself). Shared modules import nothing of freqmap
 #: but ``errors``. Read a row as "may depend on".
 SHARED = {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap._io", "freqmap._stats", "freqmap.paths",
-          "freqmap._compat"}
+          "freqmap._compat", "freqmap.quantities", "freqmap.provenance"}
 LAYERS: dict[str, set[str]] = {
-    "freqmap.runtime": {"freqmap.errors", "freqmap._checks"},
-    "freqmap.variants": {"freqmap.errors", "freqmap._checks", "freqmap.paths", "freqmap._io"},
+    "freqmap.runtime": {"freqmap.errors", "freqmap._checks", "freqmap.quantities"},
+    "freqmap.variants": {"freqmap.errors", "freqmap._checks", "freqmap.paths", "freqmap._io", "freqmap.quantities"},
     "freqmap.model": {"freqmap.variants", "freqmap.runtime"} | SHARED,
     "freqmap.sweep": {"freqmap.model", "freqmap.variants", "freqmap.runtime"} | SHARED,
     "freqmap.fit": {"freqmap.variants", "freqmap.runtime"} | SHARED,
@@ -154,7 +154,7 @@ def test_imports_flow_one_way():
 
 def test_runtime_imports_numpy_stdlib_errors_checks_only():
     """Static check: every import in freqmap/runtime/ is numpy, the standard library or an allowed freqmap module."""
-    allowed_freqmap = {"freqmap", "freqmap.errors", "freqmap._checks"}
+    allowed_freqmap = {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap.quantities"}
     bad = []
     for m, p in MODULES.items():
         if not m.startswith("freqmap.runtime"):

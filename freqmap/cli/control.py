@@ -35,6 +35,7 @@ import typer
 from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record
+from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit, check_log
 from freqmap.errors import ValidationError
 from freqmap.fit import families, load_coeffs
 from freqmap.report.plotting import pyplot
@@ -358,6 +359,9 @@ def register(app: typer.Typer) -> None:
                                                            "file of another crane than --crane.")] = False,
         plot: Annotated[Path | None, typer.Option("--plot", help="PNG (or PDF, SVG) with commands, f1 and "
                                                   "mass.")] = None,
+        pressure_unit: PressureUnit = "Pa",
+        mass_unit: MassUnit = "kg",
+        clamp: ClampFlag = False,
         as_json: JsonFlag = False,
     ) -> None:
         """Run the command filter (low-pass or --shaper, payload estimate, damping) over a log; write the commands."""
@@ -368,6 +372,7 @@ def register(app: typer.Typer) -> None:
         variant = _variant(d, crane, coeffs, allow_crane_mismatch)
         _check_outputs(output, plot)
         df, h = read_log(log, on_bad_sample)
+        df = check_log(df, variant, str(log), pressure_unit=pressure_unit, mass_unit=mass_unit, clamp=clamp)
         lateral = _lateral_map(d, df, coeffs, log)
         out = run_log(df, h, FrequencyMap.from_dict(d), variant, log=log, tuning=tuning, zeta=zeta,
                       damping=not no_damping, damping_gain=damping_gain, damping_full_scale_v=damping_full_scale_v,

@@ -16,6 +16,7 @@ import typer
 from freqmap._checks import check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record, print_table
+from freqmap.cli._units import ClampFlag, check_point, eval_ranges
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit import (
     DEFAULT_POINTS_PER_AXIS,
@@ -206,15 +207,22 @@ def eval_cmd(
     extension: Annotated[float, typer.Option("--extension", help="Extension stroke [m].")] = 0.0,
     family: Annotated[str, typer.Option("--family", help=f"Which map of the file: {' or '.join(FAMILIES)} "
                                         "(lateral: the slew sway of a 3D model's file).")] = "vertical",
+    clamp: ClampFlag = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate one map's frequency [Hz] at one operating point (inputs outside the validity box are clamped).
+
+    Numbers outside the crane's plausible ranges (a stroke in mm, a mass in t or negative) are refused naming the
+    likely mistake, unless --clamp.
 
     The output names the value by the map: ``f1_hz`` for the vertical map (the thesis's f1), ``f_lateral_hz``
     for the lateral one; ``families`` lists the maps the file holds.
     """
     d = load_coeffs(coeffs)
     fm = FrequencyMap.from_dict(d, _family(d, family, coeffs))
+    check_point(eval_ranges(d), {"lift_stroke_m": ("--lift-stroke", lift_stroke),
+                                 "jib_stroke_m": ("--jib-stroke", jib_stroke), "tip_mass_kg": ("--mass", mass),
+                                 "extension_m": ("--extension", extension)}, clamp)
     try:
         f = fm.lowest_frequency_hz(lift_stroke, jib_stroke, mass, extension)
     except ValueError as exc:

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from freqmap.errors import ValidationError, where
+from freqmap.quantities import likely_mistake
 from freqmap.variants.schema import (
     OPTIONAL_SECTIONS,
     SCHEMA_VERSION,
@@ -30,6 +31,9 @@ from freqmap.variants.schema import (
 
 __all__ = ["CALIBRATION_REQUIRED", "VARIANT_NAME_PATTERN", "check_variant_name", "parse_crane", "parse_field_value",
            "read_document", "validate_calibration"]
+
+#: SI units of variant figures whose likely unit mistakes :func:`freqmap.quantities.likely_mistake` names.
+_UNIT_KINDS = {"Pa": "pressure", "m": "length", "kg": "mass"}
 
 #: Allowed variant names (``meta.name``): a subset of the coefficient file's ``freqmap._checks.CRANE_NAME_PATTERN``.
 VARIANT_NAME_PATTERN = r"[a-z0-9][a-z0-9_.\-]{0,63}"
@@ -86,14 +90,12 @@ def parse_field_value(raw: Any, meta: dict, origin: str, path: str) -> Any:
 
     def check_range(x: float, label: str) -> None:
         unit = meta["unit"]
-        if lo is not None and (x < lo or (meta["lo_open"] and x == lo)):
+        if (lo is not None and (x < lo or (meta["lo_open"] and x == lo))) or (hi is not None and x > hi):
             brk = "(" if meta["lo_open"] else "["
+            kind = _UNIT_KINDS.get(unit)
+            mistake = likely_mistake(kind, x, lo, hi) if kind and lo is not None and hi is not None else ""
             raise ValidationError(f"{loc}{label} = {x:.6g} {unit} is outside the allowed range "
-                                  f"{brk}{lo:g}, {hi:g}] {unit}")
-        if hi is not None and x > hi:
-            brk = "(" if meta["lo_open"] else "["
-            raise ValidationError(f"{loc}{label} = {x:.6g} {unit} is outside the allowed range "
-                                  f"{brk}{lo:g}, {hi:g}] {unit}")
+                                  f"{brk}{lo:g}, {hi:g}] {unit}" + (f"; {mistake}: give {unit}" if mistake else ""))
 
     if shape == "scalar":
         x = number(raw, "")

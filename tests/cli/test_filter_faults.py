@@ -52,13 +52,20 @@ def test_a_stroke_glitch_in_a_pressure_log_names_row_and_column(coeffs, tmp_path
     assert out["f1_hz"].iloc[-1] == pytest.approx(ref["f1_hz"].iloc[-1], rel=1e-3)  # recovered
 
 
-@pytest.mark.parametrize("mass", [-300.0, 5000.0])
-def test_tip_mass_outside_the_box_flags_every_sample(coeffs, tmp_path, mass):
+@pytest.mark.parametrize("mass, mistake", [(-300.0, "the wrong sign"), (5000.0, "[0, 2400] kg"),
+                                           (1000.0, None)])
+def test_tip_mass_outside_the_box_flags_every_sample(coeffs, tmp_path, mass, mistake):
+    """Outside the box but plausible (1000 kg, box 0 .. 800 kg): clamped and flagged. Implausible (a wrong sign,
+    above 3 x the crane's tip-mass range): refused, unless --clamp asks for the map's clamping (issue 28)."""
     t = np.arange(500) * 0.01
     log = tmp_path / "m.csv"
     pd.DataFrame({"time_s": t, "joystick_lift_v": 1.0, "lift_stroke_m": 0.33, "jib_stroke_m": 0.323,
                   "tip_mass_kg": mass}).to_csv(log, index=False)
     r = _run(coeffs, log, "-o", tmp_path / "o.csv", "--json")
+    if mistake is not None:
+        _one_line_error(r, "column 'tip_mass_kg'", f"= {mass:g} kg", mistake, "--clamp")
+        r = _run(coeffs, log, "-o", tmp_path / "o.csv", "--json", "--clamp")
+        assert "warning:" in r.stderr and "500 value(s) of 'tip_mass_kg'" in r.stderr
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["clamped_samples"] == 500
 

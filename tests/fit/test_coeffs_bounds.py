@@ -150,10 +150,15 @@ def test_cli_refuses_a_1e200_term_at_load(doc, tmp_path, command):
 
 
 def test_eval_json_never_prints_a_null_frequency(doc, tmp_path):
-    """Extreme inputs on a valid map: a finite f1 inside the band, exit 0."""
+    """Extreme inputs on a valid map: refused as implausible (one error line), and with --clamp a finite f1
+    inside the band, exit 0."""
     for x, y, m, s in ((1e300, -1e300, 1e300, 1e300), (0.03, 0.0, 0.0, 0.0), (-5, 7, -300, 2)):
-        r = subprocess.run([str(FREQMAP), "eval", str(MAP), "--lift-stroke", str(x), "--jib-stroke", str(y),
-                            "--mass", str(m), "--extension", str(s), "--json"], capture_output=True, text=True)
+        args = [str(FREQMAP), "eval", str(MAP), "--lift-stroke", str(x), "--jib-stroke", str(y),
+                "--mass", str(m), "--extension", str(s), "--json"]
+        if x != 0.03:
+            r = subprocess.run(args, capture_output=True, text=True)
+            assert r.returncode == 2 and r.stderr.startswith("error: --lift-stroke: ") and "plausible" in r.stderr
+        r = subprocess.run([*args, "--clamp"], capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         out = json.loads(r.stdout)
         assert isinstance(out["f1_hz"], float) and math.isfinite(out["f1_hz"]) and 0.73 <= out["f1_hz"] <= 10.0
