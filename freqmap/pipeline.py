@@ -162,7 +162,8 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path) -> tuple[dict,
         fits[fam], fams[fam] = _fit_family(spec, table, crane, fam)
     model = {"dimension": spec.dimension, "slew_angle_deg": spec.slew_angle_deg if spec.dimension == "3d" else None}
     coeffs = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata_path), source_name=eigendata_path.name,
-                              model=model)
+                              model=model, inputs={"eigendata": eigendata_path, "variant": crane_path(spec.crane_ref),
+                                                   "spec": spec.path or None})
     n_not_ok = int((table["status"].astype(str) != "ok").sum())
     for fam in spec.families:
         coeffs["maps"][fam]["fit_errors"]["excluded_status_rows"] = n_not_ok

@@ -1,4 +1,5 @@
-"""The unit and range options of the commands that read physical numbers (``filter``, ``identify``, ``eval``).
+"""The unit and range options of the commands that read physical numbers (``filter``, ``identify``, ``eval``), and
+their warning about a coefficient file whose variant file changed since.
 
 The rules are :mod:`freqmap.quantities`; this module only declares the options (one spelling for every command:
 ``--pressure-unit``, ``--mass-unit``, ``--clamp``) and applies them to a log read into a DataFrame.
@@ -13,10 +14,11 @@ import typer
 
 from freqmap.errors import UnknownNameError
 from freqmap.fit import map_section
+from freqmap.provenance import variant_warning
 from freqmap.quantities import UNITS, check_log_columns, check_value, convert_units, crane_ranges
 from freqmap.variants import load_crane
 
-__all__ = ["ClampFlag", "MassUnit", "PressureUnit", "check_log", "check_point", "eval_ranges"]
+__all__ = ["ClampFlag", "MassUnit", "PressureUnit", "check_log", "check_point", "eval_ranges", "warn_changed_variant"]
 
 PressureUnit = Annotated[str, typer.Option(
     "--pressure-unit", help=f"Unit of the log's pressure columns: {', '.join(UNITS['pressure'])} (converted to Pa).")]
@@ -65,3 +67,11 @@ def check_point(ranges: dict, values: dict[str, tuple[str, Any]], clamp: bool) -
         if field in ranges:
             check_value(ranges[field], v, origin=f"{option}: ", clamp=clamp,
                         hint=f"give {ranges[field].unit}, or --clamp to have the map clamp it")
+
+
+def warn_changed_variant(d: dict, coeffs) -> None:
+    """One ``warning:`` line on stderr when the variant file named in the coefficient file changed since it was made
+    (:func:`freqmap.provenance.variant_warning`)."""
+    msg = variant_warning(d, str(coeffs))
+    if msg:
+        typer.echo(msg, err=True)

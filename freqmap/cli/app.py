@@ -74,6 +74,7 @@ COMMAND_MODULES = [
     "freqmap.cli.calibrate",
     "freqmap.cli.tune",
     "freqmap.cli.simulate",
+    "freqmap.cli.info",
 ]
 
 for _name in COMMAND_MODULES:

@@ -35,7 +35,7 @@ import typer
 from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record
-from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit, check_log
+from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit, check_log, warn_changed_variant
 from freqmap.errors import ValidationError
 from freqmap.fit import families, load_coeffs
 from freqmap.report.plotting import pyplot
@@ -369,6 +369,7 @@ def register(app: typer.Typer) -> None:
             raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
         _check_filter(shaper, shaper_zeta, tuning, zeta)
         d = load_coeffs(coeffs)
+        warn_changed_variant(d, coeffs)
         variant = _variant(d, crane, coeffs, allow_crane_mismatch)
         _check_outputs(output, plot)
         df, h = read_log(log, on_bad_sample)

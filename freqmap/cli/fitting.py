@@ -16,7 +16,7 @@ import typer
 from freqmap._checks import check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record, print_table
-from freqmap.cli._units import ClampFlag, check_point, eval_ranges
+from freqmap.cli._units import ClampFlag, check_point, eval_ranges, warn_changed_variant
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit import (
     DEFAULT_POINTS_PER_AXIS,
@@ -38,7 +38,7 @@ from freqmap.fit import (
 )
 from freqmap.fit import surface as F
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap
-from freqmap.variants import available_cranes, load_crane
+from freqmap.variants import available_cranes, crane_path, load_crane
 
 __all__ = ["EXPORT_FORMATS", "eval_cmd", "export_cmd", "fit_cmd", "register"]
 
@@ -164,7 +164,9 @@ def fit_cmd(
             **kw,
         )
     model = _eigendata_model(eigendata, slew_angle_deg) if "lateral" in fits else None
-    d = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata), source_name=eigendata.name, model=model)
+    vref = variant or (crane if crane in available_cranes() else None)
+    d = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata), source_name=eigendata.name, model=model,
+                         inputs={"eigendata": eigendata, "variant": None if vref is None else crane_path(vref)})
     if output is not None:
         save_coeffs(d, output)
 
@@ -219,6 +221,7 @@ def eval_cmd(
     for the lateral one; ``families`` lists the maps the file holds.
     """
     d = load_coeffs(coeffs)
+    warn_changed_variant(d, coeffs)
     fm = FrequencyMap.from_dict(d, _family(d, family, coeffs))
     check_point(eval_ranges(d), {"lift_stroke_m": ("--lift-stroke", lift_stroke),
                                  "jib_stroke_m": ("--jib-stroke", jib_stroke), "tip_mass_kg": ("--mass", mass),
@@ -282,6 +285,7 @@ def export_cmd(
     if output is not None and not output.parent.is_dir():
         raise ValidationError(f"-o/--output {output}: folder {output.parent} does not exist")
     d = load_coeffs(coeffs)
+    warn_changed_variant(d, coeffs)
     if fmt == "c-header":
         text = export_c_header(d, prefix=prefix, shaper=shaper, shaper_zeta=shaper_zeta)
     else:

@@ -26,6 +26,7 @@ from freqmap._io import atomic_write_json, sha256_file
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.fit.c_header import export_c_header
 from freqmap.fit.validation import SCHEMA_PATH, SCHEMA_VERSION, validate_coeffs
+from freqmap.provenance import record as provenance_record
 from freqmap.runtime.bounds import F_MAX_HZ_DEFAULT
 from freqmap.runtime.coeffs_format import FAMILIES, OUTPUT_NAMES, families, map_section, upgrade_coeffs
 
@@ -129,7 +130,8 @@ def _check_fits(fits: Mapping[str, Any]) -> str:
 
 
 def coeffs_from_fits(fits: Mapping[str, Any], *, source_sha256: str, source_name: str | None = None,
-                     model: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                     model: Mapping[str, Any] | None = None,
+                     inputs: Mapping[str, str | Path | None] | None = None) -> dict[str, Any]:
     """Schema-2.0 coefficient-file dictionary with one map per mode family.
 
     Parameters
@@ -145,6 +147,10 @@ def coeffs_from_fits(fits: Mapping[str, Any], *, source_sha256: str, source_name
         ``{"dimension": "planar" | "3d", "slew_angle_deg": float | None}``: the crane model of the sweep and
         the slew angle [deg] it was made at (0 = slew rack at mid stroke, the softest). Default planar,
         no slew angle; a lateral map needs ``"3d"`` and a slew angle.
+    inputs : Mapping, optional
+        Input files by role (``eigendata``, ``variant``, ``spec``): their sha256 go into ``provenance.inputs``
+        with the code version and the command line (:func:`freqmap.provenance.record`). Writers of files pass
+        it; without it (an in-memory fit) the provenance holds no command line.
 
     Returns
     -------
@@ -163,6 +169,8 @@ def coeffs_from_fits(fits: Mapping[str, Any], *, source_sha256: str, source_name
         "model": mdl,
         "maps": {f: _map_body(fits[f], f) for f in FAMILIES if f in fits},
         "provenance": {
+            # the record of the files a writer passes (an in-memory fit has none: no clock, no command line)
+            **(provenance_record(inputs) if inputs is not None else {}),
             "freqmap_version": __version__,
             "exudyn_version": _version("exudyn"),
             "source_sha256": source_sha256,
@@ -178,12 +186,14 @@ def coeffs_from_fits(fits: Mapping[str, Any], *, source_sha256: str, source_name
 
 
 def coeffs_from_fit(fit, *, source_sha256: str, source_name: str | None = None,
-                    model: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                    model: Mapping[str, Any] | None = None,
+                    inputs: Mapping[str, str | Path | None] | None = None) -> dict[str, Any]:
     """Coefficient-file dictionary (schema 2.0) with the one vertical map of ``fit``.
 
     ``coeffs_from_fits({"vertical": fit}, ...)``; see :func:`coeffs_from_fits` for the parameters.
     """
-    return coeffs_from_fits({"vertical": fit}, source_sha256=source_sha256, source_name=source_name, model=model)
+    return coeffs_from_fits({"vertical": fit}, source_sha256=source_sha256, source_name=source_name, model=model,
+                            inputs=inputs)
 
 
 def save_coeffs(d: dict[str, Any], path: str | Path) -> Path:

@@ -24,6 +24,8 @@ import numpy as np
 
 from freqmap._io import atomic_write_text
 from freqmap.fit import FAMILY_COLUMNS, family_table
+from freqmap.provenance import markdown_block
+from freqmap.provenance import record as provenance_record
 from freqmap.report.markdown import provenance_lines, residual_lines, validity_lines
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import FrequencyMap
@@ -267,7 +269,9 @@ def write_report(out_dir: str | Path, table, coeffs: Mapping[str, Any], sweep_su
     for fam in fams[1:]:
         lines += _family_section(out, table, coeffs, fit_summary, fam, crane)
     lines += provenance_lines(coeffs, fit_summary) + _point_tables(sweep_summary)
-    return atomic_write_text(out / "report.md", "\n".join(lines))
+    inputs = dict(coeffs.get("provenance", {}).get("inputs", {}))
+    rec = provenance_record({k: e["path"] for k, e in inputs.items() if isinstance(e, dict) and e.get("path")})
+    return atomic_write_text(out / "report.md", "\n".join(lines) + markdown_block(rec))
 
 
 def _sweep_lines(s: Mapping[str, Any]) -> list[str]:

@@ -38,6 +38,8 @@ from freqmap._io import (
     to_jsonable,
 )
 from freqmap.model import CraneModel, linearize_model, single_thread_blas
+from freqmap.provenance import PARQUET_KEY
+from freqmap.provenance import record as provenance_record
 from freqmap.simulate.controllers import ControllerSpec
 from freqmap.simulate.loop import RECORD_FIELDS, resolve_map, simulate_controller
 from freqmap.simulate.metrics import command_stop_s, run_metrics
@@ -45,6 +47,7 @@ from freqmap.simulate.plots import write_plots
 from freqmap.simulate.scenario import Scenario
 from freqmap.simulate.summary import controller_rows, render_markdown, thesis_comparison
 from freqmap.sweep import WORKER_ENV, out_dir_lock, prepare_out_dir, safe_path_name
+from freqmap.variants import crane_path
 
 __all__ = ["default_out_dir", "run_key", "run_scenario", "simulate_all"]
 
@@ -190,6 +193,10 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
             r["f1_model_at_stop_hz"] = float(series[r["controller"]]["f1_model_hz"][0])
         first = next(iter(series.values()))
         _start, stop = command_stop_s(first["time_s"], first["joystick_lift_v"], first["joystick_jib_v"])
+        # the provenance (with the time and command line) in provenance.json and the Parquet metadata: summary.json
+        # stays a function of the inputs, bit for bit
+        prov = provenance_record({"scenario": scn.path or None, "variant": crane_path(scn.crane_ref),
+                                  "map": map_info.get("path")})
         doc = {"freqmap_version": freqmap.__version__, "scenario": _scenario_doc(scn, scn.integration.step_s),
                "map": map_info, "baseline": scn.baseline,
                "f1_model_start_hz": float(linearize_model(CraneModel(crane, point=scn.point), n_modes=1).f1_hz),
@@ -199,7 +206,9 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
         doc["plots"] = (write_plots(series, labels, out, f"{scn.crane_name}: {scn.name}", stop) if plots else [])
         doc = to_jsonable(doc)
         atomic_write_table(_timeseries_table(series), out / "timeseries.parquet",
-                           {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name})
+                           {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name,
+                            PARQUET_KEY: json.dumps(prov)})
+        atomic_write_json(out / "provenance.json", {"provenance": prov})
         atomic_write_json(out / "summary.json", doc)
         atomic_write_text(out / "summary.md", render_markdown(doc))
     doc["out_dir"] = str(out.absolute())  # not in summary.json: the file is the same wherever the run writes it

@@ -221,9 +221,11 @@ def _run_locked(spec: PipelineSpec, out: Path, *, workers: int | None, resume: b
         return SweepResult(parts_dir(out), {
             "partial": True, "computed_chunks": len(todo), "counts": counts, "elapsed_s": eval_s,
             "points_per_s": _rate(n_eval, eval_s), **_resume_notes(state)})
+    man = manifest(spec, ghash, n_chunks)
     cons = consolidate(out, n_chunks, spec.n_modes, mac_min=spec.mac_min, f1_jump_max_ratio=spec.f1_jump_max_ratio,
                        families=spec.families, metadata={"freqmap_grid_hash": ghash, "freqmap_crane": spec.crane_name,
-                                 "freqmap_manifest": json.dumps(manifest(spec, ghash, n_chunks))})
+                                 "freqmap_manifest": json.dumps(man),
+                                 "freqmap_provenance": json.dumps(man["provenance"])})
     shutil.rmtree(parts_dir(out))
     summary = {"crane": spec.crane_name, "dimension": spec.dimension, "families": list(spec.families),
                "eigendata": cons["path"], "n_points": n_points, **cons["counts"],

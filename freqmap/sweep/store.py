@@ -29,8 +29,11 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+import freqmap
 from freqmap._io import atomic_write_json, atomic_write_table, sha256_file, temporary_path
 from freqmap.errors import FreqmapError
+from freqmap.provenance import code_sha256
+from freqmap.provenance import record as provenance_record
 from freqmap.sweep.grid import AXES
 from freqmap.sweep.spec import PipelineSpec
 from freqmap.sweep.tracking import ModeTracker, TrackedPoint
@@ -143,9 +146,18 @@ def grid_hash(spec: PipelineSpec) -> str:
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=repr).encode()).hexdigest()
 
 
+def sweep_code_version() -> dict[str, str]:
+    """The code version partial results depend on: freqmap's version and the sha256 of the model, sweep and
+    variants sources (:func:`freqmap.provenance.code_sha256`); resume refuses chunks of another one."""
+    return {"freqmap_version": freqmap.__version__, "sweep_code_sha256": code_sha256("model", "sweep", "variants")}
+
+
 def manifest(spec: PipelineSpec, ghash: str, n_chunks: int) -> dict[str, Any]:
-    """The manifest of a sweep's parts directory (also stored in the consolidated file's metadata)."""
-    return {"format": "freqmap-eigendata-parts-1", "grid_hash": ghash, "crane": spec.crane_name,
+    """The manifest of a sweep's parts directory (also stored in the consolidated file's metadata), with the code
+    version (:func:`sweep_code_version`) and the provenance record (spec and variant file sha256)."""
+    return {**sweep_code_version(),
+            "provenance": provenance_record({"spec": spec.path or None, "variant": crane_path(spec.crane_ref)}),
+            "format": "freqmap-eigendata-parts-1", "grid_hash": ghash, "crane": spec.crane_name,
             "crane_ref": spec.crane_ref, "grid": spec.grid.to_dict(), "axes_order": list(AXES),
             "n_points": spec.grid.n_points, "chunk_points": spec.chunk_points, "n_chunks": n_chunks,
             "evaluator": spec.evaluator, "fidelity": spec.fidelity, "n_modes": spec.n_modes,
@@ -271,8 +283,16 @@ def open_store(out: Path, spec: PipelineSpec, ghash: str, n_chunks: int, *, resu
         except (OSError, ValueError) as exc:
             raise FreqmapError(f"cannot resume: {man_path} is missing or unreadable ({exc}); use --restart") from exc
         if old.get("grid_hash") != ghash:
-            raise FreqmapError(f"cannot resume: {man_path} belongs to a different grid/model/chunking (grid hash "
-                               f"{str(old.get('grid_hash'))[:12]} != {ghash[:12]}); use --restart to start over")
+            raise FreqmapError(f"cannot resume: {man_path} belongs to a different grid/model/chunking or crane file "
+                               f"(input hash {str(old.get('grid_hash'))[:12]} != {ghash[:12]}); use --restart to start "
+                               "over")
+        now = sweep_code_version()
+        then = {k: old.get(k) for k in now}
+        if then != now:
+            raise FreqmapError(f"cannot resume: the partial results in {parts} were written by another code version "
+                               f"(freqmap {then['freqmap_version']}, code {str(then['sweep_code_sha256'])[:12]}; this "
+                               f"is freqmap {now['freqmap_version']}, code {now['sweep_code_sha256'][:12]}); use "
+                               "--restart to start over")
         return _scan_parts(parts, spec, n_chunks)
     if resume and not parts.exists() and final.is_file():
         done_hash = completed_eigendata_hash(final)

@@ -52,3 +52,24 @@ def test_resume_over_a_finished_sweep_of_another_grid_is_refused_and_keeps_it(tm
     r = run_sweep(edited, out_dir=tmp_path, workers=1, restart=True)  # explicit: replaced
     assert r.summary["n_points"] == 60 and r.summary["resumed_chunks"] == 0
     assert set(pd.read_parquet(tmp_path / "eigendata.parquet")["tip_mass_kg"]) == {0, 200, 400}
+
+
+def test_resume_refuses_partial_results_of_another_code_version_or_input(tmp_path):
+    """Issue 28: the resume manifest records the code version and the input files' sha256; another code version
+    (or another crane file, through the input hash) is refused with --restart as the way out."""
+    import json
+
+    spec = parse_spec(small_doc())
+    run_sweep(spec, out_dir=tmp_path, workers=1, max_chunks=1)
+    man_path = tmp_path / "eigendata.parts" / "manifest.json"
+    man = json.loads(man_path.read_text())
+    assert len(man["sweep_code_sha256"]) == 64 and man["freqmap_version"]
+    assert man["provenance"]["inputs"]["variant"]["sha256"] and man["provenance"]["command_line"] is not None
+    man["sweep_code_sha256"] = "0" * 64
+    man_path.write_text(json.dumps(man))
+    with pytest.raises(FreqmapError, match="another code version.*--restart"):
+        run_sweep(spec, out_dir=tmp_path, workers=1, resume=True)
+    man["grid_hash"] = "f" * 64
+    man_path.write_text(json.dumps(man))
+    with pytest.raises(FreqmapError, match="input hash.*--restart"):
+        run_sweep(spec, out_dir=tmp_path, workers=1, resume=True)
