@@ -65,8 +65,9 @@ SAMPLE_TIME_RANGE_S = (1e-4, 0.05)
 #: RecursionError).
 JSON_MAX_DEPTH = 32
 #: Allowed crane names in a coefficient file: they end up in C comments and identifiers, file names and
-#: messages, so letters, digits, ``_ . -`` only, 1-64 characters (``*/`` cannot close a C comment).
-CRANE_NAME_PATTERN = r"[A-Za-z0-9_.\-]{1,64}"
+#: messages, so letters, digits, ``_ . -`` only, 1-64 characters (``*/`` cannot close a C comment), starting
+#: with a letter or digit (``..`` or ``.hidden`` would be a path component that leaves or hides the folder).
+CRANE_NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}"
 
 _isfinite = math.isfinite
 _STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
@@ -146,7 +147,8 @@ def check_crane_name(name: str, field: str = "crane") -> str:
     """A crane name of `CRANE_NAME_PATTERN` (safe in C comments and identifiers, paths, messages)."""
     if not isinstance(name, str) or not _CRANE_NAME.fullmatch(name):
         raise ValidationError(f"{field}: {name!r} is not an allowed crane name (1-64 characters of "
-                              "A-Z a-z 0-9 _ . -; the name goes into C headers and file names)")
+                              "A-Z a-z 0-9 _ . -, starting with a letter or digit; the name goes into C headers and "
+                              "file names)")
     return name
 
 

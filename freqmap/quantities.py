@@ -128,7 +128,7 @@ def crane_ranges(crane: Any = None, box: Mapping[str, Any] | None = None) -> dic
         m_hi = float(crane.tip.tip_mass_range_kg[1])
         src = f"crane {crane.name}"
     elif box is not None:
-        strokes = {k: (tuple(box[k]), f"the map's validity box") for k in ("lift_stroke_m", "jib_stroke_m",
+        strokes = {k: (tuple(box[k]), "the map's validity box") for k in ("lift_stroke_m", "jib_stroke_m",
                                                                             "extension_m") if k in box}
         m_hi = float(box["tip_mass_kg"][1]) if "tip_mass_kg" in box else 1e4 / TIP_MASS_PLAUSIBLE_FACTOR
         src = "the map's validity box"

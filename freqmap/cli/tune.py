@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from freqmap.cli._common import JsonFlag, emit, print_table
+from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit
 
 __all__ = ["identify_cmd", "register", "tune_cmd"]
 
@@ -67,6 +68,9 @@ def _print_identify(doc: dict) -> None:
              None if s.get("relative_error") is None else 100 * s["relative_error"],
              "yes" if s["ok"] else s.get("reason", "no")] for s in doc["stops"]]
     print_table(f"{doc['crane']}: ringing after each stop vs the map", cols, rows, vertical=False)
+    for s in doc["stops"]:
+        typer.echo(f"stop at {s['stop_time_s']:.3f} s: segment used {s['window_s'][0]:.3f} .. {s['window_s'][1]:.3f} s "
+                   f"(rows {s['rows'][0]} .. {s['rows'][1]})" + ("" if s["ok"] else f", not used: {s.get('reason')}"))
     sm = doc["summary"]
     if sm["used"]:
         typer.echo(f"map error F - f over {sm['used']} stops: mean {sm['error_mean_hz']:+.4g} Hz, RMS "
@@ -83,9 +87,19 @@ def identify_cmd(
     skip: Annotated[float, typer.Option("--skip", help="Time after a stop before the fit window [s].")] = 0.1,
     window: Annotated[float, typer.Option("--window", help="Longest fit window [s].")] = 4.0,
     out: Annotated[Path | None, typer.Option("--out", help="Output folder (default: out/<crane>/identify).")] = None,
+    mass: Annotated[float | None, typer.Option("--mass", help="Known total tip mass [kg] for a log without a "
+                                               "tip_mass_kg column (default: the payload estimate, and identify "
+                                               "says how sure it is).")] = None,
+    pressure_unit: PressureUnit = "Pa",
+    mass_unit: MassUnit = "kg",
+    clamp: ClampFlag = False,
     as_json: JsonFlag = False,
 ) -> None:
-    """Ringing frequency and damping after each stop of a log, compared with the map's f1 there."""
+    """Ringing frequency and damping after each stop of a log, compared with the map's f1 there.
+
+    Each stop names the segment of the log it used. Without a tip_mass_kg column give --mass; otherwise the map is
+    evaluated at the payload estimate, and identify says the estimate, how sure it is and what it does to the error.
+    """
     from freqmap.errors import ValidationError
     from freqmap.tune.identify import IdentifyOptions
     from freqmap.tune.run import run_identify
@@ -93,7 +107,12 @@ def identify_cmd(
     for name, v, lo, hi in (("--neutral", neutral, 0.0, 5.0), ("--skip", skip, 0.0, 10.0), ("--window", window, 0.1, 60.0)):
         if not lo <= v <= hi:
             raise ValidationError(f"{name} = {v!r}: expected {lo:g} .. {hi:g}")
-    doc = run_identify(coeffs, log, out, crane, IdentifyOptions(neutral_v=neutral, skip_s=skip, window_s=window))
+    doc = run_identify(coeffs, log, out, crane, IdentifyOptions(neutral_v=neutral, skip_s=skip, window_s=window,
+                                                                mass_kg=mass, pressure_unit=pressure_unit,
+                                                                mass_unit=mass_unit, clamp=clamp))
+    note = doc["summary"].get("tip_mass_note")
+    if note:
+        typer.echo(f"warning: {note}", err=True)
     emit(doc, as_json, lambda: _print_identify(doc))
 
 

@@ -13,8 +13,11 @@ by nonlinear least squares on every sample (``scipy.optimize.least_squares``). T
 frequency and damping ratio are ``f = sqrt(sigma^2 + w_d^2) / 2 pi`` and ``zeta = sigma / sqrt(sigma^2 +
 w_d^2)``; their standard errors come from the Jacobian (residuals taken as white noise) by the delta
 method. The map's f1 is evaluated at the window's mean pose (X, Y, s_E) and tip mass (the log's
-``tip_mass_kg``, else the runtime payload estimate run over the log, :class:`freqmap.runtime.PayloadEstimator`,
-at the stop). The map error of a stop is ``F - f`` [Hz] and ``(F - f) / f``.
+``tip_mass_kg``, else the runtime payload estimate run over the log, :class:`freqmap.runtime.PayloadEstimator`;
+its median over the window). The map error of a stop is ``F - f`` [Hz] and ``(F - f) / f``. Each stop names the segment it used
+(``window_s``, ``rows``). Without a ``tip_mass_kg`` column the mass is ``--mass`` (``IdentifyOptions.mass_kg``)
+or, failing that, the payload estimate, and then each stop says how sure it is (``tip_mass_std_kg``) and what
+the map error is over that (``relative_error_range``); identify never assumes a mass silently.
 
 A stop is used (``ok``) when its window holds at least 2 periods, the fit explains at least half of the
 detrended signal's variance, and the relative standard error of f is below 5 %.
@@ -33,6 +36,7 @@ from scipy.optimize import least_squares
 
 from freqmap._io import atomic_write_text, to_jsonable
 from freqmap.errors import ValidationError
+from freqmap.quantities import check_log_columns, check_value, convert_units, crane_ranges
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import FrequencyMap, PayloadEstimator
 
@@ -52,6 +56,12 @@ class IdentifyOptions:
     skip_s: float = 0.1
     window_s: float = 4.0
     max_rel_std: float = 0.05
+    #: known total tip mass [kg] for a log without a tip_mass_kg column (None: the payload estimate, said so)
+    mass_kg: float | None = None
+    #: units of the log's pressure and mass columns (freqmap.quantities.UNITS), and --clamp
+    pressure_unit: str = "Pa"
+    mass_unit: str = "kg"
+    clamp: bool = False
 
 
 @dataclass(frozen=True)
@@ -131,9 +141,41 @@ def matrix_pencil(y: np.ndarray, h: float, n_modes: int = 2) -> np.ndarray:
 
 
 def _model(th, t):
-    c, d, a, b, sig, wd = th
+    c, d, a, b, sig, wd = th[:6]
     e = np.exp(-sig * t)
-    return c + d * t + e * (a * np.cos(wd * t) + b * np.sin(wd * t))
+    out = c + d * t + e * (a * np.cos(wd * t) + b * np.sin(wd * t))
+    if len(th) == 8:  # a decaying transient beside the ringing (the valve closing, the pose settling)
+        out = out + th[6] * np.exp(-abs(th[7]) * t)
+    return out
+
+
+#: Band [Hz] a ringing's frequency is looked for in: below all log-crane f1 (about 1 Hz) and above them
+#: (4.7 Hz), with room for other machines; the upper end is also capped at a quarter of the sample rate.
+RINGING_BAND_HZ = (0.2, 20.0)
+
+
+def _pick_poles(rd: np.ndarray, hd: float) -> tuple[complex | None, float | None]:
+    """The strongest oscillating pole in :data:`RINGING_BAND_HZ` and the slowest decaying real pole's rate
+    [1/s] (None when there is none) of the decimated residual ``rd`` at step ``hd`` [s].
+
+    The matrix pencil is asked for 8 components: the ringing need not be the strongest one (a transient after
+    the stop can be larger, the old shipped example said "no oscillation" for that reason); the oscillating
+    components are ranked by their amplitude, from a least-squares fit of all poles to the signal.
+    """
+    poles = matrix_pencil(rd, hd, min(8, max(2, len(rd) // 4)))
+    poles = poles[np.isfinite(poles)]
+    if not poles.size:
+        return None, None
+    k = np.arange(len(rd))
+    z = np.exp(np.outer(k * hd, poles))
+    amp = np.abs(np.linalg.lstsq(z, rd.astype(complex), rcond=None)[0])
+    lo, hi = RINGING_BAND_HZ[0], min(RINGING_BAND_HZ[1], 0.25 / hd)
+    f = np.abs(poles.imag) / (2 * math.pi)
+    osc = (poles.imag > 0) & (f >= lo) & (f <= hi) & (-poles.real < 2 * math.pi * f)  # zeta < ~0.7
+    real = (np.abs(poles.imag) < 1e-9) & (poles.real < 0)
+    p_osc = poles[osc][np.argmax(amp[osc])] if osc.any() else None
+    rho = float(-poles[real][np.argmax(amp[real])].real) if real.any() else None
+    return p_osc, rho
 
 
 def fit_ringing(t: np.ndarray, y: np.ndarray) -> RingingFit | None:
@@ -144,29 +186,29 @@ def fit_ringing(t: np.ndarray, y: np.ndarray) -> RingingFit | None:
     r = y - np.polyval(trend, t)
     dec = max(1, len(r) // 300)
     rd = r[: len(r) // dec * dec].reshape(-1, dec).mean(axis=1)
-    poles = matrix_pencil(rd, h * dec, 2)
-    poles = poles[poles.imag > 0]
-    if not poles.size:
+    p0, rho = _pick_poles(rd, h * dec)
+    if p0 is None:
         return None
-    p0 = poles[np.argmax(poles.imag)] if poles.size > 1 else poles[0]
     sig0, wd0 = max(-p0.real, 0.0), float(p0.imag)
-    base = np.column_stack([np.exp(-sig0 * t) * np.cos(wd0 * t), np.exp(-sig0 * t) * np.sin(wd0 * t)])
-    (a0, b0), *_ = np.linalg.lstsq(base, r, rcond=None)
-    th0 = np.array([trend[1], trend[0], a0, b0, sig0, wd0])
+    cols = [np.exp(-sig0 * t) * np.cos(wd0 * t), np.exp(-sig0 * t) * np.sin(wd0 * t)]
+    if rho is not None:
+        cols.append(np.exp(-rho * t))
+    coef, *_ = np.linalg.lstsq(np.column_stack(cols), r, rcond=None)
+    th0 = np.array([trend[1], trend[0], coef[0], coef[1], sig0, wd0]
+                   + ([coef[2], rho] if rho is not None else []))
     sol = least_squares(lambda th: _model(th, t) - y, th0, method="lm", x_scale="jac")
     res = sol.fun
-    dof = max(1, len(y) - 6)
+    dof = max(1, len(y) - len(th0))
     s2 = float(res @ res) / dof
-    try:
-        cov = np.linalg.inv(sol.jac.T @ sol.jac) * s2
-    except np.linalg.LinAlgError:
+    cov = np.linalg.pinv(sol.jac.T @ sol.jac) * s2  # pinv: a vanishing transient term leaves J rank-deficient
+    if not np.all(np.isfinite(cov[4:6, 4:6])):
         return None
     sig, wd = float(sol.x[4]), abs(float(sol.x[5]))
     wn = math.hypot(sig, wd)
     # delta method: f = wn / 2 pi, zeta = sig / wn
     g_f = np.array([sig / wn, wd / wn]) / (2 * math.pi)
     g_z = np.array([wd * wd / wn ** 3, -sig * wd / wn ** 3])
-    c2 = cov[4:, 4:]
+    c2 = cov[4:6, 4:6]
     var_r = float(np.var(r))
     return RingingFit(f_hz=wn / (2 * math.pi), f_std_hz=float(math.sqrt(max(g_f @ c2 @ g_f, 0.0))),
                       zeta=sig / wn, zeta_std=float(math.sqrt(max(g_z @ c2 @ g_z, 0.0))),
@@ -175,62 +217,132 @@ def fit_ringing(t: np.ndarray, y: np.ndarray) -> RingingFit | None:
                       periods=float(t[-1] * wd / (2 * math.pi)))
 
 
-def _masses(df: pd.DataFrame, crane, h: float) -> tuple[np.ndarray, str]:
+def _masses(df: pd.DataFrame, crane, h: float, opt: IdentifyOptions) -> tuple[np.ndarray, str]:
+    """The tip mass per sample [kg] and where it comes from: the log's column, ``opt.mass_kg``, or the runtime
+    payload estimate run over the log (then every stop also says how sure it is, :func:`_mass_spread`)."""
     if "tip_mass_kg" in df.columns:
+        if opt.mass_kg is not None:
+            raise ValidationError("--mass: the log has a tip_mass_kg column; give one or the other")
         return df["tip_mass_kg"].to_numpy(), "log tip_mass_kg"
+    if opt.mass_kg is not None:
+        check_value(crane_ranges(crane)["tip_mass_kg"], opt.mass_kg, origin="--mass: ")
+        return np.full(len(df), float(opt.mass_kg)), "--mass"
     if "lift_pressure_b_pa" not in df.columns:
-        raise ValidationError("the log needs tip_mass_kg or both lift pressures (for the payload estimate)")
+        raise ValidationError("the log needs a tip_mass_kg column, --mass (the known tip mass [kg]) or both lift "
+                              "pressures (for the payload estimate); identify does not guess a mass")
     est = PayloadEstimator(crane, h)
     cols = [df[c].to_numpy() for c in ("lift_stroke_m", "jib_stroke_m", "lift_pressure_a_pa", "lift_pressure_b_pa")]
     s = df["extension_m"].to_numpy() if "extension_m" in df.columns else np.zeros(len(df))
     m = np.array([est.step(x, y, e, pa, pb) for x, y, e, pa, pb in zip(cols[0], cols[1], s, cols[2], cols[3],
                                                                       strict=True)])
-    return m, "payload estimate (freqmap.runtime.PayloadEstimator)"
+    return m, ESTIMATE_SOURCE
+
+
+#: ``tip_mass_source`` of a log without tip_mass_kg and without --mass.
+ESTIMATE_SOURCE = "payload estimate (freqmap.runtime.PayloadEstimator)"
+
+
+def _mass_spread(m: np.ndarray, start: int, i0: int, i1: int) -> tuple[float, float]:
+    """The estimate used for a stop [kg] (median over its fit window ``i0:i1``) and how sure it is [kg]: the
+    larger of its spread over the window (1 sigma) and half its change from the rest before the stop's motion
+    (sample ``start``), where the estimator settles again; the estimator's own bias shows as that change."""
+    w = m[i0:i1]
+    med = float(np.median(w))
+    before = float(m[max(start - 1, 0)])
+    return med, max(float(np.std(w)), 0.5 * abs(med - before))
+
+
+def _stop_record(fmap: FrequencyMap, df: pd.DataFrame, t_all, masses, m_src: str, start: int, k: int, end: int,
+                 h: float, opt: IdentifyOptions) -> dict:
+    """One stop: its fit window (the segment used), the pose, the mass, the ringing fit and the map error."""
+    i0 = k + int(round(opt.skip_s / h))
+    i1 = min(end, i0 + int(round(opt.window_s / h)))
+    rec = {"stop_time_s": float(t_all[k]), "window_s": [float(t_all[min(i0, len(df) - 1)]),
+                                                         float(t_all[max(i1 - 1, 0)])],
+           "rows": [min(i0, len(df) - 1) + 2, max(i1 - 1, 0) + 2], "ok": False}
+    if i1 - i0 < 20:
+        return rec | {"reason": "window shorter than 20 samples"}
+    w = df.iloc[i0:i1]
+    fit = fit_ringing(w["time_s"].to_numpy(), w["lift_pressure_a_pa"].to_numpy())
+    pose = {c: float(w[c].mean()) if c in w.columns else 0.0 for c in ("lift_stroke_m", "jib_stroke_m", "extension_m")}
+    x, y, s_e = pose["lift_stroke_m"], pose["jib_stroke_m"], pose["extension_m"]
+    if m_src == ESTIMATE_SOURCE:
+        m, m_std = _mass_spread(masses, start, i0, i1)
+        f_lo, f_hi = sorted((fmap.lowest_frequency_hz(x, y, m + m_std, s_e), fmap.lowest_frequency_hz(x, y,
+                                                                                                         max(m - m_std, 0.0), s_e)))
+        rec |= {"tip_mass_std_kg": m_std, "f_map_range_hz": [float(f_lo), float(f_hi)]}
+    else:
+        m = float(np.median(masses[i0:i1]))
+    f_map = fmap.lowest_frequency_hz(x, y, m, s_e)
+    rec |= pose | {"tip_mass_kg": m, "f_map_hz": float(f_map), "clamped": bool(fmap.last_clamped)}
+    if fit is None:
+        return rec | {"reason": "no oscillation found"}
+    rec |= {"f_hz": fit.f_hz, "f_std_hz": fit.f_std_hz, "zeta": fit.zeta, "zeta_std": fit.zeta_std,
+            "amplitude_pa": fit.amplitude, "r2": fit.r2, "periods": fit.periods,
+            "error_hz": float(f_map) - fit.f_hz, "relative_error": (float(f_map) - fit.f_hz) / fit.f_hz}
+    if "f_map_range_hz" in rec:
+        rec["relative_error_range"] = [(f - fit.f_hz) / fit.f_hz for f in rec["f_map_range_hz"]]
+    why = ("fewer than 2 periods in the window" if fit.periods < 2 else
+           "the fit explains less than half the variance" if fit.r2 < 0.5 else
+           f"relative standard error of f above {100 * opt.max_rel_std:g} %"
+           if fit.f_std_hz > opt.max_rel_std * fit.f_hz else "")
+    return rec | {"ok": not why, "reason": why}
+
+
+def _active_start(cmd: np.ndarray, k: int, neutral_v: float) -> int:
+    """First sample of the command's active stretch that ends at the stop ``k``."""
+    j = k - 1
+    while j >= 0 and abs(cmd[j]) > neutral_v:
+        j -= 1
+    return j + 1
 
 
 def identify_log(fmap: FrequencyMap, crane, log: Path, opt: IdentifyOptions) -> dict:
-    """Every stop of a log: measured ringing vs the map's f1 (module docstring); returns a JSON-ready dict."""
+    """Every stop of a log: measured ringing vs the map's f1 (module docstring); returns a JSON-ready dict.
+
+    The log's physical columns are converted from ``opt.pressure_unit`` / ``opt.mass_unit`` and checked against
+    the crane's plausible ranges (:mod:`freqmap.quantities`: a log in bar or t is refused, naming the unit).
+    Without a tip_mass_kg column and without ``opt.mass_kg`` the map is evaluated at the payload estimate, and
+    each stop says how sure that is (``tip_mass_std_kg``, the map's f1 and error over it).
+    """
     df, h = read_controller_log(Path(log))
+    cols = convert_units({c: df[c].to_numpy() for c in df.columns if c.endswith(("_pa", "_kg"))},
+                         pressure_unit=opt.pressure_unit, mass_unit=opt.mass_unit)
+    cols, _n = check_log_columns({**cols, **{c: df[c].to_numpy() for c in df.columns if c.endswith("_m")}}, crane,
+                                 origin=f"{log}: ", clamp=opt.clamp)
+    for c, v in cols.items():
+        df[c] = v
     cmd_col = "lift_valve_v" if "lift_valve_v" in df.columns else "joystick_lift_v"
-    masses, m_src = _masses(df, crane, h)
+    masses, m_src = _masses(df, crane, h, opt)
     t_all = df["time_s"].to_numpy()
-    stops = []
-    for k, end in find_stops(df[cmd_col].to_numpy(), h, opt):
-        i0 = k + int(round(opt.skip_s / h))
-        i1 = min(end, i0 + int(round(opt.window_s / h)))
-        rec = {"stop_time_s": float(t_all[k]), "window_s": [float(t_all[min(i0, len(df) - 1)]),
-                                                             float(t_all[max(i1 - 1, 0)])], "ok": False}
-        if i1 - i0 < 20:
-            stops.append(rec | {"reason": "window shorter than 20 samples"})
-            continue
-        w = df.iloc[i0:i1]
-        fit = fit_ringing(w["time_s"].to_numpy(), w["lift_pressure_a_pa"].to_numpy())
-        pose = {c: float(w[c].mean()) if c in w.columns else 0.0 for c in ("lift_stroke_m", "jib_stroke_m", "extension_m")}
-        m = float(masses[k])
-        f_map = fmap.lowest_frequency_hz(pose["lift_stroke_m"], pose["jib_stroke_m"], m, pose["extension_m"])
-        rec |= pose | {"tip_mass_kg": m, "f_map_hz": float(f_map), "clamped": bool(fmap.last_clamped)}
-        if fit is None:
-            stops.append(rec | {"reason": "no oscillation found"})
-            continue
-        rec |= {"f_hz": fit.f_hz, "f_std_hz": fit.f_std_hz, "zeta": fit.zeta, "zeta_std": fit.zeta_std,
-                "amplitude_pa": fit.amplitude, "r2": fit.r2, "periods": fit.periods,
-                "error_hz": float(f_map) - fit.f_hz, "relative_error": (float(f_map) - fit.f_hz) / fit.f_hz}
-        why = ("fewer than 2 periods in the window" if fit.periods < 2 else
-               "the fit explains less than half the variance" if fit.r2 < 0.5 else
-               f"relative standard error of f above {100 * opt.max_rel_std:g} %"
-               if fit.f_std_hz > opt.max_rel_std * fit.f_hz else "")
-        stops.append(rec | {"ok": not why, "reason": why})
+    cmd = df[cmd_col].to_numpy()
+    stops = [_stop_record(fmap, df, t_all, masses, m_src, _active_start(cmd, k, opt.neutral_v), k, end, h, opt)
+             for k, end in find_stops(cmd, h, opt)]
     ok = [s for s in stops if s["ok"]]
     e = np.array([s["error_hz"] for s in ok])
     er = np.array([s["relative_error"] for s in ok])
     summary = {"stops": len(stops), "used": len(ok), "sample_time_s": h, "command_column": cmd_col,
-               "tip_mass_source": m_src}
+               "tip_mass_source": m_src, "segments_s": [s["window_s"] for s in ok]}
     if ok:
         summary |= {"error_mean_hz": float(e.mean()), "error_rms_hz": float(np.sqrt(np.mean(e * e))),
                     "error_min_hz": float(e.min()), "error_max_hz": float(e.max()),
                     "relative_error_mean": float(er.mean()), "relative_error_rms": float(np.sqrt(np.mean(er * er))),
                     "zeta_median": float(np.median([s["zeta"] for s in ok]))}
+        if m_src == ESTIMATE_SOURCE:
+            summary["tip_mass_note"] = _mass_note(ok)
     return to_jsonable({"crane": crane.name, "log": str(log), "summary": summary, "stops": stops})
+
+
+def _mass_note(ok: list[dict]) -> str:
+    """What the estimated mass means for the result, in one sentence."""
+    m = [s["tip_mass_kg"] for s in ok]
+    sd = max(s["tip_mass_std_kg"] for s in ok)
+    lo = min(s["relative_error_range"][0] for s in ok)
+    hi = max(s["relative_error_range"][1] for s in ok)
+    lo, hi = min(lo, hi), max(lo, hi)
+    return (f"no tip_mass_kg column and no --mass: the map was evaluated at the payload estimate "
+            f"{min(m):.0f}..{max(m):.0f} kg, sure to about +/- {sd:.0f} kg, over which the map error ranges "
+            f"{100 * lo:+.1f} .. {100 * hi:+.1f} %; give --mass (the known tip mass [kg]) for a firm figure")
 
 
 def write_identify_report(res: dict, out_dir: Path) -> dict:

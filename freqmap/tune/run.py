@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from freqmap._checks import check_crane_name
 from freqmap.errors import ValidationError
 from freqmap.fit import load_coeffs, read_eigendata
-from freqmap.runtime import FrequencyMap
+from freqmap.provenance import record as provenance_record
+from freqmap.runtime import FrequencyMap, same_crane
 from freqmap.sweep import load_spec
 from freqmap.tune.candidates import DEFAULT_CANDIDATES, candidate
 from freqmap.tune.identify import IdentifyOptions, identify_log, write_identify_report
@@ -58,7 +60,7 @@ def resolve_inputs(target: Path, eigendata: Path | None = None, out: Path | None
         d = load_coeffs(coeffs)
         crane_ref = crane or d["crane"]
         eig = eigendata
-        out_dir = out or Path("out") / d["crane"] / "tune"
+        out_dir = out or Path("out") / check_crane_name(d["crane"]) / "tune"
     fmap = FrequencyMap.load(coeffs)
     return TuneInputs(coeffs, fmap, load_crane(crane_ref), None if eig is None else Path(eig), Path(out_dir))
 
@@ -105,7 +107,9 @@ def run_tune(inputs: TuneInputs, candidates: list[str] | None = None, limit_pct:
     dz = float(np.median(pts["zeta"])) if design_zeta is None else float(design_zeta)
     res = score_workspace(pts, cands, em, dz, limit_pct, sample_time_s, fmap=inputs.fmap)
     meta = {"crane": inputs.crane.name, "coeffs": str(inputs.coeffs_path), "eigendata": str(inputs.eigendata_path),
-            "out_dir": str(inputs.out_dir), "log": None if log is None else str(log)}
+            "out_dir": str(inputs.out_dir), "log": None if log is None else str(log),
+            "provenance": provenance_record({"coeffs": inputs.coeffs_path, "eigendata": inputs.eigendata_path,
+                                             "log": log, "variant": inputs.crane.path or None})}
     return write_tune_report(res, inputs.out_dir, meta)
 
 
@@ -114,7 +118,12 @@ def run_identify(coeffs: Path, log: Path, out: Path | None = None, crane: str | 
     """`freqmap identify`: ringing after each stop vs the map's f1; writes identify.md/json/png."""
     d = load_coeffs(coeffs)
     variant = load_crane(crane or d["crane"])
+    if not same_crane(d["crane"], variant.name):
+        raise ValidationError(f"--crane {crane}: the coefficient file {coeffs} is for crane '{d['crane']}', not "
+                              f"'{variant.name}'; use that crane's map")
     fmap = FrequencyMap.load(coeffs)
     res = identify_log(fmap, variant, log, options or IdentifyOptions())
-    out_dir = Path(out) if out is not None else Path("out") / d["crane"] / "identify"
+    # the crane name comes from the file: checked before it becomes a path component (a name '..' is refused)
+    out_dir = Path(out) if out is not None else Path("out") / check_crane_name(d["crane"]) / "identify"
+    res["provenance"] = provenance_record({"coeffs": coeffs, "log": log, "variant": variant.path or None})
     return write_identify_report(res, out_dir)
