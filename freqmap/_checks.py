@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import warnings
 from collections.abc import Iterable
@@ -27,7 +28,11 @@ __all__ = [
     "SAMPLE_TIME_RANGE_S",
     "JSON_MAX_DEPTH",
     "CRANE_NAME_PATTERN",
+    "FILE_SIZE_LIMITS",
+    "INT_MAX_DIGITS",
+    "check_file_size",
     "check_finite",
+    "check_finite_tree",
     "check_known_keys",
     "check_controller_sample_time",
     "check_crane_name",
@@ -68,6 +73,21 @@ JSON_MAX_DEPTH = 32
 #: messages, so letters, digits, ``_ . -`` only, 1-64 characters (``*/`` cannot close a C comment), starting
 #: with a letter or digit (``..`` or ``.hidden`` would be a path component that leaves or hides the folder).
 CRANE_NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}"
+
+#: Largest file of each kind freqmap reads [bytes], checked before a byte is read (a 100 MB coefficient file was
+#: read whole and ended in MemoryError). Each limit is about 100 times the largest file the project writes of
+#: that kind: a coefficient file is 10-60 kB (3D, two maps), a variant or spec 5-20 kB; a log of a 1 kHz
+#: controller with 10 columns takes ~120 bytes a row, so 512 MB is 70 minutes of it.
+FILE_SIZE_LIMITS = {
+    "coefficient file": 8 * 2**20,
+    "pipeline spec": 2**20,
+    "scenario": 2**20,
+    "crane variant": 2**20,
+    "log": 512 * 2**20,
+}
+#: Most digits an integer in an input file may have: every integer freqmap reads (counts, exponents, seeds,
+#: sizes) fits in 15 digits; an integer hundreds of digits long ended in OverflowError in eval, export, filter.
+INT_MAX_DIGITS = 15
 
 _isfinite = math.isfinite
 _STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
@@ -125,6 +145,56 @@ def check_range(name: str, value: float, lo: float, hi: float, unit: str = "", w
     return v
 
 
+def check_file_size(path, kind: str) -> None:
+    """ValidationError when the file at ``path`` is larger than :data:`FILE_SIZE_LIMITS` ``[kind]`` (checked with
+    ``stat``, before anything is read); a missing file is left to the reader's own message."""
+    limit = FILE_SIZE_LIMITS[kind]
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        return
+    if size > limit:
+        raise ValidationError(f"{path}: {size} bytes is more than a {kind} may have ({limit} bytes; refused "
+                              "before reading it)")
+
+
+def check_finite_tree(doc, origin: str) -> None:
+    """ValidationError for the first non-finite float (nan, inf) or over-long integer (more than
+    :data:`INT_MAX_DIGITS` digits) anywhere in a parsed document (TOML or JSON), naming its dotted field.
+
+    Iterative (no recursion), so a deeply nested document cannot exhaust the stack.
+    """
+    stack = [("", doc)]
+    while stack:
+        path, v = stack.pop()
+        if isinstance(v, bool):
+            continue
+        if isinstance(v, float) and not _isfinite(v):
+            raise ValidationError(f"{where(origin, path)} = {v!r}: expected a finite number")
+        if isinstance(v, int) and abs(v) >= 10**INT_MAX_DIGITS:
+            raise ValidationError(f"{where(origin, path)}: an integer of {len(str(abs(v)))} digits; numbers in this "
+                                  f"file have at most {INT_MAX_DIGITS} digits")
+        if isinstance(v, dict):
+            stack.extend((f"{path}.{k}" if path else str(k), x) for k, x in reversed(list(v.items())))
+        elif isinstance(v, list):
+            stack.extend((f"{path}[{i}]", x) for i, x in reversed(list(enumerate(v))))
+
+
+def _json_int(origin: str):
+    def parse(text: str) -> int:
+        if len(text.lstrip("-")) > INT_MAX_DIGITS:
+            raise ValidationError(f"{origin}: an integer of {len(text.lstrip('-'))} digits; numbers in this file "
+                                  f"have at most {INT_MAX_DIGITS} digits")
+        return int(text)
+    return parse
+
+
+def _json_constant(origin: str):
+    def parse(name: str):
+        raise ValidationError(f"{origin}: {name} is not a number JSON allows (expected a finite number)")
+    return parse
+
+
 def check_known_keys(table: Iterable[str], allowed: Iterable[str], origin: str, prefix: str = "") -> None:
     """ValidationError for the first key of ``table`` not in ``allowed`` (the message names the key as
     ``where(origin, prefix + key)`` and lists the allowed keys); input files refuse unknown keys so a typo is
@@ -155,8 +225,9 @@ def check_crane_name(name: str, field: str = "crane") -> str:
 def parse_json_text(text: str, origin: str, max_depth: int = JSON_MAX_DEPTH):
     """``json.loads(text)`` after checking the nesting depth <= ``max_depth`` without recursion.
 
-    Raises ValidationError (``origin`` starts the message) for too deep nesting or invalid JSON, so a
-    hostile file gives one line instead of a RecursionError.
+    Raises ValidationError (``origin`` starts the message) for too deep nesting, invalid JSON, NaN or
+    Infinity, or an integer of more than :data:`INT_MAX_DIGITS` digits, so a hostile file gives one line
+    instead of a RecursionError or an OverflowError later.
     """
     depth = deepest = 0
     for m in _BRACKETS.finditer(_STRING.sub("", text)):
@@ -170,7 +241,10 @@ def parse_json_text(text: str, origin: str, max_depth: int = JSON_MAX_DEPTH):
         else:
             depth -= 1
     try:
-        return json.loads(text)
+        # integers of more than INT_MAX_DIGITS digits and NaN / Infinity are refused while parsing
+        return json.loads(text, parse_int=_json_int(origin), parse_constant=_json_constant(origin))
+    except ValidationError:
+        raise
     except RecursionError:  # not reached after the depth check; kept as a last line of defence
         raise ValidationError(f"{origin}: JSON nested too deep") from None
     except ValueError as exc:

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 import typer
 
-from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
+from freqmap._checks import SAMPLE_TIME_RANGE_S, check_file_size, check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record
 from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit, check_log, warn_changed_variant
@@ -75,6 +75,7 @@ _SLEW_FLAGS = ("lateral_clamped",)
 
 
 def _read_csv(path: Path) -> pd.DataFrame:
+    check_file_size(path, "log")
     try:
         return pd.read_csv(path)
     except FileNotFoundError:

@@ -53,6 +53,9 @@ def simulate_cmd(
     workers: Annotated[int | None, typer.Option("--workers", min=1, help="Processes (default: one per core, "
                                                 "at most one per controller).")] = None,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="Skip the PNG plots.")] = False,
+    max_steps: Annotated[int, typer.Option("--max-steps", min=1, help="Budget of integration steps over all "
+                                           "controllers (default 1000000, about 1.5 CPU-minutes); a run above it is "
+                                           "refused before it starts.")] = 1_000_000,
     as_json: JsonFlag = False,
 ) -> None:
     """Run the crane in time with each controller on the scenario's command; metrics, plots, thesis comparison.
@@ -69,7 +72,7 @@ def simulate_cmd(
     if duration is not None:
         scn = scn.with_duration(duration)
     n = workers or min(os.cpu_count() or 1, len(scn.controllers))
-    doc = run_scenario(scn, out, workers=n, progress=_progress, plots=not no_plots)
+    doc = run_scenario(scn, out, workers=n, progress=_progress, plots=not no_plots, max_steps=max_steps)
     emit(doc, as_json, lambda: _print(doc))
 
 

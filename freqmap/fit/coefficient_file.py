@@ -29,6 +29,7 @@ from freqmap.fit.validation import SCHEMA_PATH, SCHEMA_VERSION, validate_coeffs
 from freqmap.provenance import record as provenance_record
 from freqmap.runtime.bounds import F_MAX_HZ_DEFAULT
 from freqmap.runtime.coeffs_format import FAMILIES, OUTPUT_NAMES, families, map_section, upgrade_coeffs
+from freqmap.runtime.coeffs_limits import check_coeffs_file
 
 __all__ = [
     "FAMILIES",
@@ -210,6 +211,7 @@ def load_coeffs(path: str | Path) -> dict[str, Any]:
     A version-1 file is upgraded (:func:`freqmap.runtime.coeffs_format.upgrade_coeffs`: its map becomes
     ``maps.vertical``, numbers unchanged). Read one map's fields with :func:`map_section`.
     """
+    check_coeffs_file(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:

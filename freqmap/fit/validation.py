@@ -23,7 +23,7 @@ from typing import Any
 
 import jsonschema
 
-from freqmap._checks import JSON_MAX_DEPTH
+from freqmap._checks import JSON_MAX_DEPTH, check_finite_tree
 from freqmap.errors import ValidationError
 from freqmap.paths import SCHEMAS_DIR
 from freqmap.runtime import FrequencyMap
@@ -36,6 +36,7 @@ from freqmap.runtime.coeffs_format import (
     schema_major,
     upgrade_coeffs,
 )
+from freqmap.runtime.coeffs_limits import check_v2_keys
 
 __all__ = ["SCHEMA_VERSION", "SCHEMA_PATH", "SCHEMA_PATHS", "validate_coeffs"]
 
@@ -150,8 +151,10 @@ def validate_coeffs(d: Any) -> dict[str, Any]:
         raise ValidationError("coefficient file: expected a JSON object")
     bad = _nonfinite(d)  # first: it also bounds the nesting depth for everything after it
     major = schema_major(d)
+    check_v2_keys(d)
     if bad:
         raise ValidationError(f"{bad}: non-finite number (NaN or inf) is not allowed")
+    check_finite_tree(d, "coefficient file")  # integers of hundreds of digits (OverflowError later)
     _check_schema(d, major)
     check_model(d)
     for fam in families(d):

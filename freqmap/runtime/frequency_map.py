@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from freqmap._checks import check_crane_name, parse_json_text
+from freqmap._checks import INT_MAX_DIGITS, check_crane_name, parse_json_text
 from freqmap.errors import ValidationError
 from freqmap.runtime import bounds as B
 from freqmap.runtime.coeffs_format import (
@@ -32,6 +32,7 @@ from freqmap.runtime.coeffs_format import (
     schema_major,
 )
 from freqmap.runtime.coeffs_format import families as _families
+from freqmap.runtime.coeffs_limits import check_coeffs_file, check_v2_keys
 
 __all__ = ["FAMILIES", "FrequencyMap", "SCHEMA_MAJOR", "SCHEMA_MAJORS", "INPUTS"]
 
@@ -51,6 +52,8 @@ _MAX_TERMS = 64
 
 
 def _finite(path: str, v: Any) -> float:
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) >= 10**INT_MAX_DIGITS:  # no OverflowError below
+        raise ValidationError(f"{path}: an integer of {len(str(abs(v)))} digits; at most {INT_MAX_DIGITS} digits")
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise ValidationError(f"{path}: expected a finite number, got {v!r}")
     return float(v)
@@ -114,7 +117,8 @@ def _extension(ext: Any) -> tuple[float, tuple[float, float]]:
 
 
 def _read(path: str | Path) -> Any:
-    """The parsed JSON of a coefficient file; ValidationError naming the file if unreadable."""
+    """The parsed JSON of a coefficient file; ValidationError naming the file if unreadable or too large."""
+    check_coeffs_file(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, ValueError) as exc:
@@ -248,6 +252,7 @@ class FrequencyMap:
         """
         if not isinstance(d, Mapping):
             raise ValidationError("coefficient file: expected a JSON object")
+        check_v2_keys(d)
         return cls(d, family)
 
     @classmethod

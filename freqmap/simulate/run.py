@@ -37,6 +37,7 @@ from freqmap._io import (
     atomic_write_text,
     to_jsonable,
 )
+from freqmap.errors import ValidationError
 from freqmap.model import CraneModel, linearize_model, single_thread_blas
 from freqmap.provenance import PARQUET_KEY
 from freqmap.provenance import record as provenance_record
@@ -49,7 +50,7 @@ from freqmap.simulate.summary import controller_rows, render_markdown, thesis_co
 from freqmap.sweep import WORKER_ENV, out_dir_lock, prepare_out_dir, safe_path_name
 from freqmap.variants import crane_path
 
-__all__ = ["default_out_dir", "run_key", "run_scenario", "simulate_all"]
+__all__ = ["MAX_STEPS_DEFAULT", "check_step_budget", "default_out_dir", "run_key", "run_scenario", "simulate_all"]
 
 Progress = Callable[[str, int, int], None]
 
@@ -175,12 +176,34 @@ def _scenario_doc(scn: Scenario, h_int: float) -> dict:
             "controller_settings": dict(vars(scn.settings)), "controllers": [s.name for s in scn.controllers]}
 
 
+#: Most integration steps one ``simulate`` run takes, over all its controllers, unless asked for more
+#: (``max_steps``, ``freqmap simulate --max-steps``). The time-domain crane runs about 1.1e4 steps per CPU-second
+#: (issue 28: 5 controllers x 600 s at 1e-4 s = 3e7 steps, about 45 CPU-minutes), so 1e6 steps is about 1.5
+#: CPU-minutes; the shipped scenarios take 1.5e4 to 2e5.
+MAX_STEPS_DEFAULT = 1_000_000
+
+
+def check_step_budget(scn: Scenario, max_steps: int = MAX_STEPS_DEFAULT) -> int:
+    """The number of integration steps ``scn`` takes; ValidationError above ``max_steps``, before any work."""
+    per = int(round(scn.duration_s / scn.integration.step_s))
+    n = per * len(scn.controllers)
+    if n > max_steps:
+        raise ValidationError(
+            f"{scn.name}: {n} integration steps ({len(scn.controllers)} controller(s) x {scn.duration_s:g} s / "
+            f"{scn.integration.step_s:g} s) exceed the budget of {max_steps} steps (about {n / 1.1e4 / 60:.0f} "
+            f"CPU-minutes at ~1.1e4 steps/s); ask for it with --max-steps {n}, or shorten --duration, use fewer "
+            "controllers or a longer integration.step_s")
+    return n
+
+
 def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int = 1,
-                 progress: Progress | None = None, plots: bool = True) -> dict:
+                 progress: Progress | None = None, plots: bool = True, max_steps: int = MAX_STEPS_DEFAULT) -> dict:
     """Simulate every controller of ``scn``, write the outputs, return the summary document.
 
-    The output folder is created and checked, and the map resolved, before any simulation starts.
+    The step budget (:func:`check_step_budget`) is checked, the output folder created and checked, and the map
+    resolved, before any simulation starts.
     """
+    check_step_budget(scn, max_steps)
     crane = scn.crane()
     coeffs, map_info = resolve_map(scn, crane)
     out = prepare_out_dir(out_dir if out_dir is not None else default_out_dir(scn))

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from freqmap._checks import check_known_keys, check_range
+from freqmap._checks import check_file_size, check_finite_tree, check_known_keys, check_range
 from freqmap.errors import ValidationError, where
 from freqmap.model import OperatingPoint, TimeIntegration
 from freqmap.simulate.controllers import ControllerSpec, parse_controller
@@ -418,6 +418,7 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     if not path.is_file():
         raise ValidationError(f"scenario file {path} does not exist")
+    check_file_size(path, "scenario")
     try:
         doc = tomllib.loads(path.read_bytes().decode("utf-8"))
     except UnicodeDecodeError as exc:
@@ -427,4 +428,5 @@ def load_scenario(path: str | Path) -> Scenario:
     except OSError as exc:
         raise ValidationError(f"scenario file {path}: cannot read it ({exc.strerror or exc})") from None
     stem = re.sub(r"[^a-z0-9_.-]", "-", path.stem.lower()).lstrip("._-") or "scenario"
+    check_finite_tree(doc, str(path))
     return parse_scenario(doc, origin=str(path), base_dir=path.resolve().parent, default_name=stem[:64])

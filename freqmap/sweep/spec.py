@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from freqmap._checks import check_known_keys
+from freqmap._checks import check_file_size, check_finite_tree, check_known_keys
 from freqmap.errors import FreqmapError, ValidationError, where
 from freqmap.sweep.evaluators import EVALUATORS
 from freqmap.sweep.grid import AXES, AXIS_UNITS, Grid
@@ -506,6 +506,7 @@ def parse_spec(doc: Mapping[str, Any], origin: str = "<spec>", base_dir: str | P
         For unknown keys, wrong types, values outside the allowed range or outside the crane's workspace
         ranges; the message names the field, the value and what is allowed.
     """
+    check_finite_tree(doc, origin)  # gravity = nan / inf, a 300-digit integer: refused here, named
     _check_top(doc, origin)
     crane_ref = resolve_crane_ref(doc["crane"], base_dir, origin)
     crane = load_crane(crane_ref)
@@ -538,6 +539,7 @@ def load_spec(path: str | Path, *, check_basis: BasisCheck | None = None) -> Pip
     path = Path(path)
     if not path.is_file():
         raise ValidationError(f"pipeline spec {path} does not exist")
+    check_file_size(path, "pipeline spec")
     try:
         doc = tomllib.loads(path.read_bytes().decode("utf-8"))
     except UnicodeDecodeError as exc:

@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
+from freqmap._checks import check_file_size
 from freqmap._io import atomic_write_text, to_jsonable
 from freqmap.errors import ValidationError
 from freqmap.quantities import check_log_columns, check_value, convert_units, crane_ranges
@@ -79,6 +80,7 @@ class RingingFit:
 
 def read_controller_log(path: Path) -> tuple[pd.DataFrame, float]:
     """Read a controller log (README, 'Controller log format') with a lift pressure; returns it and h [s]."""
+    check_file_size(path, "log")
     try:
         df = pd.read_csv(path)
     except FileNotFoundError:

@@ -14,6 +14,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from freqmap._checks import check_file_size, check_finite_tree
 from freqmap.errors import ValidationError, where
 from freqmap.quantities import likely_mistake
 from freqmap.variants.schema import (
@@ -330,6 +331,7 @@ def read_document(path: str | Path) -> dict:
     ValidationError
         If the file is not valid TOML (the message names the file and the parser's reason).
     """
+    check_file_size(path, "crane variant")
     with open(path, "rb") as fh:
         data = fh.read()
     try:
@@ -339,6 +341,8 @@ def read_document(path: str | Path) -> dict:
         raise ValidationError(f"{path}: not valid TOML: invalid UTF-8 at byte {exc.start} (line {line}): "
                               f"{data[exc.start:exc.end]!r}; TOML files must be UTF-8 text") from None
     try:
-        return tomllib.loads(text)
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValidationError(f"{path}: not valid TOML: {exc}") from None
+    check_finite_tree(doc, str(path))
+    return doc
