@@ -109,3 +109,47 @@ def test_every_readme_python_example_runs(workdir):
     code = "\n\n".join(blocks)
     r = subprocess.run([sys.executable, "-c", code], cwd=workdir, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, f"README Python examples failed:\n{r.stderr[-4000:]}"
+
+
+#: The README's figures of the main job: "(N operating points: K computed, S outside the workspace skipped".
+_MAIN_JOB = re.compile(r"\((\d+) operating points:\s+(\d+) computed, (\d+) outside the workspace skipped")
+
+
+def _readme_main_job() -> tuple[int, int, int]:
+    m = _MAIN_JOB.search(README)
+    assert m, "the README states the main job's operating points as '(N operating points: K computed, S ... skipped'"
+    return tuple(int(g) for g in m.groups())
+
+
+def test_readme_main_job_figures_are_the_grid_run_sweeps(tmp_path):
+    """Issue 28: the README's counts of the main job come from the program. The sweep of the main spec's grid
+    (same grid, same workspace check; the 1-DOF analytic evaluator instead of Exudyn, so it takes a second)
+    prints these points and skipped points; the computed ones are the rest (all ok: checked in the slow stage
+    against the real run)."""
+    import tomllib
+
+    from freqmap.sweep import parse_spec, run_sweep
+
+    line = next(c for c in BASH[:1])
+    spec_path = ROOT / line.split("freqmap run ", 1)[1].split()[0]
+    doc = tomllib.loads(spec_path.read_text())
+    doc["model"] = {**doc.get("model", {}), "evaluator": "analytic", "fidelity": {}}
+    doc["output"] = {"out_dir": str(tmp_path / "out")}
+    r = run_sweep(parse_spec(doc, str(spec_path), spec_path.parent), out_dir=tmp_path / "out", workers=1)
+    n, computed, skipped = _readme_main_job()
+    assert (r.summary["n_points"], r.summary["skipped"]) == (n, skipped)
+    assert computed == n - skipped
+
+
+@pytest.mark.slow
+def test_readme_main_job_figures_are_what_run_prints(tmp_path):
+    """The README's counts against the table `freqmap run` prints for the main job (the real Exudyn sweep)."""
+    line = next(c for c in BASH[:1])
+    spec = ROOT / line.split("freqmap run ", 1)[1].split()[0]
+    r = subprocess.run([str(BIN / "freqmap"), "run", str(spec), "--out", str(tmp_path / "out"), "--json"],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    import json
+
+    sw = json.loads(r.stdout)["sweep"]
+    assert (sw["n_points"], sw["ok"], sw["skipped"]) == _readme_main_job()
