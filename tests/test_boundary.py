@@ -251,10 +251,12 @@ def test_regression_identify_bar_and_tonnes(capsys, coeffs_path, tmp_path):
     assert not (tmp_path / "id").exists()
 
 
+@pytest.mark.parametrize("spec", ["tj71f72.toml", "tj71f72-3d.toml"])
 @pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
-def test_regression_gravity_nan_or_inf_in_a_spec(capsys, tmp_path, value):
-    text = (PIPELINES_DIR / "tj71f72.toml").read_text().replace("fidelity = {}", f"fidelity = {{ gravity_m_s2 = {value} }}")
+def test_regression_gravity_nan_or_inf_in_a_spec(capsys, tmp_path, value, spec):
+    text = (PIPELINES_DIR / spec).read_text().replace("fidelity = {}", f"fidelity = {{ gravity_m_s2 = {value} }}")
     text = text.replace('crane = "tj71f72-calibrated"', 'crane = "tj71f72"')
+    assert f"gravity_m_s2 = {value}" in text
     p = tmp_path / "g.toml"
     p.write_text(text)
     _one_error_line(_cli(capsys, "run", p), "model.fidelity.gravity_m_s2", "finite")
