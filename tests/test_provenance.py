@@ -81,3 +81,35 @@ def test_eval_filter_export_warn_when_the_variant_changed(fitted, tmp_path):
         assert "CHANGED" in _run("info", c).stdout
     finally:
         variant.write_text(variant.read_text().replace("\n# edited\n", ""))
+
+
+def test_every_file_of_a_run_knows_its_inputs(tmp_path, capsys):
+    """`run` (analytic evaluator, a small grid): coeffs.json, eigendata.parquet and report.md carry the spec's and
+    the variant's sha256; `freqmap info` reads each of them."""
+    import tomllib
+
+    from freqmap.cli import app
+    from freqmap.paths import PIPELINES_DIR
+    from freqmap.pipeline import parse_spec, run_pipeline
+
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text((PIPELINES_DIR / "tj71f72.toml").read_text())
+    doc = tomllib.loads(spec_file.read_text())
+    doc["model"] = {"evaluator": "analytic", "n_modes": 2, "fidelity": {}}
+    doc["grid"] = {"lift_stroke_m": [0.185, 0.33, 0.49, 0.61], "jib_stroke_m": [0.134, 0.323, 0.59, 0.73],
+                   "extension_m": [0.0], "tip_mass_kg": [0, 400, 800]}
+    out = tmp_path / "out"
+    run_pipeline(parse_spec(doc, str(spec_file), tmp_path), out_dir=out, workers=1)
+    want = hashlib.sha256(
+        (DATA_DIR / "cranes" / "tj71f72-calibrated.toml").read_bytes()).hexdigest()
+    for f in ("coeffs.json", "eigendata.parquet", "report.md"):
+        capsys.readouterr()
+        try:
+            app(["info", str(out / f), "--json"])
+        except SystemExit as exc:
+            assert not exc.code, capsys.readouterr().err
+        doc = json.loads(capsys.readouterr().out)
+        inputs = doc["provenance"]["inputs"]
+        assert inputs["variant"]["sha256"] == want, f
+        assert inputs["spec"]["sha256"] == hashlib.sha256(spec_file.read_bytes()).hexdigest(), f
+        assert set(doc["inputs_now"].values()) == {"unchanged"}, (f, doc["inputs_now"])
