@@ -21,6 +21,24 @@ def _run(*args, cwd=None):
     return subprocess.run([str(FREQMAP), *map(str, args)], capture_output=True, text=True, cwd=cwd)
 
 
+def _cli(*args):
+    """The freqmap CLI in-process (no 2 s interpreter start; the command line recorded is then pytest's)."""
+    import contextlib
+    import io
+    from types import SimpleNamespace
+
+    from freqmap.cli import app
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            app([str(a) for a in args])
+            rc = 0
+        except SystemExit as exc:
+            rc = int(exc.code or 0)
+    return SimpleNamespace(returncode=rc, stdout=out.getvalue(), stderr=err.getvalue())
+
+
 def test_record_holds_inputs_code_command_and_time(tmp_path):
     f = tmp_path / "in.txt"
     f.write_bytes(b"abc")
@@ -56,11 +74,11 @@ def test_coefficient_file_records_the_variant_sha256_and_info_prints_it(fitted):
     assert prov["inputs"]["variant"]["sha256"] == hashlib.sha256(variant.read_bytes()).hexdigest()
     assert prov["inputs"]["eigendata"]["sha256"] == prov["source_sha256"]
     assert prov["command_line"].startswith("freqmap fit ") and prov["code_sha256"]
-    r = _run("info", d / "c.json", "--json")
+    r = _cli("info", d / "c.json", "--json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["inputs_now"] == {"eigendata": "unchanged", "variant": "unchanged"}
-    r = _run("info", LOG)
+    r = _cli("info", LOG)
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "no freqmap provenance" in r.stderr
 
 
@@ -68,17 +86,17 @@ def test_eval_filter_export_warn_when_the_variant_changed(fitted, tmp_path):
     d, variant = fitted
     c = tmp_path / "c.json"
     c.write_bytes((d / "c.json").read_bytes())
-    ok = _run("eval", c, "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "300")
+    ok = _cli("eval", c, "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "300")
     assert ok.returncode == 0 and "warning" not in ok.stderr
     variant.write_text(variant.read_text() + "\n# edited\n")
     try:
         for args in (("eval", c, "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "300"),
                      ("export", c, "-o", tmp_path / "c.h"),
                      ("filter", c, LOG, "-o", tmp_path / "o.csv")):
-            r = _run(*args)
+            r = _cli(*args)
             assert r.returncode == 0, r.stderr
             assert f"warning: {c}: the variant file {variant} has changed since" in r.stderr, r.stderr
-        assert "CHANGED" in _run("info", c).stdout
+        assert "CHANGED" in _cli("info", c).stdout
     finally:
         variant.write_text(variant.read_text().replace("\n# edited\n", ""))
 

@@ -9,31 +9,48 @@ linearize 1.7538 Hz at the window's mean pose (-0.2 %).
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
+import os
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from freqmap.cli import app
 from freqmap.paths import DATA_DIR, REFERENCE_DIR
 
-FREQMAP = Path(sys.executable).parent / "freqmap"
 LOG = DATA_DIR / "examples" / "tj71f72_step_log.csv"
 MASS_KG = 225.0  # the drive's tip mass (make_tj71f72_step_log.POSE)
 
 
-def _run(*args, cwd=None):
-    return subprocess.run([str(FREQMAP), *map(str, args)], capture_output=True, text=True, cwd=cwd)
+@pytest.fixture
+def _run(capsys):
+    """The freqmap CLI in-process (the console script's code path without a 2 s interpreter start)."""
+    def run(*args, cwd=None):
+        capsys.readouterr()
+        old = Path.cwd()
+        if cwd is not None:
+            os.chdir(cwd)
+        try:
+            app([str(a) for a in args])
+            rc = 0
+        except SystemExit as exc:
+            rc = int(exc.code or 0)
+        finally:
+            os.chdir(old)
+        out, err = capsys.readouterr()
+        return SimpleNamespace(returncode=rc, stdout=out, stderr=err)
+    return run
 
 
 @pytest.fixture(scope="module")
 def coeffs(tmp_path_factory) -> Path:
-    p = tmp_path_factory.mktemp("c") / "tj71f72.json"
-    r = _run("fit", REFERENCE_DIR / "thesis_appendix_a.csv", "--crane", "tj71f72", "-o", p)
-    assert r.returncode == 0, r.stderr
-    return p
+    from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata, save_coeffs
+
+    fit = fit_surface(read_eigendata(REFERENCE_DIR / "thesis_appendix_a.csv"), crane="tj71f72",
+                      extension_jib_stroke_range_m=(0.2, 0.59), extension_range_m=(0.0, 1.25))
+    return save_coeffs(coeffs_from_fit(fit, source_sha256="0" * 64), tmp_path_factory.mktemp("c") / "tj71f72.json")
 
 
 def _one_line_error(r, *parts):
@@ -43,7 +60,7 @@ def _one_line_error(r, *parts):
         assert p in r.stderr, r.stderr
 
 
-def test_identify_finds_the_example_ringing_at_the_linearised_f1(coeffs, tmp_path):
+def test_identify_finds_the_example_ringing_at_the_linearised_f1(coeffs, tmp_path, _run):
     from freqmap.model import linearize
 
     r = _run("identify", coeffs, LOG, "--mass", MASS_KG, "--out", tmp_path / "id")
@@ -60,7 +77,7 @@ def test_identify_finds_the_example_ringing_at_the_linearised_f1(coeffs, tmp_pat
     assert doc["provenance"]["inputs"]["log"]["sha256"]
 
 
-def test_identify_says_the_estimated_mass_and_how_sure_it_is(coeffs, tmp_path):
+def test_identify_says_the_estimated_mass_and_how_sure_it_is(coeffs, tmp_path, _run):
     r = _run("identify", coeffs, LOG, "--out", tmp_path / "id", "--json")
     assert r.returncode == 0, r.stderr
     assert r.stderr.startswith("warning: no tip_mass_kg column and no --mass") and "+/-" in r.stderr
@@ -73,7 +90,7 @@ def test_identify_says_the_estimated_mass_and_how_sure_it_is(coeffs, tmp_path):
     _one_line_error(_run("identify", coeffs, log, "--out", tmp_path / "x"), "--mass", "does not guess a mass")
 
 
-def test_identify_refuses_bar_and_tonnes_and_reads_them_when_told(coeffs, tmp_path):
+def test_identify_refuses_bar_and_tonnes_and_reads_them_when_told(coeffs, tmp_path, _run):
     df = pd.read_csv(LOG)
     for c in ("lift_pressure_a_pa", "lift_pressure_b_pa"):
         df[c] = df[c] / 1e5
@@ -91,7 +108,7 @@ def test_identify_refuses_bar_and_tonnes_and_reads_them_when_told(coeffs, tmp_pa
     assert a["f_hz"] == pytest.approx(b["f_hz"], rel=1e-9) and a["relative_error"] == pytest.approx(b["relative_error"])
 
 
-def test_identify_refuses_a_map_of_another_crane_and_a_path_like_crane_name(coeffs, tmp_path):
+def test_identify_refuses_a_map_of_another_crane_and_a_path_like_crane_name(coeffs, tmp_path, _run):
     _one_line_error(_run("identify", coeffs, LOG, "--crane", "patu655", "--out", tmp_path / "x"),
                     "is for crane 'tj71f72', not 'patu655'")
     d = json.loads(coeffs.read_text())
