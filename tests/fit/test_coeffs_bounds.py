@@ -155,7 +155,7 @@ def test_eval_json_never_prints_a_null_frequency(doc, tmp_path):
     for x, y, m, s in ((1e300, -1e300, 1e300, 1e300), (0.03, 0.0, 0.0, 0.0), (-5, 7, -300, 2)):
         args = [str(FREQMAP), "eval", str(MAP), "--lift-stroke", str(x), "--jib-stroke", str(y),
                 "--mass", str(m), "--extension", str(s), "--json"]
-        if x != 0.03:
+        if x == 1e300:  # one refusal is enough here (tests/test_quantities.py has the rest)
             r = subprocess.run(args, capture_output=True, text=True)
             assert r.returncode == 2 and r.stderr.startswith("error: --lift-stroke: ") and "plausible" in r.stderr
         r = subprocess.run([*args, "--clamp"], capture_output=True, text=True)
