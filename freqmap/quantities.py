@@ -45,6 +45,7 @@ __all__ = [
     "TIP_MASS_PLAUSIBLE_FACTOR",
     "UNITS",
     "Quantity",
+    "check_box",
     "check_column",
     "check_log_columns",
     "check_value",
@@ -281,3 +282,19 @@ def check_log_columns(columns: Mapping[str, np.ndarray], crane: Any, *, origin: 
         if n:
             clipped[k] = n
     return out, clipped
+
+
+def check_box(box: Mapping[str, Any], ranges: Mapping[str, Quantity], origin: str = "") -> None:
+    """A coefficient file's validity box checked against the crane's plausible ranges: ValidationError when a
+    bound of an input lies outside (a map made in mm, or for another crane), naming the likely mistake."""
+    for k, q in ranges.items():
+        if k not in box:
+            continue
+        lo, hi = (float(v) for v in box[k])
+        for v in (lo, hi):
+            if not q.lo <= v <= q.hi:
+                mistake = likely_mistake(q.kind, v, q.lo, q.hi)
+                raise ValidationError(
+                    f"{origin}validity_box.{k} = [{lo:.6g}, {hi:.6g}] {q.unit} lies outside the crane's plausible "
+                    f"range [{q.lo:.6g}, {q.hi:.6g}] {q.unit} ({q.why})" + (f"; {mistake}" if mistake else "")
+                    + ": a map of another crane, or in another unit")

@@ -157,3 +157,16 @@ def test_variant_figure_in_bar_names_the_unit(tmp_path):
     p.write_text(src.replace("supply_pressure_pa = { value = 2.1e7", "supply_pressure_pa = { value = 210"))
     with pytest.raises(ValidationError, match=r"supply_pressure_pa.* = 210 Pa is outside .*looks like bar"):
         load_crane(p)
+
+
+def test_a_map_in_mm_or_of_another_crane_is_refused_against_the_crane(crane, coeffs_tj71f72, tmp_path):
+    from freqmap.quantities import check_box
+
+    d = json.loads(coeffs_tj71f72.read_text())
+    box = d["maps"]["vertical"]["validity_box"]
+    check_box(box, crane_ranges(crane))
+    with pytest.raises(ValidationError, match=r"validity_box.lift_stroke_m = \[185, 610\] m.*looks like mm"):
+        check_box(dict(box, lift_stroke_m=[185.0, 610.0]), crane_ranges(crane))
+    patu = load_crane("patu655")
+    with pytest.raises(ValidationError, match="lies outside the crane's plausible range"):
+        check_box(dict(box, tip_mass_kg=[0.0, 3000.0]), crane_ranges(patu))

@@ -15,10 +15,10 @@ import typer
 from freqmap.errors import UnknownNameError
 from freqmap.fit import map_section
 from freqmap.provenance import variant_warning
-from freqmap.quantities import UNITS, check_log_columns, check_value, convert_units, crane_ranges
+from freqmap.quantities import UNITS, check_box, check_log_columns, check_value, convert_units, crane_ranges
 from freqmap.variants import load_crane
 
-__all__ = ["ClampFlag", "MassUnit", "PressureUnit", "check_log", "check_point", "eval_ranges", "warn_changed_variant"]
+__all__ = ["ClampFlag", "MassUnit", "PressureUnit", "check_log", "check_point", "check_map_box", "eval_ranges", "warn_changed_variant"]
 
 PressureUnit = Annotated[str, typer.Option(
     "--pressure-unit", help=f"Unit of the log's pressure columns: {', '.join(UNITS['pressure'])} (converted to Pa).")]
@@ -58,7 +58,9 @@ def eval_ranges(d: dict) -> dict:
         crane = load_crane(d["crane"])
     except (UnknownNameError, KeyError):
         return crane_ranges(box=map_section(d)["validity_box"])
-    return crane_ranges(crane)
+    ranges = crane_ranges(crane)
+    check_box(map_section(d)["validity_box"], ranges, "coefficient file: ")
+    return ranges
 
 
 def check_point(ranges: dict, values: dict[str, tuple[str, Any]], clamp: bool) -> None:
@@ -75,3 +77,8 @@ def warn_changed_variant(d: dict, coeffs) -> None:
     msg = variant_warning(d, str(coeffs))
     if msg:
         typer.echo(msg, err=True)
+
+
+def check_map_box(d: dict, crane) -> None:
+    """The coefficient file's validity box inside ``crane``'s plausible ranges (:func:`freqmap.quantities.check_box`)."""
+    check_box(map_section(d)["validity_box"], crane_ranges(crane), "coefficient file: ")

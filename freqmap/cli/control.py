@@ -35,7 +35,7 @@ import typer
 from freqmap._checks import SAMPLE_TIME_RANGE_S, check_file_size, check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record
-from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit, check_log, warn_changed_variant
+from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit, check_log, check_map_box, warn_changed_variant
 from freqmap.errors import ValidationError
 from freqmap.fit import families, load_coeffs
 from freqmap.report.plotting import pyplot
@@ -372,6 +372,8 @@ def register(app: typer.Typer) -> None:
         d = load_coeffs(coeffs)
         warn_changed_variant(d, coeffs)
         variant = _variant(d, crane, coeffs, allow_crane_mismatch)
+        if not allow_crane_mismatch:
+            check_map_box(d, variant)
         _check_outputs(output, plot)
         df, h = read_log(log, on_bad_sample)
         df = check_log(df, variant, str(log), pressure_unit=pressure_unit, mass_unit=mass_unit, clamp=clamp)

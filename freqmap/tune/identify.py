@@ -37,7 +37,7 @@ from scipy.optimize import least_squares
 from freqmap._checks import check_file_size
 from freqmap._io import atomic_write_text, to_jsonable
 from freqmap.errors import ValidationError
-from freqmap.quantities import check_log_columns, check_value, convert_units, crane_ranges
+from freqmap.quantities import check_box, check_log_columns, check_value, convert_units, crane_ranges
 from freqmap.report.plotting import pyplot
 from freqmap.runtime import FrequencyMap, PayloadEstimator
 
@@ -308,6 +308,7 @@ def identify_log(fmap: FrequencyMap, crane, log: Path, opt: IdentifyOptions) -> 
     each stop says how sure that is (``tip_mass_std_kg``, the map's f1 and error over it).
     """
     df, h = read_controller_log(Path(log))
+    check_box(fmap.box, crane_ranges(crane), "coefficient file: ")
     cols = convert_units({c: df[c].to_numpy() for c in df.columns if c.endswith(("_pa", "_kg"))},
                          pressure_unit=opt.pressure_unit, mass_unit=opt.mass_unit)
     cols, _n = check_log_columns({**cols, **{c: df[c].to_numpy() for c in df.columns if c.endswith("_m")}}, crane,
