@@ -6,6 +6,8 @@ this environment's dependencies through a .pth line) and runs ``freqmap cranes``
 
 from __future__ import annotations
 
+import pytest
+
 import os
 import shutil
 import subprocess
@@ -51,6 +53,7 @@ def test_crane_path_env_adds_registered_names(tmp_path, monkeypatch):
     assert {"tj71f72", "patu655", "tj71f100"} <= set(available_cranes())
 
 
+@pytest.mark.slow
 def test_crane_dir_option(tmp_path):
     p = _own_variant(tmp_path / "mine", "my-crane")
     r = _run("--crane-dir", str(p.parent), "cranes", "--json")
@@ -60,6 +63,7 @@ def test_crane_dir_option(tmp_path):
     assert r.returncode == 2 and r.stderr.startswith("error: --crane-dir")
 
 
+@pytest.mark.slow
 def test_shipped_pipeline_by_name(tmp_path):
     from freqmap.pipeline import available_pipelines, pipeline_path
 
@@ -104,6 +108,7 @@ def _copy_sources(dst: Path) -> None:
             shutil.copy2(src, target)
 
 
+@pytest.mark.slow
 def test_wheel_installs_and_runs_outside_the_clone(tmp_path):
     """Build the wheel, install it into a fresh venv outside the clone, run `freqmap cranes`, `--version` and a
     small `freqmap run` there. The venv gets the dependencies through a .pth line to this environment's

@@ -57,6 +57,7 @@ def cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([FREQMAP, *args], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_run_end_to_end_coefficients_match_the_eigendata_within_the_fit_error(tmp_path, repo_dir):
     spec = write_spec(tmp_path, repo_dir, extension="[0.0, 0.5, 1.0]")
     r = cli("run", str(spec), "--workers", "2", "--json")
@@ -105,6 +106,7 @@ def test_run_end_to_end_coefficients_match_the_eigendata_within_the_fit_error(tm
     assert "| tip mass [kg] |" in report and "f1_surfaces.png" in report and "1 failed" in report
 
 
+@pytest.mark.slow
 def test_sweep_command_and_resume_flag(tmp_path, repo_dir):
     spec = write_spec(tmp_path, repo_dir)
     r = cli("sweep", str(spec), "--workers", "1", "--out", str(tmp_path / "s"), "--no-progress")
@@ -188,6 +190,7 @@ def test_shipped_tj71f72_map_follows_the_model_at_extension_1m(shipped_tj71f72):
     assert per[1.25]["n_skipped"] == 4 * 5 and per[1.25]["n_fitted"] == 4 * 4 * 5  # Y = 0.73 m is -121 deg
 
 
+@pytest.mark.slow
 def test_run_and_fit_share_one_validity_rule(shipped_tj71f72, tmp_path):
     out, _ = shipped_tj71f72
     r = cli("fit", str(out / "eigendata.parquet"), "--json")

@@ -91,6 +91,7 @@ def shipped_3d(tmp_path_factory, repo_dir):
     return out, json.loads(r.stdout)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("point", [(0.26, 0.37, 0.0, 300.0), (0.55, 0.50, 0.0, 700.0), (0.40, 0.25, 0.9, 500.0)])
 def test_shipped_3d_maps_follow_the_3d_model_between_grid_nodes(shipped_3d, point):
     out, res = shipped_3d
@@ -116,6 +117,7 @@ def test_shipped_3d_specs_are_3d_specs_of_their_planar_twins(name):
     assert s3.out_dir.endswith(name)
 
 
+@pytest.mark.slow
 def test_freqmap_fit_of_3d_eigendata_is_the_runs_two_maps(shipped_3d, tmp_path):
     """`freqmap fit` of a 3D sweep's eigendata fits both families: the same coefficients as `freqmap run`; a CSV
     copy (no manifest) needs the slew angle given."""

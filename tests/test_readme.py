@@ -91,6 +91,7 @@ def workdir(tmp_path_factory) -> Path:
     return d
 
 
+@pytest.mark.slow
 def test_every_readme_command_runs(workdir):
     ran = 0
     for cmd in BASH[2:]:
@@ -103,6 +104,7 @@ def test_every_readme_command_runs(workdir):
     assert ran >= 10
 
 
+@pytest.mark.slow
 def test_every_readme_python_example_runs(workdir):
     blocks = _blocks("python")
     assert blocks, "the README has a Python API section"

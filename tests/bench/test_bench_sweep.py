@@ -3,6 +3,8 @@ with extensions and the resident-memory slice report what they promise (nothing 
 
 from __future__ import annotations
 
+import pytest
+
 import math
 
 from freqmap.bench.sweep import _bench_spec, bench_evaluator, bench_rss, bench_sweep, cpu_reference
@@ -14,6 +16,7 @@ def test_bench_evaluator_times_the_same_points_as_the_sweep():
     assert b["n_points"] == s["runs"][0]["evaluated_points"] and b["ms_per_point"] > 0
 
 
+@pytest.mark.slow
 def test_cpu_reference_and_parallel_efficiency():
     r = cpu_reference(2000, 2)
     assert r["alone_s"] > 0 and r["side_by_side_s"] > 0

@@ -80,6 +80,7 @@ def test_written_variant_loads_and_records_the_calibration(synthetic, tmp_path):
     assert files["images"]
 
 
+@pytest.mark.slow
 def test_cli_calibrate_small_problem(synthetic, tmp_path):
     ref, _ = synthetic
     csv = tmp_path / "ref.csv"

@@ -122,6 +122,7 @@ def test_write_variant_over_an_existing_one_is_refused_before_any_work(tmp_path)
     assert not (tmp_path / "rep").exists() and time.perf_counter() - t0 < 60
 
 
+@pytest.mark.slow
 def test_calibrate_writes_into_the_report_folder_and_shows_progress(tmp_path):
     """A 12-point synthetic problem: the variant goes to <out>/tj71f72-calibrated.toml, the crane folder is
     untouched, stderr (not a terminal here) has stage and iteration lines with cost, RMS and elapsed time."""

@@ -23,6 +23,7 @@ def _run(*args):
     return subprocess.run([str(FREQMAP), "filter", *map(str, args)], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind, zeta", [("zvd", 0.02), ("2hump_ei", None)])
 def test_shaped_command_is_written_and_named(coeffs, tmp_path, kind, zeta):
     out = tmp_path / "shaped.csv"

@@ -115,6 +115,7 @@ def test_lookup_table_reads_back_equal_to_the_map(tj, tmp_path, fmt):
         assert str(m["units"]["f1_hz"]) == "Hz" and str(m["units"]["tip_mass_kg"]) == "kg"
 
 
+@pytest.mark.slow
 def test_lookup_table_degenerate_axis_and_size_limit(tmp_path):
     r = subprocess.run([str(FREQMAP), "export", str(PATU), "--format", "csv", "--points", "3"], capture_output=True,
                        text=True)

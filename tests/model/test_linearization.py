@@ -112,6 +112,7 @@ def test_tj71f72_against_appendix_a(tj71f72):
         assert all(b[1] < a[1] for a, b in zip(lst[:-1], lst[1:], strict=True)), pose
 
 
+@pytest.mark.slow
 def test_cli_linearize_json_plot_and_error(tmp_path):
     import json
     import subprocess
@@ -131,6 +132,7 @@ def test_cli_linearize_json_plot_and_error(tmp_path):
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "lift_stroke_m" in bad.stderr
 
 
+@pytest.mark.slow
 def test_cli_linearize_json_stays_valid_when_exudyn_prints_during_a_fallback():
     """A failing first static path makes Exudyn print its 'STATIC SOLVER FAILED' banner (its SolveStatic
     wrapper does); the linearisation layer keeps that off stdout, so --json stays one JSON document."""

@@ -14,6 +14,7 @@ def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_linearize_3d_json_gives_both_families():
     p = _run("linearize", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400",
              "--model", "3d", "--slew-angle", "20", "--json")

@@ -128,6 +128,7 @@ def test_scale_is_stated_and_the_cylinders_are_the_kinematics_pins(drawn, view):
             assert np.abs(v[key][name] - ends).max() <= 1e-9, name
 
 
+@pytest.mark.slow
 def test_cli_writes_the_plot_and_checks_the_path_first(tmp_path):
     out = tmp_path / "modes.png"
     r = subprocess.run([str(FREQMAP), "linearize", "tj71f72", "--lift-stroke", "0.45", "--jib-stroke", "0.35",

@@ -116,6 +116,7 @@ def _cli(*args, cwd=None, timeout=240):
     return subprocess.run([str(FREQMAP), *args], capture_output=True, text=True, timeout=timeout, cwd=cwd)
 
 
+@pytest.mark.slow
 def test_cli_json_run(tmp_path):
     sc = _scenario(tmp_path, SHORT.replace("duration_s = 2.0", "duration_s = 1.2"))
     r = _cli("simulate", str(sc), "--controllers", "raw,ramp0.4", "--json", "--no-plots", cwd=tmp_path)

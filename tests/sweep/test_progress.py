@@ -3,6 +3,8 @@ resumed finished run shows no NaN rate."""
 
 from __future__ import annotations
 
+import pytest
+
 import io
 import json
 import subprocess
@@ -56,6 +58,7 @@ def test_sweep_prints_plain_progress_to_a_non_terminal_stderr(tmp_path, capsys):
     assert all("points/s" in ln and "ETA" in ln for ln in lines) and not any("nan" in ln for ln in lines)
 
 
+@pytest.mark.slow
 def test_resume_of_a_finished_run_shows_no_nan(tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text('crane = "tj71f72"\n[model]\nevaluator = "analytic"\n[output]\nout_dir = "o"\n', encoding="utf-8")

@@ -70,6 +70,7 @@ def tj71f72_map(tmp_path_factory):
     return coeffs
 
 
+@pytest.mark.slow
 def test_cli_tune_on_the_thesis_appendix(tj71f72_map, tmp_path):
     out = tmp_path / "tune"
     r = subprocess.run([str(FREQMAP), "tune", str(tj71f72_map), "--eigendata", str(THESIS), "--out", str(out),
