@@ -6,13 +6,13 @@ this environment's dependencies through a .pth line) and runs ``freqmap cranes``
 
 from __future__ import annotations
 
-import pytest
-
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 import freqmap
 from freqmap.paths import CRANES_DIR, crane_dirs

@@ -35,7 +35,14 @@ import typer
 from freqmap._checks import SAMPLE_TIME_RANGE_S, check_file_size, check_range
 from freqmap._io import atomic_write_text
 from freqmap.cli._common import JsonFlag, emit, print_record
-from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit, check_log, check_map_box, warn_changed_variant
+from freqmap.cli._units import (
+    ClampFlag,
+    MassUnit,
+    PressureUnit,
+    check_log,
+    check_map_box,
+    warn_changed_variant,
+)
 from freqmap.errors import ValidationError
 from freqmap.fit import families, load_coeffs
 from freqmap.report.plotting import pyplot

@@ -3,9 +3,9 @@ with extensions and the resident-memory slice report what they promise (nothing 
 
 from __future__ import annotations
 
-import pytest
-
 import math
+
+import pytest
 
 from freqmap.bench.sweep import _bench_spec, bench_evaluator, bench_rss, bench_sweep, cpu_reference
 

@@ -3,14 +3,13 @@ resumed finished run shows no NaN rate."""
 
 from __future__ import annotations
 
-import pytest
-
 import io
 import json
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from _sweep_cases import small_doc
 
 from freqmap.sweep import parse_spec, run_sweep
