@@ -117,6 +117,7 @@ def test_sweep_command_and_resume_flag(tmp_path, repo_dir):
     assert json.loads(r.stdout)["computed_chunks"] == 0
 
 
+@pytest.mark.slow
 def test_cli_errors_are_one_line(tmp_path, repo_dir):
     bad = tmp_path / "bad.toml"
     bad.write_text('crane = "tj71f72"\n[grid]\ntip_mass_kg = { start = 0, stop = 800 }\n')

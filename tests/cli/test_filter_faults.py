@@ -28,6 +28,7 @@ def _one_line_error(r, *parts):
         assert p in r.stderr, r.stderr
 
 
+@pytest.mark.slow
 def test_a_stroke_glitch_in_a_pressure_log_names_row_and_column(coeffs, tmp_path):
     df = pd.read_csv(LOG)
     df.loc[1200, "lift_stroke_m"] = 5.0  # finite, but no TJ71F72 lift cylinder can be there
@@ -87,6 +88,7 @@ def test_sample_time_rules(coeffs, tmp_path, h, with_mass, ok):
         _one_line_error(r, "outside the allowed range [0.0001, 0.05] s")
 
 
+@pytest.mark.slow
 def test_map_of_another_crane_is_refused(coeffs, tmp_path):
     _one_line_error(_run(coeffs, LOG, "-o", tmp_path / "o.csv", "--crane", "patu655"),
                     "is for crane 'tj71f72', not 'patu655'", "--allow-crane-mismatch")

@@ -54,6 +54,7 @@ def _run(*args):
     return subprocess.run([str(FREQMAP), "filter", *map(str, args)], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_slew_column_is_filtered_on_the_lateral_map(files):
     out = files["dir"] / "out.csv"
     r = _run(files["two"], files["slew_log"], "-o", out, "--json")

@@ -173,6 +173,7 @@ int main(void) {
     np.testing.assert_array_equal(mask, [False, True, False, False])
 
 
+@pytest.mark.slow
 def test_cli_export_shaper_and_its_refusals(doc, tmp_path):
     p = save_coeffs(doc, tmp_path / "c.json")
     r = subprocess.run([str(FREQMAP), "export", str(p), "--format", "c-header", "--shaper", "zvd", "--shaper-zeta",

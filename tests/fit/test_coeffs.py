@@ -173,6 +173,7 @@ def test_c_header_matches_python_runtime(doc, tmp_path):
     assert mask[1] and not mask[0] and mask.sum() > n // 2
 
 
+@pytest.mark.slow
 def test_cli_export(doc, tmp_path):
     p = C.save_coeffs(doc, tmp_path / "c.json")
     r = subprocess.run([str(FREQMAP), "export", str(p), "--format", "c-header"], capture_output=True, text=True)

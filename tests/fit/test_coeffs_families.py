@@ -199,6 +199,7 @@ def test_unknown_family_is_refused_naming_the_families(fits, doc):
         FrequencyMap.from_dict({**doc, "model": {"dimension": "3d", "slew_angle_deg": 200.0}})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ver", ["3.0", "0.9", "10.2"])
 def test_unknown_major_version_is_refused(doc, tmp_path, ver):
     d = {**doc, "schema_version": ver}
@@ -291,6 +292,7 @@ def test_c_header_of_a_vertical_only_file_has_no_lateral_function(fits):
 
 
 # ------------------------------------------------------------------------------ CLI: --family
+@pytest.mark.slow
 def test_cli_eval_and_export_take_the_family(doc, tmp_path):
     p = save_coeffs(doc, tmp_path / "c.json")
     args = ["--lift-stroke", "0.3", "--jib-stroke", "0.4", "--mass", "300", "--json"]

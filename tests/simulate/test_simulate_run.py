@@ -134,6 +134,7 @@ def test_cli_json_run(tmp_path):
     (["{good}", "--controllers", "raw,ramp99"], "--controllers[1] = 'ramp99': ramp time [s] 99 is outside the allowed range [0.05, 5]"),
     (["{good}", "--duration", "0.5"], "still on at the end of the run"),
 ])
+@pytest.mark.slow
 def test_cli_errors_are_one_line(tmp_path, args, msg):
     good = _scenario(tmp_path)
     bad = tmp_path / "bad.toml"
