@@ -175,24 +175,11 @@ def check_finite_tree(doc, origin: str) -> None:
             raise ValidationError(f"{where(origin, path)}: an integer of {len(str(abs(v)))} digits; numbers in this "
                                   f"file have at most {INT_MAX_DIGITS} digits")
         if isinstance(v, dict):
-            stack.extend((f"{path}.{k}" if path else str(k), x) for k, x in reversed(list(v.items())))
+            # a key that is not printable (a line separator) is shown escaped: the message stays one line
+            keys = [(str(k) if str(k).isprintable() else repr(str(k))[1:-1], x) for k, x in v.items()]
+            stack.extend((f"{path}.{k}" if path else k, x) for k, x in reversed(keys))
         elif isinstance(v, list):
             stack.extend((f"{path}[{i}]", x) for i, x in reversed(list(enumerate(v))))
-
-
-def _json_int(origin: str):
-    def parse(text: str) -> int:
-        if len(text.lstrip("-")) > INT_MAX_DIGITS:
-            raise ValidationError(f"{origin}: an integer of {len(text.lstrip('-'))} digits; numbers in this file "
-                                  f"have at most {INT_MAX_DIGITS} digits")
-        return int(text)
-    return parse
-
-
-def _json_constant(origin: str):
-    def parse(name: str):
-        raise ValidationError(f"{origin}: {name} is not a number JSON allows (expected a finite number)")
-    return parse
 
 
 def check_known_keys(table: Iterable[str], allowed: Iterable[str], origin: str, prefix: str = "") -> None:
@@ -225,9 +212,9 @@ def check_crane_name(name: str, field: str = "crane") -> str:
 def parse_json_text(text: str, origin: str, max_depth: int = JSON_MAX_DEPTH):
     """``json.loads(text)`` after checking the nesting depth <= ``max_depth`` without recursion.
 
-    Raises ValidationError (``origin`` starts the message) for too deep nesting, invalid JSON, NaN or
-    Infinity, or an integer of more than :data:`INT_MAX_DIGITS` digits, so a hostile file gives one line
-    instead of a RecursionError or an OverflowError later.
+    Raises ValidationError (``origin`` starts the message) for too deep nesting or invalid JSON, so a
+    hostile file gives one line instead of a RecursionError. NaN, Infinity and integers of more than
+    :data:`INT_MAX_DIGITS` digits parse: the reader's validation names their field (:func:`check_finite_tree`).
     """
     depth = deepest = 0
     for m in _BRACKETS.finditer(_STRING.sub("", text)):
@@ -241,8 +228,9 @@ def parse_json_text(text: str, origin: str, max_depth: int = JSON_MAX_DEPTH):
         else:
             depth -= 1
     try:
-        # integers of more than INT_MAX_DIGITS digits and NaN / Infinity are refused while parsing
-        return json.loads(text, parse_int=_json_int(origin), parse_constant=_json_constant(origin))
+        # NaN, Infinity and over-long integers parse; the readers' validators refuse them naming the field
+        # (freqmap.fit.validate_coeffs, FrequencyMap); an integer over Python's 4300 digits is "not valid JSON"
+        return json.loads(text)
     except ValidationError:
         raise
     except RecursionError:  # not reached after the depth check; kept as a last line of defence

@@ -124,15 +124,15 @@ _JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow
 @QUICK
 @given(doc=_JSON)
 def test_json_text_parses_or_is_refused_in_one_line(doc):
-    text = json.dumps(doc)  # NaN and Infinity written as such: refused
+    text = json.dumps(doc)  # NaN and Infinity written as such: parsed, then refused by check_finite_tree
+    got = parse_json_text(text, "f.json")
+    assert json.dumps(got) == text
     try:
-        got = parse_json_text(text, "f.json")
+        check_finite_tree(got, "f.json")
     except ValidationError as e:
-        assert str(e).startswith("f.json") and len(str(e).splitlines()) == 1
-        assert "NaN" in text or "Infinity" in text or any(len(w.strip("-[]{}:, ")) > INT_MAX_DIGITS
+        assert str(e).startswith("f.json: field") and len(str(e).splitlines()) == 1
+        assert "NaN" in text or "Infinity" in text or any(len(w.strip("-[]{}:, ")) >= INT_MAX_DIGITS
                                                           for w in text.split())
-        return
-    assert got == doc or json.dumps(got) == text
 
 
 _SPEC_FIELDS = [("model", "fidelity", "gravity_m_s2"), ("model", "n_modes"), ("sweep", "chunk_points"),

@@ -1,9 +1,9 @@
 """Bounds on a coefficient file as read: its size, and the keys a version-2 file may have (standard library only).
 
 Called by both readers (:class:`freqmap.runtime.FrequencyMap` and :func:`freqmap.fit.load_coeffs` /
-:func:`freqmap.fit.validate_coeffs`) before the file's numbers are used. The numbers themselves are bounded in
-:func:`freqmap._checks.parse_json_text` (no NaN, no integer of more than 15 digits) and
-:mod:`freqmap.runtime.bounds` (plausibility of every figure).
+:func:`freqmap.fit.validate_coeffs`) before the file's numbers are used. The numbers themselves are bounded by
+the readers (finite, no integer of more than 15 digits: :func:`freqmap._checks.check_finite_tree`, the runtime's
+``_finite``) and :mod:`freqmap.runtime.bounds` (plausibility of every figure).
 
 A version-2 file refuses keys it does not know, at the top level and in each map: a key a reader ignores
 would be silently wrong (a version-2 file that also carried the version-1 fields ``coefficients``,
