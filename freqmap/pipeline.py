@@ -220,7 +220,8 @@ def fit_eigendata(spec: PipelineSpec, eigendata_path: str | Path, *, extra_paths
         model["slew_stiffness_n_m_rad"] = float(slew_stiffness_n_m_rad(crane.slew, crane.hydraulics,
                                                                          math.radians(spec.slew_angle_deg)))
     coeffs = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata_path), source_name=eigendata_path.name,
-                              model=model)
+                              model=model, inputs={"eigendata": eigendata_path, "variant": crane_path(spec.crane_ref),
+                                                   "spec": spec.path or None})
     n_not_ok = int((table["status"].astype(str) != "ok").sum())
     ho = read_eigendata(holdout_path) if holdout_path is not None else None
     for fam in spec.families:

@@ -25,12 +25,12 @@ COEFFS = ROOT / "data" / "maps" / "patu655-appendix-a.json"
 #: top-level unit -> the freqmap units it may import (besides itself). Shared modules import nothing of freqmap
 #: but ``errors``. Read a row as "may depend on".
 SHARED = {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap._io", "freqmap._stats", "freqmap.paths",
-          "freqmap._compat"}
+          "freqmap._compat", "freqmap.quantities", "freqmap.provenance"}
 LAYERS: dict[str, set[str]] = {
-    "freqmap.runtime": {"freqmap.errors", "freqmap._checks"},
-    "freqmap.variants": {"freqmap.errors", "freqmap._checks", "freqmap.paths", "freqmap._io"},
+    "freqmap.runtime": {"freqmap.errors", "freqmap._checks", "freqmap.quantities"},
+    "freqmap.variants": {"freqmap.errors", "freqmap._checks", "freqmap.paths", "freqmap._io", "freqmap.quantities"},
     # the code generators run in a runtime-only install: numpy, the standard library and the runtime
-    "freqmap.codegen": {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap.runtime"},
+    "freqmap.codegen": {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap.quantities", "freqmap.runtime"},
     "freqmap.model": {"freqmap.variants", "freqmap.runtime"} | SHARED,
     "freqmap.sweep": {"freqmap.model", "freqmap.variants", "freqmap.runtime"} | SHARED,
     "freqmap.fit": {"freqmap.variants", "freqmap.runtime", "freqmap.codegen"} | SHARED,
@@ -163,8 +163,8 @@ def test_imports_flow_one_way():
 
 
 @pytest.mark.parametrize("package, allowed_freqmap", [
-    ("freqmap.runtime", {"freqmap", "freqmap.errors", "freqmap._checks"}),
-    ("freqmap.codegen", {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap.runtime"}),
+    ("freqmap.runtime", {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap.quantities"}),
+    ("freqmap.codegen", {"freqmap", "freqmap.errors", "freqmap._checks", "freqmap.quantities", "freqmap.runtime"}),
 ])
 def test_runtime_imports_numpy_stdlib_errors_checks_only(package, allowed_freqmap):
     """Static check: every import in freqmap/runtime/ (and the code generators, which run in a runtime-only

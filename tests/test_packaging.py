@@ -56,6 +56,7 @@ def test_crane_path_env_adds_registered_names(tmp_path, monkeypatch):
     assert {"tj71f72", "patu655", "tj71f100"} <= set(available_cranes())
 
 
+@pytest.mark.slow
 def test_crane_dir_option(tmp_path):
     p = _own_variant(tmp_path / "mine", "my-crane")
     r = _run("--crane-dir", str(p.parent), "cranes", "--json")
@@ -65,6 +66,7 @@ def test_crane_dir_option(tmp_path):
     assert r.returncode == 2 and r.stderr.startswith("error: --crane-dir")
 
 
+@pytest.mark.slow
 def test_shipped_pipeline_by_name(tmp_path):
     from freqmap.pipeline import available_pipelines, pipeline_path
 

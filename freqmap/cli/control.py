@@ -32,10 +32,18 @@ from typing import Annotated, Literal
 
 import numpy as np
 
-from freqmap._checks import SAMPLE_TIME_RANGE_S, check_range
+from freqmap._checks import SAMPLE_TIME_RANGE_S, check_file_size, check_range
 from freqmap._io import atomic_write_figure, atomic_write_text, check_output_file
 from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, deprecated, emit, print_record
 from freqmap.cli._typer import typer
+from freqmap.cli._units import (
+    ClampFlag,
+    MassUnit,
+    PressureUnit,
+    check_log,
+    check_map_box,
+    warn_changed_variant,
+)
 from freqmap.errors import ValidationError
 from freqmap.runtime import (
     DEFAULT_EFFICIENCY,
@@ -81,9 +89,13 @@ class Log(dict):
     def columns(self) -> list[str]:
         return list(self)
 
+    def copy(self) -> Log:
+        return Log(self)
+
 
 def _read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
     """Header and rows of a CSV file, as text (numbers are read by :func:`_cell`)."""
+    check_file_size(path, "log")
     try:
         with open(path, newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh))
@@ -378,6 +390,13 @@ def _no_damping(damping: bool) -> None:
 
 
 # filter's longer options (kept here so that register stays short)
+MismatchOpt = Annotated[bool, typer.Option("--allow-crane-mismatch", help="Accept a coefficient file of another "
+                                           "crane than --crane.")]
+DampingOpt = Annotated[bool, typer.Option("--damping", help="Semi-active damping on the lift valve (eq. 3.58-3.61); "
+                                          "off unless asked, as in Controller and simulate.")]
+ShaperZetaOpt = Annotated[float, typer.Option("--shaper-zeta", help="Damping ratio of the lowest mode the shaper is "
+                                              "designed for [-], 0 .. 0.3 (default: the TJ71F72 sweep's median, see "
+                                              "freqmap.runtime.DEFAULT_SHAPER_ZETA).")]
 EfficiencyOpt = Annotated[float, typer.Option("--efficiency", help="Lift-cylinder efficiency eta of the thesis's "
                                               "payload estimate, eq. 3.55-3.57 [-], in (0, 1] (with --estimator "
                                               "thesis).")]
@@ -410,13 +429,8 @@ def register(app: typer.Typer) -> None:
             "--shaper", help="Input shaper instead of the low-pass, designed at f1 (freqmap tune recommends one). "
                              "The output's 'filter' column names the filter that ran ('shaper zvd', "
                              "'low-pass 25 %').")] = None,
-        shaper_zeta: Annotated[float, typer.Option("--shaper-zeta", help="Damping ratio of the lowest mode the "
-                                                   "shaper is designed for [-], 0 .. 0.3 (default: the TJ71F72 "
-                                                   "sweep's median, see freqmap.runtime.DEFAULT_SHAPER_ZETA)."
-                                                   )] = DEFAULT_SHAPER_ZETA,
-        damping: Annotated[bool, typer.Option("--damping", help="Semi-active damping on the lift "
-                                              "valve (eq. 3.58-3.61); off unless asked, as in Controller and "
-                                              "simulate.")] = False,
+        shaper_zeta: ShaperZetaOpt = DEFAULT_SHAPER_ZETA,
+        damping: DampingOpt = False,
         damping_gain: Annotated[float, typer.Option("--damping-gain", help="Semi-active damping gain, eq. 3.61 "
                                                     "[-] (test drives: 1 and 2).")] = 1.0,
         damping_full_scale_v: FullScaleOpt = FULL_SCALE_V,
@@ -425,10 +439,12 @@ def register(app: typer.Typer) -> None:
         valve_limit_v: Annotated[float, typer.Option("--valve-limit-v", help="Valve command range +/- [V]; "
                                                      "commands are clipped to it.")] = VALVE_LIMIT_V,
         on_bad_sample: BadSampleOpt = "refuse",
-        allow_crane_mismatch: Annotated[bool, typer.Option("--allow-crane-mismatch", help="Accept a coefficient "
-                                                           "file of another crane than --crane.")] = False,
+        allow_crane_mismatch: MismatchOpt = False,
         plot: Annotated[Path | None, typer.Option("--plot", help="PNG (or PDF, SVG) with commands, f1 and "
                                                   "mass.")] = None,
+        pressure_unit: PressureUnit = "Pa",
+        mass_unit: MassUnit = "kg",
+        clamp: ClampFlag = False,
         as_json: JsonFlag = False,
         old_output: Annotated[Path | None, typer.Option("--output", hidden=True, help="Deprecated: -o/--out.")] = None,
         no_damping: Annotated[bool, typer.Option("--no-damping", hidden=True, help="Deprecated: damping is off "
@@ -446,9 +462,13 @@ def register(app: typer.Typer) -> None:
         from freqmap.fit import load_coeffs
 
         d = load_coeffs(coeffs)
+        warn_changed_variant(d, coeffs)
         variant = _variant(d, crane, coeffs, allow_crane_mismatch)
+        if not allow_crane_mismatch:
+            check_map_box(d, variant)
         _check_outputs(output, plot)
         df, h = read_log(log, on_bad_sample)
+        df = check_log(df, variant, str(log), pressure_unit=pressure_unit, mass_unit=mass_unit, clamp=clamp)
         lateral = _lateral_map(d, df, coeffs, log)
         out = run_log(df, h, FrequencyMap.from_dict(d), variant, log=log, tuning=tuning, zeta=zeta,
                       damping=damping, damping_gain=damping_gain, damping_full_scale_v=damping_full_scale_v,

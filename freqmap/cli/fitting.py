@@ -18,6 +18,7 @@ from freqmap._checks import check_range
 from freqmap._io import atomic_write_text, check_output_file
 from freqmap.cli._common import OUT_NAME, JsonFlag, aliased, emit, print_record, print_table
 from freqmap.cli._typer import typer
+from freqmap.cli._units import ClampFlag, check_point, eval_ranges, warn_changed_variant
 from freqmap.errors import UnknownNameError, ValidationError
 from freqmap.runtime import DEFAULT_SHAPER_ZETA, FAMILIES, SHAPER_ZETA_RANGE, SHAPERS, FrequencyMap
 from freqmap.runtime.coeffs_format import families, map_section
@@ -190,7 +191,8 @@ def fit_cmd(
             extension_jib_stroke_range_m=_range(extension_jib_stroke_range), extension_range_m=_range(extension_range),
             exclude_glitches=exclude_glitches, **kw)
     model = _eigendata_model(eigendata, slew_angle_deg) if "lateral" in fits else None
-    d = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata), source_name=eigendata.name, model=model)
+    d = coeffs_from_fits(fits, source_sha256=sha256_file(eigendata), source_name=eigendata.name, model=model,
+                         inputs=_fit_inputs(eigendata, variant, crane))
     _attach_validation(d, sels, eigendata, holdout)
     if output is not None:
         save_coeffs(d, output)
@@ -202,6 +204,15 @@ def fit_cmd(
             typer.echo(f"wrote {output}")
 
     emit({"output_path": None if output is None else str(output), "coeffs": d}, as_json, human)
+
+
+def _fit_inputs(eigendata: Path, variant: str | None, crane: str | None) -> dict:
+    """The coefficient file's provenance inputs: the eigendata and the variant file behind the fit (``--variant``,
+    else ``--crane`` when it names a registered variant)."""
+    from freqmap.variants import available_cranes, crane_path
+
+    vref = variant or (crane if crane in available_cranes() else None)
+    return {"eigendata": eigendata, "variant": None if vref is None else crane_path(vref)}
 
 
 def _attach_validation(d: dict, sels: dict, eigendata: Path, holdout: Path | None) -> None:
@@ -251,9 +262,13 @@ def eval_cmd(
     extension: Annotated[float, typer.Option("--extension", help="Extension stroke [m].")] = 0.0,
     family: Annotated[Family, typer.Option("--family", help="Which map of the file (lateral: the slew sway of a "
                                            "3D model's file).")] = "vertical",
+    clamp: ClampFlag = False,
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate one map's frequency [Hz] at one operating point (inputs outside the validity box are clamped).
+
+    Numbers outside the crane's plausible ranges (a stroke in mm, a mass in t or negative) are refused naming the
+    likely mistake, unless --clamp.
 
     The output names the value by the map: ``f1_hz`` for the vertical map (the thesis's f1), ``f_lateral_hz``
     for the lateral one; ``families`` lists the maps the file holds.
@@ -261,7 +276,11 @@ def eval_cmd(
     from freqmap.fit import load_coeffs
 
     d = load_coeffs(coeffs)
+    warn_changed_variant(d, coeffs)
     fm = FrequencyMap.from_dict(d, _family(d, family, coeffs))
+    check_point(eval_ranges(d), {"lift_stroke_m": ("--lift-stroke", lift_stroke),
+                                 "jib_stroke_m": ("--jib-stroke", jib_stroke), "tip_mass_kg": ("--mass", mass),
+                                 "extension_m": ("--extension", extension)}, clamp)
     try:
         f = fm.lowest_frequency_hz(lift_stroke, jib_stroke, mass, extension)
     except ValueError as exc:
@@ -315,6 +334,7 @@ def export_cmd(
     output = aliased(output, old_output, "--output")
     _check_export_options(fmt, output, precision_name, shaper, shaper_zeta, family)
     d = load_coeffs(coeffs)
+    warn_changed_variant(d, coeffs)
     sha = sha256_file(coeffs)
     if fmt == "vectors":
         from freqmap.codegen.vectors import reference_vectors

@@ -67,6 +67,9 @@ def simulate_cmd(
     resume: Annotated[bool, typer.Option("--resume", help="Continue an earlier run into the output folder: the "
                                          "controllers finished there (<out>/.runs) are kept.")] = False,
     overwrite: OverwriteFlag = False,
+    max_steps: Annotated[int, typer.Option("--max-steps", min=1, help="Budget of integration steps over all "
+                                           "controllers (default 1000000, about 1.5 CPU-minutes); a run above it is "
+                                           "refused before it starts.")] = 1_000_000,
     as_json: JsonFlag = False,
 ) -> None:
     """Run the crane in time with each controller on the scenario's command; metrics, plots, thesis comparison.
@@ -97,7 +100,8 @@ def simulate_cmd(
             shutil.rmtree(target / ".runs", ignore_errors=True)
         for spec in scn.controllers:  # how each name was read, before the long work
             typer.echo(f"simulate: {spec.name} read as {spec.reading}", err=True)
-        doc = run_scenario(scn, target, workers=n, progress=_progress, plots=not no_plots)
+        doc = run_scenario(scn, target, workers=n, progress=_progress, plots=not no_plots,
+                           max_steps=max_steps)
     emit(doc, as_json, lambda: _print(doc))
 
 

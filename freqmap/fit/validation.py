@@ -27,7 +27,7 @@ try:  # in freqmap[offline]; the runtime-only install checks the fields without 
 except ImportError:
     jsonschema = None
 
-from freqmap._checks import JSON_MAX_DEPTH
+from freqmap._checks import JSON_MAX_DEPTH, check_finite_tree
 from freqmap.errors import ValidationError
 from freqmap.paths import SCHEMAS_DIR
 from freqmap.runtime import FrequencyMap
@@ -40,6 +40,7 @@ from freqmap.runtime.coeffs_format import (
     schema_major,
     upgrade_coeffs,
 )
+from freqmap.runtime.coeffs_limits import check_v2_keys
 
 __all__ = ["SCHEMA_VERSION", "SCHEMA_PATH", "SCHEMA_PATHS", "validate_coeffs"]
 
@@ -178,8 +179,10 @@ def validate_coeffs(d: Any) -> dict[str, Any]:
         raise ValidationError("coefficient file: expected a JSON object")
     bad = _nonfinite(d)  # first: it also bounds the nesting depth for everything after it
     major = schema_major(d)
+    check_v2_keys(d)
     if bad:
         raise ValidationError(f"{bad}: non-finite number (NaN or inf) is not allowed")
+    check_finite_tree(d, "coefficient file")  # integers of hundreds of digits (OverflowError later)
     _check_schema(d, major)
     check_model(d)
     for fam in families(d):

@@ -37,7 +37,10 @@ from freqmap._io import (
     atomic_write_text,
     to_jsonable,
 )
+from freqmap.errors import ValidationError
 from freqmap.model import CraneModel, OperatingPoint, linearize_model, single_thread_blas
+from freqmap.provenance import PARQUET_KEY
+from freqmap.provenance import record as provenance_record
 from freqmap.simulate.controllers import ControllerSpec
 from freqmap.simulate.cycle import cycle_metrics
 from freqmap.simulate.loop import RECORD_FIELDS, resolve_map, simulate_controller
@@ -47,8 +50,10 @@ from freqmap.simulate.plots import write_cycle_plot, write_plots
 from freqmap.simulate.scenario import Scenario
 from freqmap.simulate.summary import controller_rows, render_markdown, thesis_comparison
 from freqmap.sweep import WORKER_ENV, out_dir_lock, prepare_out_dir, safe_path_name
+from freqmap.variants import crane_path
 
-__all__ = ["cycle_f1_hz", "cycle_verdict", "default_out_dir", "run_key", "run_scenario", "simulate_all"]
+__all__ = ["MAX_STEPS_DEFAULT", "check_step_budget", "cycle_f1_hz", "cycle_verdict", "default_out_dir", "run_key",
+           "run_scenario", "simulate_all"]
 
 Progress = Callable[[str, int, int], None]
 
@@ -199,6 +204,26 @@ def _scenario_doc(scn: Scenario, h_int: float) -> dict:
             "controller_settings": dict(vars(scn.settings)), "controllers": [s.name for s in scn.controllers]}
 
 
+#: Most integration steps one ``simulate`` run takes, over all its controllers, unless asked for more
+#: (``max_steps``, ``freqmap simulate --max-steps``). The time-domain crane runs about 1.1e4 steps per CPU-second
+#: (issue 28: 5 controllers x 600 s at 1e-4 s = 3e7 steps, about 45 CPU-minutes), so 1e6 steps is about 1.5
+#: CPU-minutes; the shipped scenarios take 1.5e4 to 2e5.
+MAX_STEPS_DEFAULT = 1_000_000
+
+
+def check_step_budget(scn: Scenario, max_steps: int = MAX_STEPS_DEFAULT) -> int:
+    """The number of integration steps ``scn`` takes; ValidationError above ``max_steps``, before any work."""
+    per = int(round(scn.duration_s / scn.integration.step_s))
+    n = per * len(scn.controllers)
+    if n > max_steps:
+        raise ValidationError(
+            f"{scn.name}: {n} integration steps ({len(scn.controllers)} controller(s) x {scn.duration_s:g} s / "
+            f"{scn.integration.step_s:g} s) exceed the budget of {max_steps} steps (about {n / 1.1e4 / 60:.0f} "
+            f"CPU-minutes at ~1.1e4 steps/s); ask for it with --max-steps {n}, or shorten --duration, use fewer "
+            "controllers or a longer integration.step_s")
+    return n
+
+
 def cycle_f1_hz(scn: Scenario) -> dict:
     """f1 [Hz] of the linearised model at the start and at every waypoint of a cycle (the tip mass there)."""
     crane, c, p = scn.crane(), scn.cycle, scn.point
@@ -236,11 +261,13 @@ def cycle_verdict(rows: list[dict], baseline: str) -> dict:
 
 
 def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int = 1,
-                 progress: Progress | None = None, plots: bool = True) -> dict:
+                 progress: Progress | None = None, plots: bool = True, max_steps: int = MAX_STEPS_DEFAULT) -> dict:
     """Simulate every controller of ``scn``, write the outputs, return the summary document.
 
-    The output folder is created and checked, and the map resolved, before any simulation starts.
+    The step budget (:func:`check_step_budget`) is checked, the output folder created and checked, and the map
+    resolved, before any simulation starts.
     """
+    check_step_budget(scn, max_steps)
     crane = scn.crane()
     coeffs, map_info = resolve_map(scn, crane)
     out = prepare_out_dir(out_dir if out_dir is not None else default_out_dir(scn))
@@ -260,6 +287,10 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
             cycle_doc.update(cycle_verdict(rows, scn.baseline))
         first = next(iter(series.values()))
         _start, stop = command_stop_s(first["time_s"], first["joystick_lift_v"], first["joystick_jib_v"])
+        # the provenance (with the time and command line) in provenance.json and the Parquet metadata: summary.json
+        # stays a function of the inputs, bit for bit
+        prov = provenance_record({"scenario": scn.path or None, "variant": crane_path(scn.crane_ref),
+                                  "map": map_info.get("path")})
         doc = {"freqmap_version": freqmap.__version__, "scenario": _scenario_doc(scn, scn.integration.step_s),
                "map": map_info, "baseline": scn.baseline,
                "f1_model_start_hz": float(linearize_model(CraneModel(crane, point=scn.point), n_modes=1).f1_hz),
@@ -276,7 +307,9 @@ def run_scenario(scn: Scenario, out_dir: str | Path | None = None, workers: int 
             doc["plots"] += write_payload_plot(series, labels, out, f"{scn.crane_name}: {scn.name}", stop)
         doc = to_jsonable(doc)
         atomic_write_table(_timeseries_table(series), out / "timeseries.parquet",
-                           {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name})
+                           {"freqmap_version": freqmap.__version__, "scenario": scn.name, "crane": scn.crane_name,
+                            PARQUET_KEY: json.dumps(prov)})
+        atomic_write_json(out / "provenance.json", {"provenance": prov})
         atomic_write_json(out / "summary.json", doc)
         atomic_write_text(out / "summary.md", render_markdown(doc))
     doc["out_dir"] = str(out.absolute())  # not in summary.json: the file is the same wherever the run writes it

@@ -24,6 +24,7 @@ def _generator():
     return mod
 
 
+@pytest.mark.slow  # the time-domain crane, 3000 steps: ~10-20 s
 def test_example_log_is_what_its_generator_writes():
     text = LOG.read_text()
     assert text == _generator().log_csv()
@@ -42,9 +43,10 @@ def test_readme_filter_command_runs_on_the_example_log(tmp_path):
     res = pd.read_csv(out)
     assert len(res) == 3000 and png.stat().st_size > 10_000
     assert not res["bad_sample"].any() and not res["clamped"].any()
-    # at rest before the step and after the vibration the estimate reads the 225 kg of the drive
-    assert res["tip_mass_estimate_kg"].iloc[:200].to_numpy() == pytest.approx(225.0, rel=0.01)
-    assert res["tip_mass_estimate_kg"].iloc[-200:].to_numpy() == pytest.approx(225.0, rel=0.03)
+    # at rest before the step and after the ringing the estimate reads the drive's 225 kg (the motion estimator of
+    # issue 25 against the flexible time-domain crane that made the log)
+    assert res["tip_mass_estimate_kg"].iloc[50:250].to_numpy() == pytest.approx(225.0, rel=0.05)
+    assert res["tip_mass_estimate_kg"].iloc[-200:].to_numpy() == pytest.approx(225.0, rel=0.05)
     assert res["lift_valve_v"].abs().max() <= 10.0
     # semi-active damping is off unless asked (as in Controller and simulate); --damping turns it on
     assert (res["damping_v"] == 0.0).all()

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from _sweep_cases import small_doc
 
 from freqmap.sweep import parse_spec, run_sweep
@@ -56,6 +57,7 @@ def test_sweep_prints_plain_progress_to_a_non_terminal_stderr(tmp_path, capsys):
     assert all("points/s" in ln and "ETA" in ln for ln in lines) and not any("nan" in ln for ln in lines)
 
 
+@pytest.mark.slow
 def test_resume_of_a_finished_run_shows_no_nan(tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text('crane = "tj71f72"\n[model]\nevaluator = "analytic"\n[output]\nout_dir = "o"\n', encoding="utf-8")
