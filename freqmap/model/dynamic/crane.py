@@ -297,6 +297,12 @@ class DynamicCrane:
         ti.generalizedAlpha.spectralRadius = self.integration.spectral_radius
         ti.generalizedAlpha.computeInitialAccelerations = True
         ti.newton.useModifiedNewton = True
+        # Exudyn keeps the mass matrices it deems constant (mass points among them) from the solver's start;
+        # set_tip_mass_kg changes the tip's mass during the run, so they are recomputed every step. Measured
+        # on TJ71F72 (225 -> 800 kg at mid pose): with the reuse the weight changed but not the inertia (it rang
+        # at the empty crane's 1.82 Hz, the linearised f1 at 800 kg is 1.21 Hz); the cost is within the timing
+        # noise of this host (0.95-1.11x over a 4 s run).
+        ti.reuseConstantMassMatrix = False
         # Measured on TJ71F72 at 2 ms: with adaptiveStep = False the modified Newton iteration needs 30-50
         # iterations per step and fails within 0.3 s even for the model at rest; with it on, 1.2 iterations
         # per step and the step stays at h (a reduced step only after a failed Newton, then it grows back).
@@ -401,8 +407,9 @@ class DynamicCrane:
         a perfectly plastic grab at the grapple's speed); its weight changes with the mass (the gravity load
         is mass-proportional), so the cylinders take the new load through the oil: a sudden change rings the
         crane like a load step, a change spread over a few samples (call this once per sample) lifts the log
-        off the ground. Exudyn recomputes the mass matrix each step (a mass point's is not cached:
-        checked against a fresh static solve at the new mass, ``tests/model/dynamic``).
+        off the ground. The solver recomputes the mass matrix every step (``reuseConstantMassMatrix`` off), so
+        the inertia follows the weight: checked against a fresh static solve and the linearised f1 at the new
+        mass, ``tests/model/dynamic``.
 
         Raises
         ------

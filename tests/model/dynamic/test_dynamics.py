@@ -62,6 +62,26 @@ def test_pluck_rings_at_the_linearised_f1(name, pose):
     assert f_ring == pytest.approx(f1, rel=0.02), (name, point, f_ring, f1)
 
 
+def test_after_a_tip_mass_change_it_rings_at_the_new_masss_f1():
+    """A sudden release (800 -> 200 kg, valve closed): the crane rings at the linearised f1 of the new mass
+    within 2 %, not at the old one (Exudyn's reuse of constant mass matrices kept the old inertia: it rang at
+    the 800 kg f1, 37 % lower)."""
+    crane = load_crane("tj71f72")
+    point = _pose(crane, 0.5, 0.5, 800.0)
+    f_old = linearize_model(CraneModel(crane, point=point), n_modes=2).f1_hz
+    f_new = linearize_model(CraneModel(crane, point=_pose(crane, 0.5, 0.5, 200.0)), n_modes=2).f1_hz
+    assert f_new > 1.3 * f_old
+    dyn = DynamicCrane(crane, point)
+    dyn.set_tip_mass_kg(200.0)
+    n = int(round(6.0 / f_new / SAMPLE_S))
+    t, y = np.empty(n), np.empty(n)
+    for k in range(n):
+        dyn.advance(SAMPLE_S)
+        t[k], y[k] = dyn.time_s, dyn.tip_position_m()[1]
+    f_ring = _ringing_frequency_hz(t, y)
+    assert f_ring == pytest.approx(f_new, rel=0.02), (f_ring, f_new, f_old)
+
+
 def test_static_hold_drifts_less_than_a_millimetre_in_ten_seconds():
     crane = load_crane("tj71f72")
     dyn = DynamicCrane(crane, _pose(crane, 0.5, 0.5, 400.0))
@@ -153,8 +173,11 @@ def test_tip_mass_change_settles_on_the_static_force_of_the_new_mass():
             dyn.advance(SAMPLE_S)
             p = dyn.pressures_pa()
             f.append(p[0] * crane.lift_cylinder.piston_area_m2 - p[1] * crane.lift_cylinder.rod_side_area_m2)
-        n = len(f) // 2
-        return float(np.mean(f[n:]))  # mean over the last half: whole periods of the 1.5 Hz ringing average out
+        # mean over the whole ringing periods of the last half (between its first and last upward crossings
+        # of the mean): the ringing decays slowly, so a window of any other length keeps a part of a swing
+        g = np.asarray(f[len(f) // 2:])
+        up = np.nonzero((g[:-1] < g.mean()) & (g[1:] >= g.mean()))[0]
+        return float(np.mean(g[up[0]:up[-1]]))
 
     dyn.set_tip_mass_kg(600.0)
     assert dyn.tip_mass_kg == 600.0 and dyn.sample()[SAMPLE_FIELDS.index("tip_mass_kg")] == 600.0
