@@ -32,8 +32,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from freqmap._io import sha256_file
 from freqmap.errors import ValidationError
+from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata
 from freqmap.model import DynamicCrane, OperatingPoint
+from freqmap.paths import REFERENCE_DIR
+from freqmap.runtime import FrequencyMap
+from freqmap.runtime.controller import same_crane
 from freqmap.runtime.payload import PayloadEstimator
 from freqmap.runtime.payload_motion import (
     DEFAULT_PRESSURE_NOISE_PA,
@@ -45,6 +50,7 @@ from freqmap.variants import CraneVariant, load_crane
 __all__ = ["MOTIONS", "Case", "bench_payload", "cases", "evaluate", "grouped", "run_case", "simulate_case",
            "summarise", "target_rows"]
 
+APPENDIX_A = REFERENCE_DIR / "thesis_appendix_a.csv"
 #: Onset of every motion [s]: 1 s at rest to settle, then 0.5 s for the standstill figure.
 ONSET_S = 1.5
 #: A load change is settled when the flag is up and the error is within this fraction of full scale (the max target).
@@ -187,13 +193,38 @@ def add_sensor_errors(sig: dict[str, np.ndarray], seed: int, pressure_noise_pa: 
     return out
 
 
-def run_estimator(est, sig: dict[str, np.ndarray], extension_m: float) -> dict[str, np.ndarray]:
-    """Feed the signals to an estimator sample by sample: estimate [kg], std [kg] and settled flag per sample."""
+def frequency_map_of(crane: CraneVariant) -> FrequencyMap | None:
+    """The f1 map the bench gives the motion estimator (as the Controller does from its coefficient file): the
+    thesis's Appendix A fitted with the default options for a crane it has (the data the ``-calibrated``
+    variants are calibrated to; for tj71f72-calibrated its f1 is the time-domain crane's ringing within 3 %),
+    else None (the estimator's default ``lowest_mode_hz``)."""
+    table = read_eigendata(APPENDIX_A)
+    name = next((n for n in sorted(set(table["crane"])) if same_crane(n, crane.name)), None)
+    if name is None:
+        return None
+    res = fit_surface(table, crane=name)
+    return FrequencyMap.from_dict(coeffs_from_fit(res, source_sha256=sha256_file(APPENDIX_A),
+                                                  source_name=APPENDIX_A.name))
+
+
+def run_estimator(est, sig: dict[str, np.ndarray], extension_m: float,
+                  fmap: FrequencyMap | None = None) -> dict[str, np.ndarray]:
+    """Feed the signals to an estimator sample by sample: estimate [kg], std [kg] and settled flag per sample.
+
+    With ``fmap`` the motion estimator's ``mode_hz`` is set before each sample to the map's f1 at the pose and
+    the mass estimate + 2 std of the sample before (inside the map's mass box: the heavier side, the lower f1),
+    as :class:`freqmap.runtime.Controller` does with its safe-side mass."""
     n = len(sig["time_s"])
     m, sd, ok = np.empty(n), np.full(n, np.nan), np.zeros(n, bool)
     cols = zip(sig["lift_stroke_m"].tolist(), sig["jib_stroke_m"].tolist(), sig["lift_pressure_a_pa"].tolist(),
                sig["lift_pressure_b_pa"].tolist(), strict=True)
+    tune = fmap is not None and hasattr(est, "mode_hz")
+    m_lo, m_hi = fmap.box["tip_mass_kg"] if tune else (0.0, 0.0)
     for k, (x, y, pa, pb) in enumerate(cols):
+        if tune:
+            mf = est.mass_kg + 2.0 * est.std_kg
+            est.mode_hz = fmap.lowest_frequency_hz_scalar(x, y, m_lo if mf < m_lo else (m_hi if mf > m_hi else mf),
+                                                          extension_m)
         m[k] = est.step(x, y, extension_m, pa, pb)
         sd[k] = getattr(est, "std_kg", math.nan)
         ok[k] = getattr(est, "settled", True)
@@ -243,11 +274,12 @@ def make_estimator(crane: CraneVariant, name: str, sample_time_s: float):
 
 
 def run_case(crane: CraneVariant, case: Case, estimator: str = "motion", sample_time_s: float = 0.01, seed: int = 0,
-             signals: dict | None = None) -> tuple[dict, dict, dict]:
-    """Simulate (or take ``signals``), add the sensor errors, estimate, evaluate: (figures, signals, estimate)."""
+             signals: dict | None = None, fmap: FrequencyMap | None = None) -> tuple[dict, dict, dict]:
+    """Simulate (or take ``signals``), add the sensor errors, estimate (f1 from ``fmap``, see
+    :func:`run_estimator`), evaluate: (figures, signals, estimate)."""
     sig = signals if signals is not None else simulate_case(crane, case, sample_time_s)
     meas = add_sensor_errors(sig, seed)
-    est = run_estimator(make_estimator(crane, estimator, sample_time_s), meas, case.extension_m)
+    est = run_estimator(make_estimator(crane, estimator, sample_time_s), meas, case.extension_m, fmap)
     lo, hi = crane.tip.tip_mass_range_kg
     return evaluate(case, sig, est, float(hi - lo)), sig, est
 
@@ -309,12 +341,14 @@ def bench_payload(crane: str | CraneVariant = "tj71f72-calibrated", estimator: s
                               "time-domain crane, which needs it (e.g. tj71f72-calibrated)")
     make_estimator(c, estimator, sample_time_s)  # a bad name fails before any simulation
     todo = cases(c, quick)
+    fmap = frequency_map_of(c)
     rows, t0 = [], time.perf_counter()
     for i, case in enumerate(todo):
-        rows.append(run_case(c, case, estimator, sample_time_s, seed=i)[0])
+        rows.append(run_case(c, case, estimator, sample_time_s, seed=i, fmap=fmap)[0])
         if progress:
             progress(case.label, i + 1, len(todo))
     out = {"crane": c.name, "estimator": estimator, "quick": quick, "sample_time_s": sample_time_s,
+           "f1_source": "thesis Appendix A map" if fmap is not None else "estimator default lowest_mode_hz",
            "pressure_noise_pa": DEFAULT_PRESSURE_NOISE_PA, "stroke_resolution_m": DEFAULT_STROKE_RESOLUTION_M,
            "full_scale_kg": float(c.tip.tip_mass_range_kg[1] - c.tip.tip_mass_range_kg[0]),
            "summary": summarise(rows), "elapsed_s": time.perf_counter() - t0}

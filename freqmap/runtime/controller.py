@@ -56,6 +56,10 @@ estimate that holds while the crane moves (issue 25), with a standard deviation 
 eq. 4.1-4.2), kept for reproduction; ``efficiency`` is its eq. 3.55-3.57 (the motion estimator takes the lift
 cylinder's friction from the variant's ``[friction]`` section and refuses an efficiency other than 1).
 
+The motion estimator's noise model takes the structure's ringing at f1: before each sample the Controller
+sets its ``mode_hz`` to the f1 of the sample before (the map at the mass it used; ``f_min_hz`` before the first
+sample, the slow end: the conservative side of the noise model).
+
 Safe side: while the motion estimate is not settled (its std above ``settle_std_kg``), the map is evaluated at
 the mass in the band estimate +/- ``safe_side_sigma`` std (inside the crane's tip-mass range) that gives the
 lowest f1 (:data:`SAFE_SIDE_POINTS` masses across the band; a lower f1 filters slower, the safe direction of
@@ -436,6 +440,10 @@ class Controller:
         """One estimator sample: the estimate [kg] with ``holding``, ``tip_mass_std_kg`` and ``tip_mass_settled``
         set, or None (a bad sample: ``bad_sample`` set) where the kinematics do not close at this pose."""
         out, est = self.out, self.estimator
+        if self._motion:
+            # the structure's ringing the rigid-body model leaves in the residual is at f1: the map's at the last
+            # sample's (safe-side) mass (the noise model's correlation, :mod:`freqmap.runtime.payload_motion`)
+            est.mode_hz = out.f1_hz
         m_in = est.step(x, y, s_e, p_a, p_b)
         closed = _isfinite(est.lever_m2_s2) if self._motion else _isfinite(m_in)
         if not closed:  # the estimator's filters have seen this sample; nothing else has

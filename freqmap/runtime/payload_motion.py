@@ -22,28 +22,40 @@ the onset of a vibration. Here:
 
        m = sum(lambda^i z y) / sum(lambda^i z phi),    z_k = the static lever g (x_tip - x_J1)
 
-   Noise model (stated): e_k is the pressure transducers' noise through the arm (white, 1 sigma
-   ``pressure_noise_pa`` per chamber) plus the structure's vibration, which the rigid-body model does not explain
-   (booms bending at f1); e_k has zero mean and is correlated over n_c = 1 / (2 f_low h) samples (half a period of
-   the lowest mode ``lowest_mode_hz``), and it is *not* independent of phi (the tip's vibration is in both).
-   Plain least squares (weights phi) therefore biases the mass (measured: +8 % FS in a lift sweep at 800 kg);
-   the instrument z moves only with the pose, so the estimate stays consistent. Its variance is
-   s^2 n_c sum(z^2) / sum(z phi)^2, s^2 the fit's own mean square residual (at least the sensor floor): ``std_kg``.
+   Noise model (stated): e_k is (a) the pressure transducers' white noise (1 sigma ``pressure_noise_pa`` per
+   chamber) through the filter (variance w h / 4 of the input's; the mean of N samples is worth N / n_w(N)
+   independent ones, n_w(N) = n_w N / (N + 0.75 n_w), n_w = 4 / (w h): checked by simulation) and through the
+   arm, and (b) the rest of the residual: the structure's ringing at f1, which the rigid-body model does not
+   explain (booms bending), taken as narrow-band: autocorrelation cos(w1 tau) exp(-0.2 w1 tau), w1 = 2 pi f1
+   (``mode_hz``: the Controller sets it from its map every sample; ``lowest_mode_hz`` until then). Its mean
+   over the fit's length L has the variance share k(L) = (2 / L^2) int_0^L (L - tau) R(tau) dtau
+   (:func:`_ring_factor`: 1 for L -> 0, falling below a period), at least half a period's correlation
+   (0.5 / (f1 L)) beyond (the motion's own, slower model errors). The fit absorbs the share k of that power,
+   so its residual mean square s^2 underestimates it by (1 - k) (corrected, at most 10x). e_k is *not*
+   independent of phi (the tip's vibration is in both): plain least squares (weights phi) biases the mass
+   (measured: +8 % FS in a lift sweep at 800 kg); the instrument z moves only with the pose, so the estimate
+   stays consistent. ``std_kg`` is the estimate's standard deviation under this model, sum(z^2) / sum(z phi)^2
+   times the residuals' summed covariance, plus the restart prior's share.
    A sample whose static lever is below ``min_lever_m`` g (the tip that close horizontally to J1, where the
    moment carries no information about m) is **skipped**: the estimate holds, nothing is divided by it.
-4. **Load changes** (grab / release): a 1 s window (``window_s``) is kept in two halves. The residual scale of
-   the test is the quieter half's (a change inflates at most one of them; peak held, decaying over
-   ``noise_hold_s``); the newer half's IV mass is compared with the estimate, and when it stays more than
-   max(``detect_sigma`` x its std, ``min_change_kg``) away for ``detect_persist_s``, a load change is declared
-   (``load_change`` for that sample): the fit restarts from the newer half's mass, and ``change_settle_s`` later
-   once more without the samples since the detection (the change may still have been under way).
+4. **Load changes** (grab / release). Test: the innovation (y_k - m phi_k) / z_k [kg] through 30 ms against
+   max(``detect_sigma`` x the short window's residual scale, ``min_change_kg``), one-signed for
+   ``detect_persist_s``. The scale is the larger of the two halves' scatter of a 1 s window (``window_s``), its
+   peak held over ``noise_hold_s``, and frozen while the innovation is above half the threshold (a change
+   under way inflates the scatter). On a detection the estimate holds (unsettled) and a fast mass (the
+   instantaneous balance y / phi through 50 ms) follows the change; it is over when the fast mass has moved
+   less than ``min_change_kg`` over ``change_settle_s`` (at most 1 s). Then, if both the fast mass and the
+   window's newer half (0.5 s of IV fit, robust in motion) have moved by ``min_change_kg`` the same way, the
+   fit restarts from the fast mass (a prior worth five samples) and ``load_change`` is set for that sample;
+   else it was a false alarm (the motion's own transient) and the fit continues as before it.
    ``settled`` is True while ``std_kg <= settle_std_kg`` (default 3 % of full scale); the Controller evaluates
    the map on the safe side of estimate +/- 2 std until then.
 
 Per sample: plain float arithmetic on ``__slots__`` state and preallocated ring buffers (lists of floats);
-no container is allocated (``tests/runtime/test_payload_motion.py`` checks with tracemalloc). Measured 35 us per
-sample against the thesis estimator's 28 us (same loop, this host; two evaluations of the moment balance, four
-filters).
+no container is allocated (``tests/runtime/test_payload_motion.py`` checks with tracemalloc). Measured 15 us per
+sample against the thesis estimator's 9 us (same loop, this host, a loading cycle; round one's version of this
+estimator 15 us in the same run): two evaluations of the moment balance, four filters, one exp and one cos/sin
+pair for the noise model.
 """
 
 from __future__ import annotations
@@ -220,18 +232,20 @@ class MotionPayloadEstimator:
         Time constant of the least squares' exponential forgetting [s]: a change too small for the load-change
         test is followed within a few of these.
     lowest_mode_hz : float, default 1.0
-        Lowest structural frequency expected [Hz] (the maps' 1-4.7 Hz): sets the correlation length n_c.
+        The structure's lowest natural frequency f1 [Hz] until ``mode_hz`` is set (the Controller sets it every
+        sample from its map; 1.0 Hz, the low end of the maps' 1-4.7 Hz, where no map is at hand): the ringing
+        the rigid-body model leaves in the residual is taken as narrow-band at f1 (noise model).
     window_s : float, default 1.0
-        Length of the short window [s] (load-change test, restart value, innovation scatter).
+        Length of the short window [s] (the residual scale of the load-change test).
     noise_hold_s : float, default 1.0
         The window scatter's peak is held and decays with this time constant [s].
     min_lever_m : float, default 0.3
         A sample is skipped when the tip's lever is below this horizontal distance [m] times g.
     detect_sigma, min_change_kg, detect_persist_s : float
-        Load-change test (module docstring): 2.5, 4 % of full scale, 0.05 s.
-    change_settle_s : float, default 0.2
-        The samples this long after a detected load change are dropped from the restarted fit [s] (the grab or
-        release may still be under way).
+        Load-change test (module docstring): 3.0, 4 % of full scale, 0.03 s.
+    change_settle_s : float, default 0.07
+        A load change is over when the fast mass has moved less than ``min_change_kg`` over this time [s] (and at
+        least this long after its detection): the least squares restart from there.
     settle_std_kg : float, optional
         ``settled`` when ``std_kg`` is at most this [kg]; default 3 % of full scale.
     friction : LiftFriction, optional
@@ -240,16 +254,18 @@ class MotionPayloadEstimator:
         Start value [kg] (default the gripper and rotator) and its std [kg] (default the full scale: unsettled).
     """
 
-    __slots__ = ("geom", "_a1", "_a2", "_h", "_fric", "_dx", "_dy", "_ds", "_df", "_q", "_nc", "_s2_floor",
-                 "_phi_min", "_decay", "_win", "_win_n", "_shrink", "_z", "_dmin", "_persist_n", "_n_settle", "_restart_at", "_persist", "_settle", "_p0",
-                 "_s2", "_holdoff", "_lam", "_szy", "_szp", "_szz", "_syy", "_syp", "_spp", "_sn", "_prior_kg", "_prior_w", "_prior_info", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
-                 "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m")
+    __slots__ = ("geom", "_a1", "_a2", "_h", "_fric", "_dx", "_dy", "_ds", "_df", "_sig_f", "_white", "_n_white",
+                 "_phi_min", "_decay", "_win", "_z", "_dmin", "_persist_n", "_n_tr", "_persist", "_settle", "_p0",
+                 "_s2", "_lam", "_szy", "_szp", "_szz", "_syy", "_syp", "_spp", "_sn", "_prior_kg", "_prior_w",
+                 "_prior_std", "_freeze", "_saved", "_n_tr_max", "_qf", "_aq", "_ef", "_ae", "_qbuf", "_qpos", "_moving", "_since", "_tr_std",
+                 "mode_hz", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
+                 "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m", "ring_bandwidth")
 
     def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = 3.0,
                  pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 6.0,
-                 lowest_mode_hz: float = 1.0, window_s: float = 1.0, noise_hold_s: float = 1.0, min_lever_m: float = 0.3,
-                 detect_sigma: float = 2.5, min_change_kg: float | None = None, detect_persist_s: float = 0.05,
-                 change_settle_s: float = 0.2,
+                 lowest_mode_hz: float = 1.0, window_s: float = 1.0, noise_hold_s: float = 1.0,
+                 min_lever_m: float = 0.3, detect_sigma: float = 3.0, min_change_kg: float | None = None,
+                 detect_persist_s: float = 0.03, change_settle_s: float = 0.07,
                  settle_std_kg: float | None = None, friction: LiftFriction | None = None,
                  initial_kg: float | None = None, initial_std_kg: float | None = None) -> None:
         h = check_sample_time(sample_time_s)
@@ -265,22 +281,27 @@ class MotionPayloadEstimator:
         lo, hi = crane.tip.tip_mass_range_kg
         full = max(float(hi) - float(lo), 1.0)
         self._lam = math.exp(-h / check_positive("forget_s", forget_s, "s"))
-        self._nc = max(1.0, 1.0 / (2.0 * check_positive("lowest_mode_hz", lowest_mode_hz, "Hz") * h))
-        # pressure noise -> force (two independent transducers) -> moment at the smallest lift-cylinder arm
-        sig_f = check_positive("pressure_noise_pa", pressure_noise_pa, "Pa") * math.hypot(self._a1, self._a2)
-        self._s2_floor = (sig_f * _arm_min_m(self.geom, cyl.stroke_range_m)) ** 2
+        self.mode_hz = check_positive("lowest_mode_hz", lowest_mode_hz, "Hz")
+        # white pressure noise (two independent transducers) -> force [N]; through the filter H(s) = w^2/(s+w)^2
+        # its variance is w h / 4 of the input's and it stays correlated: the mean of N samples has the variance
+        # of N / n_w(N) independent ones, n_w(N) = n_w N / (N + 0.75 n_w), n_w = 4 / (w h) (checked by simulation)
+        self._sig_f = check_positive("pressure_noise_pa", pressure_noise_pa, "Pa") * math.hypot(self._a1, self._a2)
+        wh = 2.0 * math.pi * derivative_cutoff_hz * h
+        self._white = 0.25 * wh
+        self._n_white = 4.0 / wh
+        self.ring_bandwidth = 0.2  # the ringing's spectral width as a fraction of 2 pi f1 (noise model)
         self._phi_min = check_positive("min_lever_m", min_lever_m, "m") * G_M_S2
         self._decay = math.exp(-h / check_positive("noise_hold_s", noise_hold_s, "s"))
-        self._win_n = max(2, round(check_positive("window_s", window_s, "s") / h))
-        self._win = _WindowSums(self._win_n)
-        # a window's residuals are correlated over n_c samples: its mass has variance s^2 min(N, n_c) / sum(phi^2)
-        self._shrink = min(float(self._win.n_half), self._nc)
+        self._win = _WindowSums(max(2, round(check_positive("window_s", window_s, "s") / h)))
         self._z = check_positive("detect_sigma", detect_sigma)
         self._dmin = 0.04 * full if min_change_kg is None else check_positive("min_change_kg", min_change_kg, "kg")
         self._persist_n = max(1, round(check_positive("detect_persist_s", detect_persist_s, "s") / h))
-        # after a detection the holdoff counts down from n_settle + n_half; the restart comes at n_half
-        self._n_settle = max(1, round(check_positive("change_settle_s", change_settle_s, "s") / h))
-        self._restart_at = self._win.n_half
+        self._n_tr = max(2, round(check_positive("change_settle_s", change_settle_s, "s") / h))
+        self._qbuf = [0.0] * self._n_tr
+        self._n_tr_max = round(1.0 / h)  # a change still under way after 1 s is taken as it stands
+        self._saved = [0.0] * 11  # the fit before a detection (restored after a false alarm)
+        self._aq = 1.0 - math.exp(-h / 0.05)  # the fast mass: 50 ms
+        self._ae = 1.0 - math.exp(-h / 0.03)  # the innovation of the load-change test: 30 ms
         self._settle = 0.03 * full if settle_std_kg is None else check_positive("settle_std_kg", settle_std_kg, "kg")
         self._p0 = full * full
         m0 = float(crane.tip.gripper_rotator_mass_kg) if initial_kg is None else check_finite("initial_kg", initial_kg)
@@ -291,19 +312,29 @@ class MotionPayloadEstimator:
         """Restart from ``mass_kg`` [kg] with standard deviation ``std_kg`` [kg] (the filters keep their state)."""
         self.mass_kg = check_finite("mass_kg", mass_kg)
         std = check_positive("std_kg", std_kg, "kg")
-        self._s2 = self._s2_floor
-        self._holdoff = 0
-        self._szy = self._szp = self._szz = self._syy = self._syp = self._spp = self._sn = 0.0
-        # the start value as a prior worth the information that gives it std_kg at the sensor floor
-        self._prior_kg = self.mass_kg
-        self._prior_info = self._prior_w = self._s2_floor * self._nc / (std * std)
+        self._s2 = 0.0
+        self._restart(self.mass_kg, std, 1e-9)
+        self._qf = self.mass_kg
+        self._ef = 0.0
+        for i in range(self._n_tr):
+            self._qbuf[i] = self.mass_kg
+        self._qpos = 0
+        self._moving = self._freeze = False
+        self._since = 0
+        self._tr_std = std
         self._persist = 0
         self._win.reset()
         self.load_change = self.skipped = False
         self.force_n = self.window_kg = math.nan
         self.lever_m2_s2 = self.stroke_rate_m_s = self.arm_m = 0.0
         self.n_changes = 0
-        self._finish()
+        self._finish(1.0)
+
+    def _restart(self, mass_kg: float, std_kg: float, weight: float) -> None:
+        """The least squares from nothing but the prior ``mass_kg`` +/- ``std_kg`` [kg] worth ``weight`` [m^2/s^2]^2
+        of sum(z phi) (a few samples' information at most: the data decide)."""
+        self._szy = self._szp = self._szz = self._syy = self._syp = self._spp = self._sn = 0.0
+        self._prior_kg, self._prior_std, self._prior_w = mass_kg, std_kg, weight
 
     @property
     def settle_std_kg(self) -> float:
@@ -313,8 +344,13 @@ class MotionPayloadEstimator:
     @property
     def residual_std_n_m(self) -> float:
         """Rms residual of the moment balance over the short window [N m] (sensor noise and the vibration the
-        rigid-body model does not explain; peak held), at least the pressure sensors' floor."""
+        rigid-body model does not explain; peak held)."""
         return math.sqrt(self._s2)
+
+    @property
+    def in_change(self) -> bool:
+        """True from a detected load change until its end (the estimate is the fast mass meanwhile)."""
+        return self._moving
 
     def regressor(self, x: float, y: float, s_e: float, p_a: float, p_b: float) -> tuple[float, float, float]:
         """One sample through the filters and the rigid-body model: ``(y_k [N m], phi_k [m^2/s^2], z_k
@@ -348,36 +384,35 @@ class MotionPayloadEstimator:
             self._persist = 0
             self._szp *= lam  # its information still fades (the std grows)
             self._szz *= lam * lam
-            self._finish()
+            self._sn *= lam
+            self._finish(z if _isfinite(z) and z != 0.0 else self._phi_min)
             return self.mass_kg
         self.skipped = False
         w = self._win
         w.push(z, yk, phi)
         if w.ready:
+            # residual scale of the load-change test: the smaller of the two halves' (a load change inflates at
+            # most one of them), its peak held and decaying over noise_hold_s (a half shorter than a vibration
+            # period swings with the phase)
             m_new, s_new = w.mass_and_scatter(w.new)
             s_old = w.mass_and_scatter(w.old)[1]
-            # residual scale: the smaller of the two halves' (a load change inflates at most one of them); its
-            # peak is held and decays over noise_hold_s, as a half shorter than a vibration period swings with
-            # the phase; half a window after a load change the newer half (all after it) replaces the hold
-            scatter = s_new if s_new < s_old else s_old
+            scatter = s_new if s_new > s_old else s_old
             s2 = self._s2 * self._decay
-            restart = self._holdoff == self._restart_at
-            if scatter > s2:
-                s2 = scatter
-            self._s2 = s2 if s2 > self._s2_floor else self._s2_floor
-            if restart:
-                # change_settle_s after a detected load change: the least squares restart without the samples
-                # since the detection (the change may still have been under way), from the estimate so far as
-                # a prior worth one sample's information
-                self._szy = self._szp = self._szz = self._syy = self._syp = self._spp = self._sn = 0.0
-                self._prior_kg = self.mass_kg
-                self._prior_info = self._prior_w = abs(z * phi)
+            if not (self._freeze or self._moving):  # held while a change may be under way: it inflates the scatter
+                self._s2 = scatter if scatter > s2 else s2
             self.window_kg = m_new
-            if self._holdoff > 0:
-                self._holdoff -= 1
-            elif self._detect(m_new):
-                self._finish()
-                return self.mass_kg
+        # the fast mass: the instantaneous moment balance y / phi through 50 ms, and its value n_tr samples ago
+        self._qf += self._aq * ((yk / phi if abs(phi) > 0.5 * self._phi_min else self.mass_kg) - self._qf)
+        pos = self._qpos
+        lag = self._qbuf[pos]
+        self._qbuf[pos] = self._qf
+        self._qpos = pos + 1 if pos + 1 < self._n_tr else 0
+        if self._moving and not self._change_over(lag, z):
+            self._finish(z)
+            return self.mass_kg
+        if not self._moving and self._detect((yk - self.mass_kg * phi) / z, z):
+            self._finish(z)
+            return self.mass_kg
         # recursive instrumental-variable least squares with exponential forgetting (time constant forget_s):
         # m = sum(z y) / sum(z phi). The instrument z (the static lever) does not move with the vibration the
         # rigid-body model leaves in y, while phi does (the tip's acceleration): weighting by phi itself, as
@@ -392,18 +427,19 @@ class MotionPayloadEstimator:
         self._sn = lam * self._sn + 1.0
         self.mass_kg = (self._szy + self._prior_w * self._prior_kg) / (self._szp + self._prior_w)
         self._prior_w *= lam
-        self._finish()
+        self._finish(z)
         return self.mass_kg
 
-    def _detect(self, mw: float) -> bool:
-        """The load-change test of the newer half window's mass against the estimate; on a change restart the
-        least squares (the half window's mass as a prior as uncertain as the jump) and return True."""
-        v_w = self._win.mass_variance(self._win.new, self._s2, self._shrink)
-        d = mw - self.mass_kg
-        # the short window's held scale, not the fit's own residuals: a change under way inflates those
-        thr = self._z * math.sqrt(v_w + self._variance(self._s2))
+    def _detect(self, innovation_kg: float, z: float) -> bool:
+        """The load-change test: the innovation (y - m phi) / z [kg] through 30 ms against max(detect_sigma x
+        the window's residual scale [kg], min_change_kg), one-signed for detect_persist_s. On a change: the
+        estimate follows the fast mass until the change is over (:meth:`_change_over`); returns True."""
+        self._ef += self._ae * (innovation_kg - self._ef)
+        d = self._ef
+        thr = self._z * math.sqrt(self._s2) / abs(z)
         if thr < self._dmin:
             thr = self._dmin
+        self._freeze = d > 0.5 * thr or d < -0.5 * thr
         if d > thr or d < -thr:
             sign = 1 if d > 0.0 else -1
             self._persist = self._persist + sign if self._persist * sign > 0 else sign
@@ -411,39 +447,93 @@ class MotionPayloadEstimator:
             self._persist = 0
         if abs(self._persist) < self._persist_n:
             return False
-        self.mass_kg = mw
-        self._szy = self._szp = self._szz = self._syy = self._syp = self._spp = self._sn = 0.0
-        # the half window still holds samples from before the change: its mass is a prior worth a std of the jump
-        self._prior_kg = mw
-        self._prior_info = self._prior_w = self._s2 * self._nc / (d * d + v_w)
         self._persist = 0
-        # no new test until half a window after the restart of step() (change_settle_s from now)
-        self._holdoff = self._n_settle + self._win.n_half
+        self._moving = True
+        self._since = 0
+        self._ef = 0.0
+        sv = self._saved
+        sv[0], sv[1], sv[2], sv[3], sv[4], sv[5] = self._szy, self._szp, self._szz, self._syy, self._syp, self._spp
+        sv[6], sv[7], sv[8], sv[9], sv[10] = self._sn, self._prior_w, self._prior_kg, self._prior_std, self.mass_kg
+        self._tr_std = abs(d)
+        return True
+
+    def _change_over(self, lag_kg: float, z: float) -> bool:
+        """During a load change: the estimate is the fast mass; the change is over when it has moved less than
+        min_change_kg over change_settle_s (and that long after the detection): the least squares then restart
+        from the fast mass, a prior worth one sample. Returns True when over."""
+        self._since += 1
+        drift = self._qf - lag_kg
+        jump = self._qf - self._saved[10]
+        self._tr_std = abs(jump) + math.sqrt(self._s2) / abs(z)
+        if self._since < self._n_tr_max and (self._since < self._n_tr or abs(drift) >= self._dmin):
+            return False
+        self._moving = self._freeze = False
+        wj = self.window_kg - self._saved[10]
+        # a false alarm (the motion's own transient): the fast mass or the window's newer half (0.5 s of
+        # instrumental-variable fit, robust in motion) back within min_change_kg: the fit as before it
+        if abs(jump) < self._dmin or not (wj * jump > 0.0 and abs(wj) >= self._dmin):
+            sv = self._saved
+            self._szy, self._szp, self._szz, self._syy, self._syp, self._spp = sv[0], sv[1], sv[2], sv[3], sv[4], sv[5]
+            self._sn, self._prior_w, self._prior_kg, self._prior_std = sv[6], sv[7], sv[8], sv[9]
+            return True
+        self.mass_kg = self._qf
+        # the fast mass as a prior worth n_prior samples (no division by a few samples' sum(z phi)), as
+        # uncertain as its drift, its scatter and min_change_kg allow
+        sd = abs(drift) + math.sqrt(self._s2) / abs(z)
+        self._restart(self._qf, sd if sd > self._dmin else self._dmin, 5.0 * z * z)
         self.load_change = True
         self.n_changes += 1
         return True
 
-    def _variance(self, s2: float) -> float:
-        """Variance of the estimate [kg^2] for residuals of mean square ``s2`` [(N m)^2]: s^2 n_c sum(z^2) /
-        sum(z phi)^2 (forgetting-weighted sums), and the start value's share."""
+    def _finish(self, z: float) -> None:
+        """``std_kg`` and ``settled`` (module docstring, noise model): during a load change the fast mass's drift
+        and scatter; else the fit's variance from its residuals split into the sensors' white part (known) and
+        the ringing at f1 (the rest), each with its correlation over the fit's length."""
+        if self._moving:
+            std = self._tr_std if self._tr_std > self._dmin else self._dmin
+            self.std_kg = std
+            self.settled = False
+            return
         d = self._szp + self._prior_w
-        if d <= 0.0:
-            return self._p0
-        return s2 * self._nc * (self._szz + self._prior_w * self._prior_w / self._prior_info) / (d * d)
-
-    def _fit_s2(self) -> float:
-        """Mean square residual of the fit's own samples [(N m)^2] (forgetting-weighted, since the last restart),
-        at least the sensor floor; the short window's held scale until the fit has half a window of samples."""
-        if self._sn < self._win.n_half:
-            return self._s2
-        m = self.mass_kg
-        v = (self._syy - 2.0 * m * self._syp + m * m * self._spp) / self._sn
-        return v if v > self._s2_floor else self._s2_floor
-
-    def _finish(self) -> None:
-        v = self._variance(self._fit_s2())
+        n = self._sn
+        if d <= 0.0 or n < 3.0:
+            v = self._prior_std * self._prior_std
+        else:
+            m = self.mass_kg
+            s2 = (self._syy - 2.0 * m * self._syp + m * m * self._spp) / n  # [(N m)^2]
+            sw = self._sig_f * self.arm_m
+            sw2 = self._white * sw * sw  # the sensors' white noise after the filter [(N m)^2]
+            nw = self._n_white * n / (n + 0.75 * self._n_white)  # its correlation (<= n)
+            kr = _ring_factor(n * self._h, self.mode_hz, self.ring_bandwidth)
+            # beyond a period the residual is not only the ringing (the motion's own model errors, slower):
+            # correlated over half a period of f1 at least, as the estimate's variance cannot fall faster
+            nc = 0.5 / (self.mode_hz * self._h * n)
+            kr_f = kr if kr > nc else (nc if nc < 1.0 else 1.0)
+            # the fit absorbs the ringing's mean over its length (a share kr of its power): s2 underestimates it
+            sr2 = s2 - sw2 * (1.0 - nw / n)
+            sr2 = (sr2 if sr2 > 0.0 else 0.0) / (1.0 - kr if kr < 0.9 else 0.1)
+            eff = sw2 * nw + sr2 * n * kr_f  # sum of the residuals' covariances per sum(z^2) [(N m)^2]
+            pw = self._prior_w * self._prior_std / d
+            v = eff * self._szz / (d * d) + pw * pw
         self.std_kg = math.sqrt(v if v < self._p0 else self._p0)
         self.settled = self.std_kg <= self._settle
+
+
+def _ring_factor(length_s: float, f1_hz: float, bandwidth: float) -> float:
+    """Variance of the mean over ``length_s`` [s] of a narrow-band process at ``f1_hz`` [Hz], per its variance:
+    (2 / L^2) Re int_0^L (L - tau) R(tau) dtau with R(tau) = cos(w tau) exp(-a tau), w = 2 pi f1 [rad/s],
+    a = ``bandwidth`` w (the ringing's decay and the map's f1 error). 1 for L -> 0, sinc-like below a period,
+    ~2 a / ((a^2 + w^2) L) beyond."""
+    if length_s <= 0.0:
+        return 1.0
+    w = 2.0 * math.pi * f1_hz
+    a = bandwidth * w
+    dd = a * a + w * w
+    e = math.exp(-a * length_s)
+    u = 1.0 - e * math.cos(w * length_s)
+    v = -e * math.sin(w * length_s)
+    k = 2.0 / (length_s * length_s) * (length_s * a / dd - (u * (a * a - w * w) - v * 2.0 * a * w) / (dd * dd))
+    return 1.0 if k > 1.0 else (k if k > 0.0 else 0.0)
 
 
 def _arm_min_m(geom: ScalarGeometry, stroke_range_m: tuple) -> float:

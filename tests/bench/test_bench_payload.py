@@ -92,3 +92,18 @@ def test_cli_lists_the_payload_bench():
     r = subprocess.run([str(Path(sys.executable).parent / "freqmap"), "bench", "payload", "--help"],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 0 and "--quick" in r.stdout and "--estimator" in r.stdout, r.stderr
+
+
+def test_the_bench_gives_the_estimator_the_appendix_a_map(crane):
+    """tj71f72-calibrated: the Appendix A map, whose f1 at the loading cycle's mid pose is the time-domain crane's
+    linearised f1 within 3 % at 225 and 800 kg (the ringing the noise model assumes); a crane the table does not
+    have: None (the estimator's default)."""
+    from freqmap.model import linearize
+
+    fmap = bp.frequency_map_of(crane)
+    (x0, x1), (y0, y1) = crane.lift_cylinder.stroke_range_m, crane.jib_cylinder.stroke_range_m
+    x, y = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    for m in (225.0, 800.0):
+        f_lin = linearize(crane, x, y, 0.0, m).f1_hz
+        assert fmap.lowest_frequency_hz_scalar(x, y, m, 0.0) == pytest.approx(f_lin, rel=0.03)
+    assert bp.frequency_map_of(dataclasses.replace(crane, name="no-such-crane")) is None

@@ -218,3 +218,48 @@ def test_controller_uses_the_estimate_once_settled(fmap, crane):
         Controller(fmap, crane, H, estimator="kalman")
     with pytest.raises(ValidationError, match="efficiency = 0.9: the cylinder efficiency"):
         Controller(fmap, crane, H, efficiency=0.9)
+
+
+@pytest.mark.parametrize("length_s, f1_hz", [(0.05, 1.2), (0.3, 1.2), (0.8, 0.9), (2.0, 1.5), (6.0, 4.0)])
+def test_ring_factor_is_the_variance_of_a_narrow_band_mean(length_s, f1_hz):
+    """_ring_factor against the defining integral (2 / L^2) int_0^L (L - tau) cos(w tau) exp(-0.2 w tau) dtau,
+    evaluated numerically, and against sampled means of a random-phase sinusoid below a period (a -> 0 there)."""
+    from freqmap.runtime.payload_motion import _ring_factor
+
+    w = 2 * math.pi * f1_hz
+    tau = np.linspace(0.0, length_s, 200_001)
+    num = 2.0 / length_s**2 * np.trapezoid((length_s - tau) * np.cos(w * tau) * np.exp(-0.2 * w * tau), tau)
+    assert _ring_factor(length_s, f1_hz, 0.2) == pytest.approx(num, rel=1e-6, abs=1e-9)
+    if length_s * f1_hz < 1.0:  # a pure sinusoid (no bandwidth): var of its window mean / its variance
+        t = np.linspace(0.0, length_s, 2001)
+        means = [np.mean(np.sqrt(2) * np.sin(w * t + p)) for p in np.linspace(0, 2 * np.pi, 400, endpoint=False)]
+        assert _ring_factor(length_s, f1_hz, 1e-9) == pytest.approx(np.var(means), rel=2e-2)
+
+
+def test_controller_gives_the_estimator_the_maps_f1(fmap, crane):
+    """Before each sample the motion estimator's mode_hz is the f1 the Controller used on the sample before."""
+    ctl = Controller(fmap, crane, H, damping=False)
+    assert ctl.estimator.mode_hz == 1.0  # the default until the first sample
+    f_prev = ctl.out.f1_hz
+    for p_a in (8e6, 8.1e6, 7.9e6):
+        out = ctl.step(0.0, 0.0, 0.40, 0.30, 0.0, p_a, 1e5)
+        assert ctl.estimator.mode_hz == f_prev
+        f_prev = out.f1_hz
+    assert f_prev == pytest.approx(fmap.lowest_frequency_hz_scalar(0.40, 0.30, out.tip_mass_kg, 0.0))
+
+
+def test_a_motion_transient_is_not_taken_for_a_load_change(crane, traj):
+    """A pressure spike of 0.1 s (a transient the rigid-body model does not explain, ~80 kg at the fast mass's
+    peak, no mass change): the test fires, but the window's newer half moves by less than min_change_kg, so the
+    fit continues as before it (no load_change; within 3 kg of 600 kg after it: the spike's filtered tail)."""
+    t, X, Y, S, pa, pb, _ = traj
+    pa = pa.copy()
+    spike = (t >= 3.0) & (t < 3.1)
+    pa[spike] += 3e6 * np.sin(np.pi * (t[spike] - 3.0) / 0.1)
+    est = MotionPayloadEstimator(crane, H, friction=FRICTION)
+    seen = False
+    for i in range(len(t)):
+        est.step(X[i], Y[i], S[i], pa[i], pb[i])
+        seen |= est.in_change
+    assert seen and est.n_changes == 0
+    assert abs(est.mass_kg - 600.0) < 3.0
