@@ -24,7 +24,6 @@ without that column runs and writes exactly as before.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated
 
@@ -49,6 +48,7 @@ from freqmap.runtime import (
     FrequencyMap,
     same_crane,
 )
+from freqmap.runtime.payload_motion import DERIVATIVE_CUTOFF_HZ, estimator_max_sample_time_s
 from freqmap.variants import load_crane
 
 __all__ = ["BAD_SAMPLE_MODES", "ESTIMATOR_MAX_SAMPLE_TIME_S", "OPTIONAL", "PLOT_SUFFIXES", "REQUIRED", "SHADED_FLAGS",
@@ -60,10 +60,11 @@ OPTIONAL = ("joystick_jib_v", "joystick_slew_v", "extension_m", "lift_pressure_a
             "tip_mass_kg")
 #: What ``--on-bad-sample`` accepts.
 BAD_SAMPLE_MODES = ("refuse", "hold")
-#: Longest sample time the payload estimator runs at [s]: its stroke differentiators (5 Hz, critically
-#: damped, trapezoidal) need 2 pi 5 Hz h <= 0.5, i.e. h <= 15.9 ms (>= 63 Hz). A log with ``tip_mass_kg``
-#: bypasses the estimator and may be as slow as SAMPLE_TIME_RANGE_S allows (50 ms).
-ESTIMATOR_MAX_SAMPLE_TIME_S = 0.5 / (2.0 * math.pi * 5.0)
+#: Longest sample time the thesis's payload estimator runs at [s]: its stroke differentiators (5 Hz, critically
+#: damped, trapezoidal) need 2 pi 5 Hz h <= 0.5, i.e. h <= 15.9 ms (>= 63 Hz); the motion estimator's (3 Hz)
+#: run up to 26.5 ms (:func:`freqmap.runtime.payload_motion.estimator_max_sample_time_s`, which the check uses).
+#: A log with ``tip_mass_kg`` bypasses the estimator and may be as slow as SAMPLE_TIME_RANGE_S allows (50 ms).
+ESTIMATOR_MAX_SAMPLE_TIME_S = estimator_max_sample_time_s("thesis")
 #: File types ``--plot`` writes (checked before the run).
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 _OUT_COLUMNS = ("lift_valve_v", "jib_valve_v", "tip_mass_estimate_kg", "tip_mass_std_kg", "tip_mass_kg", "f1_hz",
@@ -154,11 +155,12 @@ def run_log(df, h: float, fmap: FrequencyMap, crane, *, log: Path | str = "log",
     if on_bad_sample not in BAD_SAMPLE_MODES:
         raise ValidationError(f"--on-bad-sample must be one of {', '.join(BAD_SAMPLE_MODES)}, got {on_bad_sample!r}")
     estimate = "tip_mass_kg" not in df.columns
-    if estimate and h > ESTIMATOR_MAX_SAMPLE_TIME_S:
+    h_max = estimator_max_sample_time_s(estimator)
+    if estimate and h > h_max:
         raise ValidationError(
-            f"{log}: sample time {h:.6g} s ({1 / h:.4g} Hz) is too slow for the payload estimate: its 5 Hz stroke "
-            f"differentiators need h <= {ESTIMATOR_MAX_SAMPLE_TIME_S:.4g} s (>= {1 / ESTIMATOR_MAX_SAMPLE_TIME_S:.3g} "
-            "Hz); give a tip_mass_kg column to bypass the estimator")
+            f"{log}: sample time {h:.6g} s ({1 / h:.4g} Hz) is too slow for the {estimator} payload estimate: its "
+            f"{DERIVATIVE_CUTOFF_HZ[estimator]:g} Hz stroke differentiators need h <= {h_max:.4g} s (>= "
+            f"{1 / h_max:.3g} Hz); give a tip_mass_kg column to bypass the estimator")
     slew = "joystick_slew_v" in df.columns
     if slew and lateral_map is None:
         raise ValidationError(f"{log}: column 'joystick_slew_v' needs a coefficient file with a lateral map (the slew "

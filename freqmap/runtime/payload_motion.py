@@ -68,17 +68,29 @@ from freqmap.runtime.payload import StrokeDifferentiator
 from freqmap.runtime.scalar_kinematics import G_M_S2, ScalarGeometry
 
 __all__ = [
+    "DERIVATIVE_CUTOFF_HZ",
     "ESTIMATORS",
     "DEFAULT_PRESSURE_NOISE_PA",
     "DEFAULT_STROKE_RESOLUTION_M",
     "LiftFriction",
     "MotionPayloadEstimator",
+    "estimator_max_sample_time_s",
     "friction_force_n",
     "lift_friction_of",
 ]
 
 #: Estimator names of :class:`freqmap.runtime.Controller` (``estimator=``): the new default and the thesis's.
 ESTIMATORS = ("motion", "thesis")
+#: Default cut-off [Hz] of each estimator's stroke differentiators (:class:`StrokeDifferentiator`).
+DERIVATIVE_CUTOFF_HZ = {"motion": 3.0, "thesis": 5.0}
+
+
+def estimator_max_sample_time_s(name: str) -> float:
+    """Longest sample time [s] the estimator ``name`` runs at with its defaults: its stroke differentiators need
+    2 pi f_c h <= 0.5 (motion, 3 Hz: 26.5 ms; thesis, 5 Hz: 15.9 ms)."""
+    if name not in DERIVATIVE_CUTOFF_HZ:
+        raise ValidationError(f"estimator: {name!r} is not one of {', '.join(ESTIMATORS)}")
+    return 0.5 / (2.0 * math.pi * DERIVATIVE_CUTOFF_HZ[name])
 #: Pressure transducer noise [Pa] (1 sigma): 0.25 % of a 40 MPa range, the accuracy class of the mobile
 #: hydraulics transducers on forwarder cranes (issue 25).
 DEFAULT_PRESSURE_NOISE_PA = 0.0025 * 40e6
@@ -261,7 +273,7 @@ class MotionPayloadEstimator:
                  "mode_hz", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
                  "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m", "ring_bandwidth")
 
-    def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = 3.0,
+    def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = DERIVATIVE_CUTOFF_HZ["motion"],
                  pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 6.0,
                  lowest_mode_hz: float = 1.0, window_s: float = 1.0, noise_hold_s: float = 1.0,
                  min_lever_m: float = 0.3, detect_sigma: float = 3.0, min_change_kg: float | None = None,
