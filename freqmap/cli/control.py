@@ -61,8 +61,8 @@ OPTIONAL = ("joystick_jib_v", "joystick_slew_v", "extension_m", "lift_pressure_a
 #: What ``--on-bad-sample`` accepts.
 BAD_SAMPLE_MODES = ("refuse", "hold")
 #: Longest sample time the thesis's payload estimator runs at [s]: its stroke differentiators (5 Hz, critically
-#: damped, trapezoidal) need 2 pi 5 Hz h <= 0.5, i.e. h <= 15.9 ms (>= 63 Hz); the motion estimator's (3 Hz)
-#: run up to 26.5 ms (:func:`freqmap.runtime.payload_motion.estimator_max_sample_time_s`, which the check uses).
+#: damped, trapezoidal) need 2 pi 5 Hz h <= 0.5, i.e. h <= 15.9 ms (>= 63 Hz); the motion estimator's (2 Hz)
+#: run up to 39.8 ms (:func:`freqmap.runtime.payload_motion.estimator_max_sample_time_s`, which the check uses).
 #: A log with ``tip_mass_kg`` bypasses the estimator and may be as slow as SAMPLE_TIME_RANGE_S allows (50 ms).
 ESTIMATOR_MAX_SAMPLE_TIME_S = estimator_max_sample_time_s("thesis")
 #: File types ``--plot`` writes (checked before the run).

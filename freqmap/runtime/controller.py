@@ -223,7 +223,7 @@ class Controller:
     estimate_mass : bool, default True
         Build the payload estimator. False bypasses it for good: every `step` must then give
         ``tip_mass_kg``, and sample times the estimator's filters cannot run at (2 pi f h <= 0.5: above
-        26.5 ms for the motion estimator's 3 Hz, 15.9 ms for the thesis estimator's 5 Hz), are allowed.
+        39.8 ms for the motion estimator's 2 Hz, 15.9 ms for the thesis estimator's 5 Hz), are allowed.
     allow_crane_mismatch : bool, default False
         Accept a map whose ``crane`` is not the variant's.
     estimator_kwargs : dict, optional

@@ -8,7 +8,7 @@ force (the stroke differentiator delays, the pressure does not), and its hold la
 the onset of a vibration. Here:
 
 1. **Consistent filtering.** Strokes X, Y, s_E *and* the hydraulic force A1 p1 - A2 p2 (eq. 3.58) go through the
-   same critically damped state-variable filter H(s) = w^2 / (s + w)^2 (:class:`StrokeDifferentiator`, 3 Hz), so
+   same critically damped state-variable filter H(s) = w^2 / (s + w)^2 (:class:`StrokeDifferentiator`, 2 Hz), so
    velocity, acceleration and force carry the same delay.
 2. **Rigid-body regression** (eq. 3.44-3.54 in planar form, :meth:`ScalarGeometry.moment_terms_about_j1`: each
    body's mass, centre of mass and inertia from the variant, the jib angle through the four-bar) with the
@@ -42,12 +42,14 @@ the onset of a vibration. Here:
    max(``detect_sigma`` x the short window's residual scale, ``min_change_kg``), one-signed for
    ``detect_persist_s``. The scale is the larger of the two halves' scatter of a 1 s window (``window_s``), its
    peak held over ``noise_hold_s``, and frozen while the innovation is above half the threshold (a change
-   under way inflates the scatter). On a detection the estimate holds (unsettled) and a fast mass (the
-   instantaneous balance y / phi through 50 ms) follows the change; it is over when the fast mass has moved
+   under way inflates the scatter). On a detection the estimate holds (unsettled) and a fast mass (z y over
+   z phi, each through 50 ms) follows the change; it is over when the fast mass has moved
    less than ``min_change_kg`` over ``change_settle_s`` (at most 1 s). Then, if both the fast mass and the
    window's newer half (0.5 s of IV fit, robust in motion) have moved by ``min_change_kg`` the same way, the
    fit restarts from the fast mass (a prior worth five samples) and ``load_change`` is set for that sample;
-   else it was a false alarm (the motion's own transient) and the fit continues as before it.
+   else it was a false alarm (the motion's own transient) and the fit continues as before it. For 0.5 s after
+   a restart, once the fit's mass is nearer the mass before the change than the fast mass it restarted from,
+   the restart is undone (a glitch of the fast mass where the tip accelerated).
    ``settled`` is True while ``std_kg <= settle_std_kg`` (default 3 % of full scale); the Controller evaluates
    the map on the safe side of estimate +/- 2 std until then.
 
@@ -82,12 +84,12 @@ __all__ = [
 #: Estimator names of :class:`freqmap.runtime.Controller` (``estimator=``): the new default and the thesis's.
 ESTIMATORS = ("motion", "thesis")
 #: Default cut-off [Hz] of each estimator's stroke differentiators (:class:`StrokeDifferentiator`).
-DERIVATIVE_CUTOFF_HZ = {"motion": 3.0, "thesis": 5.0}
+DERIVATIVE_CUTOFF_HZ = {"motion": 2.0, "thesis": 5.0}
 
 
 def estimator_max_sample_time_s(name: str) -> float:
     """Longest sample time [s] the estimator ``name`` runs at with its defaults: its stroke differentiators need
-    2 pi f_c h <= 0.5 (motion, 3 Hz: 26.5 ms; thesis, 5 Hz: 15.9 ms)."""
+    2 pi f_c h <= 0.5 (motion, 2 Hz: 39.8 ms; thesis, 5 Hz: 15.9 ms)."""
     if name not in DERIVATIVE_CUTOFF_HZ:
         raise ValidationError(f"estimator: {name!r} is not one of {', '.join(ESTIMATORS)}")
     return 0.5 / (2.0 * math.pi * DERIVATIVE_CUTOFF_HZ[name])
@@ -235,9 +237,11 @@ class MotionPayloadEstimator:
         and the friction (``[friction]``, else :func:`lift_friction_of`).
     sample_time_s : float
         Sample time h [s].
-    derivative_cutoff_hz : float, default 3.0
+    derivative_cutoff_hz : float, default 2.0
         Cut-off of the state-variable filter on strokes and force [Hz] (2 pi f h <= 0.5). The acceleration's
-        noise grows with its square: 0.1 mm stroke steps give ~0.01 m/s^2 at 3 Hz.
+        noise grows with its square: 0.1 mm stroke steps give ~0.01 m/s^2 at 3 Hz. 2 Hz (measured on the bench:
+        3 Hz settled 2.14 s after a grab, 2 Hz 1.18 s; the ringing of the loaded strokes across the 0.1 mm steps
+        dominates the residual after a grab).
     pressure_noise_pa : float, default 1e5
         Pressure transducer noise, 1 sigma [Pa] (`DEFAULT_PRESSURE_NOISE_PA`).
     forget_s : float, default 6.0
@@ -269,7 +273,7 @@ class MotionPayloadEstimator:
     __slots__ = ("geom", "_a1", "_a2", "_h", "_fric", "_dx", "_dy", "_ds", "_df", "_sig_f", "_white", "_n_white",
                  "_phi_min", "_decay", "_win", "_z", "_dmin", "_persist_n", "_n_tr", "_persist", "_settle", "_p0",
                  "_s2", "_lam", "_szy", "_szp", "_szz", "_syy", "_syp", "_spp", "_sn", "_prior_kg", "_prior_w",
-                 "_prior_std", "_freeze", "_saved", "_n_tr_max", "_qf", "_aq", "_ef", "_ae", "_qbuf", "_qpos", "_moving", "_since", "_tr_std",
+                 "_prior_std", "_freeze", "_probation", "_n_probation", "_saved", "_n_tr_max", "_qf", "_qzy", "_qzp", "_aq", "_ef", "_ae", "_qbuf", "_qpos", "_moving", "_since", "_tr_std",
                  "mode_hz", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
                  "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m", "ring_bandwidth")
 
@@ -312,6 +316,7 @@ class MotionPayloadEstimator:
         self._qbuf = [0.0] * self._n_tr
         self._n_tr_max = round(1.0 / h)  # a change still under way after 1 s is taken as it stands
         self._saved = [0.0] * 11  # the fit before a detection (restored after a false alarm)
+        self._n_probation = round(0.5 / h)  # a restart can be undone for this long (see step())
         self._aq = 1.0 - math.exp(-h / 0.05)  # the fast mass: 50 ms
         self._ae = 1.0 - math.exp(-h / 0.03)  # the innovation of the load-change test: 30 ms
         self._settle = 0.03 * full if settle_std_kg is None else check_positive("settle_std_kg", settle_std_kg, "kg")
@@ -327,11 +332,13 @@ class MotionPayloadEstimator:
         self._s2 = 0.0
         self._restart(self.mass_kg, std, 1e-9)
         self._qf = self.mass_kg
+        self._qzy = self._qzp = 0.0
         self._ef = 0.0
         for i in range(self._n_tr):
             self._qbuf[i] = self.mass_kg
         self._qpos = 0
         self._moving = self._freeze = False
+        self._probation = 0
         self._since = 0
         self._tr_std = std
         self._persist = 0
@@ -413,8 +420,12 @@ class MotionPayloadEstimator:
             if not (self._freeze or self._moving):  # held while a change may be under way: it inflates the scatter
                 self._s2 = scatter if scatter > s2 else s2
             self.window_kg = m_new
-        # the fast mass: the instantaneous moment balance y / phi through 50 ms, and its value n_tr samples ago
-        self._qf += self._aq * ((yk / phi if abs(phi) > 0.5 * self._phi_min else self.mass_kg) - self._qf)
+        # the fast mass: the instrumental-variable ratio of z y and z phi each through 50 ms (robust where phi
+        # passes near zero), and its value n_tr samples ago
+        self._qzy += self._aq * (z * yk - self._qzy)
+        self._qzp += self._aq * (z * phi - self._qzp)
+        if self._qzp > 0.25 * z * z:  # (a lever through zero in 50 ms: the fast mass holds)
+            self._qf = self._qzy / self._qzp
         pos = self._qpos
         lag = self._qbuf[pos]
         self._qbuf[pos] = self._qf
@@ -439,6 +450,15 @@ class MotionPayloadEstimator:
         self._sn = lam * self._sn + 1.0
         self.mass_kg = (self._szy + self._prior_w * self._prior_kg) / (self._szp + self._prior_w)
         self._prior_w *= lam
+        if self._probation > 0:
+            # after a restart: once the data since it are closer to the mass before the change than to the fast
+            # mass it restarted from, the restart was a glitch of the fast mass (the motion's): undone
+            self._probation -= 1
+            m = self.mass_kg
+            if self._sn >= self._n_tr and abs(m - self._saved[10]) < abs(m - self._prior_kg):
+                self._probation = 0
+                self.n_changes -= 1
+                self._restore()
         self._finish(z)
         return self.mass_kg
 
@@ -484,10 +504,9 @@ class MotionPayloadEstimator:
         # a false alarm (the motion's own transient): the fast mass or the window's newer half (0.5 s of
         # instrumental-variable fit, robust in motion) back within min_change_kg: the fit as before it
         if abs(jump) < self._dmin or not (wj * jump > 0.0 and abs(wj) >= self._dmin):
-            sv = self._saved
-            self._szy, self._szp, self._szz, self._syy, self._syp, self._spp = sv[0], sv[1], sv[2], sv[3], sv[4], sv[5]
-            self._sn, self._prior_w, self._prior_kg, self._prior_std = sv[6], sv[7], sv[8], sv[9]
+            self._restore()
             return True
+        self._probation = self._n_probation
         self.mass_kg = self._qf
         # the fast mass as a prior worth n_prior samples (no division by a few samples' sum(z phi)), as
         # uncertain as its drift, its scatter and min_change_kg allow
@@ -496,6 +515,13 @@ class MotionPayloadEstimator:
         self.load_change = True
         self.n_changes += 1
         return True
+
+    def _restore(self) -> None:
+        """The fit as it was before the last detection (a false alarm)."""
+        sv = self._saved
+        self._szy, self._szp, self._szz, self._syy, self._syp, self._spp = sv[0], sv[1], sv[2], sv[3], sv[4], sv[5]
+        self._sn, self._prior_w, self._prior_kg, self._prior_std = sv[6], sv[7], sv[8], sv[9]
+        self.mass_kg = sv[10]
 
     def _finish(self, z: float) -> None:
         """``std_kg`` and ``settled`` (module docstring, noise model): during a load change the fast mass's drift

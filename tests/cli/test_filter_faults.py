@@ -65,10 +65,10 @@ def test_tip_mass_outside_the_box_flags_every_sample(coeffs, tmp_path, mass):
 
 @pytest.mark.parametrize("h, with_mass, estimator, ok", [(1e-9, True, "motion", False), (0.025, True, "thesis", True),
                                                         (0.025, False, "thesis", False), (0.025, False, "motion", True),
-                                                        (0.03, False, "motion", False), (0.1, True, "motion", False)])
+                                                        (0.045, False, "motion", False), (0.1, True, "motion", False)])
 def test_sample_time_rules(coeffs, tmp_path, h, with_mass, estimator, ok):
     """The estimator's own limit: the thesis's 5 Hz differentiators need h <= 15.9 ms (62.8 Hz), the motion
-    estimator's 3 Hz ones h <= 26.5 ms (37.7 Hz); a tip_mass_kg column bypasses either."""
+    estimator's 2 Hz ones h <= 39.8 ms (25.1 Hz); a tip_mass_kg column bypasses either."""
     n = 200
     cols = {"time_s": np.arange(n) * h, "joystick_lift_v": 1.0, "lift_stroke_m": 0.33, "jib_stroke_m": 0.323}
     cols |= {"tip_mass_kg": 300.0} if with_mass else {"lift_pressure_a_pa": 7e6, "lift_pressure_b_pa": 1e6}
@@ -77,9 +77,9 @@ def test_sample_time_rules(coeffs, tmp_path, h, with_mass, estimator, ok):
     r = _run(coeffs, log, "-o", tmp_path / "o.csv", "--estimator", estimator)
     if ok:
         assert r.returncode == 0, r.stderr
-    elif h in (0.025, 0.03):
+    elif h in (0.025, 0.045):
         _one_line_error(r, f"too slow for the {estimator} payload estimate",
-                        "62.8 Hz" if estimator == "thesis" else "37.7 Hz", "tip_mass_kg column")
+                        "62.8 Hz" if estimator == "thesis" else "25.1 Hz", "tip_mass_kg column")
     else:
         _one_line_error(r, "outside the allowed range [0.0001, 0.05] s")
 
