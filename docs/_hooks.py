@@ -2,7 +2,7 @@
 
 ``docs/commands/<name>.md`` for every top-level command of ``freqmap`` (a group such as ``bench`` gets its
 subcommands on its page) and ``docs/commands/index.md`` linking them all, built from the click commands that
-``freqmap --help`` prints (:func:`freqmap.cli.app.build_cli`). The nav names the index only; the command pages
+``freqmap --help`` prints (:func:`freqmap.cli.main.build_cli`). The nav names the index only; the command pages
 are reached from it (``NOT_IN_NAV``), so a new command gets its page without an edit of mkdocs.yml.
 """
 
@@ -42,7 +42,7 @@ def _ctx(cmd):
 
 
 def on_files(files, config):
-    from freqmap.cli.app import build_cli
+    from freqmap.cli.main import build_cli
 
     cli = build_cli()
     index = ["# Commands\n", "Every command prints tables by default and one JSON document with `--json`; bad input "

@@ -64,6 +64,8 @@ DEFERRED_IMPORTS_ALLOWED = {
                                         "costs more than numpy's (a fast freqmap --version)",
     ("freqmap._io", "atomic_write_table"): "pyarrow is offline-only: the runtime-only install writes text and "
                                            "JSON through the same writer",
+    ("freqmap.cli.info", "read_provenance"): "pyarrow is offline-only: `freqmap info` of a coefficient file or a "
+                                             "report runs in the runtime-only install",
 }
 #: The CLI is thin and starts fast: a command imports the freqmap subsystem it drives when it runs (importing
 #: every subsystem up front costs ~1.7 s, loading Exudyn, SciPy and pandas, for `freqmap --help`). Only freqmap

@@ -6,7 +6,7 @@ specs, coefficient files, JSON text), plus one regression test per known case of
 boundary: a log in bar and masses in t (filter, identify), strokes in mm (eval), gravity = nan / inf in a spec,
 an integer exponent hundreds of digits long (eval, export, filter), a 100 MB coefficient file, a version-2 file
 carrying version-1 coefficients, a crane name '..', an unbounded simulate.
-The CLI cases run in-process (``freqmap.cli.app``): the same code path as the console script, without the
+The CLI cases run in-process (``freqmap.cli.main``): the same code path as the console script, without the
 1-2 s interpreter start of a subprocess.
 """
 
@@ -285,13 +285,18 @@ def test_regression_a_100_mb_coefficient_file_is_refused_before_reading(capsys, 
 
 
 def test_regression_version_2_file_with_version_1_coefficients(capsys, coeffs_doc, tmp_path):
+    """Also for the version this freqmap writes (3.0): a version-1 field beside the maps is refused."""
     d = copy.deepcopy(coeffs_doc)
     d["coefficients"] = [[0.0] * 6] * 3
     p = tmp_path / "both.json"
     p.write_text(json.dumps(d))
     _one_error_line(_cli(capsys, "eval", p, "--lift-stroke", 0.33, "--jib-stroke", 0.323, "--mass", 225),
-                    "field 'coefficients': unknown key in a version-2 file")
+                    f"field 'coefficients': unknown key in a version-{d['schema_version'][0]} file")
     with pytest.raises(ValidationError, match="unknown key"):
+        FrequencyMap.load(p)
+    d["schema_version"] = "2.0"  # the issue's case: a version-2 file
+    p.write_text(json.dumps(d))
+    with pytest.raises(ValidationError, match="field 'coefficients': unknown key in a version-2 file"):
         FrequencyMap.load(p)
 
 

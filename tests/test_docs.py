@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from freqmap.cli.app import build_cli
+from freqmap.cli.main import build_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "mkdocs.yml").read_text())

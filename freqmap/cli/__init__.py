@@ -1,4 +1,4 @@
-"""freqmap.cli: the command line (``freqmap.cli.app``); ``freqmap --version`` answers without loading it."""
+"""freqmap.cli: the command line (``freqmap.cli.main``); ``freqmap --version`` answers without loading it."""
 
 from __future__ import annotations
 
@@ -11,16 +11,11 @@ __all__ = ["app"]
 
 
 def app(argv: Sequence[str] | None = None) -> None:
-    """Console-script entry point (:func:`freqmap.cli.app.app`); ``--version`` alone is answered at once."""
+    """Console-script entry point (:func:`freqmap.cli.main.app`); ``--version`` alone is answered at once."""
     args = list(sys.argv[1:] if argv is None else argv)
     if args == ["--version"]:  # a fast start: no command module, typer or numpy for this one
         sys.stdout.write(f"freqmap {freqmap.__version__}\n")
         return
-    from freqmap.cli.app import app as run
+    from freqmap.cli.main import app as run
 
-    # importing the submodule freqmap.cli.app bound the package's name `app` to it: keep the entry point there
-    globals()["app"] = _ENTRY
     run(argv)
-
-
-_ENTRY = app

@@ -6,10 +6,8 @@ import json
 from pathlib import Path
 from typing import Annotated, Any
 
-import pyarrow.parquet as pq
-import typer
-
 from freqmap.cli._common import JsonFlag, emit, print_record, print_table
+from freqmap.cli._typer import typer
 from freqmap.errors import ValidationError
 from freqmap.provenance import MARKDOWN_TAG, PARQUET_KEY, from_markdown, sha256_file
 
@@ -35,6 +33,8 @@ def read_provenance(path: Path) -> dict[str, Any] | None:
         raise ValidationError(f"{path}: no such file")
     suffix = path.suffix.lower()
     if suffix == ".parquet":
+        import pyarrow.parquet as pq  # offline-only: `freqmap info` of a JSON or Markdown file needs no pyarrow
+
         try:
             meta = pq.read_schema(path).metadata or {}
         except Exception as exc:  # noqa: BLE001 - not Parquet

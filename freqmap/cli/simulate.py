@@ -82,6 +82,7 @@ def simulate_cmd(
     from freqmap._io import check_results_folder
     from freqmap.errors import ValidationError
     from freqmap.simulate import default_out_dir, load_scenario, run_scenario
+    from freqmap.simulate.run import check_step_budget
     from freqmap.sweep import out_dir_lock, prepare_out_dir
 
     scn = load_scenario(scenario)
@@ -90,6 +91,7 @@ def simulate_cmd(
     if duration is not None:
         scn = scn.with_duration(duration)
     n = workers or min(os.cpu_count() or 1, len(scn.controllers))
+    check_step_budget(scn, max_steps)  # before anything is printed or created
     if resume and overwrite:
         raise ValidationError("--resume keeps the finished controllers, --overwrite discards them: give one")
     target = Path(out) if out is not None else default_out_dir(scn)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -158,10 +159,17 @@ def identify_cmd(
     if out is None:  # the crane name comes from the file: one safe path component below out/
         out = Path("out") / safe_path_name(FrequencyMap.load(coeffs).crane) / "identify"
     check_results_folder(out, ("identify.json", "identify.md", "identify.png"), overwrite=overwrite)
+    created = not out.exists()
     prepare_out_dir(out)  # a file in the way, a read-only folder: refused before the work
-    doc = run_identify(coeffs, log, out, crane, IdentifyOptions(neutral_v=neutral, skip_s=skip, window_s=window,
-                                                                mass_kg=mass, pressure_unit=pressure_unit,
-                                                                mass_unit=mass_unit, clamp=clamp))
+    try:
+        doc = run_identify(coeffs, log, out, crane, IdentifyOptions(neutral_v=neutral, skip_s=skip, window_s=window,
+                                                                    mass_kg=mass, pressure_unit=pressure_unit,
+                                                                    mass_unit=mass_unit, clamp=clamp))
+    except BaseException:
+        if created:  # a refused log leaves no empty folder behind
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
     note = doc["summary"].get("tip_mass_note")
     if note:
         typer.echo(f"warning: {note}", err=True)

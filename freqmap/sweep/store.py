@@ -284,8 +284,9 @@ def open_store(out: Path, spec: PipelineSpec, ghash: str, n_chunks: int, *, resu
         except (OSError, ValueError) as exc:
             raise FreqmapError(f"cannot resume: {man_path} is missing or unreadable ({exc}); use --overwrite") from exc
         if old.get("grid_hash") != ghash:
-            raise FreqmapError(f"cannot resume: {man_path} belongs to a different grid/model/chunking (grid hash "
-                               f"{str(old.get('grid_hash'))[:12]} != {ghash[:12]}); use --overwrite to start over")
+            raise FreqmapError(f"cannot resume: {man_path} belongs to a different grid/model/chunking or crane file "
+                               f"(input hash {str(old.get('grid_hash'))[:12]} != {ghash[:12]}); use --overwrite to "
+                               "start over")
         now = sweep_code_version()
         then = {k: old.get(k) for k in now}
         if then != now:

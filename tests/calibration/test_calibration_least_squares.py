@@ -86,7 +86,7 @@ def test_cli_calibrate_small_problem(synthetic, tmp_path):
     csv = tmp_path / "ref.csv"
     ref.assign(crane="tj71f72", status="ok").to_csv(csv, index=False)
     target = tmp_path / "mine-calibrated.toml"
-    r = subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", "calibrate", "--crane", "tj71f72",
+    r = subprocess.run([sys.executable, "-c", "from freqmap.cli.main import app; app()", "calibrate", "--crane", "tj71f72",
                         "-p", "hydraulics.beta_eff_pa", "--reference", str(csv), "--trapped", "file",
                         "--holdout-mass", "800", "--workers", "1", "--max-nfev", "12", "--variant-file", str(target),
                         "--out", str(tmp_path / "rep"), "--json"], capture_output=True, text=True, timeout=180)
@@ -97,6 +97,6 @@ def test_cli_calibrate_small_problem(synthetic, tmp_path):
     assert doc["holdout"]["holdout_masses_kg"] == [800.0] and doc["holdout"]["holdout_all"]["rms_hz"] < 2e-3
     assert load_crane(str(target)).hydraulics.beta_eff_pa == pytest.approx(beta["fitted"], rel=1e-12)
     assert (tmp_path / "rep" / "residual_maps.png").is_file()
-    bad = subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", "calibrate", "--crane", "tj71f72",
+    bad = subprocess.run([sys.executable, "-c", "from freqmap.cli.main import app; app()", "calibrate", "--crane", "tj71f72",
                           "-p", "lift_boom.mass_kg", "--no-write"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "no plausible range" in bad.stderr

@@ -1,6 +1,6 @@
 """Every ``--help`` of every command reads as written in the code: units in brackets, no ``<bool>``.
 
-The help is rendered from the same click tree the console script runs (``freqmap.cli.app.build_cli``), at
+The help is rendered from the same click tree the console script runs (``freqmap.cli.main.build_cli``), at
 80 columns and at 200, in process (stdout captured, i.e. not a terminal), and once through the installed
 console script with a pipe.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-cli_app = importlib.import_module("freqmap.cli.app")  # the module; freqmap.cli.app is also the function's name
+cli_app = importlib.import_module("freqmap.cli.main")  # the module; freqmap.cli.main is also the function's name
 
 CLI = cli_app.build_cli()
 COMMANDS = [path for path, _cmd in cli_app.walk_commands(CLI)]

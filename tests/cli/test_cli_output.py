@@ -18,7 +18,7 @@ import typer
 from freqmap.cli._common import fmt, print_record, render_table, unit_of
 from freqmap.errors import ValidationError
 
-cli_app = importlib.import_module("freqmap.cli.app")  # the module; freqmap.cli.app is also the function's name
+cli_app = importlib.import_module("freqmap.cli.main")  # the module; freqmap.cli.main is also the function's name
 
 FREQMAP = Path(sys.executable).parent / "freqmap"
 #: a worktree run with PYTHONPATH=$PWD keeps it in the console script's bare environment

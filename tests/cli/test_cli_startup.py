@@ -41,7 +41,7 @@ def _loaded(code: str) -> list[str]:
 
 
 def test_the_command_modules_import_no_offline_package():
-    mods = _loaded("import freqmap.cli.app as a; a.build_cli()")
+    mods = _loaded("import freqmap.cli.main as a; a.build_cli()")
     assert not [m for m in HEAVY if m in mods], mods
 
 

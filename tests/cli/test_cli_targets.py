@@ -18,7 +18,7 @@ import pytest
 from freqmap import _io
 from freqmap.paths import DATA_DIR, MAPS_DIR, REFERENCE_DIR
 
-cli_app = importlib.import_module("freqmap.cli.app")
+cli_app = importlib.import_module("freqmap.cli.main")
 
 PATU_MAP = MAPS_DIR / "patu655-appendix-a.json"
 LOG = DATA_DIR / "examples" / "tj71f72_step_log.csv"

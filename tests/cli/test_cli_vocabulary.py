@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-cli_app = importlib.import_module("freqmap.cli.app")
+cli_app = importlib.import_module("freqmap.cli.main")
 
 CLI = cli_app.build_cli()
 COMMANDS = list(cli_app.walk_commands(CLI))

@@ -82,7 +82,7 @@ def make_polynomial():
 @pytest.fixture
 def cli(capsys):
     """Run ``freqmap ARGS`` in this process (the command tree is imported once): ``(exit code, stdout, stderr)``."""
-    from freqmap.cli.app import app
+    from freqmap.cli.main import app
 
     def run(*args: str) -> tuple[int, str, str]:
         try:

@@ -338,7 +338,7 @@ def test_cli_fit_takes_extension_ranges_from_the_crane_variant(tmp_path):
     from freqmap.variants import extension_jib_stroke_range_m, load_crane
 
     out = tmp_path / "c.json"
-    r = subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", "fit",
+    r = subprocess.run([sys.executable, "-c", "from freqmap.cli.main import app; app()", "fit",
                         "data/reference/thesis_appendix_a.csv", "--crane", "tj71f100", "-o", str(out), "--json"],
                        capture_output=True, text=True, timeout=120, cwd=Path(__file__).resolve().parents[2])
     assert r.returncode == 0, r.stderr

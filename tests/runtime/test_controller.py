@@ -103,7 +103,7 @@ def _cli(*args, cwd=None):
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", *args],
+    return subprocess.run([sys.executable, "-c", "from freqmap.cli.main import app; app()", *args],
                           capture_output=True, text=True, timeout=180, cwd=cwd)
 
 

@@ -78,7 +78,7 @@ def test_ctrl_c_exits_130_with_a_resume_hint_and_keeps_finished_chunks(tmp_path)
     def restore_sigint():
         signal.signal(signal.SIGINT, signal.SIG_DFL)  # a background test runner may ignore SIGINT
 
-    proc = subprocess.Popen([sys.executable, "-c", "from freqmap.cli.app import app; app()", "sweep", str(spec_path),
+    proc = subprocess.Popen([sys.executable, "-c", "from freqmap.cli.main import app; app()", "sweep", str(spec_path),
                              "--out", str(out), "--workers", "2", "--no-progress"],
                             start_new_session=True, preexec_fn=restore_sigint,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

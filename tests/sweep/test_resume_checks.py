@@ -56,7 +56,7 @@ def test_resume_over_a_finished_sweep_of_another_grid_is_refused_and_keeps_it(tm
 
 def test_resume_refuses_partial_results_of_another_code_version_or_input(tmp_path):
     """Issue 28: the resume manifest records the code version and the input files' sha256; another code version
-    (or another crane file, through the input hash) is refused with --restart as the way out."""
+    (or another crane file, through the input hash) is refused with --overwrite as the way out."""
     import json
 
     spec = parse_spec(small_doc())
@@ -67,9 +67,9 @@ def test_resume_refuses_partial_results_of_another_code_version_or_input(tmp_pat
     assert man["provenance"]["inputs"]["variant"]["sha256"] and man["provenance"]["command_line"] is not None
     man["sweep_code_sha256"] = "0" * 64
     man_path.write_text(json.dumps(man))
-    with pytest.raises(FreqmapError, match="another code version.*--restart"):
+    with pytest.raises(FreqmapError, match="another code version.*--overwrite"):
         run_sweep(spec, out_dir=tmp_path, workers=1, resume=True)
     man["grid_hash"] = "f" * 64
     man_path.write_text(json.dumps(man))
-    with pytest.raises(FreqmapError, match="input hash.*--restart"):
+    with pytest.raises(FreqmapError, match="input hash.*--overwrite"):
         run_sweep(spec, out_dir=tmp_path, workers=1, resume=True)

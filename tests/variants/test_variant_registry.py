@@ -49,7 +49,7 @@ def test_crane_ref_keeps_names_and_makes_paths_absolute(tmp_path, monkeypatch):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-c", "from freqmap.cli.app import app; app()", *args],
+    return subprocess.run([sys.executable, "-c", "from freqmap.cli.main import app; app()", *args],
                           capture_output=True, text=True, timeout=120)
 
 

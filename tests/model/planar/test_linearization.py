@@ -119,7 +119,7 @@ def test_cli_linearize_json_plot_and_error(tmp_path):
     import sys
 
     png = tmp_path / "mode.png"
-    code = "from freqmap.cli.app import app; app()"
+    code = "from freqmap.cli.main import app; app()"
     out = subprocess.run([sys.executable, "-c", code, "linearize", "--crane", "tj71f72", "--lift-stroke", "0.33",
                           "--jib-stroke", "0.323", "--mass", "400", "--modes", "3", "--json", "--plot", str(png)],
                          capture_output=True, text=True, timeout=120)
@@ -159,7 +159,7 @@ def newton(model, sim):
         return False, 1, float("nan")
     return orig(model, sim)
 lin._newton = newton
-from freqmap.cli.app import app
+from freqmap.cli.main import app
 app()
 """
     args = ["linearize", "--crane", "tj71f72", "--lift-stroke", "0.33", "--jib-stroke", "0.323", "--mass", "400", "--json"]
@@ -170,9 +170,9 @@ app()
     assert d["diagnostics"]["static_path"] == "static"  # retried unlocked after the failed locked solve
     assert d["diagnostics"]["newton_iterations"] > 0 and d["f1_hz"] > 0
     # the same run without the suppression does print the banner (the test exercises real Exudyn output)
-    loud = code.replace("from freqmap.cli.app import app", "import freqmap.model.planar.build as fm\nimport freqmap.model.planar.linearization as li\nimport exudyn as exu\n"
+    loud = code.replace("from freqmap.cli.main import app", "import freqmap.model.planar.build as fm\nimport freqmap.model.planar.linearization as li\nimport exudyn as exu\n"
                         "class Loud:\n    def __enter__(self): exu.config.printToConsole = True\n"
                         "    def __exit__(self, *a): return False\n"
-                        "fm.quiet_exudyn = li.quiet_exudyn = lin.quiet_exudyn = Loud\nfrom freqmap.cli.app import app")
+                        "fm.quiet_exudyn = li.quiet_exudyn = lin.quiet_exudyn = Loud\nfrom freqmap.cli.main import app")
     out2 = subprocess.run([sys.executable, "-c", loud, *args], capture_output=True, text=True, timeout=120)
     assert "SOLVER FAILED" in out2.stdout

@@ -10,7 +10,7 @@ import pytest
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:
-    code = "from freqmap.cli.app import app; app()"
+    code = "from freqmap.cli.main import app; app()"
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=300)
 
 
