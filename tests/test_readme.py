@@ -156,3 +156,6 @@ def test_readme_main_job_figures_are_what_run_prints(tmp_path):
 
     sw = json.loads(r.stdout)["sweep"]
     assert (sw["n_points"], sw["ok"], sw["skipped"]) == _readme_main_job()
+    coeffs = json.loads((tmp_path / "out" / "coeffs.json").read_text())
+    n_holdout = int(re.search(r"(\d+) held-out\s+operating points", README).group(1))
+    assert coeffs["maps"]["vertical"]["validation"]["count"] == n_holdout, "the README's held-out count is the run's"
