@@ -24,7 +24,7 @@ import numpy as np
 
 from freqmap.errors import ValidationError
 from freqmap.runtime.payload import StrokeDifferentiator
-from freqmap.runtime.payload_motion import LiftFriction, MotionPayloadEstimator
+from freqmap.runtime.payload_motion import DERIVATIVE_CUTOFF_HZ, LiftFriction, MotionPayloadEstimator
 from freqmap.variants import CraneVariant
 
 __all__ = ["LOG_COLUMNS", "identify_lift_friction"]
@@ -48,7 +48,7 @@ def _column(log, name: str, n: int | None, default=None) -> np.ndarray:
 
 def identify_lift_friction(crane: CraneVariant, log, sample_time_s: float, tip_mass_kg: float | None = None,
                            velocity_scale_m_s: float | None = None, min_rate_m_s: float = 0.005,
-                           lowest_mode_hz: float = 1.0, derivative_cutoff_hz: float = 3.0,
+                           lowest_mode_hz: float = 1.0, derivative_cutoff_hz: float = DERIVATIVE_CUTOFF_HZ["motion"],
                            settle_s: float = 1.0) -> dict:
     """Fit the lift cylinder's viscous and Coulomb friction to a log of a known tip mass.
 
@@ -69,8 +69,10 @@ def identify_lift_friction(crane: CraneVariant, log, sample_time_s: float, tip_m
         Samples with a slower filtered stroke rate [m/s] do not enter the fit (no friction information).
     lowest_mode_hz : float, default 1.0
         Lowest structural frequency [Hz]: residuals are taken as correlated over half its period.
-    derivative_cutoff_hz : float, default 3.0
-        The estimator's filter cut-off [Hz] (:class:`MotionPayloadEstimator`).
+    derivative_cutoff_hz : float, default 2.0
+        The estimator's filter cut-off [Hz]: the motion estimator's default
+        (:data:`freqmap.runtime.payload_motion.DERIVATIVE_CUTOFF_HZ`), so the friction is fitted through the
+        filters it is used with (:class:`MotionPayloadEstimator`).
     settle_s : float, default 1.0
         The first samples [s] do not enter the fit: the filters start at rest, a log may start in motion.
 

@@ -23,7 +23,8 @@ Paths in a scenario are relative to the scenario file's folder. Example (``pipel
 
 Sample time: default :data:`DEFAULT_SAMPLE_TIME_S` = 10 ms, the cycle of a typical mobile-machine controller
 (100 Hz CAN/controller loops); it must be a whole number of integration steps, and with the payload
-estimator at most :data:`ESTIMATOR_MAX_SAMPLE_TIME_S` (its 5 Hz stroke differentiators need 2 pi 5 Hz h <= 0.5).
+estimator at most :data:`ESTIMATOR_MAX_SAMPLE_TIME_S` (the Controller's default estimator, "motion": its 2 Hz
+stroke differentiators need 2 pi 2 Hz h <= 0.5, 39.8 ms; :func:`freqmap.runtime.payload_motion.estimator_max_sample_time_s`).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from freqmap._checks import check_file_size, check_finite_tree, check_known_keys
 from freqmap.errors import ValidationError, where
 from freqmap.model import OperatingPoint, TimeIntegration
 from freqmap.paths import PIPELINES_DIR
+from freqmap.runtime.payload_motion import estimator_max_sample_time_s
 from freqmap.simulate.controllers import ControllerSpec, parse_controller
 from freqmap.simulate.cycle import CycleSpec, parse_cycle
 from freqmap.sweep import load_spec, resolve_crane_ref
@@ -71,8 +73,9 @@ SCENARIO_VERSION = "1.0"
 DEFAULT_SAMPLE_TIME_S = 0.01
 #: Allowed controller sample time [s]: 1 ms .. 50 ms (at least 4 samples per period of a 5 Hz mode).
 SAMPLE_TIME_RANGE_S = (1e-3, 0.05)
-#: Longest sample time the payload estimator runs at [s] (2 pi 5 Hz h <= 0.5).
-ESTIMATOR_MAX_SAMPLE_TIME_S = 0.5 / (2.0 * math.pi * 5.0)
+#: Longest sample time the payload estimator runs at [s]: the Controller's default ("motion", 2 Hz: 39.8 ms),
+#: the estimator simulate's controllers use.
+ESTIMATOR_MAX_SAMPLE_TIME_S = estimator_max_sample_time_s("motion")
 #: Allowed duration of one run [s].
 DURATION_RANGE_S = (0.1, 600.0)
 #: Largest total simulated time of a scenario (duration x controllers) [s]: about 10 min of one core at 5x

@@ -13,8 +13,9 @@ by nonlinear least squares on every sample (``scipy.optimize.least_squares``). T
 frequency and damping ratio are ``f = sqrt(sigma^2 + w_d^2) / 2 pi`` and ``zeta = sigma / sqrt(sigma^2 +
 w_d^2)``; their standard errors come from the Jacobian (residuals taken as white noise) by the delta
 method. The map's f1 is evaluated at the window's mean pose (X, Y, s_E) and tip mass (the log's
-``tip_mass_kg``, else the runtime payload estimate run over the log, :class:`freqmap.runtime.PayloadEstimator`;
-its median over the window). The map error of a stop is ``F - f`` [Hz] and ``(F - f) / f``. Each stop names the segment it used
+``tip_mass_kg``, else the runtime payload estimate run over the log: the Controller's default estimator,
+:class:`freqmap.runtime.MotionPayloadEstimator`, its ``mode_hz`` from the map as the Controller sets it; its
+median over the window). The map error of a stop is ``F - f`` [Hz] and ``(F - f) / f``. Each stop names the segment it used
 (``window_s``, ``rows``). Without a ``tip_mass_kg`` column the mass is ``--mass`` (``IdentifyOptions.mass_kg``)
 or, failing that, the payload estimate, and then each stop says how sure it is (``tip_mass_std_kg``) and what
 the map error is over that (``relative_error_range``); identify never assumes a mass silently.
@@ -39,7 +40,7 @@ from freqmap._io import atomic_write_figure, atomic_write_text, to_jsonable
 from freqmap.errors import ValidationError
 from freqmap.quantities import check_box, check_log_columns, check_value, convert_units, crane_ranges
 from freqmap.report.plotting import pyplot
-from freqmap.runtime import FrequencyMap, PayloadEstimator
+from freqmap.runtime import FrequencyMap, MotionPayloadEstimator
 
 __all__ = ["IdentifyOptions", "RingingFit", "find_stops", "fit_ringing", "identify_log", "matrix_pencil",
            "read_controller_log", "write_identify_report"]
@@ -219,39 +220,46 @@ def fit_ringing(t: np.ndarray, y: np.ndarray) -> RingingFit | None:
                       periods=float(t[-1] * wd / (2 * math.pi)))
 
 
-def _masses(df: pd.DataFrame, crane, h: float, opt: IdentifyOptions) -> tuple[np.ndarray, str]:
-    """The tip mass per sample [kg] and where it comes from: the log's column, ``opt.mass_kg``, or the runtime
-    payload estimate run over the log (then every stop also says how sure it is, :func:`_mass_spread`)."""
+def _masses(df: pd.DataFrame, crane, h: float, opt: IdentifyOptions,
+            fmap: FrequencyMap) -> tuple[np.ndarray, np.ndarray | None, str]:
+    """The tip mass per sample [kg], its standard deviation [kg] (the estimate's; None for a known mass) and where
+    it comes from: the log's column, ``opt.mass_kg``, or the Controller's default payload estimator run over the
+    log (then every stop also says how sure it is, :func:`_mass_spread`)."""
     if "tip_mass_kg" in df.columns:
         if opt.mass_kg is not None:
             raise ValidationError("--mass: the log has a tip_mass_kg column; give one or the other")
-        return df["tip_mass_kg"].to_numpy(), "log tip_mass_kg"
+        return df["tip_mass_kg"].to_numpy(), None, "log tip_mass_kg"
     if opt.mass_kg is not None:
         check_value(crane_ranges(crane)["tip_mass_kg"], opt.mass_kg, origin="--mass: ")
-        return np.full(len(df), float(opt.mass_kg)), "--mass"
+        return np.full(len(df), float(opt.mass_kg)), None, "--mass"
     if "lift_pressure_b_pa" not in df.columns:
         raise ValidationError("the log needs a tip_mass_kg column, --mass (the known tip mass [kg]) or both lift "
                               "pressures (for the payload estimate); identify does not guess a mass")
-    est = PayloadEstimator(crane, h)
+    est = MotionPayloadEstimator(crane, h)
     cols = [df[c].to_numpy() for c in ("lift_stroke_m", "jib_stroke_m", "lift_pressure_a_pa", "lift_pressure_b_pa")]
     s = df["extension_m"].to_numpy() if "extension_m" in df.columns else np.zeros(len(df))
-    m = np.array([est.step(x, y, e, pa, pb) for x, y, e, pa, pb in zip(cols[0], cols[1], s, cols[2], cols[3],
-                                                                      strict=True)])
-    return m, ESTIMATE_SOURCE
+    m_lo, m_hi = fmap.box["tip_mass_kg"]
+    out = np.empty((len(df), 2))
+    for k, (x, y, e, pa, pb) in enumerate(zip(cols[0], cols[1], s, cols[2], cols[3], strict=True)):
+        # the noise model's f1: the map's at the safe side of the last estimate (the Controller's mode_hz)
+        mf = min(max(est.mass_kg + 2.0 * est.std_kg, m_lo), m_hi)
+        est.mode_hz = fmap.lowest_frequency_hz_scalar(float(x), float(y), mf, float(e))
+        out[k] = est.step(float(x), float(y), float(e), float(pa), float(pb)), est.std_kg
+    return out[:, 0], out[:, 1], ESTIMATE_SOURCE
 
 
 #: ``tip_mass_source`` of a log without tip_mass_kg and without --mass.
-ESTIMATE_SOURCE = "payload estimate (freqmap.runtime.PayloadEstimator)"
+ESTIMATE_SOURCE = "payload estimate (freqmap.runtime.MotionPayloadEstimator)"
 
 
-def _mass_spread(m: np.ndarray, start: int, i0: int, i1: int) -> tuple[float, float]:
+def _mass_spread(m: np.ndarray, std: np.ndarray, start: int, i0: int, i1: int) -> tuple[float, float]:
     """The estimate used for a stop [kg] (median over its fit window ``i0:i1``) and how sure it is [kg]: the
-    larger of its spread over the window (1 sigma) and half its change from the rest before the stop's motion
-    (sample ``start``), where the estimator settles again; the estimator's own bias shows as that change."""
+    largest of its spread over the window (1 sigma), the estimator's own std (median over the window) and half
+    its change from the rest before the stop's motion (sample ``start``); the estimator's bias shows there."""
     w = m[i0:i1]
     med = float(np.median(w))
     before = float(m[max(start - 1, 0)])
-    return med, max(float(np.std(w)), 0.5 * abs(med - before))
+    return med, max(float(np.std(w)), float(np.median(std[i0:i1])), 0.5 * abs(med - before))
 
 
 def _stop_record(fmap: FrequencyMap, df: pd.DataFrame, t_all, masses, m_src: str, start: int, k: int, end: int,
@@ -269,12 +277,12 @@ def _stop_record(fmap: FrequencyMap, df: pd.DataFrame, t_all, masses, m_src: str
     pose = {c: float(w[c].mean()) if c in w.columns else 0.0 for c in ("lift_stroke_m", "jib_stroke_m", "extension_m")}
     x, y, s_e = pose["lift_stroke_m"], pose["jib_stroke_m"], pose["extension_m"]
     if m_src == ESTIMATE_SOURCE:
-        m, m_std = _mass_spread(masses, start, i0, i1)
+        m, m_std = _mass_spread(masses[0], masses[1], start, i0, i1)
         f_lo, f_hi = sorted((fmap.lowest_frequency_hz(x, y, m + m_std, s_e), fmap.lowest_frequency_hz(x, y,
                                                                                                          max(m - m_std, 0.0), s_e)))
         rec |= {"tip_mass_std_kg": m_std, "f_map_range_hz": [float(f_lo), float(f_hi)]}
     else:
-        m = float(np.median(masses[i0:i1]))
+        m = float(np.median(masses[0][i0:i1]))
     f_map = fmap.lowest_frequency_hz(x, y, m, s_e)
     rec |= pose | {"tip_mass_kg": m, "f_map_hz": float(f_map), "clamped": bool(fmap.last_clamped)}
     if fit is None:
@@ -316,7 +324,8 @@ def identify_log(fmap: FrequencyMap, crane, log: Path, opt: IdentifyOptions) -> 
     for c, v in cols.items():
         df[c] = v
     cmd_col = "lift_valve_v" if "lift_valve_v" in df.columns else "joystick_lift_v"
-    masses, m_src = _masses(df, crane, h, opt)
+    m_arr, m_std, m_src = _masses(df, crane, h, opt, fmap)
+    masses = (m_arr, m_std)
     t_all = df["time_s"].to_numpy()
     cmd = df[cmd_col].to_numpy()
     stops = [_stop_record(fmap, df, t_all, masses, m_src, _active_start(cmd, k, opt.neutral_v), k, end, h, opt)

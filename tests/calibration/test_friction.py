@@ -65,3 +65,14 @@ def test_refuses_a_log_without_motion_or_mass():
         identify_lift_friction(crane, still, H)
     with pytest.raises(ValidationError, match="tip mass must be known"):
         identify_lift_friction(crane, {k: v for k, v in log.items() if k != "tip_mass_kg"}, H)
+
+
+def test_default_filters_are_the_motion_estimators():
+    """The friction is fitted through the filters the motion estimator uses it with (2 Hz, not round one's 3 Hz)."""
+    import inspect
+
+    from freqmap.runtime.payload_motion import DERIVATIVE_CUTOFF_HZ, MotionPayloadEstimator
+
+    fit_default = inspect.signature(identify_lift_friction).parameters["derivative_cutoff_hz"].default
+    est_default = inspect.signature(MotionPayloadEstimator).parameters["derivative_cutoff_hz"].default
+    assert fit_default == est_default == DERIVATIVE_CUTOFF_HZ["motion"] == 2.0

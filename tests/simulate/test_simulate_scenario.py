@@ -4,6 +4,7 @@ the field, the value and what is allowed; controller names; command profiles."""
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 import pytest
@@ -54,7 +55,7 @@ def test_the_shipped_scenario_parses(repo_dir):
     ({"duration_s": 1e4}, r"duration_s' = 10000.0 s is outside the allowed range \[0.1, 600\] s"),
     ({"duration_s": 1.0}, r"still on at the end of the run"),
     ({"sample_time_s": 0.005}, r"whole number of integration steps"),
-    ({"sample_time_s": 0.02}, r"payload estimator .* at most"),
+    ({"sample_time_s": 0.05}, r"payload estimator .* at most"),
     ({"sample_time_s": 0.5}, r"sample_time_s' = 0.5 s is outside the allowed range \[0.001, 0.05\] s"),
     ({"command__level_v": 12.0}, r"command.level_v' = 12.0 V is outside the allowed range \[-10, 10\] V"),
     ({"command__profile": "sine"}, r"command.profile' = 'sine': expected one of"),
@@ -89,10 +90,15 @@ def test_a_map_of_another_crane_is_refused():
 
 
 def test_estimator_sample_time_limit_is_the_differentiators():
-    assert ESTIMATOR_MAX_SAMPLE_TIME_S == pytest.approx(0.0159, abs=1e-4)
-    # without the estimator (the true tip mass given), 20 ms is allowed
-    scn = parse_scenario(_doc(sample_time_s=0.02, controller={"estimate_mass": False}), origin="s.toml")
-    assert scn.sample_time_s == 0.02
+    """The limit is the Controller's default estimator's (motion, 2 Hz: 2 pi 2 Hz h <= 0.5, 39.8 ms), not the
+    thesis's 15.9 ms: 20 ms (a whole number of 2 ms steps) runs with the estimate, 50 ms is refused."""
+    assert ESTIMATOR_MAX_SAMPLE_TIME_S == pytest.approx(0.5 / (2 * math.pi * 2.0), rel=1e-12)
+    assert parse_scenario(_doc(sample_time_s=0.02), origin="s.toml").sample_time_s == 0.02
+    with pytest.raises(ValidationError, match=r"runs at most at 0\.03979 s"):
+        parse_scenario(_doc(sample_time_s=0.05), origin="s.toml")
+    # without the estimator (the true tip mass given), 50 ms is allowed
+    scn = parse_scenario(_doc(sample_time_s=0.05, controller={"estimate_mass": False}), origin="s.toml")
+    assert scn.sample_time_s == 0.05
 
 
 def test_step_and_piecewise_profiles_sample_as_written():

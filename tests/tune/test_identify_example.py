@@ -84,6 +84,9 @@ def test_identify_says_the_estimated_mass_and_how_sure_it_is(coeffs, tmp_path, _
     doc = json.loads(r.stdout)
     s = doc["stops"][0]
     assert s["tip_mass_std_kg"] > 0 and s["relative_error_range"][0] < s["relative_error"] < s["relative_error_range"][1]
+    # the Controller's default (motion) estimator: the drive's 225 kg within 10 kg (the thesis's reads ~348 kg here)
+    assert doc["summary"]["tip_mass_source"].endswith("(freqmap.runtime.MotionPayloadEstimator)")
+    assert abs(s["tip_mass_kg"] - MASS_KG) < 10.0, s["tip_mass_kg"]
     df = pd.read_csv(LOG).drop(columns=["lift_pressure_b_pa"])
     log = tmp_path / "no_b.csv"
     df.to_csv(log, index=False)
