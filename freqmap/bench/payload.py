@@ -16,7 +16,11 @@ Figures, per case and over the table (:func:`summarise`):
 * ``standstill``: max |error| [% FS] over the 0.5 s before the onset (the estimator has had 1 s at rest);
 * ``settle``: time [s] from each load change until the estimate's ``settled`` flag is up with the estimate within
   5 % FS of the true mass (the worst of the case's changes; the flag alone is up before a change is seen), and
-  ``within_5pct_s``: until the error stays within 5 % FS (flag or not) up to the next change.
+  ``within_5pct_s``: until the error stays within 5 % FS (flag or not) up to the next change. Both are counted
+  from the **start** of the change (the first sample of the grab's ``GRAB_S`` ramp, of the release's
+  ``RELEASE_S`` ramp), not from its end;
+* ``certain``: as ``settle`` with the estimator's ``certain`` flag (std <= its ``settle_std_kg``, 3 % FS) in
+  place of ``settled`` (not an issue target: the Controller stays on the safe side until then).
 
 Loading cycle: the crane starts empty (the gripper and rotator) at rest; the grab adds the load's mass at the
 tip over ``GRAB_S`` (:meth:`DynamicCrane.set_tip_mass_kg` every sample: the log lifted off the pile), the lift and
@@ -215,7 +219,7 @@ def run_estimator(est, sig: dict[str, np.ndarray], extension_m: float,
     the mass estimate + 2 std of the sample before (inside the map's mass box: the heavier side, the lower f1),
     as :class:`freqmap.runtime.Controller` does with its safe-side mass."""
     n = len(sig["time_s"])
-    m, sd, ok = np.empty(n), np.full(n, np.nan), np.zeros(n, bool)
+    m, sd, ok, sure = np.empty(n), np.full(n, np.nan), np.zeros(n, bool), np.zeros(n, bool)
     cols = zip(sig["lift_stroke_m"].tolist(), sig["jib_stroke_m"].tolist(), sig["lift_pressure_a_pa"].tolist(),
                sig["lift_pressure_b_pa"].tolist(), strict=True)
     tune = fmap is not None and hasattr(est, "mode_hz")
@@ -228,7 +232,8 @@ def run_estimator(est, sig: dict[str, np.ndarray], extension_m: float,
         m[k] = est.step(x, y, extension_m, pa, pb)
         sd[k] = getattr(est, "std_kg", math.nan)
         ok[k] = getattr(est, "settled", True)
-    return {"mass_kg": m, "std_kg": sd, "settled": ok}
+        sure[k] = getattr(est, "certain", ok[k])
+    return {"mass_kg": m, "std_kg": sd, "settled": ok, "certain": sure}
 
 
 def evaluate(case: Case, sig: dict[str, np.ndarray], est: dict[str, np.ndarray], full_scale_kg: float) -> dict:
@@ -243,25 +248,39 @@ def evaluate(case: Case, sig: dict[str, np.ndarray], est: dict[str, np.ndarray],
     big = counted & (m_true > 0.3 * full_scale_kg)
     a = np.abs(err[counted]) / full_scale_kg * 100.0
     rd = np.abs(err[big]) / m_true[big] * 100.0
-    settle, within = [], []
+    settle, within, certain = [], [], []
     for c in changes:
         nxt = min([e for e in changes if e > c + 1e-9] + [t[-1] + 1.0])
         win = (t >= c) & (t < nxt)
-        # the flag up and the estimate within the max target (the flag alone is up before the change is seen)
-        ok = est["settled"][win] & (np.abs(err[win]) <= SETTLED_FS * full_scale_kg) & (t[win] > c + 0.05)
-        idx = np.nonzero(ok)[0]
-        settle.append(float(t[win][idx[0]] - c) if idx.size else math.inf)
+        # the flag up and the estimate within the max target (the flag alone is up before the change is seen);
+        # counted from c, the start of the change's ramp
+        near = (np.abs(err[win]) <= SETTLED_FS * full_scale_kg) & (t[win] > c + 0.05)
+        for flag, out in ((est["settled"], settle), (est.get("certain", est["settled"]), certain)):
+            idx = np.nonzero(flag[win] & near)[0]
+            out.append(float(t[win][idx[0]] - c) if idx.size else math.inf)
         tw, bad = t[win], np.nonzero(np.abs(err[win]) > SETTLED_FS * full_scale_kg)[0]  # within 5 % FS from then on
         within.append(0.0 if bad.size == 0 else (math.inf if bad[-1] == tw.size - 1 else float(tw[bad[-1] + 1] - c)))
-    return {"case": case.label, "motion": case.motion, "tip_mass_kg": case.tip_mass_kg,
+    return {"case": case.label, "motion": case.motion, "tip_mass_kg": case.tip_mass_kg, "_z": _std_scores(t, err, est, changes),
             "p95_fs_pct": float(np.percentile(a, 95)) if a.size else math.nan,
             "max_fs_pct": float(a.max()) if a.size else math.nan,
             "p95_reading_pct": float(np.percentile(rd, 95)) if rd.size else math.nan,
             "max_reading_pct": float(rd.max()) if rd.size else math.nan,
             "standstill_fs_pct": float(np.abs(err[still]).max() / full_scale_kg * 100.0),
             "settle_s": max(settle) if settle else math.nan,
-            "within_5pct_s": max(within) if within else math.nan, "n_counted": int(counted.sum()),
+            "within_5pct_s": max(within) if within else math.nan,
+            "certain_s": max(certain) if certain else math.nan, "n_counted": int(counted.sum()),
             "_abs_fs": a, "_reading": rd}
+
+
+def _std_scores(t: np.ndarray, err: np.ndarray, est: dict, changes: list[float]) -> np.ndarray:
+    """error / std [-] over the samples flagged settled from 0.5 s on, without those between a load change's start
+    and its detection (the first unsettled sample: the flag is still the old mass's); a std that is a standard
+    deviation of the error gives rms 1 and 4.6 % beyond 2."""
+    use = est["settled"] & (t >= 0.5) & np.isfinite(est["std_kg"]) & (est["std_kg"] > 0)
+    for c in changes:
+        k0 = int(np.searchsorted(t, c))
+        use[k0:k0 + int(np.argmax(~est["settled"][k0:]))] = False
+    return err[use] / est["std_kg"][use]
 
 
 def make_estimator(crane: CraneVariant, name: str, sample_time_s: float):
@@ -306,13 +325,19 @@ def target_rows(summary: dict) -> list[tuple[str, float, str, str]]:
                          ("in motion max [% FS]", "max_fs_pct", t["max_fs_pct"]),
                          ("loads > 30 % FS, p95 [% of reading]", "p95_reading_pct", t["reading_pct"]),
                          ("loads > 30 % FS, max [% of reading]", "max_reading_pct", t["reading_pct"]),
-                         ("settled after a load change [s]", "settle_s", t["settle_s"]),
+                         ("settled after a load change (from its start) [s]", "settle_s", t["settle_s"]),
                          ("error within 5 % FS after a load change [s]", "within_5pct_s", t["settle_s"]),
                          ("standstill max [% FS]", "standstill_fs_pct", t["standstill_fs_pct"])):
         v = summary[k]
         verdict = ("met" if v <= lim else f"missed by {v - lim:.3g}" if math.isfinite(v)
                    else "missed: not reached before the next change or the end")
         out.append((name, v, f"<= {lim:g}", verdict))
+    if "certain_s" in summary:  # the std's own figure: not an issue target (module docstring)
+        out.append(("std <= 3 % FS after a load change [s]", summary["certain_s"], "-", "not a target"))
+    if "std_score_rms" in summary:  # the std's calibration: error / std over the settled samples
+        out.append(("error / std when settled, rms [-]", summary["std_score_rms"], "1 (honest)", "not a target"))
+        out.append(("error / std when settled, beyond 2 [%]", summary["std_score_beyond_2_pct"], "4.6 (Gauss)",
+                    "not a target"))
     return out
 
 
@@ -322,12 +347,17 @@ def summarise(rows: list[dict]) -> dict:
     rd = np.concatenate([r["_reading"] for r in rows]) if rows else np.zeros(0)
     settle = [r["settle_s"] for r in rows if not math.isnan(r["settle_s"])]
     within = [r["within_5pct_s"] for r in rows if not math.isnan(r["within_5pct_s"])]
+    certain = [r["certain_s"] for r in rows if not math.isnan(r.get("certain_s", math.nan))]
+    z = np.concatenate([r["_z"] for r in rows if "_z" in r] or [np.zeros(0)])
     return {"p95_fs_pct": float(np.percentile(a, 95)), "max_fs_pct": float(a.max()),
             "p95_reading_pct": float(np.percentile(rd, 95)) if rd.size else math.nan,
             "max_reading_pct": float(rd.max()) if rd.size else math.nan,
             "standstill_fs_pct": max(r["standstill_fs_pct"] for r in rows),
             "settle_s": max(settle) if settle else math.nan,
-            "within_5pct_s": max(within) if within else math.nan, "n_cases": len(rows), "n_samples": int(a.size),
+            "within_5pct_s": max(within) if within else math.nan,
+            "certain_s": max(certain) if certain else math.nan, "n_cases": len(rows), "n_samples": int(a.size),
+            "std_score_rms": float(np.sqrt(np.mean(z * z))) if z.size else math.nan,
+            "std_score_beyond_2_pct": float(np.mean(np.abs(z) > 2.0) * 100.0) if z.size else math.nan,
             "targets": {"p95_fs_pct": 1.5, "max_fs_pct": 5.0, "reading_pct": 2.0, "settle_s": 1.0,
                         "standstill_fs_pct": 1.0}}
 

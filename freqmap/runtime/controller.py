@@ -60,8 +60,9 @@ The motion estimator's noise model takes the structure's ringing at f1: before e
 sets its ``mode_hz`` to the f1 of the sample before (the map at the mass it used; ``f_min_hz`` before the first
 sample, the slow end: the conservative side of the noise model).
 
-Safe side: while the motion estimate is not settled (its std above ``settle_std_kg``), the map is evaluated at
-the mass in the band estimate +/- ``safe_side_sigma`` std (inside the crane's tip-mass range) that gives the
+Safe side: while the motion estimate is not settled or uncertain (its std above its ``settle_std_kg``: after
+a load change the estimate is settled, its fit has stopped moving, before its std is that small), the map is
+evaluated at the mass in the band estimate +/- ``safe_side_sigma`` std (inside the crane's tip-mass range) that gives the
 lowest f1 (:data:`SAFE_SIDE_POINTS` masses across the band; a lower f1 filters slower, the safe direction of
 section 4.3). ``ControllerOutput.tip_mass_kg`` is the mass the map was evaluated at, beside it
 ``tip_mass_estimate_kg``, ``tip_mass_std_kg`` (NaN for the thesis estimator) and ``tip_mass_settled``; a given
@@ -410,7 +411,7 @@ class Controller:
             out.tip_mass_std_kg, out.tip_mass_settled = 0.0, True
         out.tip_mass_estimate_kg = m_in
         m = self._m_lo if m_in < self._m_lo else (self._m_hi if m_in > self._m_hi else m_in)
-        if not out.tip_mass_settled and self._motion:
+        if self._motion and tip_mass_kg is None and (not out.tip_mass_settled or not self.estimator.certain):
             m = self._safe_side_kg(lift_stroke_m, jib_stroke_m, extension_m, m_in, out.tip_mass_std_kg)
         f1 = self.map.lowest_frequency_hz_scalar(lift_stroke_m, jib_stroke_m, m, extension_m)
         omega = self._omega_per_hz * f1  # rad/s only inside the filter maths

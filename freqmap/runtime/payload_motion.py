@@ -50,14 +50,22 @@ the onset of a vibration. Here:
    else it was a false alarm (the motion's own transient) and the fit continues as before it. For 0.5 s after
    a restart, once the fit's mass is nearer the mass before the change than the fast mass it restarted from,
    the restart is undone (a glitch of the fast mass where the tip accelerated).
-   ``settled`` is True while ``std_kg <= settle_std_kg`` (default 3 % of full scale); the Controller evaluates
-   the map on the safe side of estimate +/- 2 std until then.
+5. **Settled and certain.** ``certain`` is True while ``std_kg <= settle_std_kg`` (default 3 % of full scale).
+   ``settled`` is ``certain``, except after a restart until the first certain sample: then it is True once the
+   fit has stopped moving, by at most ``settle_still_kg`` (default ``settle_std_kg``) over ``settle_window_s``
+   (0.1 s, every sample of it fitted after the restart), and still stands at least ``min_change_kg`` away from
+   the mass before the change (the change confirmed). It says the estimate has settled onto the new load, not
+   that it is certain: ``std_kg`` stays the noise model's, and the Controller evaluates the map on the safe side
+   of estimate +/- 2 std while the estimate is not settled *or* not certain. Why: the 2 Hz filters carry a
+   grab's 0.6 s ramp into the data until ~0.8 s after its start; 0.2 s later the ringing at f1 (35 kg rms
+   at the worst pose) still leaves an honest std of 25-30 kg (measured errors 0-22 kg there), so a std threshold
+   is reached 1.24 s after the start of a grab, the fit's stillness 0.95 s (bench, worst case).
 
 Per sample: plain float arithmetic on ``__slots__`` state and preallocated ring buffers (lists of floats);
 no container is allocated (``tests/runtime/test_payload_motion.py`` checks with tracemalloc). Measured 15 us per
-sample against the thesis estimator's 9 us (same loop, this host, a loading cycle; round one's version of this
-estimator 15 us in the same run): two evaluations of the moment balance, four filters, one exp and one cos/sin
-pair for the noise model.
+sample against the thesis estimator's 9 us (same loop, this host, a loading cycle); the settle rule adds nothing
+measurable (round three: 21.2 us against round two's 21.2 us and the thesis's 12.4 us in one run on the loaded
+host): two evaluations of the moment balance, four filters, one exp and one cos/sin pair for the noise model.
 """
 
 from __future__ import annotations
@@ -263,7 +271,11 @@ class MotionPayloadEstimator:
         A load change is over when the fast mass has moved less than ``min_change_kg`` over this time [s] (and at
         least this long after its detection): the least squares restart from there.
     settle_std_kg : float, optional
-        ``settled`` when ``std_kg`` is at most this [kg]; default 3 % of full scale.
+        ``certain`` when ``std_kg`` is at most this [kg]; default 3 % of full scale.
+    settle_window_s : float, default 0.1
+        After a load change, ``settled`` once the fit has moved by at most ``settle_still_kg`` over this [s].
+    settle_still_kg : float, optional
+        That bound [kg]; default ``settle_std_kg``.
     friction : LiftFriction, optional
         Overrides the variant's.
     initial_kg, initial_std_kg : float, optional
@@ -275,14 +287,16 @@ class MotionPayloadEstimator:
                  "_s2", "_lam", "_szy", "_szp", "_szz", "_syy", "_syp", "_spp", "_sn", "_prior_kg", "_prior_w",
                  "_prior_std", "_freeze", "_probation", "_n_probation", "_saved", "_n_tr_max", "_qf", "_qzy", "_qzp", "_aq", "_ef", "_ae", "_qbuf", "_qpos", "_moving", "_since", "_tr_std",
                  "mode_hz", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
-                 "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m", "ring_bandwidth")
+                 "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m", "ring_bandwidth", "certain", "_mbuf",
+                 "_mpos", "_post", "_still_kg")
 
     def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = DERIVATIVE_CUTOFF_HZ["motion"],
                  pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 6.0,
                  lowest_mode_hz: float = 1.0, window_s: float = 1.0, noise_hold_s: float = 1.0,
                  min_lever_m: float = 0.3, detect_sigma: float = 3.0, min_change_kg: float | None = None,
                  detect_persist_s: float = 0.03, change_settle_s: float = 0.07,
-                 settle_std_kg: float | None = None, friction: LiftFriction | None = None,
+                 settle_std_kg: float | None = None, settle_window_s: float = 0.1,
+                 settle_still_kg: float | None = None, friction: LiftFriction | None = None,
                  initial_kg: float | None = None, initial_std_kg: float | None = None) -> None:
         h = check_sample_time(sample_time_s)
         self._h = h
@@ -320,6 +334,9 @@ class MotionPayloadEstimator:
         self._aq = 1.0 - math.exp(-h / 0.05)  # the fast mass: 50 ms
         self._ae = 1.0 - math.exp(-h / 0.03)  # the innovation of the load-change test: 30 ms
         self._settle = 0.03 * full if settle_std_kg is None else check_positive("settle_std_kg", settle_std_kg, "kg")
+        self._mbuf = [0.0] * max(2, round(check_positive("settle_window_s", settle_window_s, "s") / h))
+        self._still_kg = (self._settle if settle_still_kg is None
+                          else check_positive("settle_still_kg", settle_still_kg, "kg"))
         self._p0 = full * full
         m0 = float(crane.tip.gripper_rotator_mass_kg) if initial_kg is None else check_finite("initial_kg", initial_kg)
         std0 = full if initial_std_kg is None else check_positive("initial_std_kg", initial_std_kg, "kg")
@@ -340,6 +357,10 @@ class MotionPayloadEstimator:
         self._moving = self._freeze = False
         self._probation = 0
         self._since = 0
+        self._post = False
+        self._mpos = 0
+        for i in range(len(self._mbuf)):
+            self._mbuf[i] = self.mass_kg
         self._tr_std = std
         self._persist = 0
         self._win.reset()
@@ -389,7 +410,7 @@ class MotionPayloadEstimator:
     def step(self, lift_stroke_m: float, jib_stroke_m: float, extension_m: float, lift_pressure_a_pa: float,
              lift_pressure_b_pa: float) -> float:
         """Feed one sample; return the total tip mass estimate [kg] (also ``mass_kg``; ``std_kg``, ``settled``,
-        ``load_change`` (this sample), ``skipped`` (lever too small) are updated)."""
+        ``certain``, ``load_change`` (this sample), ``skipped`` (lever too small) are updated)."""
         if not (_isfinite(lift_stroke_m) and _isfinite(jib_stroke_m) and _isfinite(extension_m)
                 and _isfinite(lift_pressure_a_pa) and _isfinite(lift_pressure_b_pa)):
             raise bad_input(*_first_bad(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa,
@@ -459,6 +480,9 @@ class MotionPayloadEstimator:
                 self._probation = 0
                 self.n_changes -= 1
                 self._restore()
+        pos = self._mpos
+        self._mbuf[pos] = self.mass_kg  # the fit's mass history over settle_window_s (the settle rule)
+        self._mpos = pos + 1 if pos + 1 < len(self._mbuf) else 0
         self._finish(z)
         return self.mass_kg
 
@@ -507,6 +531,7 @@ class MotionPayloadEstimator:
             self._restore()
             return True
         self._probation = self._n_probation
+        self._post = True
         self.mass_kg = self._qf
         # the fast mass as a prior worth n_prior samples (no division by a few samples' sum(z phi)), as
         # uncertain as its drift, its scatter and min_change_kg allow
@@ -530,7 +555,7 @@ class MotionPayloadEstimator:
         if self._moving:
             std = self._tr_std if self._tr_std > self._dmin else self._dmin
             self.std_kg = std
-            self.settled = False
+            self.settled = self.certain = False
             return
         d = self._szp + self._prior_w
         n = self._sn
@@ -554,7 +579,19 @@ class MotionPayloadEstimator:
             pw = self._prior_w * self._prior_std / d
             v = eff * self._szz / (d * d) + pw * pw
         self.std_kg = math.sqrt(v if v < self._p0 else self._p0)
-        self.settled = self.std_kg <= self._settle
+        self.certain = self.std_kg <= self._settle
+        if self.certain or not self._post:
+            self._post = False
+            self.settled = self.certain
+            return
+        # after a restart, until certain: settled once the fit has stopped moving (within settle_still_kg over
+        # settle_window_s, all of it fitted after the restart) and it still stands away from the mass before
+        # the change (the change is confirmed, not a glitch being undone)
+        nb = len(self._mbuf)
+        m = self.mass_kg
+        old = self._mbuf[self._mpos]  # settle_window_s ago (the oldest of the ring)
+        self.settled = (self._sn >= nb + 1 and abs(m - old) <= self._still_kg
+                        and abs(m - self._saved[10]) >= self._dmin)
 
 
 def _ring_factor(length_s: float, f1_hz: float, bandwidth: float) -> float:

@@ -265,3 +265,53 @@ def test_a_motion_transient_is_not_taken_for_a_load_change(crane, traj):
         seen |= est.in_change
     assert seen and est.n_changes == 0
     assert abs(est.mass_kg - 600.0) < 3.0
+
+
+def _grab_and_release(crane):
+    t = np.arange(0.0, 8.0, 1e-3)
+    return _trajectory(crane, np.where((t >= 3.0) & (t < 6.0), 800.0, 600.0), t_end=8.0)
+
+
+def test_settled_means_the_fit_has_stopped_moving_and_certain_that_its_std_is_small(crane):
+    """After a load change ``settled`` (the fit moved by at most settle_still_kg over settle_window_s, all of it
+    after the restart, away from the old mass) can come before ``certain`` (std <= settle_std_kg); at every
+    settled sample after the release the fit has indeed moved by at most 24 kg over the 0.1 s before it; before
+    any change settled is certain."""
+    tr = _grab_and_release(crane)
+    est = MotionPayloadEstimator(crane, H, friction=FRICTION)
+    rows = []
+    for i in range(len(tr[0])):
+        est.step(*(a[i] for a in tr[1:6]))
+        rows.append((tr[0][i], est.mass_kg, est.std_kg, est.settled, est.certain))
+    t, m, sd, ok, sure = (np.array(c) for c in zip(*rows, strict=True))
+    assert np.array_equal(ok[t < 3.0], sure[t < 3.0]) and np.all(sure == (sd <= est.settle_std_kg))
+    early = ok & ~sure
+    assert early.any() and np.all((t[early] > 6.0) & (t[early] < 7.0)), t[early]
+    after = np.nonzero(ok & (t > 6.0))[0]
+    assert np.all(np.abs(m[after] - m[after - 10]) <= 24.0 + 1e-9)
+    # not a settled estimate while it still moves: with a 1 kg stillness bound the flag waits for certain
+    strict = MotionPayloadEstimator(crane, H, friction=FRICTION, settle_still_kg=1.0)
+    ok2 = []
+    for i in range(len(tr[0])):
+        strict.step(*(a[i] for a in tr[1:6]))
+        ok2.append(strict.settled and not strict.certain)
+    assert not any(ok2)
+
+
+def test_controller_stays_on_the_safe_side_while_settled_but_uncertain(fmap, crane):
+    """Settled but its std above settle_std_kg (after the release): the map is still evaluated at the safe-side
+    mass of the band (a mass other than the estimate, f1 at most the estimate's); settled and certain: the
+    estimate itself."""
+    tr = _grab_and_release(crane)
+    ctl = Controller(fmap, crane, H, damping=False, estimator_kwargs={"friction": FRICTION})
+    seen = 0
+    for i in range(len(tr[0])):
+        out = ctl.step(0.0, 0.0, *(a[i] for a in tr[1:6]))
+        est = ctl.estimator
+        if out.tip_mass_settled and not est.certain:
+            seen += 1
+            f_est = fmap.lowest_frequency_hz_scalar(tr[1][i], tr[2][i], out.tip_mass_estimate_kg, tr[3][i])
+            assert out.tip_mass_kg != out.tip_mass_estimate_kg and out.f1_hz <= f_est
+        elif out.tip_mass_settled:
+            assert out.tip_mass_kg == min(max(out.tip_mass_estimate_kg, 0.0), 800.0) or out.clamped
+    assert seen > 0
