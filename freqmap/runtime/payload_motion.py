@@ -9,7 +9,8 @@ the onset of a vibration. Here:
 
 1. **Consistent filtering.** Strokes X, Y, s_E *and* the hydraulic force A1 p1 - A2 p2 (eq. 3.58) go through the
    same critically damped state-variable filter H(s) = w^2 / (s + w)^2 (:class:`StrokeDifferentiator`, 2 Hz), so
-   velocity, acceleration and force carry the same delay.
+   velocity, acceleration and force carry the same delay. The filters start from the first sample as it is
+   (its noise unfiltered): their first 2 / (2 pi f_c) (0.16 s) are not fitted.
 2. **Rigid-body regression** (eq. 3.44-3.54 in planar form, :meth:`ScalarGeometry.moment_terms_about_j1`: each
    body's mass, centre of mass and inertia from the variant, the jib angle through the four-bar) with the
    lift cylinder's friction (Coulomb + viscous, :func:`friction_force_n`, the variant's ``[friction]``)::
@@ -40,16 +41,18 @@ the onset of a vibration. Here:
    moment carries no information about m) is **skipped**: the estimate holds, nothing is divided by it.
 4. **Load changes** (grab / release). Test: the innovation (y_k - m phi_k) / z_k [kg] through 30 ms against
    max(``detect_sigma`` x the short window's residual scale, ``min_change_kg``), one-signed for
-   ``detect_persist_s``. The scale is the larger of the two halves' scatter of a 1 s window (``window_s``), its
-   peak held over ``noise_hold_s``, and frozen while the innovation is above half the threshold (a change
-   under way inflates the scatter). On a detection the estimate holds (unsettled) and a fast mass (z y over
-   z phi, each through 50 ms) follows the change; it is over when the fast mass has moved
-   less than ``min_change_kg`` over ``change_settle_s`` (at most 1 s). Then, if both the fast mass and the
-   window's newer half (0.5 s of IV fit, robust in motion) have moved by ``min_change_kg`` the same way, the
-   fit restarts from the fast mass (a prior worth five samples) and ``load_change`` is set for that sample;
-   else it was a false alarm (the motion's own transient) and the fit continues as before it. For 0.5 s after
-   a restart, once the fit's mass is nearer the mass before the change than the fast mass it restarted from,
-   the restart is undone (a glitch of the fast mass where the tip accelerated).
+   ``detect_persist_s``; it waits while the dynamic lever phi is below half the static z (the tip accelerating
+   down hard or its lever through zero: the innovation is not on the window's scale). The scale is the larger of
+   the two halves' scatter of a 1 s window (``window_s``), its peak held over ``noise_hold_s``, and frozen while
+   the innovation is above half the threshold (a change under way inflates the scatter). On a detection the
+   estimate holds (unsettled) and a fast mass (z y over z phi, each through 50 ms) follows the change; it is over
+   when the fast mass has moved less than ``min_change_kg`` over ``change_settle_s`` (at most 1 s). Then, if both
+   the fast mass and the window's newer half (0.5 s of IV fit, robust in motion; well conditioned, sum z phi >=
+   sum z^2 / 2) have moved by ``min_change_kg`` the same way, the fit restarts from the fast mass (a prior worth
+   five samples) and ``load_change`` is set for that sample; else it was a false alarm (the motion's own
+   transient) and the fit continues as before it. For 0.5 s after a restart, once the fit's mass is nearer the
+   mass before the change than the fast mass it restarted from, the restart is undone (a glitch of the fast mass
+   where the tip accelerated).
 5. **Settled and certain.** ``certain`` is True while ``std_kg <= settle_std_kg`` (default 3 % of full scale).
    ``settled`` is ``certain``, except after a restart until the first certain sample: then it is True once the
    fit has stopped moving, by at most ``settle_still_kg`` (default ``settle_std_kg``) over ``settle_window_s``
@@ -288,7 +291,7 @@ class MotionPayloadEstimator:
                  "_prior_std", "_freeze", "_probation", "_n_probation", "_saved", "_n_tr_max", "_qf", "_qzy", "_qzp", "_aq", "_ef", "_ae", "_qbuf", "_qpos", "_moving", "_since", "_tr_std",
                  "mode_hz", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
                  "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m", "ring_bandwidth", "certain", "_mbuf",
-                 "_mpos", "_post", "_still_kg")
+                 "_mpos", "_post", "_still_kg", "_warm")
 
     def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = DERIVATIVE_CUTOFF_HZ["motion"],
                  pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 6.0,
@@ -341,6 +344,11 @@ class MotionPayloadEstimator:
         m0 = float(crane.tip.gripper_rotator_mass_kg) if initial_kg is None else check_finite("initial_kg", initial_kg)
         std0 = full if initial_std_kg is None else check_positive("initial_std_kg", initial_std_kg, "kg")
         self.reset(m0, std0)
+        # the filters start from the first sample as it is (its pressure noise whole, not filtered): their first
+        # 2 / (2 pi f_c) are not fitted (0.16 s at 2 Hz; the start's weight (1 + w t) exp(-w t) down to 0.4).
+        # Measured over four noise seeds of the bench: standstill max 0.92-1.36 -> 0.70-0.87 % FS; longer
+        # (5 / w) takes data from the fit for little more
+        self._warm = round(2.0 / (2.0 * math.pi * derivative_cutoff_hz * h))
 
     def reset(self, mass_kg: float, std_kg: float) -> None:
         """Restart from ``mass_kg`` [kg] with standard deviation ``std_kg`` [kg] (the filters keep their state)."""
@@ -418,6 +426,11 @@ class MotionPayloadEstimator:
         yk, phi, z = self.regressor(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa, lift_pressure_b_pa)
         self.lever_m2_s2 = phi
         self.load_change = False
+        if self._warm > 0:  # the filters' start (see __init__): the estimate holds at its prior
+            self._warm -= 1
+            self.skipped = False
+            self._finish(z if _isfinite(z) and z != 0.0 else self._phi_min)
+            return self.mass_kg
         lam = self._lam
         if not (_isfinite(yk) and _isfinite(phi)) or abs(z) < self._phi_min:
             self.skipped = True  # ill-conditioned (or the kinematics did not close): keep the estimate
@@ -454,7 +467,12 @@ class MotionPayloadEstimator:
         if self._moving and not self._change_over(lag, z):
             self._finish(z)
             return self.mass_kg
-        if not self._moving and self._detect((yk - self.mass_kg * phi) / z, z):
+        if not self._moving and phi * z < 0.5 * z * z:
+            # the dynamic lever below half the static (the tip accelerating down hard, or its lever through
+            # zero): the innovation's scale is not the window's, the test waits (measured: a false alarm at
+            # phi/z ~ 0.03 restarted 135 kg off in a sweep)
+            self._persist = 0
+        elif not self._moving and self._detect((yk - self.mass_kg * phi) / z, z):
             self._finish(z)
             return self.mass_kg
         # recursive instrumental-variable least squares with exponential forgetting (time constant forget_s):
@@ -471,6 +489,12 @@ class MotionPayloadEstimator:
         self._sn = lam * self._sn + 1.0
         self.mass_kg = (self._szy + self._prior_w * self._prior_kg) / (self._szp + self._prior_w)
         self._prior_w *= lam
+        self._after_fit()
+        self._finish(z)
+        return self.mass_kg
+
+    def _after_fit(self) -> None:
+        """After a fitted sample: a restart undone while on probation, the fit's mass into its history."""
         if self._probation > 0:
             # after a restart: once the data since it are closer to the mass before the change than to the fast
             # mass it restarted from, the restart was a glitch of the fast mass (the motion's): undone
@@ -483,8 +507,6 @@ class MotionPayloadEstimator:
         pos = self._mpos
         self._mbuf[pos] = self.mass_kg  # the fit's mass history over settle_window_s (the settle rule)
         self._mpos = pos + 1 if pos + 1 < len(self._mbuf) else 0
-        self._finish(z)
-        return self.mass_kg
 
     def _detect(self, innovation_kg: float, z: float) -> bool:
         """The load-change test: the innovation (y - m phi) / z [kg] through 30 ms against max(detect_sigma x
@@ -527,7 +549,9 @@ class MotionPayloadEstimator:
         wj = self.window_kg - self._saved[10]
         # a false alarm (the motion's own transient): the fast mass or the window's newer half (0.5 s of
         # instrumental-variable fit, robust in motion) back within min_change_kg: the fit as before it
-        if abs(jump) < self._dmin or not (wj * jump > 0.0 and abs(wj) >= self._dmin):
+        nw = self._win.new  # the window's newer half must be well conditioned to confirm (sum z phi vs z^2)
+        if (abs(jump) < self._dmin or not (wj * jump > 0.0 and abs(wj) >= self._dmin)
+                or nw[1] < 0.5 * nw[2]):
             self._restore()
             return True
         self._probation = self._n_probation

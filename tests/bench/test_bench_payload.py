@@ -107,3 +107,35 @@ def test_the_bench_gives_the_estimator_the_appendix_a_map(crane):
         f_lin = linearize(crane, x, y, 0.0, m).f1_hz
         assert fmap.lowest_frequency_hz_scalar(x, y, m, 0.0) == pytest.approx(f_lin, rel=0.03)
     assert bp.frequency_map_of(dataclasses.replace(crane, name="no-such-crane")) is None
+
+
+def _case(crane, label_start, motion, mass_kg):
+    return next(c for c in bp.cases(crane) if c.label.startswith(label_start) and c.motion == motion
+                and c.tip_mass_kg == mass_kg)
+
+
+def test_the_worst_grab_pose_settles_within_a_second_with_an_honest_std(crane):
+    """The loading cycle at X 0.185 / Y 0.593 (round two's worst grab: 1.18 s): settled with the error within
+    5 % FS <= 1 s after the start of the grab's and the release's ramps (measured 0.91 s); the std there is a
+    standard deviation of the error: rms error/std over the settled samples (without those before a change is
+    detected) between 0.4 and 1.5 (measured ~0.7)."""
+    case = _case(crane, "X 0.185 Y 0.593", "loading_cycle", 800.0)
+    fig, sig, est = bp.run_case(crane, case, seed=7, fmap=bp.frequency_map_of(crane))
+    assert fig["settle_s"] <= 1.0 and fig["within_5pct_s"] <= 1.0, fig
+    assert fig["certain_s"] >= fig["settle_s"]
+    z = fig["_z"]
+    assert z.size > 300 and 0.4 < float(np.sqrt(np.mean(z * z))) < 1.5, float(np.sqrt(np.mean(z * z)))
+
+
+def test_a_lever_through_zero_in_a_sweep_is_no_load_change(crane):
+    """X 0.61 / Y 0.134, both cylinders swept at 512 kg, noise seed 1092: the dynamic lever passes near zero and
+    the fast mass and the window's newer half both read ~135 kg light; round two restarted there (17 % FS for
+    0.3 s). The test waits while phi/z < 0.5 and a restart needs a well-conditioned window: no load change, max
+    within 5 % FS."""
+    case = _case(crane, "X 0.61 Y 0.134", "both_sweep", 512.5)
+    sig = bp.simulate_case(crane, case)
+    meas = bp.add_sensor_errors(sig, 1092)
+    est = MotionPayloadEstimator(crane, 0.01)
+    out = bp.run_estimator(est, meas, case.extension_m, bp.frequency_map_of(crane))
+    fig = bp.evaluate(case, sig, out, 800.0)
+    assert est.n_changes == 0 and fig["max_fs_pct"] < 5.0, (est.n_changes, fig["max_fs_pct"])
