@@ -20,7 +20,10 @@ Figures, per case and over the table (:func:`summarise`):
   from the **start** of the change (the first sample of the grab's ``GRAB_S`` ramp, of the release's
   ``RELEASE_S`` ramp), not from its end;
 * ``certain``: as ``settle`` with the estimator's ``certain`` flag (std <= its ``settle_std_kg``, 3 % FS) in
-  place of ``settled`` (not an issue target: the Controller stays on the safe side until then).
+  place of ``settled`` (not an issue target: the Controller stays on the safe side until then);
+* ``std_score_rms``, ``std_score_beyond_2_pct``: the std's calibration, error / std over the samples flagged
+  settled (without those between a load change's start and its detection), rms and share beyond 2 (a standard
+  deviation of the error: 1 and 4.6 %).
 
 Loading cycle: the crane starts empty (the gripper and rotator) at rest; the grab adds the load's mass at the
 tip over ``GRAB_S`` (:meth:`DynamicCrane.set_tip_mass_kg` every sample: the log lifted off the pile), the lift and
