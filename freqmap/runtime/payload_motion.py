@@ -9,7 +9,8 @@ the onset of a vibration. Here:
 
 1. **Consistent filtering.** Strokes X, Y, s_E *and* the hydraulic force A1 p1 - A2 p2 (eq. 3.58) go through the
    same critically damped state-variable filter H(s) = w^2 / (s + w)^2 (:class:`StrokeDifferentiator`, 2 Hz), so
-   velocity, acceleration and force carry the same delay.
+   velocity, acceleration and force carry the same delay. The filters start from the first sample as it is
+   (its noise unfiltered): their first 2 / (2 pi f_c) (0.16 s) are not fitted.
 2. **Rigid-body regression** (eq. 3.44-3.54 in planar form, :meth:`ScalarGeometry.moment_terms_about_j1`: each
    body's mass, centre of mass and inertia from the variant, the jib angle through the four-bar) with the
    lift cylinder's friction (Coulomb + viscous, :func:`friction_force_n`, the variant's ``[friction]``)::
@@ -40,24 +41,34 @@ the onset of a vibration. Here:
    moment carries no information about m) is **skipped**: the estimate holds, nothing is divided by it.
 4. **Load changes** (grab / release). Test: the innovation (y_k - m phi_k) / z_k [kg] through 30 ms against
    max(``detect_sigma`` x the short window's residual scale, ``min_change_kg``), one-signed for
-   ``detect_persist_s``. The scale is the larger of the two halves' scatter of a 1 s window (``window_s``), its
-   peak held over ``noise_hold_s``, and frozen while the innovation is above half the threshold (a change
-   under way inflates the scatter). On a detection the estimate holds (unsettled) and a fast mass (z y over
-   z phi, each through 50 ms) follows the change; it is over when the fast mass has moved
-   less than ``min_change_kg`` over ``change_settle_s`` (at most 1 s). Then, if both the fast mass and the
-   window's newer half (0.5 s of IV fit, robust in motion) have moved by ``min_change_kg`` the same way, the
-   fit restarts from the fast mass (a prior worth five samples) and ``load_change`` is set for that sample;
-   else it was a false alarm (the motion's own transient) and the fit continues as before it. For 0.5 s after
-   a restart, once the fit's mass is nearer the mass before the change than the fast mass it restarted from,
-   the restart is undone (a glitch of the fast mass where the tip accelerated).
-   ``settled`` is True while ``std_kg <= settle_std_kg`` (default 3 % of full scale); the Controller evaluates
-   the map on the safe side of estimate +/- 2 std until then.
+   ``detect_persist_s``; it waits while the dynamic lever phi is below half the static z (the tip accelerating
+   down hard or its lever through zero: the innovation is not on the window's scale). The scale is the larger of
+   the two halves' scatter of a 1 s window (``window_s``), its peak held over ``noise_hold_s``, and frozen while
+   the innovation is above half the threshold (a change under way inflates the scatter). On a detection the
+   estimate holds (unsettled) and a fast mass (z y over z phi, each through 50 ms) follows the change; it is over
+   when the fast mass has moved less than ``min_change_kg`` over ``change_settle_s`` (at most 1 s). Then, if both
+   the fast mass and the window's newer half (0.5 s of IV fit, robust in motion; well conditioned, sum z phi >=
+   sum z^2 / 2) have moved by ``min_change_kg`` the same way, the fit restarts from the fast mass (a prior worth
+   five samples) and ``load_change`` is set for that sample; else it was a false alarm (the motion's own
+   transient) and the fit continues as before it. For 0.5 s after a restart, once the fit's mass is nearer the
+   mass before the change than the fast mass it restarted from, the restart is undone (a glitch of the fast mass
+   where the tip accelerated).
+5. **Settled and certain.** ``certain`` is True while ``std_kg <= settle_std_kg`` (default 3 % of full scale).
+   ``settled`` is ``certain``, except after a restart until the first certain sample: then it is True once the
+   fit has stopped moving, by at most ``settle_still_kg`` (default ``settle_std_kg``) over ``settle_window_s``
+   (0.1 s, every sample of it fitted after the restart), and still stands at least ``min_change_kg`` away from
+   the mass before the change (the change confirmed). It says the estimate has settled onto the new load, not
+   that it is certain: ``std_kg`` stays the noise model's, and the Controller evaluates the map on the safe side
+   of estimate +/- 2 std while the estimate is not settled *or* not certain. Why: the 2 Hz filters carry a
+   grab's 0.6 s ramp into the data until ~0.8 s after its start; 0.2 s later the ringing at f1 (35 kg rms
+   at the worst pose) still leaves an honest std of 25-30 kg (measured errors 0-22 kg there), so a std threshold
+   is reached 1.24 s after the start of a grab, the fit's stillness 0.95 s (bench, worst case).
 
 Per sample: plain float arithmetic on ``__slots__`` state and preallocated ring buffers (lists of floats);
 no container is allocated (``tests/runtime/test_payload_motion.py`` checks with tracemalloc). Measured 15 us per
-sample against the thesis estimator's 9 us (same loop, this host, a loading cycle; round one's version of this
-estimator 15 us in the same run): two evaluations of the moment balance, four filters, one exp and one cos/sin
-pair for the noise model.
+sample against the thesis estimator's 9 us (same loop, this host, a loading cycle); the settle rule adds nothing
+measurable (round three: 21.2 us against round two's 21.2 us and the thesis's 12.4 us in one run on the loaded
+host): two evaluations of the moment balance, four filters, one exp and one cos/sin pair for the noise model.
 """
 
 from __future__ import annotations
@@ -263,7 +274,11 @@ class MotionPayloadEstimator:
         A load change is over when the fast mass has moved less than ``min_change_kg`` over this time [s] (and at
         least this long after its detection): the least squares restart from there.
     settle_std_kg : float, optional
-        ``settled`` when ``std_kg`` is at most this [kg]; default 3 % of full scale.
+        ``certain`` when ``std_kg`` is at most this [kg]; default 3 % of full scale.
+    settle_window_s : float, default 0.1
+        After a load change, ``settled`` once the fit has moved by at most ``settle_still_kg`` over this [s].
+    settle_still_kg : float, optional
+        That bound [kg]; default ``settle_std_kg``.
     friction : LiftFriction, optional
         Overrides the variant's.
     initial_kg, initial_std_kg : float, optional
@@ -275,14 +290,16 @@ class MotionPayloadEstimator:
                  "_s2", "_lam", "_szy", "_szp", "_szz", "_syy", "_syp", "_spp", "_sn", "_prior_kg", "_prior_w",
                  "_prior_std", "_freeze", "_probation", "_n_probation", "_saved", "_n_tr_max", "_qf", "_qzy", "_qzp", "_aq", "_ef", "_ae", "_qbuf", "_qpos", "_moving", "_since", "_tr_std",
                  "mode_hz", "mass_kg", "std_kg", "settled", "load_change", "skipped", "force_n", "window_kg",
-                 "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m", "ring_bandwidth")
+                 "lever_m2_s2", "n_changes", "stroke_rate_m_s", "arm_m", "ring_bandwidth", "certain", "_mbuf",
+                 "_mpos", "_post", "_still_kg", "_warm")
 
     def __init__(self, crane, sample_time_s: float, *, derivative_cutoff_hz: float = DERIVATIVE_CUTOFF_HZ["motion"],
                  pressure_noise_pa: float = DEFAULT_PRESSURE_NOISE_PA, forget_s: float = 6.0,
                  lowest_mode_hz: float = 1.0, window_s: float = 1.0, noise_hold_s: float = 1.0,
                  min_lever_m: float = 0.3, detect_sigma: float = 3.0, min_change_kg: float | None = None,
                  detect_persist_s: float = 0.03, change_settle_s: float = 0.07,
-                 settle_std_kg: float | None = None, friction: LiftFriction | None = None,
+                 settle_std_kg: float | None = None, settle_window_s: float = 0.1,
+                 settle_still_kg: float | None = None, friction: LiftFriction | None = None,
                  initial_kg: float | None = None, initial_std_kg: float | None = None) -> None:
         h = check_sample_time(sample_time_s)
         self._h = h
@@ -320,10 +337,18 @@ class MotionPayloadEstimator:
         self._aq = 1.0 - math.exp(-h / 0.05)  # the fast mass: 50 ms
         self._ae = 1.0 - math.exp(-h / 0.03)  # the innovation of the load-change test: 30 ms
         self._settle = 0.03 * full if settle_std_kg is None else check_positive("settle_std_kg", settle_std_kg, "kg")
+        self._mbuf = [0.0] * max(2, round(check_positive("settle_window_s", settle_window_s, "s") / h))
+        self._still_kg = (self._settle if settle_still_kg is None
+                          else check_positive("settle_still_kg", settle_still_kg, "kg"))
         self._p0 = full * full
         m0 = float(crane.tip.gripper_rotator_mass_kg) if initial_kg is None else check_finite("initial_kg", initial_kg)
         std0 = full if initial_std_kg is None else check_positive("initial_std_kg", initial_std_kg, "kg")
         self.reset(m0, std0)
+        # the filters start from the first sample as it is (its pressure noise whole, not filtered): their first
+        # 2 / (2 pi f_c) are not fitted (0.16 s at 2 Hz; the start's weight (1 + w t) exp(-w t) down to 0.4).
+        # Measured over four noise seeds of the bench: standstill max 0.92-1.36 -> 0.70-0.87 % FS; longer
+        # (5 / w) takes data from the fit for little more
+        self._warm = round(2.0 / (2.0 * math.pi * derivative_cutoff_hz * h))
 
     def reset(self, mass_kg: float, std_kg: float) -> None:
         """Restart from ``mass_kg`` [kg] with standard deviation ``std_kg`` [kg] (the filters keep their state)."""
@@ -340,6 +365,10 @@ class MotionPayloadEstimator:
         self._moving = self._freeze = False
         self._probation = 0
         self._since = 0
+        self._post = False
+        self._mpos = 0
+        for i in range(len(self._mbuf)):
+            self._mbuf[i] = self.mass_kg
         self._tr_std = std
         self._persist = 0
         self._win.reset()
@@ -389,7 +418,7 @@ class MotionPayloadEstimator:
     def step(self, lift_stroke_m: float, jib_stroke_m: float, extension_m: float, lift_pressure_a_pa: float,
              lift_pressure_b_pa: float) -> float:
         """Feed one sample; return the total tip mass estimate [kg] (also ``mass_kg``; ``std_kg``, ``settled``,
-        ``load_change`` (this sample), ``skipped`` (lever too small) are updated)."""
+        ``certain``, ``load_change`` (this sample), ``skipped`` (lever too small) are updated)."""
         if not (_isfinite(lift_stroke_m) and _isfinite(jib_stroke_m) and _isfinite(extension_m)
                 and _isfinite(lift_pressure_a_pa) and _isfinite(lift_pressure_b_pa)):
             raise bad_input(*_first_bad(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa,
@@ -397,6 +426,11 @@ class MotionPayloadEstimator:
         yk, phi, z = self.regressor(lift_stroke_m, jib_stroke_m, extension_m, lift_pressure_a_pa, lift_pressure_b_pa)
         self.lever_m2_s2 = phi
         self.load_change = False
+        if self._warm > 0:  # the filters' start (see __init__): the estimate holds at its prior
+            self._warm -= 1
+            self.skipped = False
+            self._finish(z if _isfinite(z) and z != 0.0 else self._phi_min)
+            return self.mass_kg
         lam = self._lam
         if not (_isfinite(yk) and _isfinite(phi)) or abs(z) < self._phi_min:
             self.skipped = True  # ill-conditioned (or the kinematics did not close): keep the estimate
@@ -433,7 +467,12 @@ class MotionPayloadEstimator:
         if self._moving and not self._change_over(lag, z):
             self._finish(z)
             return self.mass_kg
-        if not self._moving and self._detect((yk - self.mass_kg * phi) / z, z):
+        if not self._moving and phi * z < 0.5 * z * z:
+            # the dynamic lever below half the static (the tip accelerating down hard, or its lever through
+            # zero): the innovation's scale is not the window's, the test waits (measured: a false alarm at
+            # phi/z ~ 0.03 restarted 135 kg off in a sweep)
+            self._persist = 0
+        elif not self._moving and self._detect((yk - self.mass_kg * phi) / z, z):
             self._finish(z)
             return self.mass_kg
         # recursive instrumental-variable least squares with exponential forgetting (time constant forget_s):
@@ -450,6 +489,12 @@ class MotionPayloadEstimator:
         self._sn = lam * self._sn + 1.0
         self.mass_kg = (self._szy + self._prior_w * self._prior_kg) / (self._szp + self._prior_w)
         self._prior_w *= lam
+        self._after_fit()
+        self._finish(z)
+        return self.mass_kg
+
+    def _after_fit(self) -> None:
+        """After a fitted sample: a restart undone while on probation, the fit's mass into its history."""
         if self._probation > 0:
             # after a restart: once the data since it are closer to the mass before the change than to the fast
             # mass it restarted from, the restart was a glitch of the fast mass (the motion's): undone
@@ -459,8 +504,9 @@ class MotionPayloadEstimator:
                 self._probation = 0
                 self.n_changes -= 1
                 self._restore()
-        self._finish(z)
-        return self.mass_kg
+        pos = self._mpos
+        self._mbuf[pos] = self.mass_kg  # the fit's mass history over settle_window_s (the settle rule)
+        self._mpos = pos + 1 if pos + 1 < len(self._mbuf) else 0
 
     def _detect(self, innovation_kg: float, z: float) -> bool:
         """The load-change test: the innovation (y - m phi) / z [kg] through 30 ms against max(detect_sigma x
@@ -503,10 +549,13 @@ class MotionPayloadEstimator:
         wj = self.window_kg - self._saved[10]
         # a false alarm (the motion's own transient): the fast mass or the window's newer half (0.5 s of
         # instrumental-variable fit, robust in motion) back within min_change_kg: the fit as before it
-        if abs(jump) < self._dmin or not (wj * jump > 0.0 and abs(wj) >= self._dmin):
+        nw = self._win.new  # the window's newer half must be well conditioned to confirm (sum z phi vs z^2)
+        if (abs(jump) < self._dmin or not (wj * jump > 0.0 and abs(wj) >= self._dmin)
+                or nw[1] < 0.5 * nw[2]):
             self._restore()
             return True
         self._probation = self._n_probation
+        self._post = True
         self.mass_kg = self._qf
         # the fast mass as a prior worth n_prior samples (no division by a few samples' sum(z phi)), as
         # uncertain as its drift, its scatter and min_change_kg allow
@@ -530,7 +579,7 @@ class MotionPayloadEstimator:
         if self._moving:
             std = self._tr_std if self._tr_std > self._dmin else self._dmin
             self.std_kg = std
-            self.settled = False
+            self.settled = self.certain = False
             return
         d = self._szp + self._prior_w
         n = self._sn
@@ -554,7 +603,19 @@ class MotionPayloadEstimator:
             pw = self._prior_w * self._prior_std / d
             v = eff * self._szz / (d * d) + pw * pw
         self.std_kg = math.sqrt(v if v < self._p0 else self._p0)
-        self.settled = self.std_kg <= self._settle
+        self.certain = self.std_kg <= self._settle
+        if self.certain or not self._post:
+            self._post = False
+            self.settled = self.certain
+            return
+        # after a restart, until certain: settled once the fit has stopped moving (within settle_still_kg over
+        # settle_window_s, all of it fitted after the restart) and it still stands away from the mass before
+        # the change (the change is confirmed, not a glitch being undone)
+        nb = len(self._mbuf)
+        m = self.mass_kg
+        old = self._mbuf[self._mpos]  # settle_window_s ago (the oldest of the ring)
+        self.settled = (self._sn >= nb + 1 and abs(m - old) <= self._still_kg
+                        and abs(m - self._saved[10]) >= self._dmin)
 
 
 def _ring_factor(length_s: float, f1_hz: float, bandwidth: float) -> float:
