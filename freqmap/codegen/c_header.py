@@ -70,7 +70,9 @@ _IPOW = """static inline @T@ @p@_ipow_(@T@ x, int n)
     return p;
 }
 """
-_F1_FUNCTION = """
+# A map function's signature and input check, shared by both forms: a non-finite input gives NaN and
+# *clamped = -1; an input outside the validity box is clamped into it and flagged.
+_MAP_FUNCTION_HEAD = """
 static inline @T@ @fn@(@T@ lift_stroke_m, @T@ jib_stroke_m, @T@ tip_mass_kg,
                                    @T@ extension_m, int *clamped)
 {
@@ -84,7 +86,8 @@ static inline @T@ @fn@(@T@ lift_stroke_m, @T@ jib_stroke_m, @T@ tip_mass_kg,
         if (v[i] < @q@_box_min[i]) { v[i] = @q@_box_min[i]; c = 1; }
         else if (v[i] > @q@_box_max[i]) { v[i] = @q@_box_max[i]; c = 1; }
     }
-    @T@ p[@Q@_N_STAGE1];
+"""
+_F1_FUNCTION = _MAP_FUNCTION_HEAD + """    @T@ p[@Q@_N_STAGE1];
     for (int j = 0; j < @Q@_N_STAGE1; ++j)  /* eq. 3.16 */
         p[j] = @p@_ipow_(v[0], @q@_stage1_exp_x[j]) * @p@_ipow_(v[1], @q@_stage1_exp_y[j]);
     @T@ me = v[2] + @q@_m_offset_kg;
@@ -360,21 +363,7 @@ def _two_stage_c(sec: dict[str, Any], f_max_hz: float, what: str, prec: Precisio
 
 # The polynomial form (schema 3, freqmap.runtime.polynomial_map): u_i = (t_i - center_i) / half_range_i,
 # z = sum_k c_k prod_i u_i^e_ki, f = z or z^-1/2. @mass@: the mass transform of t_2, @out@: the output.
-_POLY_FUNCTION = """
-static inline @T@ @fn@(@T@ lift_stroke_m, @T@ jib_stroke_m, @T@ tip_mass_kg,
-                                   @T@ extension_m, int *clamped)
-{
-    @T@ v[4] = {lift_stroke_m, jib_stroke_m, tip_mass_kg, extension_m};
-    int c = 0;
-    for (int i = 0; i < 4; ++i) {
-        if (!isfinite(v[i])) {
-            if (clamped) *clamped = -1;
-            return NAN;
-        }
-        if (v[i] < @q@_box_min[i]) { v[i] = @q@_box_min[i]; c = 1; }
-        else if (v[i] > @q@_box_max[i]) { v[i] = @q@_box_max[i]; c = 1; }
-    }
-    if (!(v[1] >= @q@_ext_jib_stroke_min_m && v[1] <= @q@_ext_jib_stroke_max_m)) {
+_POLY_FUNCTION = _MAP_FUNCTION_HEAD + """    if (!(v[1] >= @q@_ext_jib_stroke_min_m && v[1] <= @q@_ext_jib_stroke_max_m)) {
         if (v[3] != 0.0@S@) c = 1;  /* extended where the workspace rule allows none: the s_E = 0 value, flagged */
         v[3] = 0.0@S@;
     }

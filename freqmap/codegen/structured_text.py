@@ -57,6 +57,30 @@ def _arr(values, fmt) -> str:
     return "[" + ", ".join(fmt(v) for v in values) + "]"
 
 
+# The input check both forms' function blocks open with (the @inputs@ of their bodies): a non-finite input
+# faults (f_hz = F_MIN_HZ), an input outside the validity box is clamped into it and flagged.
+_ST_INPUTS = """v[0] := lift_stroke_m;
+v[1] := jib_stroke_m;
+v[2] := tip_mass_kg;
+v[3] := extension_m;
+clamped := FALSE;
+fault := FALSE;
+FOR i := 0 TO 3 DO
+    IF NOT (v[i] >= -FINITE_LIMIT AND v[i] <= FINITE_LIMIT) THEN
+        fault := TRUE;
+    ELSIF v[i] < BOX_MIN[i] THEN
+        v[i] := BOX_MIN[i];
+        clamped := TRUE;
+    ELSIF v[i] > BOX_MAX[i] THEN
+        v[i] := BOX_MAX[i];
+        clamped := TRUE;
+    END_IF;
+END_FOR;
+IF fault THEN
+    f_hz := F_MIN_HZ;
+    RETURN;
+END_IF;
+"""
 _MAP_ST = """
 (* @what@: f [Hz] = min(max(F, F_MIN_HZ), F_MAX_HZ),
    F = sum_k EXPT(m_e, EXP_M[k]) * sum_j A[k, j] * X^EXP_X[j] * Y^EXP_Y[j] - K_E_HZ_PER_M * s_E (eq. 3.22-3.23),
@@ -100,28 +124,7 @@ VAR
     j : DINT;
     k : DINT;
 END_VAR
-v[0] := lift_stroke_m;
-v[1] := jib_stroke_m;
-v[2] := tip_mass_kg;
-v[3] := extension_m;
-clamped := FALSE;
-fault := FALSE;
-FOR i := 0 TO 3 DO
-    IF NOT (v[i] >= -FINITE_LIMIT AND v[i] <= FINITE_LIMIT) THEN
-        fault := TRUE;
-    ELSIF v[i] < BOX_MIN[i] THEN
-        v[i] := BOX_MIN[i];
-        clamped := TRUE;
-    ELSIF v[i] > BOX_MAX[i] THEN
-        v[i] := BOX_MAX[i];
-        clamped := TRUE;
-    END_IF;
-END_FOR;
-IF fault THEN
-    f_hz := F_MIN_HZ;
-    RETURN;
-END_IF;
-FOR j := 0 TO @n1m1@ DO  (* eq. 3.16 *)
+@inputs@FOR j := 0 TO @n1m1@ DO  (* eq. 3.16 *)
     px := 1.0;
     FOR k := 1 TO EXP_X[j] DO
         px := px * v[0];
@@ -172,6 +175,7 @@ def _two_stage_st(name: str, fmap: FrequencyMap, what: str, prec: Precision) -> 
 
 
 def _fill(text: str, fields: dict[str, str]) -> str:
+    text = text.replace("@inputs@", _ST_INPUTS)
     for k, v in fields.items():
         text = text.replace(f"@{k}@", v)
     return text
@@ -221,28 +225,7 @@ VAR
     j : DINT;
     k : DINT;
 END_VAR
-v[0] := lift_stroke_m;
-v[1] := jib_stroke_m;
-v[2] := tip_mass_kg;
-v[3] := extension_m;
-clamped := FALSE;
-fault := FALSE;
-FOR i := 0 TO 3 DO
-    IF NOT (v[i] >= -FINITE_LIMIT AND v[i] <= FINITE_LIMIT) THEN
-        fault := TRUE;
-    ELSIF v[i] < BOX_MIN[i] THEN
-        v[i] := BOX_MIN[i];
-        clamped := TRUE;
-    ELSIF v[i] > BOX_MAX[i] THEN
-        v[i] := BOX_MAX[i];
-        clamped := TRUE;
-    END_IF;
-END_FOR;
-IF fault THEN
-    f_hz := F_MIN_HZ;
-    RETURN;
-END_IF;
-IF NOT (v[1] >= EXT_JIB_STROKE_MIN_M AND v[1] <= EXT_JIB_STROKE_MAX_M) THEN
+@inputs@IF NOT (v[1] >= EXT_JIB_STROKE_MIN_M AND v[1] <= EXT_JIB_STROKE_MAX_M) THEN
     IF v[3] <> 0.0 THEN
         clamped := TRUE;  (* extended where the workspace rule allows none: the s_E = 0 value, flagged *)
     END_IF;
