@@ -12,7 +12,7 @@ from freqmap.cli._common import JsonFlag, OverwriteFlag, emit, print_table
 from freqmap.cli._typer import typer
 from freqmap.cli._units import ClampFlag, MassUnit, PressureUnit
 
-__all__ = ["identify_cmd", "register", "tune_cmd"]
+__all__ = ["identify_cmd", "identify_friction_cmd", "register", "tune_cmd"]
 
 _TABLE = (("label", "candidate"), ("worst_pct", "worst [%]"), ("p95_pct", "p95 [%]"),
           ("failing_points", "failing points"), ("delay_at_f1_min_s", "delay f1 min [s]"),
@@ -176,7 +176,49 @@ def identify_cmd(
     emit(doc, as_json, lambda: _print_identify(doc))
 
 
+def identify_friction_cmd(
+    log: Annotated[Path, typer.Argument(help="Controller log CSV (format: README) of a known tip mass, the lift "
+                                             "cylinder extending and retracting.")],
+    crane: Annotated[str, typer.Option("--crane", help="Variant name or TOML (geometry, masses, lift cylinder).")],
+    mass: Annotated[float | None, typer.Option("--mass", help="Known total tip mass [kg] for a log without a "
+                                               "tip_mass_kg column.")] = None,
+    pressure_unit: PressureUnit = "Pa",
+    mass_unit: MassUnit = "kg",
+    clamp: ClampFlag = False,
+    as_json: JsonFlag = False,
+) -> None:
+    """Lift-cylinder friction (viscous, Coulomb) from a log of a known load: the variant's [friction] figures.
+
+    Fits c v + F_C tanh(v / v_s) to what the rigid-body moment balance of the payload estimate (issue 25) leaves
+    unexplained, through the estimator's own filters; prints the figures with standard errors and the TOML
+    lines to put into the variant's [friction] section.
+    """
+    from freqmap.calibration.friction import identify_lift_friction
+    from freqmap.cli._units import check_log
+    from freqmap.cli.control import read_log
+    from freqmap.variants import load_crane
+
+    variant = load_crane(crane)
+    df, h = read_log(log)
+    df = check_log(df, variant, str(log), pressure_unit=pressure_unit, mass_unit=mass_unit, clamp=clamp)
+    r = identify_lift_friction(variant, df, h, tip_mass_kg=mass)
+    src = f"identified from {log.name} (freqmap identify-friction, {r['n_samples']} samples in motion)"
+    r["toml"] = "".join(f"{k} = {{ value = {r[k]:.6g}, source = \"{src}, std {r[k + '_std']:.2g}\" }}\n"
+                        for k in ("lift_viscous_n_s_m", "lift_coulomb_n"))
+    rows = [["viscous c [N s/m]", f"{r['lift_viscous_n_s_m']:.4g}", f"{r['lift_viscous_n_s_m_std']:.2g}"],
+            ["Coulomb F_C [N]", f"{r['lift_coulomb_n']:.4g}", f"{r['lift_coulomb_n_std']:.2g}"]]
+
+    def human() -> None:
+        print_table(f"{variant.name}: lift-cylinder friction from {log} (v_s {r['velocity_scale_m_s']:g} m/s, "
+                    f"{r['n_samples']} samples, residual {r['rms_residual_n']:.0f} N rms)",
+                    ["figure", "value", "std"], rows, vertical=False)
+        typer.echo("[friction] lines for the variant:\n" + r["toml"].rstrip())
+
+    emit(r, as_json, human)
+
+
 def register(app: typer.Typer) -> None:
-    """Add `freqmap tune` and `freqmap identify` to ``app``."""
+    """Add `freqmap tune`, `freqmap identify` and `freqmap identify-friction` to ``app``."""
     app.command("tune")(tune_cmd)
     app.command("identify")(identify_cmd)
+    app.command("identify-friction")(identify_friction_cmd)

@@ -76,3 +76,39 @@ def test_default_filters_are_the_motion_estimators():
     fit_default = inspect.signature(identify_lift_friction).parameters["derivative_cutoff_hz"].default
     est_default = inspect.signature(MotionPayloadEstimator).parameters["derivative_cutoff_hz"].default
     assert fit_default == est_default == DERIVATIVE_CUTOFF_HZ["motion"] == 2.0
+
+
+def test_identify_friction_command_recovers_a_known_friction_from_a_log(tmp_path, capsys):
+    """Issue 25: the [friction] figures from a log through the command line (`freqmap identify-friction`): the rigid
+    crane above written as a controller-log CSV gives both figures back within 3 %; the printed TOML lines read as
+    the variant's [friction] entries; the same log taken as bar is refused in one line."""
+    import json
+    import tomllib
+
+    from freqmap.cli import app
+
+    def run(*args):
+        capsys.readouterr()
+        try:
+            app([str(a) for a in args])
+            rc = 0
+        except SystemExit as exc:
+            rc = int(exc.code or 0)
+        return (rc, *capsys.readouterr())
+
+    log = _rigid_log(load_crane("tj71f72"), 1.2e5, 2500.0)
+    n = len(log["lift_stroke_m"])
+    cols = {"time_s": np.arange(n) * H, "joystick_lift_v": np.zeros(n), "joystick_jib_v": np.zeros(n), **log}
+    path = tmp_path / "friction_log.csv"
+    path.write_text(",".join(cols) + "\n" + "\n".join(",".join(repr(float(cols[c][k])) for c in cols)
+                                                       for k in range(n)) + "\n")
+    rc, out, err = run("identify-friction", path, "--crane", "tj71f72", "--json")
+    assert rc == 0, err
+    r = json.loads(out)
+    assert r["lift_viscous_n_s_m"] == pytest.approx(1.2e5, rel=0.03)
+    assert r["lift_coulomb_n"] == pytest.approx(2500.0, rel=0.03)
+    entries = tomllib.loads(r["toml"])
+    assert entries["lift_viscous_n_s_m"]["value"] == pytest.approx(r["lift_viscous_n_s_m"], rel=1e-5)
+    assert "identified from friction_log.csv" in entries["lift_coulomb_n"]["source"]
+    rc, _out, err = run("identify-friction", path, "--crane", "tj71f72", "--pressure-unit", "bar")
+    assert rc == 2 and len(err.strip().splitlines()) == 1, err
