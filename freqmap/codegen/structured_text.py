@@ -57,6 +57,20 @@ def _arr(values, fmt) -> str:
     return "[" + ", ".join(fmt(v) for v in values) + "]"
 
 
+# The interface both forms' function blocks declare (the @interface@ of their text).
+_ST_INTERFACE = """FUNCTION_BLOCK @name@
+VAR_INPUT
+    lift_stroke_m : @T@;  (* X [m] *)
+    jib_stroke_m : @T@;  (* Y [m] *)
+    tip_mass_kg : @T@;  (* m [kg]: gripper + rotator + payload *)
+    extension_m : @T@;  (* s_E [m] *)
+END_VAR
+VAR_OUTPUT
+    f_hz : @T@;  (* frequency [Hz] *)
+    clamped : BOOL;  (* an input left the validity box *)
+    fault : BOOL;  (* a non-finite input: f_hz = F_MIN_HZ *)
+END_VAR
+"""
 # The input check both forms' function blocks open with (the @inputs@ of their bodies): a non-finite input
 # faults (f_hz = F_MIN_HZ), an input outside the validity box is clamped into it and flagged.
 _ST_INPUTS = """v[0] := lift_stroke_m;
@@ -85,19 +99,7 @@ _MAP_ST = """
 (* @what@: f [Hz] = min(max(F, F_MIN_HZ), F_MAX_HZ),
    F = sum_k EXPT(m_e, EXP_M[k]) * sum_j A[k, j] * X^EXP_X[j] * Y^EXP_Y[j] - K_E_HZ_PER_M * s_E (eq. 3.22-3.23),
    m_e = tip_mass_kg + M_OFFSET_KG; the k_E term only for jib_stroke_m in [EXT_JIB_STROKE_MIN_M, EXT_JIB_STROKE_MAX_M]. *)
-FUNCTION_BLOCK @name@
-VAR_INPUT
-    lift_stroke_m : @T@;  (* X [m] *)
-    jib_stroke_m : @T@;  (* Y [m] *)
-    tip_mass_kg : @T@;  (* m [kg]: gripper + rotator + payload *)
-    extension_m : @T@;  (* s_E [m] *)
-END_VAR
-VAR_OUTPUT
-    f_hz : @T@;  (* frequency [Hz] *)
-    clamped : BOOL;  (* an input left the validity box *)
-    fault : BOOL;  (* a non-finite input: f_hz = F_MIN_HZ *)
-END_VAR
-VAR CONSTANT
+@interface@VAR CONSTANT
     BOX_MIN : ARRAY[0..3] OF @T@ := @box_min@;
     BOX_MAX : ARRAY[0..3] OF @T@ := @box_max@;
     M_OFFSET_KG : @T@ := @m_offset@;
@@ -175,7 +177,7 @@ def _two_stage_st(name: str, fmap: FrequencyMap, what: str, prec: Precision) -> 
 
 
 def _fill(text: str, fields: dict[str, str]) -> str:
-    text = text.replace("@inputs@", _ST_INPUTS)
+    text = text.replace("@interface@", _ST_INTERFACE).replace("@inputs@", _ST_INPUTS)
     for k, v in fields.items():
         text = text.replace(f"@{k}@", v)
     return text
@@ -185,19 +187,7 @@ _POLY_ST = """
 (* @what@: the polynomial form (freqmap.runtime.polynomial_map): f [Hz] = min(max(F, F_MIN_HZ), F_MAX_HZ),
    u_i = (t_i - CENTER[i]) / HALF_RANGE[i], t = (X, Y, @tm@, s_E), z = sum_k COEF[k] * prod_i u_i^EXP_i[k],
    F = @fz@; s_E counts as 0 outside jib_stroke_m in [EXT_JIB_STROKE_MIN_M, EXT_JIB_STROKE_MAX_M]. *)
-FUNCTION_BLOCK @name@
-VAR_INPUT
-    lift_stroke_m : @T@;  (* X [m] *)
-    jib_stroke_m : @T@;  (* Y [m] *)
-    tip_mass_kg : @T@;  (* m [kg]: gripper + rotator + payload *)
-    extension_m : @T@;  (* s_E [m] *)
-END_VAR
-VAR_OUTPUT
-    f_hz : @T@;  (* frequency [Hz] *)
-    clamped : BOOL;  (* an input left the validity box *)
-    fault : BOOL;  (* a non-finite input: f_hz = F_MIN_HZ *)
-END_VAR
-VAR CONSTANT
+@interface@VAR CONSTANT
     BOX_MIN : ARRAY[0..3] OF @T@ := @box_min@;
     BOX_MAX : ARRAY[0..3] OF @T@ := @box_max@;
     M_OFFSET_KG : @T@ := @m_offset@;
