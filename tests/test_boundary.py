@@ -24,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from freqmap._checks import INT_MAX_DIGITS, check_finite_tree, parse_json_text
-from freqmap.cli import app
+from freqmap.cli import invoke
 from freqmap.errors import FreqmapError, ValidationError
 from freqmap.fit import coeffs_from_fit, fit_surface, read_eigendata, save_coeffs, validate_coeffs
 from freqmap.paths import DATA_DIR, PIPELINES_DIR, REFERENCE_DIR
@@ -56,14 +56,7 @@ def coeffs_path(coeffs_doc, tmp_path_factory):
 
 def _cli(capsys, *argv) -> tuple[int, str, str]:
     """Run the freqmap CLI in-process: (exit code, stdout, stderr)."""
-    capsys.readouterr()
-    try:
-        app([str(a) for a in argv])
-        rc = 0
-    except SystemExit as exc:
-        rc = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return rc, out, err
+    return tuple(invoke(*argv))
 
 
 def _one_error_line(res, *parts):

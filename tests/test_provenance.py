@@ -23,20 +23,9 @@ def _run(*args, cwd=None):
 
 def _cli(*args):
     """The freqmap CLI in-process (no 2 s interpreter start; the command line recorded is then pytest's)."""
-    import contextlib
-    import io
-    from types import SimpleNamespace
+    from freqmap.cli import invoke
 
-    from freqmap.cli import app
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            app([str(a) for a in args])
-            rc = 0
-        except SystemExit as exc:
-            rc = int(exc.code or 0)
-    return SimpleNamespace(returncode=rc, stdout=out.getvalue(), stderr=err.getvalue())
+    return invoke(*args)
 
 
 def test_record_holds_inputs_code_command_and_time(tmp_path):
@@ -106,7 +95,6 @@ def test_every_file_of_a_run_knows_its_inputs(tmp_path, capsys):
     the variant's sha256; `freqmap info` reads each of them."""
     import tomllib
 
-    from freqmap.cli import app
     from freqmap.paths import PIPELINES_DIR
     from freqmap.pipeline import parse_spec, run_pipeline
 
@@ -121,12 +109,9 @@ def test_every_file_of_a_run_knows_its_inputs(tmp_path, capsys):
     want = hashlib.sha256(
         (DATA_DIR / "cranes" / "tj71f72-calibrated.toml").read_bytes()).hexdigest()
     for f in ("coeffs.json", "eigendata.parquet", "report.md"):
-        capsys.readouterr()
-        try:
-            app(["info", str(out / f), "--json"])
-        except SystemExit as exc:
-            assert not exc.code, capsys.readouterr().err
-        doc = json.loads(capsys.readouterr().out)
+        r = _cli("info", out / f, "--json")
+        assert not r.returncode, r.stderr
+        doc = json.loads(r.stdout)
         inputs = doc["provenance"]["inputs"]
         assert inputs["variant"]["sha256"] == want, f
         assert inputs["spec"]["sha256"] == hashlib.sha256(spec_file.read_bytes()).hexdigest(), f

@@ -108,20 +108,9 @@ def test_log_columns_in_bar_and_t_are_refused_and_converted_on_request(crane):
 
 def _run(*args):
     """The freqmap CLI in-process (the console script's code path, without a 2 s interpreter start)."""
-    import contextlib
-    import io
-    from types import SimpleNamespace
+    from freqmap.cli import invoke
 
-    from freqmap.cli import app
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            app([str(a) for a in args])
-            rc = 0
-        except SystemExit as exc:
-            rc = int(exc.code or 0)
-    return SimpleNamespace(returncode=rc, stdout=out.getvalue(), stderr=err.getvalue())
+    return invoke(*args)
 
 
 def test_filter_refuses_a_log_in_bar_and_reads_it_with_pressure_unit(coeffs_tj71f72, tmp_path):

@@ -85,16 +85,7 @@ def test_identify_friction_command_recovers_a_known_friction_from_a_log(tmp_path
     import json
     import tomllib
 
-    from freqmap.cli import app
-
-    def run(*args):
-        capsys.readouterr()
-        try:
-            app([str(a) for a in args])
-            rc = 0
-        except SystemExit as exc:
-            rc = int(exc.code or 0)
-        return (rc, *capsys.readouterr())
+    from freqmap.cli import invoke as run
 
     log = _rigid_log(load_crane("tj71f72"), 1.2e5, 2500.0)
     n = len(log["lift_stroke_m"])

@@ -82,15 +82,6 @@ def make_polynomial():
 @pytest.fixture
 def cli(capsys):
     """Run ``freqmap ARGS`` in this process (the command tree is imported once): ``(exit code, stdout, stderr)``."""
-    from freqmap.cli.main import app
+    from freqmap.cli import invoke
 
-    def run(*args: str) -> tuple[int, str, str]:
-        try:
-            app(list(args))
-            code = 0
-        except SystemExit as exc:
-            code = exc.code or 0
-        out = capsys.readouterr()
-        return code, out.out, out.err
-
-    return run
+    return lambda *args: tuple(invoke(*args))

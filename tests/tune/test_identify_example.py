@@ -11,13 +11,12 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from freqmap.cli import app
+from freqmap.cli import invoke
 from freqmap.paths import DATA_DIR, REFERENCE_DIR
 
 LOG = DATA_DIR / "examples" / "tj71f72_step_log.csv"
@@ -25,22 +24,16 @@ MASS_KG = 225.0  # the drive's tip mass (make_tj71f72_step_log.POSE)
 
 
 @pytest.fixture
-def _run(capsys):
+def _run():
     """The freqmap CLI in-process (the console script's code path without a 2 s interpreter start)."""
     def run(*args, cwd=None):
-        capsys.readouterr()
         old = Path.cwd()
         if cwd is not None:
             os.chdir(cwd)
         try:
-            app([str(a) for a in args])
-            rc = 0
-        except SystemExit as exc:
-            rc = int(exc.code or 0)
+            return invoke(*args)
         finally:
             os.chdir(old)
-        out, err = capsys.readouterr()
-        return SimpleNamespace(returncode=rc, stdout=out, stderr=err)
     return run
 
 
